@@ -1,0 +1,167 @@
+"""Seeded scenario generators.
+
+Every generator takes a ``seed`` (or an explicit ``rng``) and returns a validated
+:class:`~planners.world.Scenario`; the same seed gives the same scenario.
+
+- :func:`antipodal`: section 5.3.1.1, the circumference split into n equal arcs, one random
+  collision-free start per arc, goals antipodal on the circumference.
+- :func:`random_crossing`: sections 4.3.1.2 and 7.2, random points on the circumference with
+  Gaussian variation of positions and speeds, goals on the opposite side.
+- :func:`hallway`: crossings in a rectangle, agents entering from both ends.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from planners.errors import InvalidScenario
+from planners.world import (DEFAULT_AGENT_DIAMETER, DEFAULT_PREFERRED_SPEED, CircleWorkspace,
+                            PolicyAssignment, RectangleWorkspace, Scenario, first_overlap,
+                            homogeneous)
+
+#: Attempts at drawing collision-free starts before giving up.
+MAX_DRAWS = 1000
+
+
+def antipodal(n: int, *, seed: int = 0, planner: str = "sm", params: Mapping[str, Any] | None = None,
+              policies: tuple[PolicyAssignment, ...] | None = None, diameter: float = 5.0,
+              agent_diameter: float = DEFAULT_AGENT_DIAMETER,
+              preferred_speed: float = DEFAULT_PREFERRED_SPEED, dt: float = 0.1,
+              time_limit: float = 30.0) -> Scenario:
+    """The antipodal-arcs scenario of section 5.3.1.1.
+
+    The circle's circumference is split into ``n`` equal arcs; agent ``i`` starts at a uniformly
+    random angle on arc ``i`` (redrawn until no two discs overlap) and its goal is the antipodal
+    point of the circumference.
+
+    Args:
+        n: number of agents, >= 1.
+        seed: seeds the draw (and the scenario's own ``seed``).
+        planner, params: one planner driving every agent, unless ``policies`` is given.
+        diameter: of the workspace, metres (thesis: 5 m).
+        agent_diameter: metres (thesis: 0.6 m).
+        preferred_speed: m/s.
+        dt, time_limit: seconds.
+    """
+    _check_count(n)
+    rng = np.random.default_rng(seed)
+    workspace = CircleWorkspace(diameter=diameter)
+    radius = workspace.radius
+    radii = np.full(n, agent_diameter / 2.0)
+    arc = 2.0 * math.pi / n
+    for _ in range(MAX_DRAWS):
+        angles = arc * (np.arange(n) + rng.uniform(0.0, 1.0, n))
+        starts = radius * np.column_stack([np.cos(angles), np.sin(angles)])
+        if first_overlap(starts, radii) is None:
+            break
+    else:
+        raise InvalidScenario("n", n, f"no collision-free antipodal start in {MAX_DRAWS} draws; "
+                                      "use fewer or smaller agents or a larger workspace")
+    return Scenario(workspace=workspace, starts=starts, goals=-starts, radii=radii,
+                    preferred_speeds=np.full(n, preferred_speed),
+                    policies=policies or homogeneous(planner, n, **(params or {})), dt=dt,
+                    time_limit=time_limit, seed=seed, name="antipodal")
+
+
+def random_crossing(n: int, *, seed: int = 0, planner: str = "sm",
+                    params: Mapping[str, Any] | None = None,
+                    policies: tuple[PolicyAssignment, ...] | None = None, diameter: float = 5.0,
+                    agent_diameter: float = DEFAULT_AGENT_DIAMETER,
+                    preferred_speed: float = DEFAULT_PREFERRED_SPEED, position_sd: float = 0.15,
+                    speed_sd: float = 0.1, dt: float = 0.1, time_limit: float = 30.0) -> Scenario:
+    """Random circle crossings with Gaussian variation (sections 4.3.1.2, 7.2).
+
+    Starts are uniform on the circumference; each start and its antipodal goal are perturbed by
+    isotropic Gaussian noise of ``position_sd`` metres (and pulled back inside the circle);
+    preferred speeds are ``N(preferred_speed, speed_sd)`` clipped to at least 0.3 m/s.
+    """
+    _check_count(n)
+    if position_sd < 0 or speed_sd < 0:
+        raise InvalidScenario("position_sd/speed_sd", (position_sd, speed_sd), "must be >= 0")
+    rng = np.random.default_rng(seed)
+    workspace = CircleWorkspace(diameter=diameter)
+    radius = workspace.radius
+    radii = np.full(n, agent_diameter / 2.0)
+    for _ in range(MAX_DRAWS):
+        angles = rng.uniform(0.0, 2.0 * math.pi, n)
+        rim = radius * np.column_stack([np.cos(angles), np.sin(angles)])
+        starts = _inside_circle(rim + rng.normal(0.0, position_sd, (n, 2)), radius)
+        goals = _inside_circle(-rim + rng.normal(0.0, position_sd, (n, 2)), radius)
+        if first_overlap(starts, radii) is None and first_overlap(goals, radii) is None:
+            break
+    else:
+        raise InvalidScenario("n", n, f"no collision-free crossing in {MAX_DRAWS} draws")
+    speeds = np.maximum(rng.normal(preferred_speed, speed_sd, n), 0.3)
+    return Scenario(workspace=workspace, starts=starts, goals=goals, radii=radii,
+                    preferred_speeds=speeds,
+                    policies=policies or homogeneous(planner, n, **(params or {})), dt=dt,
+                    time_limit=time_limit, seed=seed, name="random_crossing")
+
+
+def hallway(n: int, *, seed: int = 0, planner: str = "sm", params: Mapping[str, Any] | None = None,
+            policies: tuple[PolicyAssignment, ...] | None = None, length: float = 8.0,
+            width: float = 3.0, agent_diameter: float = DEFAULT_AGENT_DIAMETER,
+            preferred_speed: float = DEFAULT_PREFERRED_SPEED, dt: float = 0.1,
+            time_limit: float = 30.0) -> Scenario:
+    """Crossings in a hallway ``length`` (x) by ``width`` (y) metres.
+
+    Agents alternate between the left and the right end; each starts at a random lateral
+    position near its end and heads for a random lateral position at the other end.
+    """
+    _check_count(n)
+    rng = np.random.default_rng(seed)
+    workspace = RectangleWorkspace(width=length, height=width)
+    r = agent_diameter / 2.0
+    radii = np.full(n, r)
+    side = np.where(np.arange(n) % 2 == 0, -1.0, 1.0)
+    end_x = length / 2.0 - r
+    lateral = width / 2.0 - r
+    for _ in range(MAX_DRAWS):
+        depth = rng.uniform(0.0, min(2.0, length / 4.0), n)
+        starts = np.column_stack([side * (end_x - depth), rng.uniform(-lateral, lateral, n)])
+        goals = np.column_stack([-side * end_x, rng.uniform(-lateral, lateral, n)])
+        if first_overlap(starts, radii) is None and first_overlap(goals, radii) is None:
+            break
+    else:
+        raise InvalidScenario("n", n, f"{n} agents do not fit the hallway ends ({MAX_DRAWS} draws)")
+    return Scenario(workspace=workspace, starts=starts, goals=goals, radii=radii,
+                    preferred_speeds=np.full(n, preferred_speed),
+                    policies=policies or homogeneous(planner, n, **(params or {})), dt=dt,
+                    time_limit=time_limit, seed=seed, name="hallway")
+
+
+#: Generators by name, as the command line and the sandbox offer them.
+GENERATORS: dict[str, Callable[..., Scenario]] = {
+    "antipodal": antipodal,
+    "random_crossing": random_crossing,
+    "hallway": hallway,
+}
+
+
+def generate(name: str, n: int, **options: Any) -> Scenario:
+    """The scenario of generator ``name`` with ``n`` agents.
+
+    Raises:
+        InvalidScenario: for an unknown generator name.
+    """
+    try:
+        generator = GENERATORS[name]
+    except KeyError:
+        raise InvalidScenario("scenario", name,
+                              f"unknown generator (available: {', '.join(GENERATORS)})") from None
+    return generator(n, **options)
+
+
+def _check_count(n: Any) -> None:
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise InvalidScenario("n", n, "the number of agents must be an integer >= 1")
+
+
+def _inside_circle(points: np.ndarray, radius: float) -> np.ndarray:
+    """Pull ``(k, 2)`` points at most ``radius`` from the origin (radially)."""
+    norm = np.hypot(points[:, 0], points[:, 1])
+    scale = np.minimum(1.0, radius / np.maximum(norm, 1e-12))
+    return points * scale[:, None]
