@@ -48,7 +48,7 @@ class Simulation:
             self.planners.append(cls(params, np.array(assignment.agents, dtype=int), scenario,
                                      self.rng))
         n = scenario.n
-        capacity = int(math.ceil(scenario.time_limit / scenario.dt + 1e-9)) + 1
+        capacity = int(math.ceil(scenario.time_limit / scenario.dt - 1e-9)) + 1
         self._times = np.zeros(capacity)
         self._positions = np.zeros((capacity, n, 2))
         self._velocities = np.zeros((capacity, n, 2))
@@ -121,7 +121,7 @@ class Simulation:
         positions = snap.positions + commands * dt
         self._positions[k + 1] = positions
         self._velocities[k + 1] = commands
-        self._times[k + 1] = self._times[k] + dt
+        self._times[k + 1] = (k + 1) * dt
         self.step_index = k + 1
         goals = snap.goals.copy()
         self._apply_goal_changes(goals)

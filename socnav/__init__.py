@@ -1,0 +1,1 @@
+"""The ``socnav`` command line: the user-facing layer above ``planners`` and ``studies``."""

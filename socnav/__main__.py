@@ -1,0 +1,5 @@
+"""``python -m socnav`` is the ``socnav`` command."""
+
+from socnav.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,55 @@
+"""Entry point of the ``socnav`` command.
+
+Each command group lives in its own module exposing ``add_parser(subparsers)``, which registers
+its parser and sets ``func`` (a handler ``args -> int`` exit status). Errors the user caused
+(:class:`planners.errors.SocnavError`) are printed without a traceback and exit with status 2,
+as do argument errors.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Sequence
+
+from planners.errors import SocnavError
+
+#: Modules that add top-level commands, in the order ``--help`` lists them.
+COMMAND_MODULES = ("socnav.braid_cli", "socnav.sim_cli")
+#: Modules that add ``socnav bench`` subcommands.
+BENCH_MODULES = ("socnav.bench_study_cli", "socnav.bench_speed_cli")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full argument parser with every command registered."""
+    parser = argparse.ArgumentParser(
+        prog="socnav",
+        description="Socially competent robot navigation: braids, planners and the thesis' studies.")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).add_parser(commands)
+    bench = commands.add_parser("bench", help="benchmarks and the thesis' simulation studies",
+                                description="Benchmarks and simulation studies that print figures.")
+    bench_commands = bench.add_subparsers(dest="bench_command", metavar="BENCHMARK", required=True)
+    for name in BENCH_MODULES:
+        importlib.import_module(name).add_parser(bench_commands)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except SocnavError as error:
+        print(f"socnav: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("socnav: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
