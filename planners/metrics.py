@@ -320,10 +320,8 @@ def topological_complexity(positions: np.ndarray, times: np.ndarray, angle: floa
 
 def _braid_class() -> Any:
     """``planners.topology.Braid`` (imported late: the topology package is heavier)."""
-    try:
-        from planners.topology import Braid
-    except ImportError:  # the package's re-exports are not there yet
-        from planners.topology.braids import Braid
+    from planners.topology import Braid
+
     return Braid
 
 

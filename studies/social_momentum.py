@@ -110,10 +110,8 @@ def _lower_bound(starts: np.ndarray, goals: np.ndarray) -> float:
     order at the goals (every antipodal scenario is a full reversal), so it is computed once per
     relative permutation: the exact search for n = 5 takes a fraction of a second.
     """
-    try:
-        from planners.topology import lower_bound_braid
-    except ImportError:  # the package's re-exports are not there yet
-        from planners.topology.permutohedron import lower_bound_braid
+    from planners.topology import lower_bound_braid
+
     start_order = np.argsort(starts[:, 0], kind="stable")
     goal_rank = np.empty(len(goals), dtype=int)
     goal_rank[np.argsort(goals[:, 0], kind="stable")] = np.arange(len(goals))

@@ -130,7 +130,7 @@ def test_clearance_of_two_passing_agents():
     assert (sample, i, j) == (20, 0, 1)
     assert minimum_clearance(pos[:, :1], np.array([0.3]))[0] == math.inf
     # They swap sides along x: one crossing, the braid sigma_1^(+-1) on two strands.
-    from planners.topology.braids import Braid
+    from planners.topology import Braid
 
     braid = Braid.from_trajectories(pos, times, perturb_on_coincidence=True)
     assert len(braid.word) == 1
