@@ -1,0 +1,36 @@
+"""Stimulus videos, served only from ``Settings.stimuli_dir`` (with HTTP Range requests)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from fastapi import APIRouter, HTTPException, Request, status
+from fastapi.responses import FileResponse
+
+router = APIRouter(tags=["media"])
+
+#: Stimulus files are content-addressed: ``<sha256 hex>.mp4``. Nothing else is served.
+STIMULUS_NAME = re.compile(r"^[0-9a-f]{64}\.mp4$")
+
+
+def stimulus_path(stimuli_dir: Path, name: str) -> Path | None:
+    """The file for ``name`` inside ``stimuli_dir``, or ``None`` if the name is not allowed or
+    the file does not exist (symbolic links that lead outside the folder are refused too)."""
+    if not STIMULUS_NAME.fullmatch(name):
+        return None
+    root = stimuli_dir.resolve()
+    path = (root / name).resolve()
+    if path.parent != root or not path.is_file():
+        return None
+    return path
+
+
+@router.api_route("/media/stimuli/{name}", methods=["GET", "HEAD"], response_class=FileResponse)
+async def stimulus_video(name: str, request: Request) -> FileResponse:
+    """A stimulus video; immutable (its name is its hash), so browsers may cache it for good."""
+    path = stimulus_path(request.app.state.settings.stimuli_dir, name)
+    if path is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, "no such stimulus video")
+    return FileResponse(path, media_type="video/mp4",
+                        headers={"Cache-Control": "public, max-age=31536000, immutable"})

@@ -1,0 +1,215 @@
+"""Engine, session factories and migrations.
+
+The same code drives SQLite (the default, one file in the data folder) and PostgreSQL (when
+``DATABASE_URL`` says ``postgresql...``).
+
+SQLite discipline, so that many concurrent participants never see "database is locked":
+
+- every connection runs ``journal_mode=WAL`` (readers never block the writer), ``busy_timeout``,
+  ``foreign_keys=ON`` and the configured ``synchronous`` level;
+- the sqlite3 driver's own transaction handling is switched off and SQLAlchemy emits ``BEGIN``
+  itself (the recipe of SQLAlchemy's SQLite documentation). Sessions from
+  :meth:`Database.session` (the default) begin with ``BEGIN IMMEDIATE``: they take the write lock
+  up front, so a transaction that reads and then writes can never fail to upgrade its lock
+  (``SQLITE_BUSY_SNAPSHOT`` is not retried by ``busy_timeout``). Sessions from
+  :meth:`Database.read_session` begin with a plain deferred ``BEGIN`` and must not write;
+- inside one process, write transactions also queue on a :class:`threading.Lock` before
+  ``BEGIN IMMEDIATE``. Waiting threads then wake as soon as the writer commits instead of polling
+  in SQLite's busy handler (whose sleeps grow to 100 ms), which keeps tail latency short.
+  ``busy_timeout`` still arbitrates between processes.
+
+With PostgreSQL none of this applies: both factories give ordinary READ COMMITTED sessions and
+concurrent duplicate inserts are settled by the UNIQUE constraints (see :mod:`server.crud`).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterator
+
+from sqlalchemy import create_engine, event, inspect
+from sqlalchemy.engine import Engine, make_url
+from sqlalchemy.exc import OperationalError
+from sqlalchemy.orm import Session, sessionmaker
+
+log = logging.getLogger(__name__)
+
+MIGRATIONS_DIR = Path(__file__).resolve().parent / "migrations"
+
+#: Execution option naming the BEGIN flavour of a SQLite transaction ("IMMEDIATE" or "DEFERRED").
+_BEGIN_OPTION = "socnav_sqlite_begin"
+_LOCK_HELD = "socnav_write_lock_held"
+
+
+class WriteLockTimeout(OperationalError):
+    """The in-process SQLite write lock was not obtained within ``busy_timeout``."""
+
+    def __init__(self, timeout_s: float) -> None:
+        super().__init__("BEGIN IMMEDIATE", {}, Exception(
+            f"database is locked: no write lock within {timeout_s:g} s"))
+
+
+class Database:
+    """An engine with two session factories: :meth:`session` (may write) and :meth:`read_session`.
+
+    Args:
+        url: a SQLAlchemy database URL.
+        busy_timeout_s: SQLite only: how long a writer waits for the write lock (seconds).
+        synchronous: SQLite only: the ``PRAGMA synchronous`` level (``FULL`` survives power cuts).
+        pool_size, max_overflow: connection pool sizes (threads of the server share them).
+        echo: log every SQL statement.
+    """
+
+    def __init__(self, url: str, *, busy_timeout_s: float = 30.0, synchronous: str = "FULL",
+                 pool_size: int = 10, max_overflow: int = 40, echo: bool = False) -> None:
+        self.url = make_url(url)
+        self.is_sqlite = self.url.get_backend_name() == "sqlite"
+        self.busy_timeout_s = busy_timeout_s
+        kwargs: dict[str, Any] = {"echo": echo, "future": True}
+        if self.is_sqlite:
+            memory = self.url.database in (None, "", ":memory:")
+            if memory:
+                from sqlalchemy.pool import StaticPool
+
+                kwargs["poolclass"] = StaticPool
+            else:
+                kwargs.update(pool_size=pool_size, max_overflow=max_overflow, pool_timeout=busy_timeout_s)
+            kwargs["connect_args"] = {"check_same_thread": False, "timeout": busy_timeout_s}
+        else:
+            kwargs.update(pool_size=pool_size, max_overflow=max_overflow, pool_pre_ping=True)
+        self.engine: Engine = create_engine(self.url, **kwargs)
+        self.write_lock = threading.Lock()
+        if self.is_sqlite:
+            self._install_sqlite_hooks(synchronous)
+        self._write_factory = sessionmaker(
+            bind=self.engine.execution_options(**{_BEGIN_OPTION: "IMMEDIATE"}), expire_on_commit=False)
+        self._read_factory = sessionmaker(
+            bind=self.engine.execution_options(**{_BEGIN_OPTION: "DEFERRED"}), expire_on_commit=False)
+
+    @classmethod
+    def from_settings(cls, settings: Any) -> "Database":
+        """A database configured from :class:`server.settings.Settings`."""
+        return cls(str(settings.database_url), busy_timeout_s=settings.sqlite_busy_timeout_s,
+                   synchronous=settings.sqlite_synchronous, pool_size=settings.db_pool_size,
+                   max_overflow=settings.db_max_overflow)
+
+    # ------------------------------------------------------------------ SQLite hooks
+
+    def _install_sqlite_hooks(self, synchronous: str) -> None:
+        busy_ms = int(self.busy_timeout_s * 1000)
+        lock = self.write_lock
+        timeout_s = self.busy_timeout_s
+
+        @event.listens_for(self.engine, "connect")
+        def _on_connect(dbapi_connection: Any, record: Any) -> None:
+            # Take transaction control away from the sqlite3 driver; we emit BEGIN ourselves.
+            dbapi_connection.isolation_level = None
+            cursor = dbapi_connection.cursor()
+            try:
+                cursor.execute("PRAGMA journal_mode=WAL")
+                cursor.execute(f"PRAGMA busy_timeout={busy_ms}")
+                cursor.execute("PRAGMA foreign_keys=ON")
+                cursor.execute(f"PRAGMA synchronous={synchronous}")
+            finally:
+                cursor.close()
+
+        @event.listens_for(self.engine, "begin")
+        def _on_begin(conn: Any) -> None:
+            mode = conn.get_execution_options().get(_BEGIN_OPTION, "IMMEDIATE")
+            if mode == "DEFERRED":
+                conn.exec_driver_sql("BEGIN")
+                return
+            # The lock is held from here until the connection goes back to the pool (which a
+            # Session does right after COMMIT/ROLLBACK); a connection that begins again before
+            # that already holds it.
+            if not conn.info.get(_LOCK_HELD):
+                if not lock.acquire(timeout=timeout_s):
+                    raise WriteLockTimeout(timeout_s)
+                conn.info[_LOCK_HELD] = True
+            try:
+                conn.exec_driver_sql("BEGIN IMMEDIATE")
+            except BaseException:
+                if conn.info.pop(_LOCK_HELD, False):
+                    lock.release()
+                raise
+
+        @event.listens_for(self.engine.pool, "checkin")
+        def _on_checkin(dbapi_connection: Any, record: Any) -> None:
+            # After the pool's reset-on-return (ROLLBACK of anything left open); also runs for a
+            # connection that was invalidated.
+            if record is not None and record.info.pop(_LOCK_HELD, False):
+                lock.release()
+
+    # ------------------------------------------------------------------ sessions
+
+    def session(self) -> Session:
+        """A session for work that may write (SQLite: ``BEGIN IMMEDIATE``, the write lock)."""
+        return self._write_factory()
+
+    def read_session(self) -> Session:
+        """A session for reads only (SQLite: deferred ``BEGIN``; never blocks or is blocked)."""
+        return self._read_factory()
+
+    @contextmanager
+    def transaction(self) -> Iterator[Session]:
+        """``with db.transaction() as session:`` — one write transaction, committed on success."""
+        with self.session() as session, session.begin():
+            yield session
+
+    def dispose(self) -> None:
+        """Close every pooled connection."""
+        self.engine.dispose()
+
+    def table_names(self) -> list[str]:
+        """The tables that exist in the database."""
+        return inspect(self.engine).get_table_names()
+
+
+# ---------------------------------------------------------------------- migrations
+
+
+def alembic_config(database_url: str) -> Any:
+    """An Alembic :class:`~alembic.config.Config` for ``server/migrations`` and ``database_url``."""
+    from alembic.config import Config
+
+    config = Config()
+    config.set_main_option("script_location", str(MIGRATIONS_DIR))
+    config.set_main_option("sqlalchemy.url", database_url.replace("%", "%%"))
+    return config
+
+
+def upgrade(database_url: str | Database, revision: str = "head") -> None:
+    """Run ``alembic upgrade <revision>`` on the database (creating it if it is a new file).
+
+    Safe to call at every start: an up-to-date database is left as is, an older one is upgraded
+    in place. Accepts a URL or a :class:`Database` (whose engine, and SQLite hooks, are used).
+    """
+    from alembic import command
+
+    database = database_url if isinstance(database_url, Database) else Database(database_url)
+    try:
+        if database.is_sqlite and database.url.database not in (None, "", ":memory:"):
+            Path(database.url.database).parent.mkdir(parents=True, exist_ok=True)
+        config = alembic_config(database.url.render_as_string(hide_password=False))
+        with database.engine.connect() as connection:
+            config.attributes["connection"] = connection
+            command.upgrade(config, revision)
+            connection.commit()
+    finally:
+        if database is not database_url:
+            database.dispose()
+
+
+def current_revision(database_url: str) -> str | None:
+    """The Alembic revision the database is at (``None`` for an empty database)."""
+    from alembic.runtime.migration import MigrationContext
+
+    database = Database(database_url)
+    try:
+        with database.engine.connect() as connection:
+            return MigrationContext.configure(connection).get_current_revision()
+    finally:
+        database.dispose()

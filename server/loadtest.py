@@ -1,0 +1,283 @@
+"""``socnav bench server``: many concurrent bot participants against a real server.
+
+Either against a running server (``url``), or — the default — against a server this function
+starts itself: a separate process (``python -m socnav.serve_cli``) on a free 127.0.0.1 port with
+a temporary data folder holding a synthetic 15-trial study, so the load generator and the server
+do not share an interpreter.
+
+Each bot (:class:`server.bot.Bot`) enrols, then answers its 15 trials, pausing
+``response_s * time_scale`` before each answer (``response_s`` is the observer's response time,
+a few seconds; ``time_scale=0`` answers back-to-back, a saturation test). Faults are injected as
+asked (lost responses, duplicate concurrent posts), and every retry reuses its
+``client_answer_id``.
+
+Figures: answers per second (acknowledged answers / wall time of the run), p50 / p99 latency of
+answer submissions (each HTTP attempt that got a response), and the verification against the
+database: ``lost`` = answers acknowledged to a bot but not stored, plus trials of finished bots
+with no stored answer; ``duplicated`` = stored rows beyond one per (participant, trial) plus
+stored rows whose id no bot had acknowledged.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Optional, TextIO
+
+import httpx
+
+from planners.errors import SocnavError
+from server.bot import BotResult, Faults, run_bots
+
+
+class BenchError(SocnavError):
+    """The benchmark could not run (server did not start, study missing...)."""
+
+
+def percentile(values: list[float], q: float) -> float:
+    """The ``q``-th percentile (0-100, nearest-rank); NaN for no values."""
+    if not values:
+        return float("nan")
+    ordered = sorted(values)
+    rank = max(1, min(len(ordered), int(-(-q * len(ordered) // 100))))
+    return ordered[rank - 1]
+
+
+@dataclass
+class OwnServer:
+    """A study server in a child process, on a temporary data folder."""
+
+    data_dir: Path
+    url: str
+    process: subprocess.Popen
+    database_url: str
+
+    def stop(self) -> None:
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(15)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(5)
+
+
+def start_own_server(data_dir: Path, *, slug: str = "bench", synchronous: str = "FULL",
+                     timeout_s: float = 60.0) -> OwnServer:
+    """Make ``data_dir`` with a synthetic study and start a server process on it."""
+    from server.db import Database, upgrade
+    from server.demo import create_synthetic_study
+    from server.serve import bind_socket
+
+    database_url = f"sqlite:///{(data_dir / 'socnav.sqlite3').as_posix()}"
+    database = Database(database_url)
+    try:
+        upgrade(database)
+        create_synthetic_study(database, data_dir / "stimuli", slug=slug, count=15, seed=0,
+                               title="Benchmark study", completion_code="BENCH")
+    finally:
+        database.dispose()
+    probe = bind_socket("127.0.0.1", 0)
+    port = probe.getsockname()[1]
+    probe.close()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("SOCNAV_") and k != "DATABASE_URL"}
+    env.update({
+        "DATABASE_URL": database_url,
+        "SOCNAV_SQLITE_SYNCHRONOUS": synchronous,
+        # The bench measures the answer path, not the per-participant limit (2/s, burst 20).
+        "SOCNAV_ANSWER_RATE_PER_S": "1000", "SOCNAV_ANSWER_BURST": "1000",
+        "SOCNAV_ENROL_RATE_PER_S": "100000", "SOCNAV_ENROL_BURST": "100000",
+    })
+    command = [sys.executable, "-m", "socnav.serve_cli", "--host", "127.0.0.1", "--port", str(port),
+               "--data-dir", str(data_dir), "--no-demo", "--log-level", "warning"]
+    log = open(data_dir / "server.log", "wb")
+    process = subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT)
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + timeout_s
+    while True:
+        if process.poll() is not None:
+            log.close()
+            raise BenchError(f"the server exited with status {process.returncode}:\n"
+                             + (data_dir / "server.log").read_text(errors="replace")[-2000:])
+        try:
+            if httpx.get(url + "/api/health", timeout=1.0).status_code == 200:
+                break
+        except httpx.HTTPError:
+            pass
+        if time.monotonic() > deadline:
+            process.kill()
+            raise BenchError(f"the server did not answer within {timeout_s} s")
+        time.sleep(0.1)
+    return OwnServer(data_dir=data_dir, url=url, process=process, database_url=database_url)
+
+
+def verify_database(database_url: str, slug: str, results: list[BotResult]) -> dict[str, int]:
+    """Compare what the bots were acknowledged with what the database holds."""
+    from sqlalchemy import func, select
+
+    from server.db import Database
+    from server.models import Participant, ParticipantSession, Response, Study, TrialAssignment
+    from server.crud import hash_token
+
+    database = Database(database_url)
+    try:
+        with database.read_session() as session:
+            study_id = session.execute(select(Study.id).where(Study.slug == slug)).scalar_one()
+            hashes = {hash_token(r.token): r for r in results if r.token}
+            owners = dict(session.execute(
+                select(ParticipantSession.token_hash, ParticipantSession.participant_id)
+                .where(ParticipantSession.token_hash.in_(list(hashes)))).all()) if hashes else {}
+            pids = sorted(set(owners.values()))
+            rows = session.execute(
+                select(Response.participant_id, Response.trial_index, Response.client_answer_id)
+                .where(Response.participant_id.in_(pids))).all() if pids else []
+            trials = dict(session.execute(
+                select(TrialAssignment.participant_id, func.count())
+                .where(TrialAssignment.participant_id.in_(pids))
+                .group_by(TrialAssignment.participant_id)).all()) if pids else {}
+            flagged = session.execute(select(func.count()).select_from(Participant).where(
+                Participant.id.in_(pids), Participant.is_bot.is_(True))).scalar_one() if pids else 0
+            del study_id
+    finally:
+        database.dispose()
+    stored_ids = {row.client_answer_id for row in rows}
+    acked = {a.client_answer_id for r in results for a in r.answers}
+    per_trial = {(row.participant_id, row.trial_index) for row in rows}
+    lost_acked = len(acked - stored_ids)
+    missing_trials = 0
+    for token_hash, result in hashes.items():
+        pid = owners.get(token_hash)
+        if pid is None or result.error:
+            continue
+        have = sum(1 for (p, _) in per_trial if p == pid)
+        missing_trials += max(0, trials.get(pid, 0) - have)
+    return {
+        "stored": len(rows),
+        "expected": sum(trials.values()),
+        "acknowledged": len(acked),
+        "lost": lost_acked + missing_trials,
+        "duplicated": (len(rows) - len(per_trial)) + len(stored_ids - acked),
+        "participants": len(pids),
+        "flagged_bots": flagged,
+    }
+
+
+async def verify_http(url: str, results: list[BotResult]) -> dict[str, int]:
+    """Verification without database access: each bot's ``GET /api/session`` against its acks."""
+    lost = duplicated = expected = stored = 0
+    async with httpx.AsyncClient(base_url=url, timeout=30) as client:
+        for result in results:
+            if not result.token:
+                continue
+            state = (await client.get("/api/session", headers={"X-Session-Token": result.token})).json()
+            expected += len(state["trials"])
+            stored += len(state["answered"])
+            acked = {a.trial_index for a in result.answers}
+            lost += len(acked - set(state["answered"]))
+            if not result.error:
+                lost += len(state["trials"]) - len(state["answered"])
+            duplicated += len(state["answered"]) - len(set(state["answered"]))
+    return {"stored": stored, "expected": expected,
+            "acknowledged": sum(len(r.answers) for r in results), "lost": lost,
+            "duplicated": duplicated}
+
+
+def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants: int = 200,
+                 concurrency: int = 200, time_scale: float = 0.0, faults: Faults = Faults(),
+                 seed: int = 0, database_url: Optional[str] = None, synchronous: str = "FULL",
+                 keep: bool = False, out: TextIO = sys.stdout) -> dict[str, Any]:
+    """Run the benchmark and print its figures; returns them as a dict."""
+    own: Optional[OwnServer] = None
+    temp: Optional[Path] = None
+    try:
+        if url is None:
+            temp = Path(tempfile.mkdtemp(prefix="socnav-bench-"))
+            own = start_own_server(temp, slug=slug, synchronous=synchronous)
+            url, database_url = own.url, own.database_url
+            print(f"server: own process on {url}, data {temp} (SQLite, synchronous={synchronous})",
+                  file=out)
+        else:
+            print(f"server: {url}", file=out)
+        stimuli = {}
+        if database_url:
+            from server.bot import load_observer_stimuli
+            from server.db import Database
+
+            database = Database(database_url)
+            try:
+                stimuli = load_observer_stimuli(database, slug, episodes=False)
+            finally:
+                database.dispose()
+        try:
+            info = httpx.get(f"{url}/api/studies/{slug}", timeout=10)
+        except httpx.HTTPError as error:
+            raise BenchError(f"cannot reach {url}: {error}") from None
+        if info.status_code != 200:
+            raise BenchError(f"study {slug!r} is not there ({url}: HTTP {info.status_code})")
+        print(f"{participants} bot participants, {concurrency} at a time, "
+              f"{info.json()['trial_count']} trials each, time scale {time_scale:g}, faults "
+              f"{faults.drop_response_rate:.0%} lost responses, {faults.duplicate_rate:.0%} duplicate posts",
+              file=out)
+        started = time.perf_counter()
+        results = asyncio.run(run_bots(url, slug, participants, concurrency=concurrency,
+                                       stimuli=stimuli, faults=faults, time_scale=time_scale,
+                                       seed=seed, pid_prefix=f"BENCH{int(time.time())}x{seed}x"))
+        wall_s = time.perf_counter() - started
+        if database_url:
+            check = verify_database(database_url, slug, results)
+        else:
+            check = asyncio.run(verify_http(url, results))
+        latencies = [x for r in results for x in r.post_latencies_s]
+        acks = [a.latency_s for r in results for a in r.answers]
+        figures = {
+            "participants": participants, "concurrency": concurrency, "time_scale": time_scale,
+            "wall_s": round(wall_s, 3),
+            "answers": sum(len(r.answers) for r in results),
+            "answers_per_s": round(sum(len(r.answers) for r in results) / wall_s, 1),
+            "post_p50_ms": round(1000 * percentile(latencies, 50), 2),
+            "post_p99_ms": round(1000 * percentile(latencies, 99), 2),
+            "post_max_ms": round(1000 * max(latencies), 2) if latencies else float("nan"),
+            "ack_p50_ms": round(1000 * percentile(acks, 50), 2),
+            "ack_p99_ms": round(1000 * percentile(acks, 99), 2),
+            "http_attempts": sum(r.attempts for r in results),
+            "retries": sum(r.retries for r in results),
+            "duplicates_sent": sum(r.duplicates_sent for r in results),
+            "duplicate_mismatches": sum(r.duplicate_mismatches for r in results),
+            "completed": sum(1 for r in results if r.completed),
+            "errors": sum(1 for r in results if r.error),
+            **check,
+        }
+        errors = [r.error for r in results if r.error]
+        print(f"  answers/s            {figures['answers_per_s']:.1f}   "
+              f"({figures['answers']} answers in {wall_s:.2f} s)", file=out)
+        print(f"  answer POST latency  p50 {figures['post_p50_ms']:.1f} ms   "
+              f"p99 {figures['post_p99_ms']:.1f} ms   max {figures['post_max_ms']:.1f} ms", file=out)
+        print(f"  until acknowledged   p50 {figures['ack_p50_ms']:.1f} ms   "
+              f"p99 {figures['ack_p99_ms']:.1f} ms (incl. retries after injected faults)", file=out)
+        print(f"  completed            {figures['completed']}/{participants}   "
+              f"errors {figures['errors']}" + (f" (first: {errors[0]})" if errors else ""), file=out)
+        print(f"  stored / expected    {check['stored']}/{check['expected']}   "
+              f"lost {check['lost']}   duplicated {check['duplicated']}   "
+              f"duplicate-post body mismatches {figures['duplicate_mismatches']}", file=out)
+        return figures
+    finally:
+        if own is not None:
+            own.stop()
+        if temp is not None and not keep:
+            shutil.rmtree(temp, ignore_errors=True)
+        elif temp is not None:
+            print(f"kept {temp}", file=out)
+
+
+def main_json(figures: dict[str, Any]) -> str:
+    """The figures as one JSON line."""
+    return json.dumps(figures, sort_keys=True)
+

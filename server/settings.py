@@ -1,0 +1,100 @@
+"""The server's one configuration object.
+
+Every field can be set from the environment with the ``SOCNAV_`` prefix (``SOCNAV_PORT=9000``,
+``SOCNAV_DATA_DIR=/srv/socnav``); the database URL is also read from plain ``DATABASE_URL``.
+Paths that are left unset derive from ``data_dir``:
+
+- ``database_url`` defaults to ``sqlite:///<data_dir>/socnav.sqlite3``;
+- ``stimuli_dir`` defaults to ``<data_dir>/stimuli``.
+
+A PostgreSQL database is used by setting ``DATABASE_URL=postgresql+psycopg://user:pw@host/db``
+(install the ``postgres`` extra).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import AliasChoices, Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+#: The repository root (where ``static/`` lives in a source checkout).
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+class Settings(BaseSettings):
+    """Configuration of the study server (units in field names: ``_s`` seconds, ``_per_s`` rates)."""
+
+    model_config = SettingsConfigDict(env_prefix="SOCNAV_", extra="ignore", validate_default=True)
+
+    # Where things live.
+    data_dir: Path = Field(Path("var/data"), description="folder of the SQLite file and the stimuli")
+    database_url: str | None = Field(
+        None, validation_alias=AliasChoices("DATABASE_URL", "SOCNAV_DATABASE_URL", "database_url"),
+        description="SQLAlchemy URL; default sqlite:///<data_dir>/socnav.sqlite3")
+    stimuli_dir: Path | None = Field(None, description="rendered stimulus videos; default <data_dir>/stimuli")
+    static_dir: Path = Field(REPO_ROOT / "static", description="browser pages (participant, dashboard)")
+
+    # Where the server listens.
+    host: str = "127.0.0.1"
+    port: int = Field(8000, ge=0, le=65535)
+    #: The URL participants reach the server at (used in printed links); default http://host:port.
+    public_url: str | None = None
+
+    # SQLite tuning (ignored for other databases).
+    sqlite_busy_timeout_s: float = Field(30.0, gt=0, description="wait this long for the write lock")
+    #: ``FULL`` makes every committed answer survive a power cut; ``NORMAL`` only a process crash.
+    sqlite_synchronous: str = Field("FULL", pattern="^(OFF|NORMAL|FULL|EXTRA)$")
+    db_pool_size: int = Field(10, ge=1)
+    db_max_overflow: int = Field(40, ge=0)
+
+    # Rate limits (token buckets kept in memory).
+    #: Answers per second a participant may sustain, and the burst above it.
+    answer_rate_per_s: float = Field(2.0, gt=0)
+    answer_burst: int = Field(20, ge=1)
+    #: Enrolments per second the whole server accepts, and the burst above it.
+    enrol_rate_per_s: float = Field(50.0, gt=0)
+    enrol_burst: int = Field(500, ge=1)
+
+    # Session limits.
+    #: A participant's session token expires this long after it was issued.
+    participant_session_ttl_s: float = Field(24 * 3600.0, gt=0)
+    #: A researcher's login lasts this long (used by the auth routes).
+    researcher_session_ttl_s: float = Field(8 * 3600.0, gt=0)
+
+    # Demo study.
+    demo_slug: str = "demo"
+    demo_stimulus_count: int = Field(15, ge=1)
+    demo_stimulus_seed: int = 0
+
+    @model_validator(mode="after")
+    def _derive_paths(self) -> "Settings":
+        if self.database_url is None:
+            self.database_url = f"sqlite:///{(self.data_dir / 'socnav.sqlite3').as_posix()}"
+        if self.stimuli_dir is None:
+            self.stimuli_dir = self.data_dir / "stimuli"
+        return self
+
+    @property
+    def is_sqlite(self) -> bool:
+        """Whether the database is an SQLite file (or memory)."""
+        return str(self.database_url).startswith("sqlite")
+
+    @property
+    def base_url(self) -> str:
+        """The server's public base URL, without a trailing slash."""
+        if self.public_url:
+            return self.public_url.rstrip("/")
+        return f"http://{self.host}:{self.port}"
+
+    def ensure_dirs(self) -> None:
+        """Create ``data_dir`` and ``stimuli_dir`` (and the SQLite file's folder) if missing."""
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        assert self.stimuli_dir is not None
+        self.stimuli_dir.mkdir(parents=True, exist_ok=True)
+        if self.is_sqlite:
+            from sqlalchemy.engine import make_url
+
+            database = make_url(str(self.database_url)).database
+            if database and database != ":memory:":
+                Path(database).parent.mkdir(parents=True, exist_ok=True)

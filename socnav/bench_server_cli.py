@@ -1,0 +1,73 @@
+"""``socnav bench server``: concurrent bot participants against the study server.
+
+    socnav bench server [--url URL] [--participants 200] [--concurrency 200] [--time-scale 0.1]
+                        [--duplicate-rate 0.05] [--drop-response-rate 0.02] [--json]
+
+Without ``--url`` it starts its own server process on a free 127.0.0.1 port with a temporary
+data folder. Prints answers per second, p50/p99 latency of answer submissions, and the lost and
+duplicated answers found by checking the database.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def _rate(text: str) -> float:
+    value = float(text)
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {value}")
+    return value
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``socnav bench server``."""
+    parser = subparsers.add_parser(
+        "server", help="load test of the study server with concurrent bot participants",
+        description="Concurrent bot participants through the real HTTP API; prints answers/s, "
+                    "p50/p99 answer latency, and lost/duplicated answers checked in the database.")
+    parser.add_argument("--url", default=None,
+                        help="a running server (default: start one in a temporary data folder)")
+    parser.add_argument("--study", default="bench", help="study slug (default bench)")
+    parser.add_argument("--database-url", default=None,
+                        help="with --url: the server's database, to verify counts against it")
+    parser.add_argument("--participants", type=_positive, default=200)
+    parser.add_argument("--concurrency", type=_positive, default=200)
+    parser.add_argument("--time-scale", type=float, default=0.1,
+                        help="pause response_s * this before each answer (0: back-to-back; "
+                             "1: real time). Default 0.1")
+    parser.add_argument("--duplicate-rate", type=_rate, default=0.05,
+                        help="fraction of answers posted twice at once (default 0.05)")
+    parser.add_argument("--drop-response-rate", type=_rate, default=0.02,
+                        help="fraction of answer responses lost in transit (default 0.02)")
+    parser.add_argument("--synchronous", default="FULL", choices=["OFF", "NORMAL", "FULL", "EXTRA"],
+                        help="own server: SQLite PRAGMA synchronous (default FULL)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--keep", action="store_true", help="keep the temporary data folder")
+    parser.add_argument("--json", action="store_true", help="also print the figures as JSON")
+    parser.set_defaults(func=run_bench_server)
+
+
+def run_bench_server(args: argparse.Namespace) -> int:
+    """Handler of ``socnav bench server``."""
+    from server.bot import Faults
+    from server.loadtest import bench_server, main_json
+
+    if args.time_scale < 0:
+        raise SystemExit("socnav bench server: --time-scale must be >= 0")
+    figures = bench_server(
+        url=args.url, slug=args.study, participants=args.participants,
+        concurrency=args.concurrency, time_scale=args.time_scale,
+        faults=Faults(duplicate_rate=args.duplicate_rate, drop_response_rate=args.drop_response_rate),
+        seed=args.seed, database_url=args.database_url, synchronous=args.synchronous,
+        keep=args.keep)
+    if args.json:
+        print(main_json(figures))
+    return 0 if figures["lost"] == 0 and figures["duplicated"] == 0 and figures["errors"] == 0 else 1
