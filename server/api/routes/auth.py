@@ -1,0 +1,106 @@
+"""Researcher login, logout and the current login (``/api/auth``).
+
+- ``POST /api/auth/login`` ``{username, password}`` → 200 ``{username, csrf_token}`` and the
+  session cookie ``socnav_session`` (HttpOnly, ``SameSite=Strict``, ``Path=/``, ``Secure`` when
+  the request came over https, ``Max-Age`` the session lifetime); 401 for a wrong username or
+  password (the same answer for both), 429 with ``Retry-After`` after too many failures
+  (:class:`server.auth.LoginRateLimiter`).
+- ``POST /api/auth/logout`` (cookie + CSRF) → 204, the session deleted and the cookie cleared.
+- ``GET /api/auth/me`` (cookie) → ``{username, csrf_token}`` (how a reloaded dashboard gets its
+  CSRF token back).
+
+The password check (argon2, ~0.1-0.3 s) runs in a read transaction; only the session INSERT takes
+the write lock, so logins never hold up participants' answers. Passwords and tokens are never
+logged.
+"""
+
+from __future__ import annotations
+
+import logging
+
+from fastapi import APIRouter, HTTPException, Request, Response, status
+from pydantic import BaseModel, ConfigDict, Field
+
+from server import auth
+from server.api.deps import DatabaseDep, ResearcherDep, SettingsDep
+
+log = logging.getLogger(__name__)
+
+router = APIRouter(prefix="/api/auth", tags=["auth"])
+
+
+class LoginCreate(BaseModel):
+    """``POST /api/auth/login``."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    username: str = Field(..., min_length=1, max_length=64)
+    password: str = Field(..., min_length=1, max_length=1024)
+
+
+class LoginPublic(BaseModel):
+    """The logged-in researcher and the CSRF token to send as ``X-CSRF-Token``."""
+
+    username: str
+    csrf_token: str
+
+
+def _is_https(request: Request) -> bool:
+    # uvicorn --proxy-headers rewrites the scheme from X-Forwarded-Proto for trusted proxies.
+    return request.url.scheme == "https"
+
+
+@router.post("/login", response_model=LoginPublic)
+def login(body: LoginCreate, request: Request, response: Response, db: DatabaseDep,
+          settings: SettingsDep) -> LoginPublic:
+    """Check the password and start a session (sets the HttpOnly cookie)."""
+    limiter = auth.login_limiter(request)
+    client = request.client.host if request.client else None
+    wait_s = limiter.retry_after(body.username, client)
+    if wait_s > 0:
+        raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS,
+                            "too many failed logins; retry later",
+                            headers={"Retry-After": str(max(1, int(wait_s + 0.999)))})
+    with db.read_session() as session:
+        user = auth.authenticate(session, body.username, body.password)
+        rehashed = user.password_hash if user is not None and session.is_modified(user) else None
+        user_id = user.id if user is not None else None
+        username = user.username if user is not None else None
+    if user_id is None:
+        limiter.record_failure(body.username, client)
+        log.info("failed researcher login")
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "wrong username or password")
+    limiter.record_success(body.username)
+    with db.transaction() as session:
+        from server.models import User
+
+        user = session.get(User, user_id)
+        if user is None:  # deleted in between
+            raise HTTPException(status.HTTP_401_UNAUTHORIZED, "wrong username or password")
+        if rehashed:
+            user.password_hash = rehashed
+        token, row = auth.create_session(session, user, ttl_s=settings.researcher_session_ttl_s)
+        csrf = row.csrf_token
+    response.set_cookie(auth.SESSION_COOKIE, token, max_age=int(settings.researcher_session_ttl_s),
+                        path="/", httponly=True, samesite="strict", secure=_is_https(request))
+    response.headers["Cache-Control"] = "no-store"
+    log.info("researcher %s logged in", username)
+    return LoginPublic(username=username, csrf_token=csrf)
+
+
+@router.post("/logout", status_code=status.HTTP_204_NO_CONTENT)
+def logout(researcher: ResearcherDep, request: Request, db: DatabaseDep) -> Response:
+    """End this session (the row is deleted, the cookie cleared)."""
+    with db.transaction() as session:
+        auth.end_session(session, request.cookies.get(auth.SESSION_COOKIE))
+    response = Response(status_code=status.HTTP_204_NO_CONTENT)
+    response.delete_cookie(auth.SESSION_COOKIE, path="/", httponly=True, samesite="strict",
+                           secure=_is_https(request))
+    return response
+
+
+@router.get("/me", response_model=LoginPublic)
+def me(researcher: ResearcherDep, response: Response) -> LoginPublic:
+    """Who is logged in, and the session's CSRF token."""
+    response.headers["Cache-Control"] = "no-store"
+    return LoginPublic(username=researcher.username, csrf_token=researcher.csrf_token)

@@ -1,0 +1,314 @@
+"""Researcher authentication: argon2 passwords, server-side sessions, CSRF, login rate limits.
+
+A researcher logs in with a username and a password (hashed with argon2id, never stored or
+logged in clear). A login creates a :class:`~server.models.ResearcherSession` and hands the
+browser a random session token in the HttpOnly cookie :data:`SESSION_COOKIE`; the database
+stores only the token's SHA-256 (a stolen database yields no usable cookie). Each session also
+has a random CSRF token, returned in the login body and by ``GET /api/auth/me``, that the
+dashboard echoes in the :data:`CSRF_HEADER` header of every state-changing request
+(POST/PUT/PATCH/DELETE). The cookie is also ``SameSite=Strict``; the header check is the defence
+that does not depend on the browser.
+
+:func:`current_researcher` is the FastAPI dependency behind ``ResearcherDep``: a missing, unknown
+or expired cookie is refused with 401, a missing or wrong CSRF header on a state-changing
+request with 403.
+
+Failed logins are rate-limited in memory (:class:`LoginRateLimiter`): per username and per
+client address, a sliding window; over the limit the login answers 429 with ``Retry-After``
+whether or not the password is right, so guessing cannot continue through the limit.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import secrets
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+from datetime import datetime, timedelta, timezone
+from typing import TYPE_CHECKING, Any
+
+from argon2 import PasswordHasher
+from argon2.exceptions import InvalidHashError, VerificationError, VerifyMismatchError
+from fastapi import HTTPException, Request, status
+from sqlalchemy import delete, select
+from sqlalchemy.orm import Session
+
+if TYPE_CHECKING:  # pragma: no cover
+    from server.models import ResearcherSession, User
+
+#: Name of the researcher session cookie.
+SESSION_COOKIE = "socnav_session"
+#: Header carrying the CSRF token on state-changing researcher requests.
+CSRF_HEADER = "X-CSRF-Token"
+#: HTTP methods that change state and therefore need the CSRF header.
+UNSAFE_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
+
+#: Passwords shorter than this are refused when a user is created.
+MIN_PASSWORD_LENGTH = 10
+
+_hasher = PasswordHasher()  # argon2id, the library's (RFC 9106 low-memory) defaults
+_dummy_hash: str | None = None
+_dummy_lock = threading.Lock()
+
+
+# --------------------------------------------------------------------------- passwords
+
+def hash_password(password: str) -> str:
+    """The argon2id hash (PHC string, salt included) of ``password``."""
+    if not isinstance(password, str) or not password:
+        raise ValueError("the password must be a non-empty string")
+    return _hasher.hash(password)
+
+
+def verify_password(password_hash: str, password: str) -> bool:
+    """Whether ``password`` matches ``password_hash``; False for a malformed hash too."""
+    try:
+        return _hasher.verify(password_hash, password)
+    except (VerifyMismatchError, VerificationError, InvalidHashError):
+        return False
+
+
+def password_needs_rehash(password_hash: str) -> bool:
+    """Whether the hash was made with weaker parameters than the current ones."""
+    try:
+        return _hasher.check_needs_rehash(password_hash)
+    except InvalidHashError:
+        return True
+
+
+def check_password_strength(password: str) -> None:
+    """Raise ValueError for a password that is too weak to accept."""
+    if len(password) < MIN_PASSWORD_LENGTH:
+        raise ValueError(f"the password must have at least {MIN_PASSWORD_LENGTH} characters")
+    if password.strip() != password or not password.strip():
+        raise ValueError("the password must not start or end with whitespace")
+
+
+def _dummy_password_hash() -> str:
+    """A hash to verify against when the username is unknown (same cost as a real check)."""
+    global _dummy_hash
+    with _dummy_lock:
+        if _dummy_hash is None:
+            _dummy_hash = _hasher.hash(secrets.token_urlsafe(16))
+        return _dummy_hash
+
+
+# --------------------------------------------------------------------------- tokens
+
+def new_token() -> str:
+    """A fresh random token (256 bits, URL-safe base64)."""
+    return secrets.token_urlsafe(32)
+
+
+def token_digest(token: str) -> str:
+    """The SHA-256 hex digest under which a session token is stored."""
+    return hashlib.sha256(token.encode("utf-8")).hexdigest()
+
+
+def tokens_equal(expected: str | None, given: str | None) -> bool:
+    """Constant-time comparison of two tokens; False when either is missing or empty."""
+    if not expected or not given:
+        return False
+    return hmac.compare_digest(expected.encode("utf-8"), given.encode("utf-8"))
+
+
+def _utcnow() -> datetime:
+    return datetime.now(timezone.utc)
+
+
+def _aware(moment: datetime) -> datetime:
+    """SQLite returns naive datetimes: read them as UTC."""
+    return moment if moment.tzinfo is not None else moment.replace(tzinfo=timezone.utc)
+
+
+# --------------------------------------------------------------------------- users and sessions
+
+def normalise_username(username: str) -> str:
+    """Usernames are compared case-insensitively, without surrounding whitespace."""
+    return username.strip().lower()
+
+
+def get_user(db: Session, username: str) -> "User | None":
+    from server.models import User
+
+    return db.scalar(select(User).where(User.username == normalise_username(username)))
+
+
+def create_user(db: Session, username: str, password: str) -> "User":
+    """Add a researcher account (flushes, does not commit). Raises ValueError when it exists."""
+    from server.models import User
+
+    name = normalise_username(username)
+    if not name or len(name) > 64 or not all(c.isalnum() or c in "._-@" for c in name):
+        raise ValueError("the username must be 1-64 characters of letters, digits and . _ - @")
+    check_password_strength(password)
+    if get_user(db, name) is not None:
+        raise ValueError(f"user {name!r} already exists")
+    user = User(username=name, password_hash=hash_password(password))
+    db.add(user)
+    db.flush()
+    return user
+
+
+def set_password(db: Session, user: "User", password: str) -> None:
+    """Replace a user's password and end all of their sessions (flushes, does not commit)."""
+    from server.models import ResearcherSession
+
+    check_password_strength(password)
+    user.password_hash = hash_password(password)
+    db.execute(delete(ResearcherSession).where(ResearcherSession.user_id == user.id))
+    db.flush()
+
+
+def authenticate(db: Session, username: str, password: str) -> "User | None":
+    """The user whose password this is, or None; costs one argon2 verification either way."""
+    user = get_user(db, username)
+    if user is None:
+        verify_password(_dummy_password_hash(), password)
+        return None
+    if not verify_password(user.password_hash, password):
+        return None
+    if password_needs_rehash(user.password_hash):
+        user.password_hash = hash_password(password)
+    return user
+
+
+def create_session(db: Session, user: "User", *, ttl_s: float,
+                   now: datetime | None = None) -> tuple[str, "ResearcherSession"]:
+    """Start a session for ``user``; returns ``(cookie token, row)``. Flushes, does not commit.
+
+    Only the token's digest is stored; expired sessions of the same user are deleted.
+    """
+    from server.models import ResearcherSession
+
+    now = now or _utcnow()
+    db.execute(delete(ResearcherSession).where(ResearcherSession.user_id == user.id,
+                                               ResearcherSession.expires_at < now))
+    token = new_token()
+    row = ResearcherSession(token_hash=token_digest(token), user_id=user.id,
+                            csrf_token=new_token(), expires_at=now + timedelta(seconds=ttl_s))
+    db.add(row)
+    db.flush()
+    return token, row
+
+
+def resolve_session(db: Session, token: str | None,
+                    now: datetime | None = None) -> "ResearcherSession | None":
+    """The live session a cookie token names, or None (missing, unknown or expired)."""
+    from server.models import ResearcherSession
+
+    if not token or len(token) > 200:
+        return None
+    row = db.scalar(select(ResearcherSession).where(ResearcherSession.token_hash == token_digest(token)))
+    if row is None:
+        return None
+    if _aware(row.expires_at) <= (now or _utcnow()):
+        return None
+    return row
+
+
+def end_session(db: Session, token: str | None) -> None:
+    """Delete the session a cookie token names, if any (flushes, does not commit)."""
+    from server.models import ResearcherSession
+
+    if token:
+        db.execute(delete(ResearcherSession).where(ResearcherSession.token_hash == token_digest(token)))
+        db.flush()
+
+
+# --------------------------------------------------------------------------- the dependency
+
+@dataclass(frozen=True)
+class Researcher:
+    """The authenticated researcher of a request."""
+
+    user_id: Any
+    username: str
+    csrf_token: str
+    session_id: Any
+
+
+def researcher_from_request(request: Request, db: Session) -> Researcher:
+    """Authenticate a researcher request: 401 without a live session, 403 without CSRF."""
+    row = resolve_session(db, request.cookies.get(SESSION_COOKIE))
+    if row is None:
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "login required",
+                            headers={"WWW-Authenticate": "Cookie"})
+    if request.method.upper() in UNSAFE_METHODS:
+        if not tokens_equal(row.csrf_token, request.headers.get(CSRF_HEADER)):
+            raise HTTPException(status.HTTP_403_FORBIDDEN, "missing or wrong CSRF token")
+    user = row.user
+    return Researcher(user_id=user.id, username=user.username, csrf_token=row.csrf_token,
+                      session_id=row.id)
+
+
+# --------------------------------------------------------------------------- rate limiting
+
+class LoginRateLimiter:
+    """Sliding-window limit on FAILED logins, per username and per client address.
+
+    ``max_per_user`` failures for one username, or ``max_per_client`` failures from one client,
+    within ``window_s`` seconds lock further attempts until the oldest failure leaves the
+    window. Kept in memory only (addresses are never stored on disk).
+    """
+
+    def __init__(self, *, max_per_user: int = 5, max_per_client: int = 20, window_s: float = 300.0,
+                 clock=time.monotonic) -> None:
+        self.max_per_user = max_per_user
+        self.max_per_client = max_per_client
+        self.window_s = window_s
+        self._clock = clock
+        self._failures: dict[str, deque[float]] = {}
+        self._lock = threading.Lock()
+
+    def _keys(self, username: str, client: str | None) -> list[tuple[str, int]]:
+        keys = [("u:" + normalise_username(username)[:64], self.max_per_user)]
+        if client:
+            keys.append(("c:" + client, self.max_per_client))
+        return keys
+
+    def _prune(self, key: str, now: float) -> deque[float]:
+        window = self._failures.get(key)
+        if window is None:
+            return deque()
+        while window and window[0] <= now - self.window_s:
+            window.popleft()
+        if not window:
+            del self._failures[key]
+        return window
+
+    def retry_after(self, username: str, client: str | None) -> float:
+        """Seconds until an attempt is allowed again; 0 when allowed now."""
+        now = self._clock()
+        wait = 0.0
+        with self._lock:
+            for key, limit in self._keys(username, client):
+                window = self._prune(key, now)
+                if len(window) >= limit:
+                    wait = max(wait, window[0] + self.window_s - now)
+        return wait
+
+    def record_failure(self, username: str, client: str | None) -> None:
+        now = self._clock()
+        with self._lock:
+            for key, _ in self._keys(username, client):
+                self._failures.setdefault(key, deque()).append(now)
+            if len(self._failures) > 100_000:  # bound memory under a spray of usernames
+                for key in list(self._failures)[:50_000]:
+                    del self._failures[key]
+
+    def record_success(self, username: str) -> None:
+        with self._lock:
+            self._failures.pop("u:" + normalise_username(username)[:64], None)
+
+
+def login_limiter(request: Request) -> LoginRateLimiter:
+    """The app's login limiter (created on first use, kept on ``app.state``)."""
+    state = request.app.state
+    limiter = getattr(state, "login_limiter", None)
+    if limiter is None:
+        limiter = state.login_limiter = LoginRateLimiter()
+    return limiter

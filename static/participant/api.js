@@ -1,0 +1,140 @@
+// HTTP helpers of the participant page, and the answer outbox.
+//
+// Every answer gets a client-generated id and is written to localStorage *before* it is sent;
+// it stays there until the server acknowledges it (a 200 with the committed answer). Sending is
+// retried with exponential backoff and always with the same id, so the server stores each
+// answer exactly once (the answers endpoint is idempotent on client_answer_id).
+
+export class ApiError extends Error {
+  constructor(status, body) {
+    const detail = body && body.detail ? body.detail : body;
+    super(`HTTP ${status}: ${typeof detail === "string" ? detail : JSON.stringify(detail)}`);
+    this.status = status;
+    this.body = body;
+  }
+}
+
+/** Fetch JSON. Throws ApiError on a non-2xx answer and TypeError on a network failure. */
+export async function api(path, { method = "GET", body, token } = {}) {
+  const headers = { Accept: "application/json" };
+  if (body !== undefined) headers["Content-Type"] = "application/json";
+  if (token) headers["X-Session-Token"] = token;
+  const response = await fetch(path, {
+    method,
+    headers,
+    body: body === undefined ? undefined : JSON.stringify(body),
+    credentials: "same-origin",
+    cache: "no-store",
+  });
+  const text = await response.text();
+  let data = null;
+  if (text) {
+    try { data = JSON.parse(text); } catch { data = { detail: text }; }
+  }
+  if (!response.ok) {
+    const error = new ApiError(response.status, data);
+    error.retryAfter = Number(response.headers.get("Retry-After")) || 0;
+    throw error;
+  }
+  return { status: response.status, data };
+}
+
+/** A random RFC 4122 v4 UUID (crypto.randomUUID needs a secure context). */
+export function uuid4() {
+  if (globalThis.crypto && typeof crypto.randomUUID === "function") return crypto.randomUUID();
+  const b = crypto.getRandomValues(new Uint8Array(16));
+  b[6] = (b[6] & 0x0f) | 0x40;
+  b[8] = (b[8] & 0x3f) | 0x80;
+  const h = [...b].map((x) => x.toString(16).padStart(2, "0")).join("");
+  return `${h.slice(0, 8)}-${h.slice(8, 12)}-${h.slice(12, 16)}-${h.slice(16, 20)}-${h.slice(20)}`;
+}
+
+function storageGet(key, fallback) {
+  try {
+    const raw = localStorage.getItem(key);
+    return raw === null ? fallback : JSON.parse(raw);
+  } catch {
+    return fallback;
+  }
+}
+
+function storageSet(key, value) {
+  try {
+    if (value === null || value === undefined) localStorage.removeItem(key);
+    else localStorage.setItem(key, JSON.stringify(value));
+  } catch {
+    // Storage full or disabled: answers are still sent, only reload-safety is lost.
+  }
+}
+
+/** Per-study persistent state: the session token and the answers not yet acknowledged. */
+export class StudyStore {
+  constructor(slug) {
+    this.prefix = `socnav:${slug}:`;
+  }
+  get token() { return storageGet(this.prefix + "token", null); }
+  set token(value) { storageSet(this.prefix + "token", value); }
+  pending() { return storageGet(this.prefix + "pending", {}); }
+  addPending(body) {
+    const all = this.pending();
+    all[body.client_answer_id] = body;
+    storageSet(this.prefix + "pending", all);
+  }
+  removePending(id) {
+    const all = this.pending();
+    delete all[id];
+    storageSet(this.prefix + "pending", Object.keys(all).length ? all : null);
+  }
+  /** Acknowledged answers' correctness by trial index (the server's state has only points). */
+  outcomes() { return storageGet(this.prefix + "outcomes", {}); }
+  setOutcome(trialIndex, correct) {
+    const all = this.outcomes();
+    all[trialIndex] = Boolean(correct);
+    storageSet(this.prefix + "outcomes", all);
+  }
+  clear() {
+    for (const key of ["token", "pending", "outcomes"]) storageSet(this.prefix + key, null);
+  }
+}
+
+const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
+
+/**
+ * Send one stored answer until the server acknowledges it.
+ *
+ * Network failures, 5xx, 408 and 429 are retried with backoff (0.5 s doubling, at most 15 s,
+ * honouring Retry-After) with the same client_answer_id. Resolves to the server's body, or to
+ * `{conflict: true}` on 409 (that trial already has another answer). Other 4xx are permanent:
+ * the answer is dropped from the outbox and the ApiError is thrown.
+ * `onAttempt(attempt, error)` is called before each retry (for a "retrying…" message).
+ */
+export async function sendAnswer(store, token, body, onAttempt = () => {}) {
+  for (let attempt = 0; ; attempt++) {
+    try {
+      const { data } = await api("/api/session/answers", { method: "POST", body, token });
+      store.removePending(body.client_answer_id);
+      return data;
+    } catch (error) {
+      const status = error instanceof ApiError ? error.status : 0;
+      if (status === 409) {
+        store.removePending(body.client_answer_id);
+        return { conflict: true };
+      }
+      const transient = status === 0 || status === 408 || status === 429 || status >= 500;
+      if (!transient) {
+        store.removePending(body.client_answer_id);
+        throw error;
+      }
+      const backoff = Math.min(15000, 500 * 2 ** attempt) * (0.8 + 0.4 * Math.random());
+      const wait = Math.max(backoff, (error.retryAfter || 0) * 1000);
+      onAttempt(attempt + 1, error);
+      await sleep(wait);
+    }
+  }
+}
+
+/** Send every answer left in the outbox (after a reload), in trial order. */
+export async function flushPending(store, token, onAttempt, onAck = () => {}) {
+  const pending = Object.values(store.pending()).sort((a, b) => a.trial_index - b.trial_index);
+  for (const body of pending) onAck(await sendAnswer(store, token, body, onAttempt));
+}

@@ -1,0 +1,184 @@
+"""The participant page in a real browser, end to end, against the live server.
+
+A participant opens ``/study/demo?PROLIFIC_PID=...``, consents, does the practice and every
+trial with the keyboard, sees the score after each trial and the completion code at the end;
+the answers then appear in the admin export exactly once each, with the timing fields filled.
+A reload mid-study resumes at the next unanswered trial, and an answer whose acknowledgement was
+lost (the server committed, the browser saw a network error) is resent with the same id and
+stored once.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+LiveServer = Any  # tests/browser/conftest.py: LiveServer
+DEMO_SLUG, DEMO_CODE, DEMO_TRIALS = "demo", "TEST-DONE-42", 3  # as the live_server fixture makes them
+
+KEYS = ["ArrowLeft", "d", "ArrowRight", "a"]
+
+
+def _ready_and_play(page: Any, key: str, screenshot: Any = None) -> None:
+    """From the 'ready' screen: start the video, wait for its first frame, answer with ``key``."""
+    page.locator("#screen-ready").wait_for(state="visible")
+    page.keyboard.press("Space")
+    page.locator("#screen-trial video").wait_for(state="attached")
+    page.wait_for_function("!document.getElementById('answer-left').disabled")
+    page.wait_for_timeout(250)  # let a few frames play: media time and frame counts are > 0
+    if screenshot is not None:
+        page.screenshot(path=str(screenshot))
+    page.keyboard.press(key)
+
+
+def _answer_trial(page: Any, key: str) -> None:
+    _ready_and_play(page, key)
+    page.locator("#save-status", has_text="Saved").wait_for()
+
+
+def _start(page: Any, server: LiveServer, pid: str) -> None:
+    page.goto(f"{server.url}/study/{DEMO_SLUG}?PROLIFIC_PID={pid}&STUDY_ID=STUDY1&SESSION_ID=SESS-{pid}")
+    page.locator("#screen-consent").wait_for(state="visible")
+    page.click("#consent-yes")
+    page.locator("#screen-instructions").wait_for(state="visible")
+    page.keyboard.press("Enter")  # start the practice
+    _ready_and_play(page, "ArrowRight")
+    page.locator("#feedback-title", has_text="Practice done").wait_for()
+    page.keyboard.press("Enter")  # start the study
+
+
+def _export_rows(server: LiveServer, pid: str) -> list[dict[str, Any]]:
+    with server.admin_client() as client:
+        response = client.get(f"/api/admin/studies/{DEMO_SLUG}/export.json")
+        response.raise_for_status()
+        return [row for row in response.json()["rows"] if row["prolific_pid"] == pid]
+
+
+def _check_rows(rows: list[dict[str, Any]], started_ms: float) -> None:
+    assert sorted(r["trial_index"] for r in rows) == list(range(DEMO_TRIALS)), rows
+    assert len({r["client_answer_id"] for r in rows}) == DEMO_TRIALS
+    now_ms = time.time() * 1000
+    for row in rows:
+        assert row["answer"] in ("left", "right")
+        assert row["is_bot"] is False
+        assert 200 <= row["response_ms"] < 20_000, row
+        assert row["media_time_s"] > 0, row
+        assert row["presented_frames"] >= 1, row
+        assert row["dropped_frames"] >= 0
+        assert started_ms - 60_000 < row["client_first_frame_at"] <= row["client_clicked_at"] < now_ms + 60_000, row
+        # The response time is the span between the two client timestamps.
+        assert abs((row["client_clicked_at"] - row["client_first_frame_at"]) - row["response_ms"]) < 1.0
+        assert row["server_received_at"]
+        assert row["truth"] in ("left", "right") and row["correct"] == (row["answer"] == row["truth"])
+
+
+def test_fixture_matches(live_server: LiveServer) -> None:
+    assert (live_server.slug, live_server.completion_code, live_server.trials) == (DEMO_SLUG, DEMO_CODE, DEMO_TRIALS)
+
+
+def test_chromium_plays_the_h264_stimuli(page: Any, live_server: LiveServer) -> None:
+    """Debian's Chromium decodes the H.264 stimuli and presents frames (not assumed: checked)."""
+    page.goto(f"{live_server.url}/dashboard")
+    url = f"/media/stimuli/{live_server.stimuli[1].file_name}"
+    result = page.evaluate("""async (url) => {
+        const v = document.createElement('video');
+        v.muted = true; v.playsInline = true; v.src = url;
+        document.body.append(v);
+        const frames = await new Promise((resolve, reject) => {
+            let n = 0;
+            const cb = (now, meta) => { n += 1; if (n >= 5) resolve(meta.presentedFrames); else v.requestVideoFrameCallback(cb); };
+            v.requestVideoFrameCallback(cb);
+            v.onerror = () => reject(new Error('decode error ' + (v.error && v.error.code)));
+            v.play().catch(reject);
+            setTimeout(() => reject(new Error('no frames within 10 s')), 10000);
+        });
+        return {canPlay: v.canPlayType('video/mp4; codecs="avc1.640015"'), frames,
+                width: v.videoWidth, decoded: v.getVideoPlaybackQuality().totalVideoFrames};
+    }""", url)
+    assert result["canPlay"] in ("probably", "maybe"), result
+    assert result["width"] == 96 and result["frames"] >= 5 and result["decoded"] >= 5, result
+
+
+def test_participant_does_the_whole_study(page: Any, live_server: LiveServer, screenshots_dir) -> None:
+    started_ms = time.time() * 1000
+    pid = "PIDFLOW0001"
+    _start(page, live_server, pid)
+    for i in range(DEMO_TRIALS):
+        _ready_and_play(page, KEYS[i % len(KEYS)],
+                        screenshot=screenshots_dir / "participant-trial.png" if i == 0 else None)
+        page.locator("#save-status", has_text="Saved").wait_for()
+        if i == 0:
+            page.screenshot(path=str(screenshots_dir / "participant-feedback.png"))
+        # The score is shown after each trial: in the bar and in the feedback text.
+        assert "score" in page.inner_text("#feedback-text").lower()
+        assert page.inner_text("#stat-score").lstrip("-").isdigit()
+        page.keyboard.press("Enter")
+    page.locator("#screen-debrief").wait_for(state="visible")
+    assert page.inner_text("#completion-code") == DEMO_CODE
+    assert page.get_attribute("#completion-link", "href").endswith(DEMO_CODE)
+    final = page.inner_text("#final-score")
+    page.screenshot(path=str(screenshots_dir / "participant-debrief.png"))
+    assert not page.js_errors, page.js_errors
+
+    rows = _export_rows(live_server, pid)
+    _check_rows(rows, started_ms)
+    assert str(sum(r["points"] for r in rows)) == final
+    assert {r["prolific_study_id"] for r in rows} == {"STUDY1"}
+    # Nothing is left in the outbox once everything was acknowledged.
+    assert page.evaluate(f"localStorage.getItem('socnav:{DEMO_SLUG}:pending')") is None
+
+
+def test_reload_resumes_and_lost_acks_are_stored_once(page: Any, live_server: LiveServer) -> None:
+    started_ms = time.time() * 1000
+    pid = "PIDRELOAD002"
+    _start(page, live_server, pid)
+    _answer_trial(page, "ArrowLeft")
+    page.keyboard.press("Enter")
+
+    # Trial 2: the server commits the answer but the browser never hears back; the page keeps
+    # retrying (same id) and is reloaded while the answer is still pending.
+    lost = []
+
+    def lose_response(route: Any) -> None:
+        route.fetch()            # the request reaches the server, which commits it
+        lost.append(route.request.post_data_json["client_answer_id"])
+        route.abort("connectionreset")
+
+    page.route("**/api/session/answers", lose_response)
+    _ready_and_play(page, "d")
+    page.locator("#save-status", has_text="retry").wait_for()
+    pending = page.evaluate(f"JSON.parse(localStorage.getItem('socnav:{DEMO_SLUG}:pending'))")
+    assert list(pending) == [lost[0]]
+    page.unroute("**/api/session/answers")
+    page.reload()
+
+    # The reload skips consent and practice and resumes at the third trial.
+    page.locator("#screen-ready").wait_for(state="visible")
+    assert page.inner_text("#ready-title") == f"Video 3 of {DEMO_TRIALS}"
+    assert page.evaluate(f"localStorage.getItem('socnav:{DEMO_SLUG}:pending')") is None
+    _answer_trial(page, "ArrowRight")
+    page.keyboard.press("Enter")
+    page.locator("#screen-debrief").wait_for(state="visible")
+    assert page.inner_text("#completion-code") == DEMO_CODE
+    assert not page.js_errors, page.js_errors
+
+    rows = _export_rows(live_server, pid)
+    _check_rows(rows, started_ms)
+    # The correct-answer count survives the reload (kept with the acknowledgements).
+    assert page.inner_text("#stat-correct") == str(sum(r["correct"] for r in rows))
+    assert lost[0] in {r["client_answer_id"] for r in rows}
+
+
+def test_declining_consent_posts_only_a_decline(page: Any, live_server: LiveServer) -> None:
+    with live_server.admin_client() as client:
+        before = client.get(f"/api/admin/studies/{DEMO_SLUG}/progress").json()
+    posts = []
+    page.on("request", lambda r: posts.append(r.url) if r.method == "POST" else None)
+    page.goto(f"{live_server.url}/study/{DEMO_SLUG}?PROLIFIC_PID=PIDDECLINE3")
+    page.click("#consent-no")
+    page.locator("#message-title", has_text="Thank you").wait_for()
+    assert [p.split(live_server.url)[1] for p in posts] == [f"/api/studies/{DEMO_SLUG}/declines"]
+    with live_server.admin_client() as client:
+        after = client.get(f"/api/admin/studies/{DEMO_SLUG}/progress").json()
+    assert after["declined"] == before["declined"] + 1
+    assert after["started"] == before["started"]
