@@ -1,0 +1,188 @@
+"""``socnav study``: build the legibility user study (thesis section 5.3.2).
+
+``socnav study stimuli --count 15 --seed 0 --out var/stimuli`` designs the stimulus set, prints
+it, saves every episode (``DIR/episodes/{id}.npz``), renders the videos (``DIR/{sha256}.mp4``,
+cached by content) and writes ``DIR/manifest.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _even_size(text: str) -> int:
+    value = _positive_int(text)
+    if value < 16 or value % 2:
+        raise argparse.ArgumentTypeError(f"must be an even number of pixels >= 16, got {value}")
+    return value
+
+
+def _planner_list(text: str) -> tuple[str, ...]:
+    names = tuple(part.strip() for part in text.split(",") if part.strip())
+    if not names:
+        raise argparse.ArgumentTypeError("expected planner names, e.g. sm,sf,orca")
+    return names
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``socnav study`` and its subcommands."""
+    from studies.legibility.stimuli import (DEFAULT_PLANNERS, THESIS_COMPLEXITY_RANGE,
+                                            THESIS_DURATION_RANGE)
+
+    study = subparsers.add_parser("study", help="build user studies (legibility, section 5.3.2)",
+                                  description="Build the thesis' user studies.")
+    commands = study.add_subparsers(dest="study_command", metavar="SUBCOMMAND", required=True)
+    p = commands.add_parser(
+        "stimuli", help="design, render and list the legibility stimuli",
+        description="Design the legibility stimulus set (5 agents, antipodal arcs, SM/SF/ORCA), "
+                    "render the videos and write DIR/manifest.json.")
+    p.add_argument("--count", type=_positive_int, default=15, help="stimuli (default 15)")
+    p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
+    p.add_argument("--out", type=Path, default=Path("var/stimuli"),
+                   help="stimulus folder (default var/stimuli)")
+    p.add_argument("--render", action=argparse.BooleanOptionalAction, default=True,
+                   help="render the videos (default: yes)")
+    p.add_argument("--size", type=_even_size, default=720, help="video side, pixels (default 720)")
+    p.add_argument("--fps", type=_positive_int, default=30, help="frames per second (default 30)")
+    p.add_argument("--complexity-range", type=float, nargs=2, metavar=("LO", "HI"),
+                   default=THESIS_COMPLEXITY_RANGE,
+                   help="Complexity Index range (default: the thesis' 1.585 4.25)")
+    p.add_argument("--duration-range", type=float, nargs=2, metavar=("LO", "HI"),
+                   default=THESIS_DURATION_RANGE, help="video length range, s (default 6 16)")
+    p.add_argument("--candidates", type=_positive_int, default=600,
+                   help="most episodes to simulate (default 600)")
+    p.add_argument("--planners", type=_planner_list, default=DEFAULT_PLANNERS,
+                   help="comma-separated planners (default sm,sf,orca)")
+    p.add_argument("--best-effort", action="store_true",
+                   help="if the range cannot be covered, keep the closest set instead of failing")
+    p.add_argument("--json", action="store_true", help="print the manifest instead of a table")
+    p.set_defaults(func=run_stimuli)
+
+
+def _write_json(path: Path, data: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
+    try:
+        with os.fdopen(fd, "w") as handle:
+            json.dump(data, handle, indent=1)
+            handle.write("\n")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def format_table(stimuli: Any) -> str:
+    """The stimulus table: id, planner, complexity, duration, pair, truth, passing time."""
+    head = f"{'id':<28} {'planner':<7} {'complexity':>10} {'duration_s':>10} {'pair':>9} " \
+           f"{'truth':<6} {'passing_s':>9}"
+    lines = [head, "-" * len(head)]
+    for s in stimuli:
+        lines.append(f"{s.id:<28} {s.planner:<7} {s.complexity:>10.3f} {s.duration_s:>10.1f} "
+                     f"{f'{s.red}->{s.blue}':>9} {s.truth:<6} {s.passing_time_s:>9.2f}")
+    return "\n".join(lines)
+
+
+def run_stimuli(args: argparse.Namespace) -> int:
+    """Handler of ``socnav study stimuli``."""
+    from tqdm import tqdm
+
+    from studies.legibility.stimuli import (StimulusDesignError, design_stimulus_set,
+                                            practice_stimulus)
+
+    out: Path = args.out
+    started = time.perf_counter()
+    bar = tqdm(total=args.candidates, unit="episode", desc="simulating", file=sys.stderr,
+               leave=False)
+    try:
+        def progress(done: int, total: int) -> None:
+            bar.update(done - bar.n)
+
+        try:
+            design = design_stimulus_set(args.count, args.seed, tuple(args.complexity_range),
+                                         tuple(args.duration_range), args.candidates,
+                                         planners=args.planners, strict=not args.best_effort,
+                                         progress=progress)
+        except StimulusDesignError as error:
+            if args.best_effort and error.partial is not None:
+                design = error.partial
+            else:
+                raise
+    finally:
+        bar.close()
+    design_seconds = time.perf_counter() - started
+    practice = practice_stimulus(args.seed)
+
+    episode_files: dict[str, str] = {}
+    (out / "episodes").mkdir(parents=True, exist_ok=True)
+    for stimulus in (*design.stimuli, practice):
+        name = f"episodes/{stimulus.id}.npz"
+        stimulus.get_episode().save(out / name)
+        episode_files[stimulus.id] = name
+
+    videos: dict[str, Any] = {}
+    practice_video = None
+    render_seconds = 0.0
+    frames_rendered = 0
+    if args.render:
+        from studies.legibility.render import render_stimulus, render_stimulus_set
+
+        render_started = time.perf_counter()
+        videos = render_stimulus_set(design.stimuli, out, size=args.size, fps=args.fps,
+                                     progress=True)
+        practice_video = render_stimulus(practice, out_dir=out, size=args.size, fps=args.fps)
+        render_seconds = time.perf_counter() - render_started
+        frames_rendered = sum(v.frames for v in (*videos.values(), practice_video) if not v.cached)
+
+    manifest = design.manifest(videos=videos, practice=practice, practice_video=practice_video,
+                               episode_files=episode_files)
+    manifest["design"]["design_seconds"] = round(design_seconds, 3)
+    if args.render:
+        manifest["render"] = {"size": args.size, "fps": args.fps,
+                              "seconds": round(render_seconds, 3),
+                              "frames_rendered": frames_rendered,
+                              "frames_per_second": (round(frames_rendered / render_seconds, 1)
+                                                    if frames_rendered and render_seconds > 0
+                                                    else None)}
+    _write_json(out / "manifest.json", manifest)
+
+    if args.json:
+        print(json.dumps(manifest, indent=1))
+        return 0
+    print(format_table(design.stimuli))
+    report = design.report()
+    print(f"\n{len(design.stimuli)} stimuli from {report['candidates_simulated']} simulated "
+          f"candidates ({report['candidates_valid']} usable; rejected {report['rejected']}) "
+          f"in {design_seconds:.1f} s; planners {report['planners']}"
+          + (f" (missing: {report['planners_missing']})" if report["planners_missing"] else ""))
+    print(f"complexity targets {report['targets'][0]}..{report['targets'][-1]}: "
+          f"{'covered' if design.covered else 'NOT covered'} (max error {report['max_error']}, "
+          f"tolerance {report['tolerance']}; best available {report['max_available_complexity']})")
+    print(f"practice: {practice.id} (complexity {practice.complexity:.3f}, "
+          f"{practice.duration_s:.1f} s, truth {practice.truth})")
+    if args.render:
+        rate = manifest["render"]["frames_per_second"]
+        print(f"rendered {frames_rendered} frames in {render_seconds:.1f} s"
+              + (f" ({rate} frames/s)" if rate else " (all cached)") + f" into {out}")
+    print(f"manifest: {out / 'manifest.json'}")
+    if not design.covered:
+        print("warning: the complexity range is not covered (best effort)", file=sys.stderr)
+    return 0

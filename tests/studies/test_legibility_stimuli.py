@@ -1,0 +1,182 @@
+"""Stimulus design for the legibility study (section 5.3.2): pairs, truth, coverage, CLI."""
+
+import argparse
+import json
+import math
+
+import numpy as np
+import pytest
+
+from planners.errors import SocnavError
+from planners.topology import passing_side, winding_numbers
+from studies.legibility.stimuli import (PASSING_SIDE_CONVENTION, Stimulus, StimulusDesignError,
+                                        design_stimulus_set, find_query_pair, practice_stimulus)
+
+RANGE = (1.585, 2.0)
+
+
+@pytest.fixture(scope="module")
+def small_set():
+    return design_stimulus_set(3, seed=7, complexity_range=RANGE, candidates=300)
+
+
+def _straight(starts, ends, seconds=6.0, dt=0.1):
+    """Agents moving in straight lines: positions ``(T, n, 2)`` and times ``(T,)``."""
+    times = np.arange(0.0, seconds + 1e-9, dt)
+    s = np.asarray(starts, float)[None]
+    e = np.asarray(ends, float)[None]
+    f = (times / seconds)[:, None, None]
+    return s + (e - s) * f, times
+
+
+def test_head_on_pass_with_blue_on_reds_left_is_left():
+    # red walks +x along y=0; blue walks -x along y=+0.5: blue is on red's left.
+    pos, t = _straight([(-3, 0), (3, 0.5)], [(3, 0), (-3, 0.5)])
+    pair = find_query_pair(pos, t)
+    assert pair is not None
+    assert (pair.red, pair.blue) == (0, 1)
+    assert pair.truth == "left"
+    assert pair.winding > 0.25
+    assert pair.passing_time_s == pytest.approx(3.0, abs=1e-6)
+    assert pair.min_distance_m == pytest.approx(0.5, abs=1e-6)
+    assert passing_side(pos, 0, 1) == "left"
+
+
+def test_mirrored_pass_is_right():
+    pos, t = _straight([(-3, 0), (3, -0.5)], [(3, 0), (-3, -0.5)])
+    pair = find_query_pair(pos, t)
+    assert pair is not None and pair.truth == "right" and pair.winding < 0
+
+
+def test_overtaking_and_side_by_side_walkers_are_not_query_pairs():
+    # blue overtakes red (same direction): the winding and red's-left disagree -> rejected
+    overtaking, t = _straight([(-3, 0), (-3.5, 0.5)], [(1, 0), (3, 0.5)])
+    assert find_query_pair(overtaking, t) is None
+    # two neighbours walking in parallel never pass
+    parallel, t = _straight([(-3, 0), (-3, 1.0)], [(3, 0), (3, 1.0)])
+    assert find_query_pair(parallel, t) is None
+
+
+def test_pass_too_early_is_rejected():
+    pos, t = _straight([(-1, 0), (1, 0.5)], [(5, 0), (-5, 0.5)], seconds=6.0)
+    assert find_query_pair(pos, t, min_passing_time=2.0) is None
+
+
+def test_design_is_reproducible_from_the_seed(small_set):
+    again = design_stimulus_set(3, seed=7, complexity_range=RANGE, candidates=300)
+    assert again.stimuli == small_set.stimuli
+    assert again.candidates_simulated == small_set.candidates_simulated
+    assert [s.truth for s in again.stimuli] == [s.truth for s in small_set.stimuli]
+    for a, b in zip(again.stimuli, small_set.stimuli):
+        assert np.array_equal(a.episode.positions, b.episode.positions)
+
+
+def test_design_spans_the_range(small_set):
+    s = small_set
+    assert s.covered
+    assert len(s.stimuli) == 3 and len({x.id for x in s.stimuli}) == 3
+    assert s.targets[0] == pytest.approx(RANGE[0]) and s.targets[-1] == pytest.approx(RANGE[1])
+    assert max(abs(a - t) for a, t in zip(s.achieved, s.targets)) <= s.tolerance
+    assert min(s.achieved) <= RANGE[0] + s.tolerance
+    assert max(s.achieved) >= RANGE[1] - s.tolerance
+    assert s.candidates_simulated >= 3
+    assert s.candidates_valid <= s.candidates_simulated
+    for x in s.stimuli:
+        ep = x.episode
+        assert ep.success and ep.collisions.shape[0] == 0
+        assert np.all(np.isfinite(ep.arrival_times))
+        assert s.duration_range[0] <= x.duration_s <= s.duration_range[1]
+        assert x.n == 5 and x.red != x.blue
+        assert 0.0 < x.passing_time_s < x.duration_s
+
+
+def test_truth_agrees_with_the_sign_of_the_winding_number(small_set):
+    for x in small_set.stimuli:
+        w = winding_numbers(x.episode.positions)[x.red, x.blue]
+        assert abs(w) >= 0.25
+        assert x.truth == ("left" if w > 0 else "right")
+        assert x.truth == passing_side(x.episode.positions, x.red, x.blue)
+        assert x.truth == passing_side(x.episode.positions, x.blue, x.red)  # symmetric
+        assert math.isclose(x.winding, w)
+
+
+def test_stimulus_dict_round_trip_and_regeneration(small_set):
+    x = small_set.stimuli[0]
+    data = json.loads(json.dumps(x.to_dict()))
+    back = Stimulus.from_dict(data)
+    assert back == x and back.episode is None
+    again = back.get_episode()  # deterministic re-simulation (planner timings aside)
+    assert np.array_equal(again.times, x.episode.times)
+    assert np.array_equal(again.positions, x.episode.positions)
+
+
+def test_manifest_is_json_ready(small_set):
+    manifest = json.loads(json.dumps(small_set.manifest(), allow_nan=False))
+    assert manifest["kind"] == "legibility-stimuli"
+    assert [e["id"] for e in manifest["stimuli"]] == [s.id for s in small_set.stimuli]
+    design = manifest["design"]
+    assert design["candidates_simulated"] == small_set.candidates_simulated
+    assert design["achieved"] and design["covered"] is True
+    assert design["passing_side_convention"] == PASSING_SIDE_CONVENTION
+
+
+def test_uncoverable_range_raises_saying_what_was_achieved():
+    with pytest.raises(StimulusDesignError) as info:
+        design_stimulus_set(3, seed=1, complexity_range=(1.585, 9.0), candidates=24)
+    error = info.value
+    assert isinstance(error, SocnavError)
+    assert "achieved" in str(error) and "24 candidates simulated" in str(error)
+    assert error.partial is not None and not error.partial.covered
+    loose = design_stimulus_set(3, seed=1, complexity_range=(1.585, 9.0), candidates=24,
+                                strict=False)
+    assert not loose.covered and len(loose.stimuli) == 3
+
+
+@pytest.mark.parametrize("kwargs", [{"count": 0}, {"complexity_range": (3.0, 2.0)},
+                                    {"planners": ("no-such-planner",)},
+                                    {"count": 5, "candidates": 2}])
+def test_bad_arguments_raise_design_errors(kwargs):
+    with pytest.raises(StimulusDesignError):
+        design_stimulus_set(**{"count": 3, "candidates": 10, **kwargs})
+
+
+def test_practice_stimulus_is_a_simple_three_agent_scene():
+    p = practice_stimulus(0)
+    assert p.practice and p.n == 3 and p.id.startswith("practice-")
+    assert p.truth in ("left", "right")
+    assert p.truth == passing_side(p.episode.positions, p.red, p.blue)
+
+
+def test_cli_designs_renders_and_writes_the_manifest(tmp_path, capsys):
+    from socnav import study_cli
+    from studies.legibility.stimuli import Stimulus as S
+
+    parser = argparse.ArgumentParser(prog="socnav")
+    study_cli.add_parser(parser.add_subparsers(dest="command", required=True))
+    out = tmp_path / "stimuli"
+    args = parser.parse_args(["study", "stimuli", "--count", "3", "--seed", "7",
+                              "--complexity-range", "1.585", "2.0", "--out", str(out),
+                              "--size", "32", "--fps", "10"])
+    assert args.func(args) == 0
+    printed = capsys.readouterr().out
+    assert "complexity" in printed and "passing_s" in printed
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert len(manifest["stimuli"]) == 3 and "practice" in manifest
+    for entry in manifest["stimuli"] + [manifest["practice"]]:
+        assert (out / entry["video"]["name"]).is_file()
+        assert entry["video"]["name"] == entry["video"]["sha256"] + ".mp4"
+        loaded = S.from_dict(entry, base_dir=out)
+        assert loaded.episode is not None  # from the saved episode file
+    assert manifest["render"]["frames_rendered"] > 0
+
+
+def test_cli_reports_an_uncoverable_range_as_a_socnav_error(tmp_path):
+    from socnav import study_cli
+
+    parser = argparse.ArgumentParser(prog="socnav")
+    study_cli.add_parser(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(["study", "stimuli", "--count", "2", "--complexity-range", "8",
+                              "9", "--candidates", "6", "--no-render", "--out",
+                              str(tmp_path / "x")])
+    with pytest.raises(SocnavError):
+        args.func(args)
