@@ -16,7 +16,8 @@ counted). Output (:func:`analyse`): a JSON-ready dict (NaN -> None)::
                       median_correct_time_norm (= median correct response_s / duration_s),
                       passing_time_norm (= passing_time_s / duration_s)
     correct_time_fit  (a) RLM (IRLS, Huber's T) of median_correct_time_norm ~ complexity
-    passing_time_fit  (b) the same model for passing_time_norm ~ complexity
+    passing_time_fit  (b) the same model for passing_time_norm ~ complexity, plus ``ols``:
+                      the OLS slope, intercept, slope_se, t, p (Student's t) and df
     error_rate        (c) error_rate vs complexity: pearson_r, pearson_r2, pearson_p,
                       spearman_rho, spearman_p, n
     mixed_model       (d) MixedLM of trial-level normalised correct response time ~ complexity,
@@ -313,6 +314,9 @@ def analyse(rows: Iterable[Mapping[str, Any]], *, min_stimuli: int = 3,
     x = [s["complexity"] for s in stimuli]
     a = robust_fit(x, [s["median_correct_time_norm"] for s in stimuli], method="rlm")
     b = robust_fit(x, [s["passing_time_norm"] for s in stimuli], method="rlm")
+    if b["status"] == "ok":
+        ols = robust_fit(x, [s["passing_time_norm"] for s in stimuli], method="ols")
+        b["ols"] = {k: ols.get(k) for k in ("slope", "intercept", "slope_se", "t", "p", "df")}
     c = error_rate_correlation(x, [s["error_rate"] for s in stimuli])
     d = _mixed_model(clean, min_groups=min_groups)
     for name, part in (("correct_time_fit", a), ("passing_time_fit", b), ("error_rate", c),

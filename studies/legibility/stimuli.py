@@ -81,7 +81,8 @@ THESIS_DURATION_RANGE = (6.0, 16.0)
 
 #: Query-pair criteria (see :func:`find_query_pair`).
 MIN_WINDING = 0.25          # revolutions: the relative bearing turns by at least 90 degrees
-MAX_PASS_DISTANCE = 1.5     # metres between centres at the closest approach
+MAX_PASS_DISTANCE = 2.5     # metres between centres at the closest approach (SM and SF keep
+                            # 1-2.5 m clearances in the 5 m circle; ORCA passes at ~0.6 m)
 MIN_PASSING_TIME = 2.0      # seconds: something must be visible before the passing
 MIN_SIDE_SINE = 0.2         # |sin| of the angle between red's heading and d at closest approach
 HEADING_WINDOW = 0.5        # seconds either side of the closest approach for red's heading

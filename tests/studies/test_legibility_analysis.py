@@ -60,6 +60,7 @@ def test_per_stimulus_summaries(result):
 def test_passing_time_and_error_rate(result):
     passing = result["passing_time_fit"]
     assert passing["status"] == "ok" and passing["slope"] == pytest.approx(0.05, abs=1e-6)
+    assert passing["ols"]["slope"] == pytest.approx(0.05, abs=1e-6)
     err = result["error_rate"]
     assert err["status"] == "ok"
     assert err["pearson_r2"] == pytest.approx(err["pearson_r"] ** 2)

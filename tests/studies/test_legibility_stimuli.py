@@ -17,7 +17,7 @@ RANGE = (1.585, 2.0)
 
 @pytest.fixture(scope="module")
 def small_set():
-    return design_stimulus_set(3, seed=7, complexity_range=RANGE, candidates=300)
+    return design_stimulus_set(3, seed=4, complexity_range=RANGE, candidates=300)
 
 
 def _straight(starts, ends, seconds=6.0, dt=0.1):
@@ -63,7 +63,7 @@ def test_pass_too_early_is_rejected():
 
 
 def test_design_is_reproducible_from_the_seed(small_set):
-    again = design_stimulus_set(3, seed=7, complexity_range=RANGE, candidates=300)
+    again = design_stimulus_set(3, seed=4, complexity_range=RANGE, candidates=300)
     assert again.stimuli == small_set.stimuli
     assert again.candidates_simulated == small_set.candidates_simulated
     assert [s.truth for s in again.stimuli] == [s.truth for s in small_set.stimuli]
@@ -154,7 +154,7 @@ def test_cli_designs_renders_and_writes_the_manifest(tmp_path, capsys):
     parser = argparse.ArgumentParser(prog="socnav")
     study_cli.add_parser(parser.add_subparsers(dest="command", required=True))
     out = tmp_path / "stimuli"
-    args = parser.parse_args(["study", "stimuli", "--count", "3", "--seed", "7",
+    args = parser.parse_args(["study", "stimuli", "--count", "3", "--seed", "4",
                               "--complexity-range", "1.585", "2.0", "--out", str(out),
                               "--size", "32", "--fps", "10"])
     assert args.func(args) == 0

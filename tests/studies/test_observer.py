@@ -10,7 +10,7 @@ from studies.legibility.stimuli import design_stimulus_set
 
 @pytest.fixture(scope="module")
 def stimuli():
-    return design_stimulus_set(3, seed=7, complexity_range=(1.585, 2.0), candidates=300).stimuli
+    return design_stimulus_set(3, seed=4, complexity_range=(1.585, 2.0), candidates=300).stimuli
 
 
 def _head_on(offset, seconds=6.0, dt=0.1, swerve=None):
