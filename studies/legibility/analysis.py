@@ -22,7 +22,9 @@ counted). Output (:func:`analyse`): a JSON-ready dict (NaN -> None)::
                       spearman_rho, spearman_p, n
     mixed_model       (d) MixedLM of trial-level normalised correct response time ~ complexity,
                       random intercept per participant: slope, slope_se, z, p, n_groups, n_obs,
-                      converged, group_variance, status, message
+                      converged, group_variance, status ("ok" | "not_converged" |
+                      "insufficient_data" | "failed"), message, and pooled_ols_cluster (OLS
+                      with participant-clustered SEs: slope, slope_se, z, p) for comparison
     reference         the thesis' values (:data:`THESIS_REFERENCE`)
 
 A fit is ``{status, message, method, n, slope, intercept, slope_se, intercept_se, t, p, p_t,
@@ -281,7 +283,27 @@ def _mixed_model(clean: Sequence[Mapping[str, Any]], *, min_groups: int = 3) -> 
     return {"status": status, "message": "; ".join(notes), **base, "converged": converged,
             "slope": float(params[1]), "intercept": float(params[0]), "slope_se": slope_se,
             "z": z, "p": p, "group_variance": float(cov_re.ravel()[0]) if cov_re.size else math.nan,
-            "residual_variance": float(res.scale)}
+            "residual_variance": float(res.scale),
+            "pooled_ols_cluster": _cluster_ols(y, X, groups)}
+
+
+def _cluster_ols(y: np.ndarray, X: np.ndarray, groups: np.ndarray) -> dict[str, Any]:
+    """Pooled OLS with participant-clustered standard errors: the fallback inference when the
+    random-intercept variance sits at zero and MixedLM does not converge."""
+    import statsmodels.api as sm
+    from scipy import stats
+
+    try:
+        _, codes = np.unique(groups, return_inverse=True)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = sm.OLS(y, X).fit(cov_type="cluster", cov_kwds={"groups": codes})
+        slope, se = float(res.params[1]), float(res.bse[1])
+        z = slope / se if se > 0 else math.nan
+        return {"status": "ok", "slope": slope, "slope_se": se, "z": z,
+                "p": float(2.0 * stats.norm.sf(abs(z))) if math.isfinite(z) else math.nan}
+    except (ValueError, np.linalg.LinAlgError, ZeroDivisionError, IndexError) as error:
+        return {"status": "failed", "message": str(error)}
 
 
 def _jsonable(value: Any) -> Any:

@@ -74,6 +74,19 @@ def test_mixed_model_runs(result):
     assert mm["n_groups"] == 30 and mm["n_obs"] > 300
     assert mm["slope"] > 0 and mm["p"] < 0.01 and mm["slope_se"] > 0
     assert mm["z"] == pytest.approx(mm["slope"] / mm["slope_se"])
+    pooled = mm["pooled_ols_cluster"]
+    assert pooled["status"] == "ok" and pooled["slope"] == pytest.approx(mm["slope"], abs=0.01)
+
+
+def test_mixed_model_without_a_participant_effect_reports_instead_of_raising():
+    rows = _rows(participants=12, seed=4)
+    rng = np.random.default_rng(1)
+    for r in rows:  # no per-participant offset at all: the group variance is ~0
+        r["response_s"] = (0.2 + 0.03 * r["complexity"] + rng.normal(0, 0.03)) * r["duration_s"]
+    mm = mixed_model(rows)
+    assert mm["status"] in ("ok", "not_converged")
+    assert mm["pooled_ols_cluster"]["slope"] > 0
+    json.dumps(analyse(rows), allow_nan=False)
 
 
 def test_result_is_strict_json(result):
