@@ -104,7 +104,8 @@ async function renderStudies() {
   $("studies-empty").hidden = studies.length > 0;
   body.replaceChildren(...studies.map(studyRow));
   clearTimeout(pollTimer);
-  if (studies.some((s) => s.status !== "open" && s.status !== "closed")) {
+  if (!studies.some((s) => s.status === "creating")) $("create-status").textContent = "";
+  if (studies.some((s) => s.status === "creating")) {
     // A study being created: poll its status until its stimuli are rendered.
     pollTimer = setTimeout(() => { if (document.body.dataset.view === "studies") renderStudies(); }, 1500);
   }
@@ -214,6 +215,7 @@ async function renderAnalysis(slug, includeBots) {
   $("export-csv").href = `${base}/export.csv${botsQuery}`;
   $("export-json").href = `${base}/export.json${botsQuery}`;
   $("analysis-error").hidden = true;
+  $("analysis-notes").hidden = true;
   $("analysis-summary").textContent = "Computing…";
   for (const id of ["plot-correct-time", "plot-passing-time", "plot-error-rate", "mixed-model"]) $(id).replaceChildren();
 
@@ -234,11 +236,10 @@ function drawAnalysis(a) {
     a.include_bots ? "bots included" : "bots excluded",
   ].join(" · ");
   const messages = a.messages || [];
-  if (messages.length) {
-    $("analysis-error").textContent = messages.join(" — ");
-    $("analysis-error").className = "muted";
-    $("analysis-error").hidden = false;
-  }
+  const notes = $("analysis-notes");
+  notes.hidden = messages.length === 0;
+  notes.querySelector("summary").textContent = `${messages.length} note${messages.length === 1 ? "" : "s"} from the analysis`;
+  notes.querySelector("ul").replaceChildren(...messages.map((m) => node("li", {}, m)));
 
   const per = a.stimuli || [];
   const label = (s) => `${s.stimulus_id}: complexity ${fmt(s.complexity)}, ${s.n_responses} answers`;

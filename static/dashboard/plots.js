@@ -12,7 +12,7 @@
 
 const SVG = "http://www.w3.org/2000/svg";
 const W = 640, H = 400;
-const M = { top: 34, right: 22, bottom: 52, left: 66 };
+const M = { top: 50, right: 22, bottom: 52, left: 66 };
 
 function el(name, attrs = {}, text) {
   const node = document.createElementNS(SVG, name);
@@ -55,16 +55,16 @@ export function fmtP(p) {
   return p < 0.001 ? "p < 0.001" : `p = ${fmt(p, 4)}`;
 }
 
-function marker(kind, x, y, color, title) {
+function marker(kind, x, y, color, title, cls = "point") {
   let node;
   if (kind === "cross") {
     const s = 4.5;
     node = el("path", { d: `M${x - s},${y - s}L${x + s},${y + s}M${x - s},${y + s}L${x + s},${y - s}`,
-      stroke: color, "stroke-width": 2, fill: "none", class: "point" });
+      stroke: color, "stroke-width": 2, fill: "none", class: cls });
   } else if (kind === "square") {
-    node = el("rect", { x: x - 4, y: y - 4, width: 8, height: 8, fill: color, "fill-opacity": 0.8, class: "point" });
+    node = el("rect", { x: x - 4, y: y - 4, width: 8, height: 8, fill: color, "fill-opacity": 0.8, class: cls });
   } else {
-    node = el("circle", { cx: x, cy: y, r: 4.5, fill: color, "fill-opacity": 0.75, stroke: "#fff", "stroke-width": 1, class: "point" });
+    node = el("circle", { cx: x, cy: y, r: 4.5, fill: color, "fill-opacity": 0.75, stroke: "#fff", "stroke-width": 1, class: cls });
   }
   if (title) node.append(el("title", {}, title));
   return node;
@@ -91,7 +91,7 @@ export function plot(figure, spec) {
   defs.append(clip);
   svg.append(defs);
 
-  if (spec.title) svg.append(el("text", { x: M.left, y: 20, class: "chart-title" }, spec.title));
+  if (spec.title) svg.append(el("text", { x: M.left, y: 18, class: "chart-title" }, spec.title));
 
   // Grid and axes.
   const axis = el("g", { class: "axis" });
@@ -136,14 +136,15 @@ export function plot(figure, spec) {
   // Legend.
   const entries = [...series.map((s) => ({ name: s.name, color: s.color, marker: s.marker })),
     ...fits.filter((f) => f.name).map((f) => ({ name: f.name, color: f.color, line: true }))].filter((e) => e.name);
+  // The legend sits in a row above the plot area, so it never hides a point.
   const legend = el("g", { class: "legend" });
-  let ly = M.top + 14;
+  let lx = M.left + 8;
+  const ly = M.top - 9;
   for (const e of entries) {
-    const lx = M.left + 12;
     if (e.line) legend.append(el("line", { x1: lx - 6, x2: lx + 8, y1: ly - 4, y2: ly - 4, stroke: e.color, "stroke-width": 2.5 }));
-    else legend.append(marker(e.marker, lx, ly - 4, e.color));
+    else legend.append(marker(e.marker, lx, ly - 4, e.color, null, "legend-marker"));
     legend.append(el("text", { x: lx + 14, y: ly }, e.name));
-    ly += 17;
+    lx += 34 + 6.4 * e.name.length;
   }
   svg.append(legend);
 

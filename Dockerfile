@@ -1,0 +1,38 @@
+# The study server: `docker build -t socnav .` then
+#   docker run -p 8000:8000 -v socnav-data:/data socnav
+#   docker exec -it <container> socnav admin create-user alice --data-dir /data
+# The database (SQLite, unless DATABASE_URL names PostgreSQL) and the stimulus videos live in
+# the /data volume. Behind a TLS proxy, set SOCNAV_PUBLIC_URL=https://your.host so printed
+# links are right (cookies get the Secure flag when the request reaches uvicorn as https).
+FROM python:3.11-slim
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    SOCNAV_DATA_DIR=/data
+
+WORKDIR /app
+
+# The source tree is the install (editable): the server finds static/ and its migrations
+# next to its modules.
+COPY pyproject.toml README.md ./
+COPY planners ./planners
+COPY studies ./studies
+COPY server ./server
+COPY socnav ./socnav
+COPY static ./static
+RUN pip install -e . \
+    && useradd --system --uid 10001 --home-dir /app --no-create-home socnav \
+    && mkdir -p /data \
+    && chown socnav:socnav /data
+
+USER socnav
+VOLUME ["/data"]
+EXPOSE 8000
+
+HEALTHCHECK --interval=30s --timeout=5s --start-period=600s \
+    CMD python -c "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/api/health', timeout=4)"
+
+# The first start designs and renders the demo study's videos (a few minutes).
+CMD ["socnav", "serve", "--host", "0.0.0.0", "--port", "8000", "--data-dir", "/data"]

@@ -1,0 +1,140 @@
+"""The researcher dashboard in a real browser: login, create a study (background build) and open
+it, then the analysis page of a study answered by synthetic bots (HTTP, ``server.bot``): SVG
+plots with the robust fit line, its 95% band and the slope/t/p text; the bots toggle; the
+exports; logout. Screenshots go to var/screenshots/ (looked at by a person, not asserted)."""
+
+from __future__ import annotations
+
+import asyncio
+import concurrent.futures
+import random
+from typing import Any
+
+import pytest
+
+from server import crud
+from server.demo import synthetic_stimuli
+
+BOT_SLUG = "bots"
+BOTS = 8
+
+
+class TrendObserver:
+    """A synthetic participant whose correct answers take longer for more complex videos."""
+
+    def __init__(self, seed: int) -> None:
+        self.rng = random.Random(seed)
+        self.offset = self.rng.gauss(0.0, 0.05)  # some people are slower than others
+
+    def decide(self, stimulus: Any) -> tuple[str, float]:
+        wrong = self.rng.random() < 0.12
+        answer = ("left" if stimulus.truth == "right" else "right") if wrong else stimulus.truth
+        fraction = 0.15 + self.offset + 0.07 * stimulus.complexity + self.rng.gauss(0.0, 0.04)
+        return answer, max(0.05, fraction) * float(stimulus.duration_s)
+
+
+@pytest.fixture(scope="module")
+def bot_study(live_server: Any) -> str:
+    from server.bot import load_observer_stimuli, run_bots
+
+    rows = synthetic_stimuli(live_server.settings.stimuli_dir, count=10, seed=11)
+    with live_server.database.session() as session:
+        crud.create_study(session, slug=BOT_SLUG, title="Bot-answered study",
+                          completion_code="BOTS-DONE", stimuli=rows)
+    stimuli = load_observer_stimuli(live_server.database, BOT_SLUG, episodes=False)
+    # Playwright's sync API keeps an event loop in this thread: the bots get their own thread.
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        results = pool.submit(asyncio.run, run_bots(
+            live_server.url, BOT_SLUG, BOTS, stimuli=stimuli, seed=5, pid_prefix="BOT",
+            observer_factory=TrendObserver)).result(timeout=60)
+    assert all(r.completed and not r.error for r in results), [r.error for r in results]
+    return BOT_SLUG
+
+
+def _login(page: Any, server: Any) -> None:
+    page.goto(f"{server.url}/dashboard")
+    page.locator("#view-login").wait_for(state="visible")
+    page.fill("#login-username", "researcher")
+    page.fill("#login-password", "wrong password!")
+    page.click("#login-form button[type=submit]")
+    page.locator("#login-error", has_text="Wrong").wait_for()
+    page.fill("#login-password", "a long enough test password")
+    page.click("#login-form button[type=submit]")
+    page.locator("#view-studies").wait_for(state="visible")
+
+
+def test_login_create_and_open_a_study(page: Any, live_server: Any, monkeypatch: pytest.MonkeyPatch,
+                                       screenshots_dir: Any) -> None:
+    from server.api.routes import admin as admin_routes
+
+    # The build runs in the server's thread of this process: a fast synthetic builder.
+    monkeypatch.setattr(admin_routes, "build_stimuli", lambda body, settings, job: synthetic_stimuli(
+        settings.stimuli_dir, count=body.stimulus_count, seed=body.stimulus_seed))
+    _login(page, live_server)
+    page.locator("tr[data-slug=demo]").wait_for()
+
+    page.fill("#create-form input[name=slug]", "dash-new")
+    page.fill("#create-form input[name=title]", "Made in the dashboard")
+    page.fill("#create-form input[name=stimulus_count]", "5")
+    page.fill("#create-form input[name=completion_code]", "DASH-OK")
+    page.click("#create-form button[type=submit]")
+    row = page.locator("tr[data-slug=dash-new]")
+    row.locator(".status.closed").wait_for(timeout=15_000)
+    assert row.locator("td").nth(2).inner_text() == "5"
+    row.locator("button.study-open").click()
+    row.locator(".status.open").wait_for()
+    page.screenshot(path=str(screenshots_dir / "dashboard-studies.png"), full_page=True)
+    assert not page.js_errors, page.js_errors
+
+
+def test_analysis_page_draws_the_fig_5_8_plots(page: Any, live_server: Any, bot_study: str,
+                                               screenshots_dir: Any) -> None:
+    _login(page, live_server)
+    page.locator(f"tr[data-slug={bot_study}] a", has_text="Analysis").click()
+    page.locator("#view-analysis").wait_for(state="visible")
+    # Bots are left out by default: nothing to fit.
+    page.locator("#analysis-summary", has_text="0 responses").wait_for()
+    assert page.locator("#plot-correct-time .fit-line").count() == 0
+
+    page.check("#include-bots")
+    page.locator("#analysis-summary", has_text=f"{BOTS} participants").wait_for()
+    correct = page.locator("#plot-correct-time")
+    assert correct.locator("svg .fit-line").count() == 1
+    assert correct.locator("svg .ci-band").count() == 1
+    assert correct.locator("svg .point").count() == 10
+    caption = correct.locator("figcaption").inner_text()
+    assert "slope = " in caption and "t = " in caption and ("p = " in caption or "p < " in caption), caption
+    passing = page.locator("#plot-passing-time")
+    assert passing.locator("svg .fit-line").count() == 1 and passing.locator("svg .point").count() == 10
+    assert "slope = " in passing.locator("figcaption").inner_text()
+    page.screenshot(path=str(screenshots_dir / "dashboard-analysis.png"), full_page=True)
+
+    page.click(".tabs a[data-tab=errors]")
+    errors = page.locator("#plot-error-rate")
+    errors.wait_for(state="visible")
+    text = errors.locator("figcaption").inner_text()
+    assert "Pearson r = " in text and "Spearman" in text, text
+    assert errors.locator("svg .point").count() == 10
+    page.screenshot(path=str(screenshots_dir / "dashboard-error-rate.png"), full_page=True)
+
+    page.click(".tabs a[data-tab=mixed]")
+    mixed = page.locator("#mixed-model")
+    mixed.wait_for(state="visible")
+    assert "complexity (slope)" in mixed.inner_text()
+    assert "converged\ntrue" in mixed.locator("dl").inner_text().replace("\t", "\n")
+    assert f"{BOTS}" in mixed.locator("dl").inner_text()
+    page.screenshot(path=str(screenshots_dir / "dashboard-mixed-model.png"), full_page=True)
+
+    # Export links follow the toggle and are served to the logged-in browser only.
+    href = page.get_attribute("#export-csv", "href")
+    assert href.endswith(f"/api/admin/studies/{bot_study}/export.csv?include_bots=true")
+    csv_text = page.request.get(live_server.url + href).text()
+    assert csv_text.splitlines()[0].startswith("study,participant_id,prolific_pid")
+    assert len(csv_text.strip().splitlines()) == 1 + BOTS * 10
+    json_href = page.get_attribute("#export-json", "href")
+    assert len(page.request.get(live_server.url + json_href).json()["rows"]) == BOTS * 10
+    assert not page.js_errors, page.js_errors
+
+    page.click("#logout")
+    page.locator("#view-login").wait_for(state="visible")
+    assert page.request.get(live_server.url + href).status == 401

@@ -1,0 +1,309 @@
+"""Researcher authentication: passwords, sessions, cookies, CSRF, rate limits — and a sweep of
+EVERY route of the app: each one not on the explicit public allowlist must refuse requests
+without a login (401/403), and each state-changing one must refuse a login without the CSRF
+header (403)."""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import re
+from datetime import timedelta
+from typing import Any, Iterator
+
+import pytest
+from argon2 import PasswordHasher
+from sqlalchemy import select
+
+from server import auth
+
+USER, PASSWORD = "alice", "correct horse battery staple"
+
+#: Routes anyone may call (path template, method). Everything else is researcher-only.
+PUBLIC_ROUTES = {
+    ("/study/{slug}", "GET"),
+    ("/dashboard", "GET"),
+    ("/", "GET"),
+    ("/api/health", "GET"),
+    ("/api/studies/{slug}", "GET"),
+    ("/api/studies/{slug}/sessions", "POST"),
+    ("/api/studies/{slug}/declines", "POST"),
+    ("/media/stimuli/{name}", "GET"),
+    ("/api/auth/login", "POST"),
+    # Participant routes: they need the participant's X-Session-Token instead (own tests).
+    ("/api/session", "GET"),
+    ("/api/session/answers", "POST"),
+    # The API description (no data).
+    ("/api/openapi.json", "GET"),
+    ("/api/docs", "GET"),
+    ("/docs/oauth2-redirect", "GET"),
+}
+# HEAD is public wherever GET is.
+#: Mounted sub-applications that are public (static files).
+PUBLIC_MOUNTS = {"/static"}
+UNSAFE = {"POST", "PUT", "PATCH", "DELETE"}
+
+
+@pytest.fixture(autouse=True)
+def fast_hasher(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Cheap argon2 parameters so the suite stays fast (production keeps the defaults)."""
+    monkeypatch.setattr(auth, "_hasher", PasswordHasher(time_cost=1, memory_cost=1024, parallelism=1))
+    monkeypatch.setattr(auth, "_dummy_hash", None)
+
+
+@pytest.fixture
+def researcher(database: Any) -> tuple[str, str]:
+    with database.transaction() as session:
+        auth.create_user(session, USER, PASSWORD)
+    return USER, PASSWORD
+
+
+def login(client: Any, username: str = USER, password: str = PASSWORD) -> Any:
+    return client.post("/api/auth/login", json={"username": username, "password": password})
+
+
+@pytest.fixture
+def logged_in(client: Any, researcher: Any) -> str:
+    """Log the test client in; returns the CSRF token."""
+    response = login(client)
+    assert response.status_code == 200, response.text
+    return response.json()["csrf_token"]
+
+
+def all_routes(app: Any) -> Iterator[tuple[str, str, Any]]:
+    """``(path, method, route)`` of every route, included routers flattened."""
+    try:
+        from fastapi.routing import iter_route_contexts
+        routes = list(iter_route_contexts(app.routes))
+    except ImportError:  # older FastAPI: app.routes is already flat
+        routes = list(app.routes)
+    for route in routes:
+        methods = getattr(route, "methods", None)
+        if methods is None:  # a Mount
+            yield route.path, "*", route
+            continue
+        for method in sorted(methods):
+            yield route.path, method, route
+
+
+def fill(path: str) -> str:
+    return re.sub(r"\{[^}]+\}", "demo", path)
+
+
+# ---------------------------------------------------------------------- primitives
+
+
+def test_password_hashes_are_salted_argon2id_and_verify() -> None:
+    first, second = auth.hash_password("secret password 1"), auth.hash_password("secret password 1")
+    assert first.startswith("$argon2id$") and first != second
+    assert auth.verify_password(first, "secret password 1")
+    assert not auth.verify_password(first, "secret password 2")
+    assert not auth.verify_password("not a hash", "secret password 1")
+    with pytest.raises(ValueError):
+        auth.hash_password("")
+
+
+def test_weak_passwords_and_bad_usernames_are_refused(database: Any) -> None:
+    with database.transaction() as session:
+        with pytest.raises(ValueError, match="at least"):
+            auth.create_user(session, "bob", "short")
+        with pytest.raises(ValueError, match="username"):
+            auth.create_user(session, "bob smith", "long enough password")
+        auth.create_user(session, "Bob", "long enough password")
+        with pytest.raises(ValueError, match="exists"):
+            auth.create_user(session, "bob", "long enough password")
+
+
+def test_tokens_compare_in_constant_time_and_reject_empty() -> None:
+    assert auth.tokens_equal("abc", "abc")
+    assert not auth.tokens_equal("abc", "abd")
+    assert not auth.tokens_equal("", "")
+    assert not auth.tokens_equal(None, "abc")
+
+
+def test_rate_limiter_window() -> None:
+    now = [0.0]
+    limiter = auth.LoginRateLimiter(max_per_user=3, max_per_client=5, window_s=60, clock=lambda: now[0])
+    for _ in range(3):
+        assert limiter.retry_after("alice", "1.2.3.4") == 0
+        limiter.record_failure("alice", "1.2.3.4")
+    assert limiter.retry_after("Alice", "5.6.7.8") == pytest.approx(60)   # per user, any client
+    assert limiter.retry_after("bob", "1.2.3.4") == 0                      # the client has 2 left
+    limiter.record_failure("bob", "1.2.3.4")
+    limiter.record_failure("carol", "1.2.3.4")
+    assert limiter.retry_after("dave", "1.2.3.4") > 0                      # per client
+    now[0] = 61.0
+    assert limiter.retry_after("alice", "1.2.3.4") == 0
+
+
+# ---------------------------------------------------------------------- login, cookie, session
+
+
+def test_login_sets_a_strict_httponly_cookie_and_stores_only_a_hash(client: Any, researcher: Any,
+                                                                     database: Any) -> None:
+    response = login(client)
+    assert response.status_code == 200, response.text
+    body = response.json()
+    assert body["username"] == USER and len(body["csrf_token"]) >= 32
+    cookie = response.headers["set-cookie"]
+    assert cookie.startswith(f"{auth.SESSION_COOKIE}=")
+    attributes = {part.strip().split("=")[0].lower(): part for part in cookie.split(";")}
+    assert "httponly" in attributes and "path" in attributes and attributes["path"].strip() == "Path=/"
+    assert attributes["samesite"].strip().lower() == "samesite=strict"
+    assert "secure" not in attributes  # plain http here
+    token = client.cookies.get(auth.SESSION_COOKIE)
+    from server.models import ResearcherSession
+
+    with database.read_session() as session:
+        rows = session.execute(select(ResearcherSession)).scalars().all()
+    assert len(rows) == 1
+    assert rows[0].token_hash == hashlib.sha256(token.encode()).hexdigest()
+    assert token not in (rows[0].token_hash, rows[0].csrf_token)
+    me = client.get("/api/auth/me")
+    assert me.status_code == 200 and me.json() == body
+
+
+def test_cookie_is_secure_over_https(app: Any, researcher: Any) -> None:
+    from fastapi.testclient import TestClient
+
+    with TestClient(app, base_url="https://testserver") as client:
+        response = login(client)
+    assert response.status_code == 200
+    assert "secure" in response.headers["set-cookie"].lower()
+
+
+def test_wrong_password_and_unknown_user_get_the_same_401(client: Any, researcher: Any) -> None:
+    wrong = login(client, USER, "not the password")
+    unknown = login(client, "mallory", "not the password")
+    assert wrong.status_code == unknown.status_code == 401
+    assert wrong.json() == unknown.json()
+    assert auth.SESSION_COOKIE not in client.cookies
+
+
+def test_usernames_are_case_insensitive(client: Any, researcher: Any) -> None:
+    assert login(client, "ALICE", PASSWORD).status_code == 200
+
+
+def test_login_body_is_strict(client: Any, researcher: Any) -> None:
+    response = client.post("/api/auth/login", json={"username": USER, "password": PASSWORD, "admin": True})
+    assert response.status_code == 422
+    assert client.post("/api/auth/login", json={"username": USER}).status_code == 422
+
+
+def test_failed_logins_are_rate_limited(client: Any, researcher: Any, app: Any) -> None:
+    now = [1000.0]
+    app.state.login_limiter = auth.LoginRateLimiter(max_per_user=5, window_s=300, clock=lambda: now[0])
+    for _ in range(5):
+        assert login(client, USER, "wrong password").status_code == 401
+    blocked = login(client)  # even the right password, while locked
+    assert blocked.status_code == 429
+    assert int(blocked.headers["Retry-After"]) >= 1
+    now[0] += 301
+    assert login(client).status_code == 200
+
+
+def test_expired_sessions_are_refused(client: Any, logged_in: str, database: Any) -> None:
+    from server.models import ResearcherSession, utcnow
+
+    with database.transaction() as session:
+        row = session.execute(select(ResearcherSession)).scalar_one()
+        row.expires_at = utcnow() - timedelta(seconds=1)
+    assert client.get("/api/auth/me").status_code == 401
+    assert client.get("/api/admin/studies").status_code == 401
+
+
+def test_logout_needs_csrf_and_ends_the_session(client: Any, logged_in: str, database: Any) -> None:
+    token = client.cookies.get(auth.SESSION_COOKIE)
+    assert client.post("/api/auth/logout").status_code == 403
+    assert client.get("/api/auth/me").status_code == 200
+    response = client.post("/api/auth/logout", headers={auth.CSRF_HEADER: logged_in})
+    assert response.status_code == 204
+    assert auth.SESSION_COOKIE in response.headers.get("set-cookie", "")
+    from server.models import ResearcherSession
+
+    with database.read_session() as session:
+        assert session.execute(select(ResearcherSession)).first() is None
+    # The old cookie is dead even if a client kept it.
+    client.cookies.set(auth.SESSION_COOKIE, token)
+    assert client.get("/api/auth/me").status_code == 401
+
+
+def test_password_change_ends_sessions(client: Any, logged_in: str, database: Any) -> None:
+    with database.transaction() as session:
+        auth.set_password(session, auth.get_user(session, USER), "a brand new password")
+    assert client.get("/api/auth/me").status_code == 401
+    assert login(client, USER, PASSWORD).status_code == 401
+    assert login(client, USER, "a brand new password").status_code == 200
+
+
+def test_a_forged_or_participant_token_is_not_a_login(client: Any, researcher: Any, fake_study: Any,
+                                                      enrol: Any) -> None:
+    participant_token, _ = enrol(client, fake_study.slug)
+    assert client.get("/api/admin/studies", headers={"X-Session-Token": participant_token}).status_code == 401
+    client.cookies.set(auth.SESSION_COOKIE, participant_token)
+    assert client.get("/api/admin/studies").status_code == 401
+    client.cookies.set(auth.SESSION_COOKIE, "x" * 500)
+    assert client.get("/api/admin/studies").status_code == 401
+
+
+def test_passwords_and_tokens_never_reach_the_logs(client: Any, researcher: Any,
+                                                    caplog: pytest.LogCaptureFixture) -> None:
+    with caplog.at_level(logging.DEBUG):
+        login(client, USER, "a wrong password")
+        response = login(client)
+        csrf = response.json()["csrf_token"]
+        client.get("/api/admin/studies")
+        client.post("/api/auth/logout", headers={auth.CSRF_HEADER: csrf})
+    token = response.cookies.get(auth.SESSION_COOKIE) or ""
+    for secret in (PASSWORD, "a wrong password", csrf, token):
+        assert secret and secret not in caplog.text
+
+
+# ---------------------------------------------------------------------- every route
+
+
+def test_every_non_public_route_refuses_anonymous_requests(app: Any, client: Any) -> None:
+    """Enumerate app.routes: whatever is not explicitly public must answer 401/403 without a
+    login. New routes are therefore protected by default — or this test fails."""
+    seen_public = set()
+    checked = []
+    for path, method, route in all_routes(app):
+        if method == "*":
+            assert path in PUBLIC_MOUNTS, f"unexpected mount {path}: protect it or allowlist it"
+            continue
+        public_as = "GET" if method == "HEAD" else method
+        if (path, public_as) in PUBLIC_ROUTES:
+            seen_public.add((path, public_as))
+            continue
+        response = client.request(method, fill(path))
+        assert response.status_code in (401, 403), (
+            f"{method} {path} answered {response.status_code} without a login: {response.text[:200]}")
+        checked.append((method, path))
+    # The allowlist names only routes that exist (no stale entries hiding a rename) ...
+    assert seen_public == PUBLIC_ROUTES
+    # ... and the sweep covered the researcher API.
+    paths = {p for _, p in checked}
+    for expected in ("/api/admin/studies", "/api/admin/studies/{slug}/open",
+                     "/api/admin/studies/{slug}/close", "/api/admin/studies/{slug}/progress",
+                     "/api/admin/studies/{slug}/analysis", "/api/admin/studies/{slug}/export.csv",
+                     "/api/admin/studies/{slug}/export.json", "/api/auth/me", "/api/auth/logout"):
+        assert expected in paths, f"{expected} was not swept"
+
+
+def test_every_state_changing_researcher_route_needs_the_csrf_header(app: Any, client: Any,
+                                                                    logged_in: str) -> None:
+    checked = []
+    for path, method, _ in all_routes(app):
+        if method not in UNSAFE or (path, method) in PUBLIC_ROUTES:
+            continue
+        missing = client.request(method, fill(path))
+        wrong = client.request(method, fill(path), headers={auth.CSRF_HEADER: "not-the-token"})
+        assert missing.status_code == 403, f"{method} {path} without CSRF: {missing.status_code}"
+        assert wrong.status_code == 403, f"{method} {path} with a wrong CSRF: {wrong.status_code}"
+        checked.append(path)
+    assert "/api/admin/studies" in checked and "/api/admin/studies/{slug}/open" in checked
+    # The same login with the right header gets through (404: there is no study "demo").
+    ok = client.post("/api/admin/studies/demo/open", headers={auth.CSRF_HEADER: logged_in})
+    assert ok.status_code == 404
+    # Safe methods need no CSRF header.
+    assert client.get("/api/admin/studies").status_code == 200
