@@ -1,0 +1,381 @@
+"""Social Momentum (thesis section 5.2, eqs. 5.3-5.7, Algorithm 5), vectorised.
+
+One :meth:`SocialMomentum.compute` call decides for all ``k`` agents of the group at once, on
+arrays of shape ``(k agents, A actions, n agents)``; there is no per-agent Python loop.
+
+For each agent ``i`` driven by this planner, every step (frequent replanning):
+
+1. **Action set** ``A``: candidate velocities at ``n_headings`` headings spread evenly over
+   ``±heading_span`` degrees around the direction to the goal, each at ``n_speeds`` speeds
+   evenly spaced in ``[min_speed_fraction, 1] × preferred speed``, plus "stop" (zero velocity)
+   when ``allow_stop`` (off by default, as in the thesis' action sets of straight segments:
+   a stopped SM pair has no momentum to read and tends to stay stopped). An action is held for ``horizon`` seconds, or until the agent has
+   covered its distance to the goal, whichever is shorter (so the action straight at the goal
+   lands on it instead of overshooting).
+2. **Collision checking** (``A_cf``): each action is checked against *every* other agent
+   moving at its current velocity, continuously over the action's duration ``[0, h_a]``: the
+   minimum distance of two linear motions in closed form, compared with
+   ``r_i + r_j + margin``. Pairs already overlapping only reject actions that bring them closer.
+   The action's end point (the agent's centre) must stay inside the workspace; both workspaces
+   are convex, so the whole straight segment then does. (Centres, not discs: the thesis'
+   scenarios start and end *on* the circumference.)
+3. **Reactive agents** ``R``: other agents within ``sensing_radius`` that lie in front of ``i``
+   (positive projection of their relative position on ``i``'s heading: its velocity direction,
+   or its goal direction when nearly stopped). Agents waiting at their goals are obstacles for
+   step 2 but are never reactive.
+4. **Social Momentum cost** (eq. 5.6). With unit masses the pairwise angular momentum about the
+   pair's centre of mass (eqs. 5.3-5.5) is ``L_ij = ((q_i - q_j) × (v_i - v_j)) / 2``
+   (z-component; positive = counter-clockwise). ``L̂_ij(a)`` is that momentum at the end of the
+   action, ``i`` having moved with ``u_a`` and ``j`` with ``v_j``. (For two linear motions it is
+   conserved, so it equals ``((q_i - q_j) × (u_a - v_j)) / 2``.) Then
+   ``L(a) = Σ_{j∈R} w_j |L̂_ij(a)|`` with ``w_j = 1 / |q_i - q_j|`` if
+   ``L_ij L̂_ij(a) > 0`` for every ``j ∈ R``, and ``L(a) = 0`` otherwise.
+   A pair with ``|L_ij| < momentum_eps`` has no established passing side yet (two agents on an
+   exact collision course, or standing still, as at the start of every antipodal scenario).
+   Read literally, eq. 5.6 then scores every action 0 (``sign(0) = 0``). By default
+   (``unestablished="keep_right"``) such a pair expects the counter-clockwise sign instead, the
+   side both agents get by each passing on its right, so agents that meet head-on agree on a
+   side at once instead of each picking the side its own estimate favours (which, tried as
+   ``"free"``, makes head-on pairs swerve to opposite sides and oscillate).
+5. **Efficiency** ``E(a) = 1 / max(|end(a) - goal|, goal_tolerance)``: the inverse length of the
+   unobstructed line from the action's end point to the destination.
+6. **Decision** (eq. 5.7): ``E`` and ``L`` are on different scales, so both are normalised to
+   ``[0, 1]`` over ``A_cf`` (``E`` by min-max, ``L`` by its maximum) and
+   ``a* = argmax_{A_cf} lam E + (1 - lam) L`` if ``R`` is non-empty, else ``argmax_{A_cf} E``.
+   Exact ties (mirror-image actions) go to the clockwise (right-hand) heading. If ``A_cf`` is
+   empty the agent takes, among the actions, "stop" and ``n_evasive`` full-speed headings
+   behind the span (backing away), the one with the largest minimum clearance over its
+   duration; the diagnostics flag it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from planners.policies import register
+from planners.policies.base import Planner, param
+from planners.snapshot import WorldSnapshot
+from planners.world import CircleWorkspace
+
+#: Below this speed (m/s) an agent's heading is its goal direction, not its velocity direction.
+HEADING_MIN_SPEED = 0.05
+#: Slack on "the end point is inside the workspace", metres.
+BOUNDARY_SLACK = 1e-6
+#: Tie-break weight favouring clockwise (right-hand) headings, per radian of heading offset.
+TIE_BREAK = 1e-9
+_EPS = 1e-12
+
+
+@dataclass(frozen=True)
+class SocialMomentumParams:
+    """Parameters of the Social Momentum planner (see the module docstring for the algorithm)."""
+
+    lam: float = param(0.3, "lambda of eq. 5.7: weight of efficiency vs. social momentum (both "
+                            "normalised to [0, 1] over the collision-free actions)",
+                       low=0.0, high=1.0)
+    sensing_radius: float = param(5.0, "metres within which agents in front are reactive",
+                                  low=0.0, high=1000.0)
+    horizon: float = param(1.0, "duration h of each action, seconds (collision check and "
+                                "expected momenta over [0, h])", low=1e-3, high=60.0)
+    n_headings: int = param(15, "number of candidate headings", low=1, high=361)
+    heading_span: float = param(90.0, "headings span ±this many degrees around the goal "
+                                      "direction", low=0.0, high=180.0)
+    n_speeds: int = param(2, "number of speed levels per heading", low=1, high=20)
+    min_speed_fraction: float = param(0.5, "slowest level as a fraction of the preferred speed "
+                                           "(levels evenly spaced up to 1)", low=0.01, high=1.0)
+    allow_stop: bool = param(False, "include the zero-velocity action in the action set (it "
+                                     "is always a candidate of the max-clearance fallback)")
+    n_evasive: int = param(8, "full-speed headings spread over the rear (outside the span), "
+                              "used only by the fallback when no action is collision-free",
+                           low=0, high=360)
+    fallback: str = param("clearance", "when no action is collision-free: 'clearance' takes the "
+                                       "candidate (actions, evasive headings, stop) with the "
+                                       "largest minimum clearance, 'stop' stands still",
+                          choices=("clearance", "stop"))
+    margin: float = param(0.1, "clearance added to r_i + r_j in the collision check, metres",
+                          low=0.0, high=10.0)
+    momentum_eps: float = param(1e-3, "|L_ij| below this (m^2/s) means no passing side is "
+                                      "established for the pair", low=0.0, high=100.0)
+    unestablished: str = param(
+        "keep_right", "how a pair without an established side is scored: 'keep_right' expects "
+                      "the counter-clockwise sign (both pass on the right), 'free' imposes no sign "
+                      "condition, 'literal' reads eq. 5.6 literally (sign(0) = 0: L(a) = 0)",
+        choices=("keep_right", "free", "literal"))
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Every quantity of one Social Momentum decision, for ``k`` agents, ``A`` actions, ``n`` agents.
+
+    Attributes:
+        agents: ``(k,)`` the deciding agents' indices.
+        actions: ``(k, A, 2)`` candidate velocities, m/s, global frame.
+        durations: ``(k, A)`` seconds each action lasts.
+        collision_free: ``(k, A)`` bool, the set ``A_cf``.
+        clearance: ``(k, A)`` metres, the smallest gap ``|q_i - q_j| - r_i - r_j`` to any other
+            agent over the action (``inf`` with no other agent; ``-inf`` if it leaves the
+            workspace).
+        reactive: ``(k, n)`` bool, the set ``R`` of each agent.
+        momenta: ``(k, n)`` current pairwise momenta ``L_ij``, m²/s (0 for ``j = i``).
+        predicted: ``(k, A, n)`` expected momenta ``L̂_ij(a)``, m²/s.
+        social: ``(k, A)`` the Social Momentum cost ``L(a)`` of eq. 5.6 (unnormalised).
+        efficiency: ``(k, A)`` ``E(a)``, 1/m (unnormalised).
+        score: ``(k, A)`` the objective of eq. 5.7 after normalisation; ``-inf`` outside ``A_cf``.
+        choice: ``(k,)`` index of the chosen action.
+        fallback: ``(k,)`` bool, ``A_cf`` was empty and the max-clearance action was taken.
+    """
+
+    agents: np.ndarray
+    actions: np.ndarray
+    durations: np.ndarray
+    collision_free: np.ndarray
+    clearance: np.ndarray
+    reactive: np.ndarray
+    momenta: np.ndarray
+    predicted: np.ndarray
+    social: np.ndarray
+    efficiency: np.ndarray
+    score: np.ndarray
+    choice: np.ndarray
+    fallback: np.ndarray
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """``(k, 2)`` the chosen velocities, m/s."""
+        return self.actions[np.arange(self.choice.size), self.choice]
+
+
+def pairwise_momenta(rel_positions: np.ndarray, rel_velocities: np.ndarray) -> np.ndarray:
+    """z-component of the two-body angular momentum about the centre of mass (eqs. 5.3-5.5).
+
+    With unit masses, ``r_C = (q_i + q_j)/2`` and
+    ``L = r_i^C × v_i + r_j^C × v_j = ((q_i - q_j) × (v_i - v_j)) / 2``.
+
+    Args:
+        rel_positions: ``(..., 2)`` ``q_i - q_j``, metres.
+        rel_velocities: ``(..., 2)`` ``v_i - v_j``, m/s (broadcast against ``rel_positions``).
+
+    Returns:
+        ``(...)`` m²/s; positive for counter-clockwise rotation of the pair.
+    """
+    return 0.5 * (rel_positions[..., 0] * rel_velocities[..., 1]
+                  - rel_positions[..., 1] * rel_velocities[..., 0])
+
+
+def social_momentum_cost(momenta: np.ndarray, predicted: np.ndarray, weights: np.ndarray,
+                         reactive: np.ndarray, *, momentum_eps: float = 0.0,
+                         unestablished: str = "literal") -> np.ndarray:
+    """The Social Momentum cost ``L(a)`` of eq. 5.6, for every agent and action.
+
+    Args:
+        momenta: ``(k, n)`` current momenta ``L_ij``, m²/s.
+        predicted: ``(k, A, n)`` expected momenta ``L̂_ij(a)``, m²/s.
+        weights: ``(k, n)`` ``w_j`` (the thesis: inverse distance), 1/m.
+        reactive: ``(k, n)`` bool, which ``j`` are in ``R``.
+        momentum_eps: pairs with ``|L_ij| <`` this have no established passing side.
+        unestablished: what such a pair requires of ``L̂_ij(a)``: ``"literal"`` the product
+            ``L_ij L̂_ij(a) > 0`` as written (never true for ``L_ij = 0``); ``"keep_right"``
+            ``L̂_ij(a) > 0`` (counter-clockwise: both pass on the right); ``"free"`` nothing.
+
+    Returns:
+        ``(k, A)``: ``Σ_{j∈R} w_j |L̂_ij(a)|`` if every reactive pair keeps its sign
+        (``L_ij L̂_ij(a) > 0``, or the rule above for unestablished pairs), else 0.
+    """
+    established = np.abs(momenta) >= momentum_eps  # (k, n)
+    if unestablished == "keep_right":
+        reference = np.where(established, momenta, 1.0)
+    elif unestablished == "free":
+        reference = np.where(established, momenta, np.nan)
+    elif unestablished == "literal":
+        reference = momenta
+    else:
+        raise ValueError(f"unknown rule for unestablished pairs: {unestablished!r}")
+    agrees = (reference[:, None, :] * predicted > 0) | ~reactive[:, None, :]
+    if unestablished == "free":
+        agrees |= ~established[:, None, :]
+    total = np.einsum("kan,kn->ka", np.abs(predicted), np.where(reactive, weights, 0.0))
+    return np.where(agrees.all(axis=2), total, 0.0)
+
+
+@register
+class SocialMomentum(Planner):
+    """Social Momentum: efficient actions that reinforce the established pairwise passing sides."""
+
+    name = "sm"
+    summary = "Social Momentum (thesis 5.2): legible avoidance by reinforcing pairwise angular momenta"
+    Params = SocialMomentumParams
+
+    def __init__(self, params: SocialMomentumParams, agents: np.ndarray, scenario, rng) -> None:
+        super().__init__(params, agents, scenario, rng)
+        p = params
+        half = math.radians(p.heading_span)
+        offsets = np.linspace(-half, half, p.n_headings) if p.n_headings > 1 else np.zeros(1)
+        levels = np.linspace(p.min_speed_fraction, 1.0, p.n_speeds) if p.n_speeds > 1 \
+            else np.ones(1)
+        # Flattened action table: heading offset and speed fraction of each action.
+        self._offsets = np.tile(offsets, levels.size)
+        self._levels = np.repeat(levels, offsets.size)
+        selectable = [np.ones(self._levels.size, dtype=bool)]
+        # evasive headings behind the span, at full speed: candidates of the fallback only
+        if p.n_evasive > 0 and half < math.pi:
+            rear = np.linspace(half, 2.0 * math.pi - half, p.n_evasive + 2)[1:-1]
+            rear = np.where(rear > math.pi, rear - 2.0 * math.pi, rear)
+            self._offsets = np.append(self._offsets, rear)
+            self._levels = np.append(self._levels, np.ones(rear.size))
+            selectable.append(np.zeros(rear.size, dtype=bool))
+        # "stop" is always the last action; without allow_stop it is only a fallback candidate
+        self._offsets = np.append(self._offsets, 0.0)
+        self._levels = np.append(self._levels, 0.0)
+        selectable.append(np.array([p.allow_stop]))
+        self._selectable = np.concatenate(selectable)
+        self._cos = np.cos(self._offsets)
+        self._sin = np.sin(self._offsets)
+        self._tie = -TIE_BREAK * self._offsets  # negative offset = clockwise = right-hand
+        self._moving = self._levels > 0
+        self._last: Evaluation | None = None
+        self._last_time = 0.0
+
+    @property
+    def n_actions(self) -> int:
+        """Size ``A`` of the action set."""
+        return int(self._levels.size)
+
+    @property
+    def selectable(self) -> np.ndarray:
+        """``(A,)`` bool: which actions may be chosen normally (the rest serve the fallback)."""
+        return self._selectable.copy()
+
+    def evaluate(self, snapshot: WorldSnapshot) -> Evaluation:
+        """Score every action of every agent of the group from ``snapshot`` (no side effects)."""
+        p = self.params
+        ag = self.agents
+        k = ag.size
+        n = snapshot.n
+        rows = np.arange(k)
+        positions = snapshot.positions
+        velocities = snapshot.velocities
+        q = positions[ag]  # (k, 2)
+        v = velocities[ag]
+        to_goal = snapshot.goals[ag] - q
+        d_goal = np.sqrt(np.einsum("kc,kc->k", to_goal, to_goal))
+        e = to_goal / np.maximum(d_goal, _EPS)[:, None]
+
+        # 1. actions: rotate the goal direction by each offset, scale by each speed level
+        speed = snapshot.preferred_speeds[ag][:, None] * self._levels[None, :]  # (k, A)
+        ux = e[:, 0:1] * self._cos - e[:, 1:2] * self._sin
+        uy = e[:, 0:1] * self._sin + e[:, 1:2] * self._cos
+        actions = np.stack((ux * speed, uy * speed), axis=-1)  # (k, A, 2)
+        durations = np.where(self._moving, np.minimum(p.horizon, d_goal[:, None]
+                                                      / np.maximum(speed, _EPS)), p.horizon)
+
+        # 2. continuous collision check against every other agent at its current velocity
+        rel_p = q[:, None, :] - positions[None, :, :]  # (k, n, 2) q_i - q_j
+        rel_w = actions[:, :, None, :] - velocities[None, None, :, :]  # (k, A, n, 2)
+        pw = np.einsum("knc,kanc->kan", rel_p, rel_w)
+        ww = np.einsum("kanc,kanc->kan", rel_w, rel_w)
+        t_star = np.clip(-pw / np.maximum(ww, _EPS), 0.0, durations[:, :, None])
+        closest = rel_p[:, None, :, :] + rel_w * t_star[..., None]
+        gap = np.sqrt(np.einsum("kanc,kanc->kan", closest, closest))
+        dist = np.sqrt(np.einsum("knc,knc->kn", rel_p, rel_p))  # (k, n)
+        reach = snapshot.radii[ag][:, None] + snapshot.radii[None, :]  # (k, n)
+        others = np.ones((k, n), dtype=bool)
+        others[rows, ag] = False
+        clearance_j = np.where(others[:, None, :], gap - reach[:, None, :], np.inf)
+        # required gap: r_i + r_j + margin (no margin to agents waiting at their goals), but
+        # never more than the current distance: an agent already too close may move away
+        margin = np.where(snapshot.arrived, 0.0, p.margin)[None, :]  # (1, n)
+        required = np.minimum(reach + margin, dist - 1e-9)  # (k, n)
+        hits = (gap < required[:, None, :]) & others[:, None, :]
+        clearance = clearance_j.min(axis=2) if n > 1 else np.full((k, actions.shape[1]), np.inf)
+        ends = q[:, None, :] + actions * durations[..., None]  # (k, A, 2)
+        left = snapshot.goals[ag][:, None, :] - ends
+        d_end = np.sqrt(np.einsum("kac,kac->ka", left, left))
+        floor = self.scenario.goal_tolerance if self.scenario is not None else 1e-3
+        inside = _inside(snapshot.workspace, ends) | (d_end <= floor)
+        collision_free = inside & ~hits.any(axis=2) & self._selectable
+        clearance = np.where(inside, clearance, -np.inf)
+
+        # 3. reactive agents: in front, within the sensing radius, not arrived
+        speed_now = np.sqrt(np.einsum("kc,kc->k", v, v))
+        heading = np.where((speed_now > HEADING_MIN_SPEED)[:, None],
+                           v / np.maximum(speed_now, _EPS)[:, None], e)
+        ahead = np.einsum("kc,knc->kn", heading, -rel_p) > 0
+        reactive = ahead & (dist <= p.sensing_radius) & others & ~snapshot.arrived[None, :]
+
+        # 4. social momentum: current and expected pairwise momenta
+        momenta = pairwise_momenta(rel_p, v[:, None, :] - velocities[None, :, :])
+        momenta[~others] = 0.0
+        predicted = pairwise_momenta(rel_p[:, None, :, :], rel_w)  # conserved along the action
+        weights = 1.0 / np.maximum(dist, _EPS)
+        social = social_momentum_cost(momenta, predicted, weights, reactive,
+                                      momentum_eps=p.momentum_eps, unestablished=p.unestablished)
+
+        # 5. efficiency: inverse distance from the action's end point to the goal
+        efficiency = 1.0 / np.maximum(d_end, floor)
+
+        # 6. normalise over A_cf and combine (eq. 5.7)
+        e_lo = np.where(collision_free, efficiency, np.inf).min(axis=1, keepdims=True)
+        e_hi = np.where(collision_free, efficiency, -np.inf).max(axis=1, keepdims=True)
+        span = e_hi - e_lo
+        e_norm = np.where(span > _EPS, (efficiency - e_lo) / np.where(span > _EPS, span, 1.0), 1.0)
+        l_hi = np.where(collision_free, social, 0.0).max(axis=1, keepdims=True)
+        l_norm = social / np.where(l_hi > 0, l_hi, 1.0)
+        any_reactive = reactive.any(axis=1, keepdims=True)
+        objective = np.where(any_reactive, p.lam * e_norm + (1.0 - p.lam) * l_norm, e_norm)
+        score = np.where(collision_free, objective + self._tie, -np.inf)
+        fallback = ~collision_free.any(axis=1)
+        rescue = (np.argmax(clearance + self._tie, axis=1) if p.fallback == "clearance"
+                  else np.full(k, self.n_actions - 1))
+        choice = np.where(fallback, rescue, np.argmax(score, axis=1))
+        return Evaluation(agents=ag, actions=actions, durations=durations,
+                          collision_free=collision_free, clearance=clearance, reactive=reactive,
+                          momenta=momenta, predicted=predicted, social=social,
+                          efficiency=efficiency, score=score, choice=choice, fallback=fallback)
+
+    def compute(self, snapshot: WorldSnapshot) -> np.ndarray:
+        """Commanded velocities ``(k, 2)`` m/s, global frame: the chosen action of each agent."""
+        evaluation = self.evaluate(snapshot)
+        out = evaluation.velocities.copy()
+        out[snapshot.arrived[self.agents]] = 0.0
+        self._last = evaluation
+        self._last_time = snapshot.time
+        return out
+
+    def diagnostics(self) -> dict[str, Any]:
+        """The last decision, JSON-ready: per agent its reactive agents, their current momenta
+        ``L_ij`` (m²/s), the chosen velocity (m/s), its score, ``|A_cf|`` and the fallback flag."""
+        ev = self._last
+        if ev is None:
+            return {}
+        per_agent = []
+        for row, i in enumerate(ev.agents.tolist()):
+            c = int(ev.choice[row])
+            reactive = np.flatnonzero(ev.reactive[row])
+            score = ev.score[row, c]
+            per_agent.append({
+                "agent": i,
+                "reactive": reactive.tolist(),
+                "momenta": {str(j): float(ev.momenta[row, j]) for j in reactive.tolist()},
+                "velocity": ev.actions[row, c].tolist(),
+                "action": c,
+                "score": float(score) if np.isfinite(score) else None,
+                "social": float(ev.social[row, c]),
+                "efficiency": float(ev.efficiency[row, c]),
+                "collision_free_actions": int(ev.collision_free[row].sum()),
+                "fallback": bool(ev.fallback[row]),
+            })
+        return {"time": float(self._last_time), "n_actions": self.n_actions, "agents": per_agent}
+
+
+def _inside(workspace: Any, points: np.ndarray) -> np.ndarray:
+    """Which points ``(..., 2)`` lie in the workspace (with :data:`BOUNDARY_SLACK`)."""
+    offset = points - np.asarray(workspace.center, dtype=float)
+    if isinstance(workspace, CircleWorkspace):
+        limit = (workspace.radius + BOUNDARY_SLACK) ** 2
+        return np.einsum("...c,...c->...", offset, offset) <= limit
+    half = np.array([workspace.width / 2.0, workspace.height / 2.0]) + BOUNDARY_SLACK
+    return np.all(np.abs(offset) <= half, axis=-1)

@@ -1,0 +1,324 @@
+"""Speed figures of the kernel, measured as medians in one run, each beside its target.
+
+* **SM decision**: one :meth:`~planners.policies.social_momentum.SocialMomentum.compute` call
+  for a group of 5 agents in an antipodal scenario, mid-encounter (target <= 0.5 ms).
+* **SF step**: one Social Force step for 100 agents, ours
+  (:class:`~planners.policies.social_force.SocialForce`: commands plus the position update)
+  against PySocialForce's ``Simulator.step()`` on the same 100 agents (target: ours >= 5x
+  faster). PySocialForce is an optional dependency (``pip install 'socnav[bench]'``).
+* **complexity**: :func:`planners.topology.complexity` of a random 1000-generator braid on 10
+  strands (no target; reported).
+* **full study**: the wall time of the chapter-5 study,
+  :func:`studies.social_momentum.run_study` with its defaults (200 scenarios x n = 3..6 x 3
+  planners; target <= 60 s). Skipped with ``quick`` or when that module is missing.
+
+What PySocialForce computes that ours does not, and the reverse: its pedestrian interaction is
+Moussaïd et al.'s (2009) velocity- and angle-dependent social force (two exponentials per pair,
+interaction direction from relative velocity and position), not Helbing-Molnár's elliptical
+potential; it also evaluates its obstacle force (empty here), caps speeds at a multiple of each
+agent's initial speed, stops agents within 0.5 m of their goals and appends a copy of the full
+state to its history every step. Its group forces are disabled (``enable_group = false``).
+Ours additionally evaluates the circular workspace's boundary repulsion and the fluctuation
+term; our field-of-view weight is skipped because the thesis' ``c = 1`` makes it a no-op.
+
+Timings are wall-clock medians (``time.perf_counter``) on whatever machine runs them; they are
+printed, never asserted in tests.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from planners.errors import SocnavError
+
+__all__ = ["run_speed_benchmark", "format_speed_report", "TARGETS", "SpeedBenchmarkError"]
+
+#: The targets each figure is judged against.
+TARGETS: dict[str, float] = {
+    "sm_decision_ms": 0.5,  # at most
+    "sf_speedup": 5.0,  # at least (PySocialForce time / ours)
+    "study_seconds": 60.0,  # at most
+}
+
+
+class SpeedBenchmarkError(SocnavError):
+    """An optional dependency of the benchmark is missing."""
+
+
+def _median_ms(call: Callable[[], Any], repeats: int, warmup: int = 3) -> float:
+    for _ in range(warmup):
+        call()
+    samples = np.empty(repeats)
+    for k in range(repeats):
+        started = time.perf_counter()
+        call()
+        samples[k] = time.perf_counter() - started
+    return float(np.median(samples) * 1e3)
+
+
+def _interleaved_medians_ms(first: Callable[[], Any], second: Callable[[], Any], repeats: int,
+                            warmup: int = 3) -> tuple[float, float]:
+    """Medians (ms) of two calls timed alternately, so that load on a shared machine hits both."""
+    for _ in range(warmup):
+        first()
+        second()
+    a = np.empty(repeats)
+    b = np.empty(repeats)
+    for k in range(repeats):
+        started = time.perf_counter()
+        first()
+        middle = time.perf_counter()
+        second()
+        b[k] = time.perf_counter() - middle
+        a[k] = middle - started
+    return float(np.median(a) * 1e3), float(np.median(b) * 1e3)
+
+
+def bench_sm_decision(repeats: int) -> dict[str, Any]:
+    """Median ms of one SM decision for a group of 5 agents, mid-encounter."""
+    from planners.scenarios import antipodal
+    from planners.sim import Simulation
+
+    sim = Simulation(antipodal(5, seed=3, planner="sm"))
+    for _ in range(12):  # walk into the encounter: reactive agents and non-zero momenta
+        sim.step()
+    snapshot = sim.snapshot()
+    planner = sim.planners[0]
+    median = _median_ms(lambda: planner.compute(snapshot), repeats)
+    reactive = sum(len(a["reactive"]) for a in planner.diagnostics()["agents"])
+    return {"median_ms": median, "agents": int(planner.agents.size),
+            "actions": planner.n_actions, "reactive_pairs": reactive, "repeats": repeats,
+            "target_ms": TARGETS["sm_decision_ms"],
+            "pass": median <= TARGETS["sm_decision_ms"]}
+
+
+def _crowd(n: int = 100):
+    """A scenario of ``n`` SF agents on a jittered grid in a 30 m circle, goals mirrored."""
+    from planners.world import CircleWorkspace, Scenario, homogeneous
+
+    side = int(math.ceil(math.sqrt(n)))
+    rng = np.random.default_rng(7)
+    grid = np.stack(np.meshgrid(np.arange(side), np.arange(side)), axis=-1).reshape(-1, 2)[:n]
+    starts = (grid - (side - 1) / 2.0) * 1.5 + rng.uniform(-0.2, 0.2, (n, 2))
+    return Scenario(workspace=CircleWorkspace(diameter=30.0), starts=starts, goals=-starts[::-1],
+                    radii=np.full(n, 0.3), preferred_speeds=np.full(n, 1.0),
+                    policies=homogeneous("sf", n), dt=0.1, time_limit=60.0, seed=7,
+                    name="speed-crowd")
+
+
+def _import_pysocialforce():
+    """Import PySocialForce without its side effects.
+
+    On import it sets the *root* logger to DEBUG with a console handler (which floods the
+    output with numba's compiler logs) and opens ``file.log`` in the working directory. The
+    import runs in a temporary directory and the root logger is restored afterwards.
+    """
+    root = logging.getLogger()
+    level, handlers = root.level, list(root.handlers)
+    here = os.getcwd()
+    try:
+        with tempfile.TemporaryDirectory() as scratch:
+            os.chdir(scratch)
+            logging.disable(logging.CRITICAL)  # its import logs at DEBUG through the root
+            try:
+                import pysocialforce
+            finally:
+                logging.disable(logging.NOTSET)
+                os.chdir(here)
+                for handler in root.handlers[:]:
+                    if handler not in handlers:
+                        root.removeHandler(handler)
+                        handler.close()
+                root.setLevel(level)
+    except ImportError as error:
+        raise SpeedBenchmarkError(
+            "the SF comparison needs PySocialForce, which is not installed "
+            f"({error}); install it with: pip install 'socnav[bench]' "
+            "(or pip install 'pysocialforce>=1.1.2')") from None
+    return pysocialforce
+
+
+_PSF_CONFIG = """
+[scene]
+enable_group = false
+agent_radius = 0.3
+step_width = {dt}
+max_speed_multiplier = 1.7
+tau = 0.4
+resolution = 10
+
+[desired_force]
+factor = 1.0
+relaxation_time = 0.4
+goal_threshold = 0.1
+
+[social_force]
+factor = 5.1
+lambda_importance = 2.0
+gamma = 0.35
+n = 2
+n_prime = 3
+
+[obstacle_force]
+factor = 10.0
+sigma = 0.2
+threshold = 3.0
+"""
+
+
+def bench_sf_step(repeats: int) -> dict[str, Any]:
+    """Median ms of one SF step for 100 agents: ours vs PySocialForce, and their ratio."""
+    from planners.sim import Simulation
+
+    scenario = _crowd(100)
+    sim = Simulation(scenario)
+    for _ in range(5):  # agents under way
+        sim.step()
+    snapshot = sim.snapshot()
+    planner = sim.planners[0]
+    dt = scenario.dt
+
+    def ours() -> np.ndarray:
+        return snapshot.positions + planner.compute(snapshot) * dt
+
+    result: dict[str, Any] = {"agents": scenario.n, "repeats": repeats,
+                              "target_ratio": TARGETS["sf_speedup"]}
+    try:
+        psf = _import_pysocialforce()
+    except SpeedBenchmarkError as error:
+        result.update({"ours_ms": _median_ms(ours, repeats), "pysocialforce_ms": None,
+                       "ratio": None, "pass": False, "error": str(error)})
+        return result
+    velocities = snapshot.velocities.copy()
+    stopped = np.linalg.norm(velocities, axis=1) < 1e-6
+    direction = scenario.goals - snapshot.positions
+    velocities[stopped] = (direction / np.linalg.norm(direction, axis=1)[:, None])[stopped]
+    state = np.hstack([snapshot.positions, velocities, scenario.goals]).astype(float)
+    with tempfile.TemporaryDirectory() as folder:
+        config = Path(folder) / "psf.toml"
+        config.write_text(_PSF_CONFIG.format(dt=dt))
+        simulator = psf.Simulator(state.copy(), groups=None, obstacles=None,
+                                  config_file=str(config))
+    ours_ms, psf_ms = _interleaved_medians_ms(ours, simulator.step, repeats)
+    ratio = psf_ms / ours_ms if ours_ms > 0 else math.inf
+    result.update({"ours_ms": ours_ms, "pysocialforce_ms": psf_ms, "ratio": ratio,
+                   "pass": ratio >= TARGETS["sf_speedup"],
+                   "pysocialforce_forces": [type(f).__name__ for f in simulator.forces]})
+    return result
+
+
+def bench_complexity(repeats: int) -> dict[str, Any]:
+    """Median ms of the complexity index of a random 1000-generator braid on 10 strands."""
+    try:
+        from planners.topology import complexity
+    except ImportError as error:  # pragma: no cover - the topology package is part of the kernel
+        return {"skipped": f"planners.topology.complexity is not available ({error})"}
+    rng = np.random.default_rng(0)
+    strands, length = 10, 1000
+    word = (rng.integers(1, strands, length) * rng.choice((-1, 1), length)).tolist()
+    value = complexity(word, strands)
+    median = _median_ms(lambda: complexity(word, strands), repeats, warmup=1)
+    return {"median_ms": median, "strands": strands, "generators": length,
+            "complexity": float(value), "repeats": repeats}
+
+
+def bench_study(quick: bool) -> dict[str, Any]:
+    """Wall seconds of the full chapter-5 study (skipped in quick mode or without the module)."""
+    if quick:
+        return {"skipped": "quick mode: the full study (200 scenarios x 4 sizes x 3 planners) "
+                           "is not run"}
+    try:
+        from studies.social_momentum import run_study
+    except ImportError as error:
+        return {"skipped": f"studies.social_momentum is not available ({error})"}
+    started = time.perf_counter()
+    results = run_study(out=None, progress=False)
+    outer = time.perf_counter() - started
+    wall = float(results.get("wall_seconds", outer))
+    return {"wall_seconds": wall, "outer_seconds": outer, "workers": os.cpu_count(),
+            "target_seconds": TARGETS["study_seconds"],
+            "pass": wall <= TARGETS["study_seconds"]}
+
+
+def run_speed_benchmark(*, repeats: int = 200, quick: bool = False) -> dict[str, Any]:
+    """Measure every figure once and return them, JSON-ready.
+
+    Args:
+        repeats: timed calls per figure (the median is reported); the complexity figure uses
+            ``max(3, repeats // 20)`` and ``quick`` caps everything at 20.
+        quick: fewer repeats and no full study (a smoke run of a few seconds).
+
+    Returns:
+        ``{"sm_decision": {...median_ms, target_ms, pass}, "sf_step": {ours_ms,
+        pysocialforce_ms, ratio, target_ratio, pass}, "complexity": {median_ms, ...},
+        "study": {wall_seconds, target_seconds, pass} or {"skipped": why}, "machine": {...},
+        "repeats", "quick", "seconds"}``. ``sf_step`` has ``error`` (and ``None`` figures) when
+        PySocialForce is not installed.
+    """
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise SocnavError(f"repeats must be an integer >= 1, got {repeats!r}")
+    if quick:
+        repeats = min(repeats, 20)
+    started = time.perf_counter()
+    result = {
+        "sm_decision": bench_sm_decision(repeats),
+        "sf_step": bench_sf_step(repeats),
+        "complexity": bench_complexity(max(3, repeats // 20)),
+        "study": bench_study(quick),
+        "repeats": repeats,
+        "quick": quick,
+        "machine": {"python": platform.python_version(), "numpy": np.__version__,
+                    "processor": platform.processor() or platform.machine(),
+                    "cpus": os.cpu_count()},
+    }
+    result["seconds"] = time.perf_counter() - started
+    return result
+
+
+def _verdict(passed: bool | None) -> str:
+    return "PASS" if passed else "MISS"
+
+
+def format_speed_report(result: dict[str, Any]) -> str:
+    """The figures of :func:`run_speed_benchmark`, one per line, each with target and PASS/MISS."""
+    lines = [f"Speed figures (medians of {result['repeats']} runs"
+             f"{', quick' if result.get('quick') else ''}; "
+             f"{result['machine']['cpus']} CPUs, Python {result['machine']['python']})"]
+    sm = result["sm_decision"]
+    lines.append(f"  SM decision, {sm['agents']} agents x {sm['actions']} actions: "
+                 f"{sm['median_ms']:.3f} ms   target <= {sm['target_ms']:g} ms   "
+                 f"{_verdict(sm['pass'])}")
+    sf = result["sf_step"]
+    if sf.get("pysocialforce_ms") is None:
+        lines.append(f"  SF step, {sf['agents']} agents: ours {sf['ours_ms']:.3f} ms; "
+                     f"PySocialForce not measured: {sf.get('error', 'unavailable')}   "
+                     f"target ours >= {sf['target_ratio']:g}x faster   MISS")
+    else:
+        lines.append(f"  SF step, {sf['agents']} agents: ours {sf['ours_ms']:.3f} ms, "
+                     f"PySocialForce {sf['pysocialforce_ms']:.3f} ms, ours "
+                     f"{sf['ratio']:.1f}x faster   target >= {sf['target_ratio']:g}x   "
+                     f"{_verdict(sf['pass'])}")
+    cx = result["complexity"]
+    if "skipped" in cx:
+        lines.append(f"  complexity: skipped ({cx['skipped']})")
+    else:
+        lines.append(f"  complexity, random {cx['generators']}-generator braid on "
+                     f"{cx['strands']} strands: {cx['median_ms']:.3f} ms "
+                     f"(c = {cx['complexity']:.2f})   no target")
+    st = result["study"]
+    if "skipped" in st:
+        lines.append(f"  full chapter-5 study: skipped ({st['skipped']})   "
+                     f"target <= {TARGETS['study_seconds']:g} s")
+    else:
+        lines.append(f"  full chapter-5 study: {st['wall_seconds']:.1f} s on {st['workers']} "
+                     f"CPUs   target <= {st['target_seconds']:g} s   {_verdict(st['pass'])}")
+    return "\n".join(lines)

@@ -1,0 +1,75 @@
+"""The speed benchmark's structure and entry point (figures are printed, never asserted)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from planners.errors import SocnavError
+from socnav.cli import main
+from studies.speed import TARGETS, format_speed_report, run_speed_benchmark
+
+
+@pytest.fixture(scope="module")
+def quick_result():
+    # PySocialForce's numba kernels take many seconds to compile; the structure test does not
+    # need them compiled (the figures of a real run are measured after a warm-up).
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("NUMBA_DISABLE_JIT", "1")
+        return run_speed_benchmark(repeats=3, quick=True)
+
+
+def _positive(value) -> bool:
+    return isinstance(value, float) and math.isfinite(value) and value > 0
+
+
+def test_quick_benchmark_reports_positive_figures(quick_result):
+    sm = quick_result["sm_decision"]
+    assert _positive(sm["median_ms"]) and sm["agents"] == 5 and sm["actions"] > 1
+    assert sm["target_ms"] == TARGETS["sm_decision_ms"] and isinstance(sm["pass"], bool)
+    sf = quick_result["sf_step"]
+    assert sf["agents"] == 100 and _positive(sf["ours_ms"])
+    assert _positive(sf["pysocialforce_ms"]) and _positive(sf["ratio"])
+    assert sf["ratio"] == pytest.approx(sf["pysocialforce_ms"] / sf["ours_ms"])
+    cx = quick_result["complexity"]
+    assert _positive(cx["median_ms"]) and cx["strands"] == 10 and cx["generators"] == 1000
+    assert "skipped" in quick_result["study"]  # quick mode never runs the full study
+    json.dumps(quick_result)
+
+
+def test_report_names_every_figure_with_its_target(quick_result):
+    text = format_speed_report(quick_result)
+    assert "SM decision" in text and "<= 0.5 ms" in text
+    assert "PySocialForce" in text and ">= 5x" in text
+    assert "complexity" in text and "study: skipped" in text and "<= 60 s" in text
+    assert text.count("PASS") + text.count("MISS") >= 2
+
+
+def test_invalid_repeats_are_refused():
+    with pytest.raises(SocnavError):
+        run_speed_benchmark(repeats=0)
+
+
+def test_cli_speed_passes_options_and_writes_json(tmp_path, capsys, monkeypatch, quick_result):
+    import studies.speed
+
+    calls = []
+
+    def fake(*, repeats, quick):
+        calls.append((repeats, quick))
+        return quick_result
+
+    monkeypatch.setattr(studies.speed, "run_speed_benchmark", fake)
+    out = tmp_path / "figures" / "speed.json"
+    assert main(["bench", "speed", "--quick", "--repeats", "7", "--json", str(out)]) == 0
+    assert calls == [(7, True)]
+    assert "SM decision" in capsys.readouterr().out
+    assert json.loads(out.read_text())["sm_decision"] == quick_result["sm_decision"]
+
+
+def test_cli_rejects_bad_repeats(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["bench", "speed", "--repeats", "0"])
+    assert exit_.value.code == 2
