@@ -259,7 +259,10 @@ function drawAnalysis(a) {
     series: [{ name: "videos (red-blue passing)", color: GREEN, marker: "circle",
       points: per.map((s) => ({ x: s.complexity, y: s.passing_time_norm, title: label(s) })) }],
     fits: [{ ...(fitLine(a.passing_time_fit) || {}), color: GREEN, name: "robust fit, 95% band" }],
-    notes: fitNotes("Robust linear fit", a.passing_time_fit, ref.passing_time_fit),
+    notes: [...fitNotes("Robust linear fit", a.passing_time_fit, ref.passing_time_fit),
+      ...(a.passing_time_fit && a.passing_time_fit.ols && Number.isFinite(a.passing_time_fit.ols.slope)
+        ? [`OLS for comparison: slope = ${fmt(a.passing_time_fit.ols.slope, 4)}, t = ${fmt(a.passing_time_fit.ols.t, 2)}, ${fmtP(a.passing_time_fit.ols.p)}`]
+        : [])],
   });
   const e = a.error_rate || {};
   const refE = ref.error_rate || {};
@@ -267,7 +270,7 @@ function drawAnalysis(a) {
     title: "(c) Error rate vs complexity",
     xLabel: "Complexity Index",
     yLabel: "share of wrong answers",
-    yDomain: [0, 1],
+    yDomain: [-0.04, 1.04],
     series: [{ name: "videos", color: RED, marker: "square",
       points: per.map((s) => ({ x: s.complexity, y: s.error_rate, title: label(s) })) }],
     notes: e.status === "ok" ? [
@@ -286,13 +289,17 @@ function drawMixed(m) {
   box.append(node("p", {}, node("code", {}, "response_s / duration_s ~ complexity + (1 | participant)"),
     " ", node("span", { class: "muted" }, m.method || "")));
   if (m.status !== "ok") box.append(node("p", { class: "muted" }, `${m.status}: ${m.message || ""}`));
+  const pooled = m.pooled_ols_cluster;
   if (Number.isFinite(m.slope)) {
     box.append(node("table", { class: "coef" },
       node("thead", {}, node("tr", {}, ...["term", "estimate", "std. error", "z", "p"].map((h) => node("th", {}, h)))),
       node("tbody", {},
         node("tr", {}, node("td", {}, "intercept"), node("td", {}, fmt(m.intercept, 4)), node("td", {}, "–"), node("td", {}, "–"), node("td", {}, "–")),
         node("tr", { class: "slope" }, node("td", {}, "complexity (slope)"), node("td", {}, fmt(m.slope, 4)),
-          node("td", {}, fmt(m.slope_se, 4)), node("td", {}, fmt(m.z, 2)), node("td", {}, fmtP(m.p))))));
+          node("td", {}, fmt(m.slope_se, 4)), node("td", {}, fmt(m.z, 2)), node("td", {}, fmtP(m.p))),
+        ...(pooled && pooled.status === "ok" ? [node("tr", { class: "pooled" },
+          node("td", {}, "slope, pooled OLS (participant-clustered SE)"), node("td", {}, fmt(pooled.slope, 4)),
+          node("td", {}, fmt(pooled.slope_se, 4)), node("td", {}, fmt(pooled.z, 2)), node("td", {}, fmtP(pooled.p)))] : []))));
   }
   const facts = [["participants (groups)", m.n_groups], ["correct answers", m.n_obs],
     ["participant variance", fmt(m.group_variance, 5)], ["residual variance", fmt(m.residual_variance, 5)],

@@ -247,6 +247,10 @@ async function enrol() {
       message("Already completed", "You have already completed this study. Thank you!");
       return false;
     }
+    if (error instanceof ApiError && error.status === 403) {
+      message("This study is closed", "It is not taking new participants at the moment.");
+      return false;
+    }
     throw error;
   }
   // A returning participant (same PROLIFIC_PID, not completed) resumes where they were.
@@ -282,7 +286,7 @@ async function main() {
   let resumed = await resume();
   if (!resumed) {
     if (study.status !== "open") {
-      message("This study is closed", "It is not taking part in new participants at the moment.");
+      message("This study is closed", "It is not taking new participants at the moment.");
       return;
     }
     if (!(await enrol())) return;

@@ -206,7 +206,7 @@ def _run_build(app: Any, job: CreationJob) -> None:
     try:
         with _build_lock:
             rows = build_stimuli(body, settings, job)
-            job.stage, job.message = "saving", job.message
+            job.stage = "saving"
             with database.session() as session:
                 crud.create_study(session, slug=body.slug, title=body.title,
                                   completion_code=body.completion_code,
