@@ -386,11 +386,24 @@ class Bot:
         return self.result
 
 
+_SSL_CONTEXT: Any = None
+
+
+def _ssl_context() -> Any:
+    """One SSL context for every bot client (making one reads the CA bundle: ~20 ms)."""
+    global _SSL_CONTEXT
+    if _SSL_CONTEXT is None:
+        import ssl
+
+        _SSL_CONTEXT = ssl.create_default_context()
+    return _SSL_CONTEXT
+
+
 def make_client(base_url: str, *, faults: Faults = Faults(), seed: int = 0, timeout_s: float = 30.0,
                 max_connections: int = 1000) -> httpx.AsyncClient:
     """An ``httpx.AsyncClient`` for bots, with :class:`FaultyTransport` when faults are asked for."""
     limits = httpx.Limits(max_connections=max_connections, max_keepalive_connections=max_connections)
-    transport: httpx.AsyncBaseTransport = httpx.AsyncHTTPTransport(limits=limits)
+    transport: httpx.AsyncBaseTransport = httpx.AsyncHTTPTransport(limits=limits, verify=_ssl_context())
     if faults.drop_request_rate or faults.drop_response_rate:
         transport = FaultyTransport(transport, faults, random.Random(seed ^ 0x5EED))
     return httpx.AsyncClient(base_url=base_url, transport=transport, timeout=timeout_s)
@@ -399,31 +412,33 @@ def make_client(base_url: str, *, faults: Faults = Faults(), seed: int = 0, time
 async def run_bots(base_url: str, slug: str, count: int, *, concurrency: Optional[int] = None,
                    stimuli: Optional[Mapping[str, Any]] = None, faults: Faults = Faults(),
                    time_scale: float = 0.0, seed: int = 0, pid_prefix: Optional[str] = None,
-                   replay_check: bool = False, client: Optional[httpx.AsyncClient] = None,
-                   observer_factory: Any = None) -> list[BotResult]:
+                   replay_check: bool = False, observer_factory: Any = None,
+                   timeout_s: float = 30.0, ramp_s: float = 0.0) -> list[BotResult]:
     """Run ``count`` bots at once (at most ``concurrency`` at a time) against ``base_url``.
 
-    Each bot ``i`` gets seed ``seed * 1_000_003 + i`` and, with ``pid_prefix``, the
-    PROLIFIC_PID ``f"{pid_prefix}{i}"``.
+    With ``ramp_s``, bot ``i`` arrives ``i * ramp_s / count`` seconds after the first (people do
+    not all click the study link in the same millisecond).
+
+    Each bot ``i`` has its own HTTP client (like a browser: its own connections; one shared
+    pool of hundreds of connections makes httpx's per-request bookkeeping quadratic), the seed
+    ``seed * 1_000_003 + i`` and, with ``pid_prefix``, the PROLIFIC_PID ``f"{pid_prefix}{i}"``.
     """
-    own = client is None
-    client = client or make_client(base_url, faults=faults, seed=seed)
     gate = asyncio.Semaphore(concurrency or count)
 
     async def one(i: int) -> BotResult:
+        if ramp_s > 0:
+            await asyncio.sleep(i * ramp_s / count)
         async with gate:
             bot_seed = seed * 1_000_003 + i
             observer = observer_factory(bot_seed) if observer_factory else None
-            bot = Bot(client, slug, stimuli=stimuli, observer=observer, seed=bot_seed,
-                      faults=faults, time_scale=time_scale,
-                      prolific_pid=f"{pid_prefix}{i}" if pid_prefix else None)
-            return await bot.run(replay_check=replay_check)
+            async with make_client(base_url, faults=faults, seed=bot_seed, timeout_s=timeout_s,
+                                   max_connections=4) as client:
+                bot = Bot(client, slug, stimuli=stimuli, observer=observer, seed=bot_seed,
+                          faults=faults, time_scale=time_scale,
+                          prolific_pid=f"{pid_prefix}{i}" if pid_prefix else None)
+                return await bot.run(replay_check=replay_check)
 
-    try:
-        return list(await asyncio.gather(*(one(i) for i in range(count))))
-    finally:
-        if own:
-            await client.aclose()
+    return list(await asyncio.gather(*(one(i) for i in range(count))))
 
 
 def run_bot(base_url: str, slug: str, **options: Any) -> BotResult:

@@ -5,9 +5,11 @@ they write — they commit — or :meth:`~server.db.Database.read_session` when 
 return plain values or ``None``; what the caller may not do raises a :class:`Refused` subclass,
 which the routes turn into an HTTP status.
 
-The answer path (:func:`record_answer`) is one short write transaction of four statements:
-the participant's responses so far, their trial assignments (with the stimuli's ground truth),
-the INSERT, and — on the last trial only — the UPDATE of ``completed_at``.
+The answer path (:func:`add_answer`, :func:`record_answer`) is four statements in one short write
+transaction: the participant's responses so far, their trial assignments (with the stimuli's
+ground truth), the INSERT, and — on the last trial only — the UPDATE of ``completed_at``. The
+server runs it through :meth:`server.db.Database.run_batched`, so answers arriving together share
+one transaction and one commit.
 
 Nothing lost, nothing doubled: ``response.client_answer_id`` and
 ``response(participant_id, trial_index)`` are UNIQUE. A resubmitted id returns the stored row.
@@ -26,7 +28,7 @@ from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Iterable, Optional, Sequence
 
-from sqlalchemy import func, insert, select, update
+from sqlalchemy import bindparam, func, insert, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -257,19 +259,21 @@ def _enrol_once(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: fl
     return Enrolment(participant.id, token, created=True)
 
 
+_SELECT_BY_TOKEN = (
+    select(Participant.id, Participant.study_id, Study.slug, Study.completion_code,
+           Study.redirect_url, Participant.is_bot)
+    .select_from(ParticipantSession)
+    .join(Participant, Participant.id == ParticipantSession.participant_id)
+    .join(Study, Study.id == Participant.study_id)
+    .where(ParticipantSession.token_hash == bindparam("token_hash"),
+           ParticipantSession.expires_at > bindparam("now")))
+
+
 def participant_by_token(session: Session, token: str, *,
                          now: Optional[datetime] = None) -> Optional[CurrentParticipant]:
     """The participant of an unexpired session token, or ``None`` (one query)."""
-    now = now or utcnow()
-    row = session.execute(
-        select(Participant.id, Participant.study_id, Study.slug, Study.completion_code,
-               Study.redirect_url, Participant.is_bot)
-        .select_from(ParticipantSession)
-        .join(Participant, Participant.id == ParticipantSession.participant_id)
-        .join(Study, Study.id == Participant.study_id)
-        .where(ParticipantSession.token_hash == hash_token(token),
-               ParticipantSession.expires_at > now)
-    ).one_or_none()
+    row = session.connection().execute(
+        _SELECT_BY_TOKEN, {"token_hash": hash_token(token), "now": now or utcnow()}).one_or_none()
     if row is None:
         return None
     return CurrentParticipant(*row)
@@ -344,6 +348,22 @@ def get_answer(session: Session, current: CurrentParticipant, body: AnswerCreate
     return None if stored is None else _replay(session, current, stored, body)
 
 
+# The answer path's statements, built once (the hot path runs them on the session's connection,
+# skipping the ORM layer).
+_SELECT_ANSWERED = (
+    select(Response.trial_index, Response.client_answer_id, Response.answer, Response.correct,
+           Response.points)
+    .where(Response.participant_id == bindparam("pid")))
+_SELECT_TRIALS = (
+    select(TrialAssignment.order_index, TrialAssignment.stimulus_id, Stimulus.truth,
+           Stimulus.duration_s)
+    .join(Stimulus, Stimulus.id == TrialAssignment.stimulus_id)
+    .where(TrialAssignment.participant_id == bindparam("pid")))
+_INSERT_RESPONSE = insert(Response)
+_MARK_COMPLETED = (update(Participant).where(Participant.id == bindparam("pid"))
+                   .values(completed_at=bindparam("done_at")))
+
+
 def record_answer(session: Session, current: CurrentParticipant, body: AnswerCreate, *,
                   received_at: datetime, rule: ScoringRule = DEFAULT_RULE) -> AnswerPublic:
     """Store one answer, scored, exactly once; returns it with the score so far. Commits.
@@ -356,56 +376,64 @@ def record_answer(session: Session, current: CurrentParticipant, body: AnswerCre
         AnswerConflict: the trial already has another answer, the trial is not the next
             unanswered one, or the id was used for something else.
     """
+    try:
+        result = add_answer(session, current, body, received_at=received_at, rule=rule)
+    except BaseException:
+        session.rollback()
+        raise
+    session.commit()
+    return result
+
+
+def add_answer(session: Session, current: CurrentParticipant, body: AnswerCreate, *,
+               received_at: datetime, rule: ScoringRule = DEFAULT_RULE) -> AnswerPublic:
+    """:func:`record_answer` without the commit (the caller commits; used for group commit).
+
+    Its writes happen inside a savepoint: when it raises, nothing of it remains.
+    """
     client_answer_id = str(body.client_answer_id)
     pid = current.participant_id
-    answered = session.execute(
-        select(Response.trial_index, Response.client_answer_id, Response.points)
-        .where(Response.participant_id == pid)).all()
+    connection = session.connection()
+    answered = connection.execute(_SELECT_ANSWERED, {"pid": pid}).all()
+    trials = connection.execute(_SELECT_TRIALS, {"pid": pid}).all()
     for row in answered:
         if row.client_answer_id == client_answer_id:
-            stored = session.execute(
-                select(Response).where(Response.client_answer_id == client_answer_id)).scalar_one()
-            result = _replay(session, current, stored, body)
-            session.rollback()
-            return result
-    trials = session.execute(
-        select(TrialAssignment.order_index, TrialAssignment.stimulus_id, Stimulus.truth,
-               Stimulus.duration_s)
-        .join(Stimulus, Stimulus.id == TrialAssignment.stimulus_id)
-        .where(TrialAssignment.participant_id == pid)).all()
+            if row.trial_index != body.trial_index or row.answer != body.answer:
+                raise AnswerConflict(
+                    f"client_answer_id was already used for trial {row.trial_index} "
+                    f"with answer {row.answer!r}")
+            return _public(current, client_answer_id=client_answer_id, trial_index=row.trial_index,
+                           answer=row.answer, correct=row.correct, points=row.points,
+                           score=sum(r.points for r in answered if r.trial_index <= row.trial_index),
+                           trial_count=len(trials))
     by_index = {t.order_index: t for t in trials}
     trial = by_index.get(body.trial_index)
     if trial is None:
-        session.rollback()
         raise InvalidTrial(f"trial_index {body.trial_index} is not in 0..{len(trials) - 1}")
     done = {row.trial_index for row in answered}
     if body.trial_index in done:
-        session.rollback()
         raise AnswerConflict(f"trial {body.trial_index} is already answered (with another client_answer_id)")
     next_index = min(set(by_index) - done)
     if body.trial_index != next_index:
-        session.rollback()
         raise AnswerConflict(f"trial {body.trial_index} is out of order: the next trial is {next_index}")
     correct, points = rule.score(answer=body.answer, truth=trial.truth,
                                  response_s=body.response_ms / 1000.0, duration_s=trial.duration_s)
     try:
-        session.execute(insert(Response).values(
-            participant_id=pid, trial_index=body.trial_index, stimulus_id=trial.stimulus_id,
-            client_answer_id=client_answer_id, answer=body.answer, correct=correct, points=points,
-            response_ms=body.response_ms, media_time_s=body.media_time_s,
-            dropped_frames=body.dropped_frames, presented_frames=body.presented_frames,
-            client_first_frame_at=body.client_first_frame_at,
-            client_clicked_at=body.client_clicked_at, server_received_at=received_at))
-        completed = len(done) + 1 == len(trials)
-        if completed:
-            session.execute(update(Participant).where(Participant.id == pid)
-                            .values(completed_at=received_at))
-        session.commit()
+        with session.begin_nested():
+            connection.execute(_INSERT_RESPONSE, {
+                "participant_id": pid, "trial_index": body.trial_index,
+                "stimulus_id": trial.stimulus_id, "client_answer_id": client_answer_id,
+                "answer": body.answer, "correct": correct, "points": points,
+                "response_ms": body.response_ms, "media_time_s": body.media_time_s,
+                "dropped_frames": body.dropped_frames, "presented_frames": body.presented_frames,
+                "client_first_frame_at": body.client_first_frame_at,
+                "client_clicked_at": body.client_clicked_at, "server_received_at": received_at})
+            if len(done) + 1 == len(trials):
+                connection.execute(_MARK_COMPLETED, {"pid": pid, "done_at": received_at})
     except IntegrityError:
-        # A concurrent duplicate committed first (PostgreSQL), or the id belongs to someone else.
-        session.rollback()
+        # A concurrent duplicate committed first (PostgreSQL: the INSERT waited for it and then
+        # hit the constraint), or the id belongs to someone else: return the stored row.
         result = get_answer(session, current, body)
-        session.rollback()
         if result is None:
             raise AnswerConflict(
                 f"trial {body.trial_index} is already answered (with another client_answer_id)") from None

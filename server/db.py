@@ -13,10 +13,15 @@ SQLite discipline, so that many concurrent participants never see "database is l
   up front, so a transaction that reads and then writes can never fail to upgrade its lock
   (``SQLITE_BUSY_SNAPSHOT`` is not retried by ``busy_timeout``). Sessions from
   :meth:`Database.read_session` begin with a plain deferred ``BEGIN`` and must not write;
-- inside one process, write transactions also queue on a :class:`threading.Lock` before
-  ``BEGIN IMMEDIATE``. Waiting threads then wake as soon as the writer commits instead of polling
-  in SQLite's busy handler (whose sleeps grow to 100 ms), which keeps tail latency short.
-  ``busy_timeout`` still arbitrates between processes.
+- inside one process, write transactions also queue on a first-come-first-served
+  :class:`FairLock` before ``BEGIN IMMEDIATE``. Waiting threads are handed the lock in arrival
+  order as soon as the writer commits, instead of polling in SQLite's busy handler (whose sleeps
+  grow to 100 ms) or barging on a plain lock (which starves some threads for seconds); this
+  keeps tail latency short. ``busy_timeout`` still arbitrates between processes;
+- the participant routes' writes run on one dedicated writer thread (:class:`Writer`), in
+  arrival order, so dozens of request threads never contend for the lock at all; answers that
+  arrive together share one transaction and one commit (group commit), so ``synchronous=FULL``
+  costs one fsync per batch rather than per answer.
 
 With PostgreSQL none of this applies: both factories give ordinary READ COMMITTED sessions and
 concurrent duplicate inserts are settled by the UNIQUE constraints (see :mod:`server.crud`).
@@ -24,11 +29,15 @@ concurrent duplicate inserts are settled by the UNIQUE constraints (see :mod:`se
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import threading
+from collections import deque
+import queue
+from concurrent.futures import Future
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator, Optional, TypeVar
 
 from sqlalchemy import create_engine, event, inspect
 from sqlalchemy.engine import Engine, make_url
@@ -44,12 +53,160 @@ _BEGIN_OPTION = "socnav_sqlite_begin"
 _LOCK_HELD = "socnav_write_lock_held"
 
 
+T = TypeVar("T")
+
+
+class FairLock:
+    """A mutual-exclusion lock granted in arrival order (FIFO hand-off).
+
+    ``release`` hands the lock directly to the longest-waiting thread, so no thread can barge
+    in ahead of the queue. Any thread may release it (like :class:`threading.Lock`).
+    """
+
+    def __init__(self) -> None:
+        self._mutex = threading.Lock()
+        self._locked = False
+        self._waiters: deque[threading.Lock] = deque()
+
+    def acquire(self, blocking: bool = True, timeout: float = -1) -> bool:
+        with self._mutex:
+            if not self._locked:
+                self._locked = True
+                return True
+            if not blocking:
+                return False
+            waiter = threading.Lock()
+            waiter.acquire()
+            self._waiters.append(waiter)
+        if waiter.acquire(timeout=timeout) if timeout >= 0 else waiter.acquire():
+            return True  # handed over by release()
+        with self._mutex:
+            try:
+                self._waiters.remove(waiter)
+            except ValueError:  # release() handed it over just as we timed out
+                return True
+            return False
+
+    def release(self) -> None:
+        with self._mutex:
+            if not self._locked:
+                raise RuntimeError("release of an unlocked FairLock")
+            if self._waiters:
+                self._waiters.popleft().release()  # stays locked: ownership moves on
+            else:
+                self._locked = False
+
+    def locked(self) -> bool:
+        return self._locked
+
+    def __enter__(self) -> "FairLock":
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.release()
+
+
 class WriteLockTimeout(OperationalError):
     """The in-process SQLite write lock was not obtained within ``busy_timeout``."""
 
     def __init__(self, timeout_s: float) -> None:
         super().__init__("BEGIN IMMEDIATE", {}, Exception(
             f"database is locked: no write lock within {timeout_s:g} s"))
+
+
+class _Job:
+    __slots__ = ("fn", "args", "batched", "future")
+
+    def __init__(self, fn: Callable[..., Any], args: tuple, batched: bool) -> None:
+        self.fn = fn
+        self.args = args
+        self.batched = batched
+        self.future: Future = Future()
+
+
+class Writer:
+    """One thread that runs a database's write jobs in arrival order, with group commit.
+
+    A *plain* job ``fn(*args)`` manages its own session and commits. A *batched* job
+    ``fn(session, *args)`` runs inside a transaction the writer shares among the batched jobs
+    queued at that moment (at most ``max_batch``) and commits once for all of them (one fsync);
+    each job's result is delivered only after that commit succeeded, and if the commit fails
+    every job of the batch gets the error (clients retry; answers are idempotent). A batched job
+    that raises must leave nothing written outside a savepoint it rolled back.
+    """
+
+    def __init__(self, database: "Database", *, max_batch: int = 64) -> None:
+        self.database = database
+        self.max_batch = max_batch
+        self._queue: "queue.SimpleQueue[Optional[_Job]]" = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._loop, name="socnav-db-writer", daemon=True)
+        self._thread.start()
+        self.batches = 0
+        self.batched_jobs = 0
+
+    def submit(self, fn: Callable[..., Any], args: tuple, *, batched: bool) -> Future:
+        job = _Job(fn, args, batched)
+        self._queue.put(job)
+        return job.future
+
+    def stop(self) -> None:
+        """Finish the queued jobs, then stop the thread."""
+        self._queue.put(None)
+        self._thread.join()
+
+    def _loop(self) -> None:
+        pending: deque[Optional[_Job]] = deque()
+        while True:
+            job = pending.popleft() if pending else self._queue.get()
+            if job is None:
+                return
+            if not job.batched:
+                self._run_plain(job)
+                continue
+            batch = [job]
+            while len(batch) < self.max_batch:
+                try:
+                    nxt = self._queue.get_nowait()
+                except queue.Empty:
+                    break
+                if nxt is not None and nxt.batched:
+                    batch.append(nxt)
+                else:
+                    pending.append(nxt)
+                    break
+            self._run_batch(batch)
+
+    @staticmethod
+    def _run_plain(job: _Job) -> None:
+        if not job.future.set_running_or_notify_cancel():
+            return
+        try:
+            job.future.set_result(job.fn(*job.args))
+        except BaseException as error:  # noqa: BLE001 - delivered to the waiting request
+            job.future.set_exception(error)
+
+    def _run_batch(self, batch: list[_Job]) -> None:
+        outcomes: list[tuple[bool, Any]] = []
+        try:
+            with self.database.session() as session:
+                for job in batch:
+                    try:
+                        outcomes.append((True, job.fn(session, *job.args)))
+                    except Exception as error:  # noqa: BLE001 - delivered to the waiting request
+                        outcomes.append((False, error))
+                session.commit()
+        except BaseException as error:  # noqa: BLE001 - the commit failed: nothing is stored
+            outcomes = [(False, error)] * len(batch)
+        self.batches += 1
+        self.batched_jobs += len(batch)
+        for job, (ok, value) in zip(batch, outcomes):
+            if not job.future.set_running_or_notify_cancel():
+                continue
+            if ok:
+                job.future.set_result(value)
+            else:
+                job.future.set_exception(value)
 
 
 class Database:
@@ -81,7 +238,9 @@ class Database:
         else:
             kwargs.update(pool_size=pool_size, max_overflow=max_overflow, pool_pre_ping=True)
         self.engine: Engine = create_engine(self.url, **kwargs)
-        self.write_lock = threading.Lock()
+        self.write_lock = FairLock()
+        self._writer: Optional[Writer] = None
+        self._writer_guard = threading.Lock()
         if self.is_sqlite:
             self._install_sqlite_hooks(synchronous)
         self._write_factory = sessionmaker(
@@ -159,8 +318,49 @@ class Database:
         with self.session() as session, session.begin():
             yield session
 
+    def writer(self) -> Writer:
+        """The database's writer thread (started on first use)."""
+        if self._writer is None:
+            with self._writer_guard:
+                if self._writer is None:
+                    self._writer = Writer(self)
+        return self._writer
+
+    async def run_write(self, fn: Callable[..., T], *args: Any) -> T:
+        """Run ``fn(*args)`` — blocking work that opens its own session and commits — off the
+        event loop: SQLite, on the writer thread in arrival order; other databases, on the
+        thread pool. If the awaiting request is cancelled, the work still finishes."""
+        if not self.is_sqlite:
+            from starlette.concurrency import run_in_threadpool
+
+            return await run_in_threadpool(fn, *args)
+        return await asyncio.wrap_future(self.writer().submit(fn, args, batched=False))
+
+    async def run_batched(self, fn: Callable[..., T], *args: Any) -> T:
+        """Run ``fn(session, *args)`` in a write transaction and return its result once committed.
+
+        SQLite: on the writer thread, sharing one transaction and one commit with the other
+        batched jobs queued at the same time (group commit; see :class:`Writer`). Other
+        databases: on the thread pool, in a transaction of its own. ``fn`` must not commit.
+        """
+        if not self.is_sqlite:
+            from starlette.concurrency import run_in_threadpool
+
+            return await run_in_threadpool(self._run_alone, fn, args)
+        return await asyncio.wrap_future(self.writer().submit(fn, args, batched=True))
+
+    def _run_alone(self, fn: Callable[..., T], args: tuple) -> T:
+        with self.session() as session:
+            result = fn(session, *args)
+            session.commit()
+            return result
+
     def dispose(self) -> None:
-        """Close every pooled connection."""
+        """Stop the writer thread (after its queued work) and close every pooled connection."""
+        with self._writer_guard:
+            writer, self._writer = self._writer, None
+        if writer is not None:
+            writer.stop()
         self.engine.dispose()
 
     def table_names(self) -> list[str]:

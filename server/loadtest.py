@@ -5,7 +5,8 @@ starts itself: a separate process (``python -m socnav.serve_cli``) on a free 127
 a temporary data folder holding a synthetic 15-trial study, so the load generator and the server
 do not share an interpreter.
 
-Each bot (:class:`server.bot.Bot`) enrols, then answers its 15 trials, pausing
+Bots arrive over ``ramp_s`` seconds. Each (:class:`server.bot.Bot`) enrols, then answers its 15
+trials, pausing
 ``response_s * time_scale`` before each answer (``response_s`` is the observer's response time,
 a few seconds; ``time_scale=0`` answers back-to-back, a saturation test). Faults are injected as
 asked (lost responses, duplicate concurrent posts), and every retry reuses its
@@ -119,6 +120,15 @@ def start_own_server(data_dir: Path, *, slug: str = "bench", synchronous: str = 
     return OwnServer(data_dir=data_dir, url=url, process=process, database_url=database_url)
 
 
+def process_cpu_s(pid: int) -> float:
+    """CPU seconds (user + system) a process has used so far; NaN where /proc is missing."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return float("nan")
+
+
 def verify_database(database_url: str, slug: str, results: list[BotResult]) -> dict[str, int]:
     """Compare what the bots were acknowledged with what the database holds."""
     from sqlalchemy import func, select
@@ -190,13 +200,24 @@ async def verify_http(url: str, results: list[BotResult]) -> dict[str, int]:
             "duplicated": duplicated}
 
 
+def _skip_missing_sniffio() -> None:
+    """httpcore tries ``import sniffio`` on every request; when it is not installed each failed
+    import searches sys.path (~0.15 ms). Record it as absent once, so the search is skipped."""
+    import importlib.util
+
+    if "sniffio" not in sys.modules and importlib.util.find_spec("sniffio") is None:
+        sys.modules["sniffio"] = None  # type: ignore[assignment]
+
+
 def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants: int = 200,
                  concurrency: int = 200, time_scale: float = 0.0, faults: Faults = Faults(),
                  seed: int = 0, database_url: Optional[str] = None, synchronous: str = "FULL",
+                 ramp_s: float = 0.0,
                  keep: bool = False, out: TextIO = sys.stdout) -> dict[str, Any]:
     """Run the benchmark and print its figures; returns them as a dict."""
     own: Optional[OwnServer] = None
     temp: Optional[Path] = None
+    _skip_missing_sniffio()
     try:
         if url is None:
             temp = Path(tempfile.mkdtemp(prefix="socnav-bench-"))
@@ -223,14 +244,20 @@ def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants
         if info.status_code != 200:
             raise BenchError(f"study {slug!r} is not there ({url}: HTTP {info.status_code})")
         print(f"{participants} bot participants, {concurrency} at a time, "
-              f"{info.json()['trial_count']} trials each, time scale {time_scale:g}, faults "
+              f"{info.json()['trial_count']} trials each, arriving over {ramp_s:g} s, "
+              f"time scale {time_scale:g}, faults "
               f"{faults.drop_response_rate:.0%} lost responses, {faults.duplicate_rate:.0%} duplicate posts",
               file=out)
+        server_cpu0 = process_cpu_s(own.process.pid) if own else float("nan")
+        client_cpu0 = time.process_time()
         started = time.perf_counter()
         results = asyncio.run(run_bots(url, slug, participants, concurrency=concurrency,
                                        stimuli=stimuli, faults=faults, time_scale=time_scale,
-                                       seed=seed, pid_prefix=f"BENCH{int(time.time())}x{seed}x"))
+                                       seed=seed, pid_prefix=f"BENCH{int(time.time())}x{seed}x",
+                                       ramp_s=ramp_s))
         wall_s = time.perf_counter() - started
+        client_cpu_s = time.process_time() - client_cpu0
+        server_cpu_s = (process_cpu_s(own.process.pid) - server_cpu0) if own else float("nan")
         if database_url:
             check = verify_database(database_url, slug, results)
         else:
@@ -239,6 +266,7 @@ def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants
         acks = [a.latency_s for r in results for a in r.answers]
         figures = {
             "participants": participants, "concurrency": concurrency, "time_scale": time_scale,
+            "ramp_s": ramp_s, "synchronous": synchronous if own else None,
             "wall_s": round(wall_s, 3),
             "answers": sum(len(r.answers) for r in results),
             "answers_per_s": round(sum(len(r.answers) for r in results) / wall_s, 1),
@@ -247,6 +275,10 @@ def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants
             "post_max_ms": round(1000 * max(latencies), 2) if latencies else float("nan"),
             "ack_p50_ms": round(1000 * percentile(acks, 50), 2),
             "ack_p99_ms": round(1000 * percentile(acks, 99), 2),
+            "server_cpu_s": round(server_cpu_s, 3),
+            "client_cpu_s": round(client_cpu_s, 3),
+            "server_cpu_ms_per_request": round(
+                1000 * server_cpu_s / max(1, sum(r.attempts for r in results)), 3),
             "http_attempts": sum(r.attempts for r in results),
             "retries": sum(r.retries for r in results),
             "duplicates_sent": sum(r.duplicates_sent for r in results),
@@ -262,6 +294,10 @@ def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants
               f"p99 {figures['post_p99_ms']:.1f} ms   max {figures['post_max_ms']:.1f} ms", file=out)
         print(f"  until acknowledged   p50 {figures['ack_p50_ms']:.1f} ms   "
               f"p99 {figures['ack_p99_ms']:.1f} ms (incl. retries after injected faults)", file=out)
+        print(f"  CPU                  server {server_cpu_s:.2f} s "
+              f"({figures['server_cpu_ms_per_request']:.2f} ms per request, "
+              f"{figures['http_attempts']} requests), bots {client_cpu_s:.2f} s, "
+              f"on {os.cpu_count()} cores", file=out)
         print(f"  completed            {figures['completed']}/{participants}   "
               f"errors {figures['errors']}" + (f" (first: {errors[0]})" if errors else ""), file=out)
         print(f"  stored / expected    {check['stored']}/{check['expected']}   "

@@ -1,7 +1,7 @@
 """``socnav bench server``: concurrent bot participants against the study server.
 
     socnav bench server [--url URL] [--participants 200] [--concurrency 200] [--time-scale 0.1]
-                        [--duplicate-rate 0.05] [--drop-response-rate 0.02] [--json]
+                        [--ramp 2] [--duplicate-rate 0.05] [--drop-response-rate 0.02] [--json]
 
 Without ``--url`` it starts its own server process on a free 127.0.0.1 port with a temporary
 data folder. Prints answers per second, p50/p99 latency of answer submissions, and the lost and
@@ -43,6 +43,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--time-scale", type=float, default=0.1,
                         help="pause response_s * this before each answer (0: back-to-back; "
                              "1: real time). Default 0.1")
+    parser.add_argument("--ramp", type=float, default=2.0, dest="ramp_s",
+                        help="bots arrive spread over this many seconds (default 2; 0: all at once)")
     parser.add_argument("--duplicate-rate", type=_rate, default=0.05,
                         help="fraction of answers posted twice at once (default 0.05)")
     parser.add_argument("--drop-response-rate", type=_rate, default=0.02,
@@ -67,7 +69,7 @@ def run_bench_server(args: argparse.Namespace) -> int:
         concurrency=args.concurrency, time_scale=args.time_scale,
         faults=Faults(duplicate_rate=args.duplicate_rate, drop_response_rate=args.drop_response_rate),
         seed=args.seed, database_url=args.database_url, synchronous=args.synchronous,
-        keep=args.keep)
+        keep=args.keep, ramp_s=max(0.0, args.ramp_s))
     if args.json:
         print(main_json(figures))
     return 0 if figures["lost"] == 0 and figures["duplicated"] == 0 and figures["errors"] == 0 else 1

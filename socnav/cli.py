@@ -16,9 +16,10 @@ from typing import Sequence
 from planners.errors import SocnavError
 
 #: Modules that add top-level commands, in the order ``--help`` lists them.
-COMMAND_MODULES = ("socnav.braid_cli", "socnav.sim_cli", "socnav.study_cli", "socnav.admin_cli")
+COMMAND_MODULES = ("socnav.braid_cli", "socnav.sim_cli", "socnav.study_cli", "socnav.admin_cli",
+                   "socnav.serve_cli")
 #: Modules that add ``socnav bench`` subcommands.
-BENCH_MODULES = ("socnav.bench_study_cli", "socnav.bench_speed_cli")
+BENCH_MODULES = ("socnav.bench_study_cli", "socnav.bench_speed_cli", "socnav.bench_server_cli")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -26,7 +26,8 @@ def stimulus_path(stimuli_dir: Path, name: str) -> Path | None:
     return path
 
 
-@router.api_route("/media/stimuli/{name}", methods=["GET", "HEAD"], response_class=FileResponse)
+@router.get("/media/stimuli/{name}", response_class=FileResponse)
+@router.head("/media/stimuli/{name}", response_class=FileResponse, include_in_schema=False)
 async def stimulus_video(name: str, request: Request) -> FileResponse:
     """A stimulus video; immutable (its name is its hash), so browsers may cache it for good."""
     path = stimulus_path(request.app.state.settings.stimuli_dir, name)

@@ -1,16 +1,28 @@
-"""A participant's session: the state to resume from, and answer submission."""
+"""A participant's session: the state to resume from, and answer submission.
+
+The answer route is the hot path: an ``async`` route that hands one function to the database's
+writer (:meth:`server.db.Database.run_batched`), which looks the token up, applies the rate
+limit and adds the answer inside a write transaction shared with the answers that arrived at the
+same moment (group commit); the reply is sent after the commit. One thread hop per request.
+"""
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException, Request, status
+from datetime import datetime
+from typing import Annotated, Optional
+
+from fastapi import APIRouter, Header, HTTPException, Request, status
 
 from server import crud
-from server.api.deps import (AnswerLimiterDep, ParticipantDep, ReadSessionDep, SessionDep,
-                             rate_limited)
+from server.api.deps import ParticipantDep, ReadSessionDep, rate_limited
+from sqlalchemy.orm import Session
 from server.models import utcnow
+from server.ratelimit import TokenBuckets
 from server.schemas import AnswerCreate, AnswerPublic, SessionState
 
 router = APIRouter(prefix="/api/session", tags=["session"])
+
+TokenHeader = Annotated[Optional[str], Header(alias="X-Session-Token", max_length=128)]
 
 
 @router.get("", response_model=SessionState)
@@ -20,19 +32,37 @@ def read_session_state(current: ParticipantDep, session: ReadSessionDep) -> Sess
     return crud.session_state(session, current)
 
 
-@router.post("/answers", response_model=AnswerPublic,
-             responses={409: {"description": "the trial has another answer, or is not next"},
-                        429: {"description": "too many answers; retry after Retry-After seconds"}})
-def submit_answer(body: AnswerCreate, request: Request, current: ParticipantDep,
-                  session: SessionDep, limiter: AnswerLimiterDep) -> AnswerPublic:
-    """Commit one answer (idempotent on ``client_answer_id``) and return its points and the score."""
-    received_at = request.scope.get("socnav_received_at") or utcnow()
+def _submit(session: Session, limiter: TokenBuckets, token: str, body: AnswerCreate,
+            received_at: datetime) -> AnswerPublic:
+    current = crud.participant_by_token(session, token)
+    if current is None:
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "unknown or expired session token")
     wait_s = limiter.take(current.participant_id)
     if wait_s:
         raise rate_limited(wait_s)
     try:
-        return crud.record_answer(session, current, body, received_at=received_at)
+        return crud.add_answer(session, current, body, received_at=received_at)
     except crud.InvalidTrial as error:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
     except crud.AnswerConflict as error:
         raise HTTPException(status.HTTP_409_CONFLICT, str(error)) from None
+
+
+@router.post("/answers", response_model=AnswerPublic,
+             responses={401: {"description": "missing, unknown or expired X-Session-Token"},
+                        409: {"description": "the trial has another answer, or is not next"},
+                        422: {"description": "invalid body, or a trial_index out of range"},
+                        429: {"description": "too many answers; retry after Retry-After seconds"}})
+async def submit_answer(body: AnswerCreate, request: Request,
+                        x_session_token: TokenHeader = None) -> AnswerPublic:
+    """Commit one answer (idempotent on ``client_answer_id``) and return its points and the score.
+
+    Resending the same ``client_answer_id`` returns the same body; a different id for an
+    answered trial, or an answer out of order, is 409.
+    """
+    if not x_session_token:
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "missing X-Session-Token header")
+    state = request.app.state
+    received_at = request.scope.get("socnav_received_at") or utcnow()
+    return await state.db.run_batched(_submit, state.answer_limiter, x_session_token, body,
+                                      received_at)

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Optional
 
-from fastapi import APIRouter, HTTPException, Path, Response, status
+from fastapi import APIRouter, HTTPException, Path, Request, Response, status
 
 from server import crud
-from server.api.deps import (DatabaseDep, EnrolLimiterDep, ReadSessionDep, SessionDep,
-                             SettingsDep, rate_limited)
+from server.api.deps import ReadSessionDep, rate_limited
+from server.db import Database
 from server.schemas import DeclinePublic, EnrolmentCreate, EnrolmentPublic, StudyPublic
 
 router = APIRouter(prefix="/api/studies", tags=["studies"])
@@ -25,37 +25,50 @@ def read_study(slug: Slug, session: ReadSessionDep) -> StudyPublic:
     return study
 
 
+def _enrol(db: Database, slug: str, body: EnrolmentCreate, ttl_s: float) -> tuple[bool, EnrolmentPublic]:
+    with db.session() as session:
+        try:
+            enrolment = crud.enrol(session, slug, body, ttl_s=ttl_s)
+        except crud.NotFound as error:
+            raise HTTPException(status.HTTP_404_NOT_FOUND, str(error)) from None
+        except crud.StudyClosed as error:
+            raise HTTPException(status.HTTP_403_FORBIDDEN, str(error)) from None
+        except crud.AlreadyCompleted as error:
+            raise HTTPException(status.HTTP_409_CONFLICT, str(error)) from None
+    with db.read_session() as session:
+        current = crud.participant_by_token(session, enrolment.session_token)
+        assert current is not None
+        state = crud.session_state(session, current)
+    return enrolment.created, EnrolmentPublic(session_token=enrolment.session_token, state=state)
+
+
 @router.post("/{slug}/sessions", response_model=EnrolmentPublic, status_code=status.HTTP_201_CREATED,
              responses={200: {"description": "resumed an unfinished participant (same PROLIFIC_PID)"},
                         403: {"description": "the study is closed"},
-                        409: {"description": "this PROLIFIC_PID already completed the study"}})
-def enrol(slug: Slug, body: EnrolmentCreate, response: Response, session: SessionDep,
-          db: DatabaseDep, settings: SettingsDep, limiter: EnrolLimiterDep) -> EnrolmentPublic:
+                        409: {"description": "this PROLIFIC_PID already completed the study"},
+                        429: {"description": "too many enrolments; retry after Retry-After seconds"}})
+async def enrol(slug: Slug, body: EnrolmentCreate, request: Request, response: Response) -> EnrolmentPublic:
     """Enrol after consent: 201 with a new session token and the trial sequence, or 200 when an
     unfinished participant with the same PROLIFIC_PID resumes (a new token, the same trials)."""
-    wait_s = limiter.take(None)
+    state = request.app.state
+    wait_s = state.enrol_limiter.take(None)
     if wait_s:
         raise rate_limited(wait_s)
-    try:
-        enrolment = crud.enrol(session, slug, body, ttl_s=settings.participant_session_ttl_s)
-    except crud.NotFound as error:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, str(error)) from None
-    except crud.StudyClosed as error:
-        raise HTTPException(status.HTTP_403_FORBIDDEN, str(error)) from None
-    except crud.AlreadyCompleted as error:
-        raise HTTPException(status.HTTP_409_CONFLICT, str(error)) from None
-    if not enrolment.created:
+    created, public = await state.db.run_write(_enrol, state.db, slug, body,
+                                               state.settings.participant_session_ttl_s)
+    if not created:
         response.status_code = status.HTTP_200_OK
-    with db.read_session() as read:
-        current = crud.participant_by_token(read, enrolment.session_token)
-        assert current is not None
-        state = crud.session_state(read, current)
-    return EnrolmentPublic(session_token=enrolment.session_token, state=state)
+    return public
+
+
+def _decline(db: Database, slug: str) -> Optional[bool]:
+    with db.session() as session:
+        return crud.record_decline(session, slug)
 
 
 @router.post("/{slug}/declines", response_model=DeclinePublic, status_code=status.HTTP_201_CREATED)
-def decline(slug: Slug, session: SessionDep) -> DeclinePublic:
+async def decline(slug: Slug, request: Request) -> DeclinePublic:
     """Someone declined consent: only a count (and the hour) is stored, nothing about them."""
-    if crud.record_decline(session, slug) is None:
+    if await request.app.state.db.run_write(_decline, request.app.state.db, slug) is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"no study {slug!r}")
     return DeclinePublic()

@@ -1,0 +1,183 @@
+"""Fixtures of the server tests (reusable by the researcher-side tests).
+
+- ``settings`` — :class:`Settings` on a temporary data folder with a fresh, migrated SQLite
+  file (copied from a template migrated once per session) and rate limits high enough not to
+  interfere;
+- ``app`` — ``create_app(settings)``; ``database`` — its :class:`~server.db.Database`;
+- ``client`` — a :class:`fastapi.testclient.TestClient` (lifespan run);
+- ``db_session`` — a write session on the same database;
+- ``fake_study`` — a study ``test`` of 15 fake stimuli + 1 practice (64-byte files);
+- ``live_server`` — the app served by uvicorn on a free 127.0.0.1 port (a thread).
+
+Helpers (also as fixtures of the same names): :func:`answer_body`, :func:`enrol`.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator, Optional
+
+import pytest
+
+from server.settings import Settings
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # Starlette's TestClient prefers the httpx2 package; httpx works and is what we have.
+    config.addinivalue_line("filterwarnings", "ignore:.*httpx2")
+
+#: Rate limits that never trigger in tests (tests of the limiter set their own).
+UNLIMITED = dict(answer_rate_per_s=10_000.0, answer_burst=10_000,
+                 enrol_rate_per_s=10_000.0, enrol_burst=10_000)
+
+
+@pytest.fixture(scope="session")
+def migrated_template(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An SQLite file at the newest migration, made once and copied by :func:`make_settings`."""
+    from server.db import upgrade
+
+    path = tmp_path_factory.mktemp("template") / "socnav.sqlite3"
+    upgrade(f"sqlite:///{path.as_posix()}")
+    return path
+
+
+def make_settings(data_dir: Path, template: Optional[Path] = None, **overrides: Any) -> Settings:
+    """Settings on ``data_dir`` (its SQLite file copied from ``template`` when given)."""
+    data_dir.mkdir(parents=True, exist_ok=True)
+    db_file = data_dir / "socnav.sqlite3"
+    if template is not None and not db_file.exists():
+        shutil.copyfile(template, db_file)
+    values = dict(data_dir=data_dir, database_url=f"sqlite:///{db_file.as_posix()}", **UNLIMITED)
+    values.update(overrides)
+    settings = Settings(**values)
+    settings.ensure_dirs()
+    return settings
+
+
+@pytest.fixture
+def settings(tmp_path: Path, migrated_template: Path) -> Settings:
+    return make_settings(tmp_path / "data", migrated_template)
+
+
+@pytest.fixture
+def app(settings: Settings) -> Iterator[Any]:
+    from server.app import create_app
+
+    application = create_app(settings)
+    yield application
+    application.state.db.dispose()
+
+
+@pytest.fixture
+def database(app: Any) -> Any:
+    return app.state.db
+
+
+@pytest.fixture
+def client(app: Any) -> Iterator[Any]:
+    from fastapi.testclient import TestClient
+
+    with TestClient(app) as test_client:
+        yield test_client
+
+
+@pytest.fixture
+def db_session(database: Any) -> Iterator[Any]:
+    with database.session() as session:
+        yield session
+
+
+@dataclass
+class FakeStudy:
+    slug: str
+    completion_code: str
+    redirect_url: Optional[str]
+    trial_count: int
+    stimuli: list[Any] = field(default_factory=list)  # StimulusCreate rows, practice first
+
+    def by_file(self) -> dict[str, Any]:
+        return {row.file_name: row for row in self.stimuli}
+
+
+@pytest.fixture
+def fake_study(database: Any, settings: Settings) -> FakeStudy:
+    from server import crud
+    from server.demo import synthetic_stimuli
+
+    rows = synthetic_stimuli(settings.stimuli_dir, count=15, seed=7)
+    with database.session() as session:
+        crud.create_study(session, slug="test", title="Test study", completion_code="TEST-CODE",
+                          redirect_url="https://example.org/done?cc=TEST-CODE",
+                          instructions="Predict the side.", stimuli=rows)
+    return FakeStudy(slug="test", completion_code="TEST-CODE",
+                     redirect_url="https://example.org/done?cc=TEST-CODE", trial_count=15,
+                     stimuli=rows)
+
+
+@pytest.fixture
+def fast_thread_switching() -> Iterator[None]:
+    """The server thread, its worker threads and the clients share one interpreter: switch
+    the GIL every 0.2 ms instead of 5 ms, or every request hand-off waits for the interval."""
+    previous = sys.getswitchinterval()
+    sys.setswitchinterval(0.0002)
+    yield
+    sys.setswitchinterval(previous)
+
+
+@pytest.fixture
+def live_server(app: Any, fast_thread_switching: None) -> Iterator[Any]:
+    from server.serve import BackgroundServer
+
+    with BackgroundServer(app) as server:
+        yield server
+
+
+def answer_body(trial_index: int, answer: Optional[str] = "left", **overrides: Any) -> dict[str, Any]:
+    """A valid ``POST /api/session/answers`` body (fresh id unless given)."""
+    body = {
+        "client_answer_id": str(uuid.uuid4()),
+        "trial_index": trial_index,
+        "answer": answer,
+        "response_ms": 1500.0,
+        "media_time_s": 1.5,
+        "dropped_frames": 1,
+        "presented_frames": 45,
+        "client_first_frame_at": 1_700_000_000_000.0,
+        "client_clicked_at": 1_700_000_001_500.0,
+    }
+    body.update(overrides)
+    return body
+
+
+def enrol(client: Any, slug: str = "test", **body: Any) -> tuple[str, dict[str, Any]]:
+    """Enrol (consent given); returns ``(token, state)``; asserts 200/201."""
+    response = client.post(f"/api/studies/{slug}/sessions", json={"consent": True, **body})
+    assert response.status_code in (200, 201), response.text
+    data = response.json()
+    return data["session_token"], data["state"]
+
+
+@pytest.fixture(name="answer_body")
+def answer_body_fixture() -> Any:
+    """:func:`answer_body` as a fixture (test modules cannot import this conftest by name)."""
+    return answer_body
+
+
+@pytest.fixture(name="enrol")
+def enrol_fixture() -> Any:
+    """:func:`enrol` as a fixture."""
+    return enrol
+
+
+@pytest.fixture
+def settings_factory(tmp_path: Path, migrated_template: Path) -> Any:
+    """``settings_factory(name="other", **overrides)``: settings on ``tmp_path / name``, migrated."""
+
+    def make(name: str = "custom", **overrides: Any) -> Settings:
+        return make_settings(tmp_path / name, migrated_template, **overrides)
+
+    return make
