@@ -7,18 +7,23 @@ For each agent ``i`` driven by this planner, every step (frequent replanning):
 
 1. **Action set** ``A``: candidate velocities at ``n_headings`` headings spread evenly over
    ``±heading_span`` degrees around the direction to the goal, each at ``n_speeds`` speeds
-   evenly spaced in ``[min_speed_fraction, 1] × preferred speed``, plus "stop" (zero velocity)
-   when ``allow_stop`` (off by default, as in the thesis' action sets of straight segments:
-   a stopped SM pair has no momentum to read and tends to stay stopped). An action is held for ``horizon`` seconds, or until the agent has
-   covered its distance to the goal, whichever is shorter (so the action straight at the goal
-   lands on it instead of overshooting).
+   evenly spaced in ``[min_speed_fraction, 1] × preferred speed`` (default 15 headings over
+   ±90° at 0.5 and 1.0 × the preferred speed: 30 actions), plus "stop" (zero velocity) when
+   ``allow_stop``; stop is off by default, as in the thesis' action sets of straight segments
+   (a stopped pair has no momentum to read, and two stopped SM agents tend to stay stopped).
+   An action is held for ``horizon`` seconds (default 1 s = 10 simulation steps), or until
+   the agent has covered its distance to the goal, whichever is shorter, so the action
+   straight at the goal lands on it instead of overshooting. The agent replans every step.
 2. **Collision checking** (``A_cf``): each action is checked against *every* other agent
-   moving at its current velocity, continuously over the action's duration ``[0, h_a]``: the
-   minimum distance of two linear motions in closed form, compared with
-   ``r_i + r_j + margin``. Pairs already overlapping only reject actions that bring them closer.
-   The action's end point (the agent's centre) must stay inside the workspace; both workspaces
-   are convex, so the whole straight segment then does. (Centres, not discs: the thesis'
-   scenarios start and end *on* the circumference.)
+   (whatever its planner; agents waiting at their goals included) moving at its current
+   velocity, continuously over the action's duration ``[0, h_a]``: the minimum distance of
+   two linear motions in closed form must stay at least ``r_i + r_j + margin`` (no margin to
+   agents waiting at their goals, which do not move), or, for a pair already closer than
+   that, at least their current distance (an agent that is too close may move away, never
+   closer). The action's end point (the agent's centre) must lie inside the workspace, or
+   within the goal tolerance of the agent's goal; both workspaces are convex, so the straight
+   segment then does too. (Centres, not discs: the thesis' scenarios start and end *on* the
+   circumference.)
 3. **Reactive agents** ``R``: other agents within ``sensing_radius`` that lie in front of ``i``
    (positive projection of their relative position on ``i``'s heading: its velocity direction,
    or its goal direction when nearly stopped). Agents waiting at their goals are obstacles for
@@ -36,7 +41,11 @@ For each agent ``i`` driven by this planner, every step (frequent replanning):
    (``unestablished="keep_right"``) such a pair expects the counter-clockwise sign instead, the
    side both agents get by each passing on its right, so agents that meet head-on agree on a
    side at once instead of each picking the side its own estimate favours (which, tried as
-   ``"free"``, makes head-on pairs swerve to opposite sides and oscillate).
+   ``"free"``, makes head-on pairs swerve to opposite sides and oscillate). This convention is
+   what brings homogeneous SM close to the Lower Bound in the antipodal study (mean complexity
+   1.59-1.61 for n = 4..6 on tuning seeds 10000-10029, with the defaults below); eq. 5.6 read
+   literally (``unestablished="literal"``, all else default) gives 2.31 / 2.34 / 2.56 there,
+   about Social Force's level (1.71 / 2.17 / 2.67).
 5. **Efficiency** ``E(a) = 1 / max(|end(a) - goal|, goal_tolerance)``: the inverse length of the
    unobstructed line from the action's end point to the destination.
 6. **Decision** (eq. 5.7): ``E`` and ``L`` are on different scales, so both are normalised to
@@ -72,7 +81,16 @@ _EPS = 1e-12
 
 @dataclass(frozen=True)
 class SocialMomentumParams:
-    """Parameters of the Social Momentum planner (see the module docstring for the algorithm)."""
+    """Parameters of the Social Momentum planner (see the module docstring for the algorithm).
+
+    ``lam``, ``sensing_radius``, ``horizon`` and ``margin`` were chosen by a sweep (lam 0.2-0.8,
+    sensing radius 2-5 m, horizon 0.5-2 s, margin 0.05-0.15 m) over antipodal scenarios with
+    n = 4, 5, 6 and seeds 10000-10029, which the chapter-5 study does not use: the defaults
+    are among the settings with no collision, every agent arriving and the lowest mean
+    complexity, and were confirmed on seeds 20000-20029 with n = 3..6. Lower ``lam`` (more
+    weight on momentum) gave fewer collisions at the price of slower arrivals; ``lam >= 0.5``
+    gave collisions in a few percent of the episodes.
+    """
 
     lam: float = param(0.3, "lambda of eq. 5.7: weight of efficiency vs. social momentum (both "
                             "normalised to [0, 1] over the collision-free actions)",
@@ -268,18 +286,33 @@ class SocialMomentum(Planner):
         speed = snapshot.preferred_speeds[ag][:, None] * self._levels[None, :]  # (k, A)
         ux = e[:, 0:1] * self._cos - e[:, 1:2] * self._sin
         uy = e[:, 0:1] * self._sin + e[:, 1:2] * self._cos
-        actions = np.stack((ux * speed, uy * speed), axis=-1)  # (k, A, 2)
+        ux *= speed
+        uy *= speed
+        actions = np.stack((ux, uy), axis=-1)  # (k, A, 2)
         durations = np.where(self._moving, np.minimum(p.horizon, d_goal[:, None]
                                                       / np.maximum(speed, _EPS)), p.horizon)
 
-        # 2. continuous collision check against every other agent at its current velocity
+        # 2. continuous collision check against every other agent at its current velocity:
+        # relative motion p + w t, t in [0, h_a]; x and y apart, arrays (k, A, n)
         rel_p = q[:, None, :] - positions[None, :, :]  # (k, n, 2) q_i - q_j
-        rel_w = actions[:, :, None, :] - velocities[None, None, :, :]  # (k, A, n, 2)
-        pw = np.einsum("knc,kanc->kan", rel_p, rel_w)
-        ww = np.einsum("kanc,kanc->kan", rel_w, rel_w)
-        t_star = np.clip(-pw / np.maximum(ww, _EPS), 0.0, durations[:, :, None])
-        closest = rel_p[:, None, :, :] + rel_w * t_star[..., None]
-        gap = np.sqrt(np.einsum("kanc,kanc->kan", closest, closest))
+        px = rel_p[:, None, :, 0]
+        py = rel_p[:, None, :, 1]
+        wx = ux[:, :, None] - velocities[None, None, :, 0]  # u_a - v_j
+        wy = uy[:, :, None] - velocities[None, None, :, 1]
+        pw = px * wx + py * wy
+        ww = wx * wx + wy * wy
+        np.maximum(ww, _EPS, out=ww)
+        t_star = np.divide(pw, ww, out=ww)
+        np.negative(t_star, out=t_star)
+        np.clip(t_star, 0.0, durations[:, :, None], out=t_star)
+        cx = wx * t_star
+        cx += px
+        cy = wy * t_star
+        cy += py
+        cx *= cx
+        cy *= cy
+        cx += cy
+        gap = np.sqrt(cx, out=cx)
         dist = np.sqrt(np.einsum("knc,knc->kn", rel_p, rel_p))  # (k, n)
         reach = snapshot.radii[ag][:, None] + snapshot.radii[None, :]  # (k, n)
         others = np.ones((k, n), dtype=bool)
@@ -309,7 +342,7 @@ class SocialMomentum(Planner):
         # 4. social momentum: current and expected pairwise momenta
         momenta = pairwise_momenta(rel_p, v[:, None, :] - velocities[None, :, :])
         momenta[~others] = 0.0
-        predicted = pairwise_momenta(rel_p[:, None, :, :], rel_w)  # conserved along the action
+        predicted = 0.5 * (px * wy - py * wx)  # L̂_ij(a), conserved along the action
         weights = 1.0 / np.maximum(dist, _EPS)
         social = social_momentum_cost(momenta, predicted, weights, reactive,
                                       momentum_eps=p.momentum_eps, unestablished=p.unestablished)
