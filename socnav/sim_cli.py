@@ -109,6 +109,8 @@ def run_sim(args: argparse.Namespace) -> int:
     print(f"scenario {scenario.name}, {scenario.n} agents, seed {scenario.seed}, "
           f"planners {args.planner}")
     for key, value in metrics.items():
+        if key.endswith("_per_agent") or key == "braid_word":  # per-agent detail: see --json
+            continue
         print(f"  {key:24s} {_fmt(value)}")
     word = " ".join(f"{g:+d}" for g in braid.word) or "(identity)"
     print(f"  {'braid word':24s} {word}")

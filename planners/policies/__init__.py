@@ -45,13 +45,9 @@ def available() -> dict[str, str]:
 
 
 # Importing the modules registers the planners.
-from planners.policies import straight as _straight  # noqa: E402,F401
 from planners.policies import orca as _orca  # noqa: E402,F401
-
-try:  # written in parallel; present once their modules land
-    from planners.policies import social_force as _social_force  # noqa: F401
-    from planners.policies import social_momentum as _social_momentum  # noqa: F401
-except ImportError:  # pragma: no cover
-    pass
+from planners.policies import social_force as _social_force  # noqa: E402,F401
+from planners.policies import social_momentum as _social_momentum  # noqa: E402,F401
+from planners.policies import straight as _straight  # noqa: E402,F401
 
 __all__ = ["Planner", "param", "register", "get_planner", "available"]
