@@ -91,15 +91,19 @@ $("logout").addEventListener("click", async () => {
 
 // ---------------------------------------------------------------- studies
 
+let studiesRequest = 0;
+
 async function renderStudies() {
   showView("studies");
   const body = $("studies-body");
+  const mine = ++studiesRequest;   // a slower, older answer must not overwrite a newer one
   let studies;
   try {
     studies = await api("/api/admin/studies");
   } catch (error) {
     return handleError(error);
   }
+  if (mine !== studiesRequest) return;
   if (!Array.isArray(studies)) studies = studies.studies || [];
   $("studies-empty").hidden = studies.length > 0;
   body.replaceChildren(...studies.map(studyRow));
@@ -206,7 +210,10 @@ function fitNotes(label, fit, reference) {
   return notes;
 }
 
+let analysisRequest = 0;
+
 async function renderAnalysis(slug, includeBots) {
+  const mine = ++analysisRequest;
   showView("analysis");
   $("include-bots").checked = includeBots;
   $("analysis-title").textContent = `Analysis · ${slug}`;
@@ -223,10 +230,11 @@ async function renderAnalysis(slug, includeBots) {
   try {
     a = await api(`${base}/analysis${botsQuery}`);
   } catch (error) {
+    if (mine !== analysisRequest) return;
     $("analysis-summary").textContent = "";
     return handleError(error, $("analysis-error"));
   }
-  drawAnalysis(a);
+  if (mine === analysisRequest) drawAnalysis(a);
 }
 
 function drawAnalysis(a) {

@@ -124,7 +124,7 @@ def live_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer
     thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True,
                               name="uvicorn-live-server")
     thread.start()
-    _wait_until(lambda: server.started, 20.0, "the uvicorn server to start")
+    _wait_until(lambda: server.started, 60.0, "the uvicorn server to start")
     try:
         yield LiveServer(url=f"http://127.0.0.1:{port}", app=app, settings=settings,
                          database=database, stimuli=rows)
@@ -143,24 +143,42 @@ def browser() -> Iterator[Any]:
 
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=str(CHROMIUM), headless=True,
-                                             args=CHROMIUM_ARGS)
+                                             args=CHROMIUM_ARGS, timeout=90_000)
         try:
             yield browser
         finally:
             browser.close()
 
 
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item: Any, call: Any) -> Iterator[None]:
+    outcome = yield
+    report = outcome.get_result()
+    setattr(item, f"report_{report.when}", report)
+
+
 @pytest.fixture
-def page(browser: Any) -> Iterator[Any]:
+def page(browser: Any, request: pytest.FixtureRequest) -> Iterator[Any]:
     context = browser.new_context(viewport={"width": 1200, "height": 900})
     page = context.new_page()
-    page.set_default_timeout(20_000)
+    page.set_default_timeout(30_000)  # generous: 2 shared cores
     errors: list[str] = []
     page.on("pageerror", lambda error: errors.append(str(error)))
+    console: list[str] = []  # includes expected ones (a 401 while logged out, aborted requests)
+    page.on("console", lambda m: console.append(m.text) if m.type == "error" else None)
     page.js_errors = errors  # type: ignore[attr-defined]
     try:
         yield page
     finally:
+        report = getattr(request.node, "report_call", None)
+        if report is not None and report.failed:
+            # Evidence for a failed browser test: what the page showed, and its JS errors.
+            SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+            try:
+                page.screenshot(path=str(SCREENSHOTS / f"failed-{request.node.name}.png"), full_page=True)
+            except Exception:  # noqa: BLE001 - best effort
+                pass
+            print(f"page errors: {errors}\nconsole errors: {console}")
         context.close()
 
 

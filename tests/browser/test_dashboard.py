@@ -79,7 +79,7 @@ def test_login_create_and_open_a_study(page: Any, live_server: Any, monkeypatch:
     page.fill("#create-form input[name=completion_code]", "DASH-OK")
     page.click("#create-form button[type=submit]")
     row = page.locator("tr[data-slug=dash-new]")
-    row.locator(".status.closed").wait_for(timeout=15_000)
+    row.locator(".status.closed").wait_for(timeout=45_000)
     assert row.locator("td").nth(2).inner_text() == "5"
     row.locator("button.study-open").click()
     row.locator(".status.open").wait_for()

@@ -38,9 +38,24 @@ PUBLIC_ROUTES = {
     ("/api/docs", "GET"),
     ("/docs/oauth2-redirect", "GET"),
 }
+#: The live sandbox is public by design ("anyone exploring"; sessions are addressed by their
+#: unguessable id). Its researcher-only routes (study stimuli) are NOT listed: they are swept.
+PUBLIC_SANDBOX_ROUTES = {
+    ("/sandbox", "GET"),
+    ("/api/sandbox/planners", "GET"),
+    ("/api/sandbox/generators", "GET"),
+    ("/api/sandbox/status", "GET"),
+    ("/api/sandbox/{session_id}/episode.npz", "GET"),
+    ("/api/sandbox/{session_id}/episode.json", "GET"),
+    ("/api/sandbox/{session_id}/episode.mp4", "GET"),
+    ("/api/sandbox/{session_id}/replay/session", "POST"),
+    ("/api/sandbox/{session_id}/replay/upload", "POST"),
+}
 # HEAD is public wherever GET is.
 #: Mounted sub-applications that are public (static files).
 PUBLIC_MOUNTS = {"/static"}
+#: Public WebSocket endpoints.
+PUBLIC_WEBSOCKETS = {"/api/sandbox/ws"}
 UNSAFE = {"POST", "PUT", "PATCH", "DELETE"}
 
 
@@ -77,9 +92,15 @@ def all_routes(app: Any) -> Iterator[tuple[str, str, Any]]:
         routes = list(iter_route_contexts(app.routes))
     except ImportError:  # older FastAPI: app.routes is already flat
         routes = list(app.routes)
+    from starlette.routing import Mount, WebSocketRoute
+
     for route in routes:
+        original = getattr(route, "original_route", route)
+        if isinstance(original, WebSocketRoute) or "WebSocket" in type(original).__name__:
+            yield route.path, "WS", route
+            continue
         methods = getattr(route, "methods", None)
-        if methods is None:  # a Mount
+        if methods is None or isinstance(original, Mount):
             yield route.path, "*", route
             continue
         for method in sorted(methods):
@@ -265,14 +286,25 @@ def test_passwords_and_tokens_never_reach_the_logs(client: Any, researcher: Any,
 def test_every_non_public_route_refuses_anonymous_requests(app: Any, client: Any) -> None:
     """Enumerate app.routes: whatever is not explicitly public must answer 401/403 without a
     login. New routes are therefore protected by default — or this test fails."""
+    from starlette.websockets import WebSocketDisconnect
+
+    public = PUBLIC_ROUTES | PUBLIC_SANDBOX_ROUTES
     seen_public = set()
     checked = []
     for path, method, route in all_routes(app):
         if method == "*":
             assert path in PUBLIC_MOUNTS, f"unexpected mount {path}: protect it or allowlist it"
             continue
+        if method == "WS":
+            if path in PUBLIC_WEBSOCKETS:
+                continue
+            with pytest.raises(WebSocketDisconnect):  # refused before any message
+                with client.websocket_connect(fill(path)) as socket:
+                    socket.receive_text()
+            checked.append(("WS", path))
+            continue
         public_as = "GET" if method == "HEAD" else method
-        if (path, public_as) in PUBLIC_ROUTES:
+        if (path, public_as) in public:
             seen_public.add((path, public_as))
             continue
         response = client.request(method, fill(path))
@@ -280,7 +312,9 @@ def test_every_non_public_route_refuses_anonymous_requests(app: Any, client: Any
             f"{method} {path} answered {response.status_code} without a login: {response.text[:200]}")
         checked.append((method, path))
     # The allowlist names only routes that exist (no stale entries hiding a rename) ...
-    assert seen_public == PUBLIC_ROUTES
+    assert seen_public & PUBLIC_ROUTES == PUBLIC_ROUTES
+    if ("/sandbox", "GET") in seen_public:
+        assert seen_public & PUBLIC_SANDBOX_ROUTES == PUBLIC_SANDBOX_ROUTES
     # ... and the sweep covered the researcher API.
     paths = {p for _, p in checked}
     for expected in ("/api/admin/studies", "/api/admin/studies/{slug}/open",
@@ -294,7 +328,7 @@ def test_every_state_changing_researcher_route_needs_the_csrf_header(app: Any, c
                                                                     logged_in: str) -> None:
     checked = []
     for path, method, _ in all_routes(app):
-        if method not in UNSAFE or (path, method) in PUBLIC_ROUTES:
+        if method not in UNSAFE or (path, method) in PUBLIC_ROUTES | PUBLIC_SANDBOX_ROUTES:
             continue
         missing = client.request(method, fill(path))
         wrong = client.request(method, fill(path), headers={auth.CSRF_HEADER: "not-the-token"})
