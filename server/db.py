@@ -329,7 +329,7 @@ class Database:
     async def run_write(self, fn: Callable[..., T], *args: Any) -> T:
         """Run ``fn(*args)`` — blocking work that opens its own session and commits — off the
         event loop: SQLite, on the writer thread in arrival order; other databases, on the
-        thread pool. If the awaiting request is cancelled, the work still finishes."""
+        thread pool. A job whose request was cancelled before the job started is skipped."""
         if not self.is_sqlite:
             from starlette.concurrency import run_in_threadpool
 
@@ -340,8 +340,9 @@ class Database:
         """Run ``fn(session, *args)`` in a write transaction and return its result once committed.
 
         SQLite: on the writer thread, sharing one transaction and one commit with the other
-        batched jobs queued at the same time (group commit; see :class:`Writer`). Other
-        databases: on the thread pool, in a transaction of its own. ``fn`` must not commit.
+        batched jobs queued at the same time (group commit; see :class:`Writer`); it runs even if
+        the awaiting request was cancelled meanwhile. Other databases: on the thread pool, in a
+        transaction of its own. ``fn`` must not commit.
         """
         if not self.is_sqlite:
             from starlette.concurrency import run_in_threadpool

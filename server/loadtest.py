@@ -96,6 +96,7 @@ def start_own_server(data_dir: Path, *, slug: str = "bench", synchronous: str = 
         # The bench measures the answer path, not the per-participant limit (2/s, burst 20).
         "SOCNAV_ANSWER_RATE_PER_S": "1000", "SOCNAV_ANSWER_BURST": "1000",
         "SOCNAV_ENROL_RATE_PER_S": "100000", "SOCNAV_ENROL_BURST": "100000",
+        "SOCNAV_VISER_ENABLED": "false",  # the live sandbox's 3D server is not under test
     })
     command = [sys.executable, "-m", "socnav.serve_cli", "--host", "127.0.0.1", "--port", str(port),
                "--data-dir", str(data_dir), "--no-demo", "--log-level", "warning"]
@@ -213,8 +214,9 @@ def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants
                  concurrency: int = 200, time_scale: float = 0.0, faults: Faults = Faults(),
                  seed: int = 0, database_url: Optional[str] = None, synchronous: str = "FULL",
                  ramp_s: float = 0.0,
-                 keep: bool = False, out: TextIO = sys.stdout) -> dict[str, Any]:
-    """Run the benchmark and print its figures; returns them as a dict."""
+                 keep: bool = False, out: Optional[TextIO] = None) -> dict[str, Any]:
+    """Run the benchmark and print its figures (to ``out``, default stdout); returns them."""
+    out = out or sys.stdout
     own: Optional[OwnServer] = None
     temp: Optional[Path] = None
     _skip_missing_sniffio()

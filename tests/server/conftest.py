@@ -30,9 +30,10 @@ def pytest_configure(config: pytest.Config) -> None:
     # Starlette's TestClient prefers the httpx2 package; httpx works and is what we have.
     config.addinivalue_line("filterwarnings", "ignore:.*httpx2")
 
-#: Rate limits that never trigger in tests (tests of the limiter set their own).
+#: Rate limits that never trigger in tests (tests of the limiter set their own); no viser
+#: 3D server per test app (ignored by Settings versions without the field).
 UNLIMITED = dict(answer_rate_per_s=10_000.0, answer_burst=10_000,
-                 enrol_rate_per_s=10_000.0, enrol_burst=10_000)
+                 enrol_rate_per_s=10_000.0, enrol_burst=10_000, viser_enabled=False)
 
 
 @pytest.fixture(scope="session")
