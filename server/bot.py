@@ -441,6 +441,31 @@ async def run_bots(base_url: str, slug: str, count: int, *, concurrency: Optiona
     return list(await asyncio.gather(*(one(i) for i in range(count))))
 
 
+def run_coroutine(coroutine: Any) -> Any:
+    """``asyncio.run(coroutine)``, in a helper thread when this thread already runs an event
+    loop (e.g. under Playwright's sync API)."""
+    try:
+        asyncio.get_running_loop()
+    except RuntimeError:
+        return asyncio.run(coroutine)
+    import threading
+
+    outcome: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            outcome["value"] = asyncio.run(coroutine)
+        except BaseException as error:  # noqa: BLE001 - re-raised in the caller's thread
+            outcome["error"] = error
+
+    thread = threading.Thread(target=target, name="socnav-bot-loop")
+    thread.start()
+    thread.join()
+    if "error" in outcome:
+        raise outcome["error"]
+    return outcome["value"]
+
+
 def run_bot(base_url: str, slug: str, **options: Any) -> BotResult:
     """Run one bot to the end (blocking); options as :class:`Bot` (plus ``faults``, ``seed``)."""
     faults = options.pop("faults", Faults())
@@ -450,4 +475,4 @@ def run_bot(base_url: str, slug: str, **options: Any) -> BotResult:
         async with make_client(base_url, faults=faults, seed=seed) as client:
             return await Bot(client, slug, faults=faults, **options).run()
 
-    return asyncio.run(main())
+    return run_coroutine(main())

@@ -21,7 +21,6 @@ stored rows whose id no bot had acknowledged.
 
 from __future__ import annotations
 
-import asyncio
 import json
 import os
 import shutil
@@ -36,7 +35,7 @@ from typing import Any, Optional, TextIO
 import httpx
 
 from planners.errors import SocnavError
-from server.bot import BotResult, Faults, run_bots
+from server.bot import BotResult, Faults, run_bots, run_coroutine
 
 
 class BenchError(SocnavError):
@@ -253,7 +252,7 @@ def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants
         server_cpu0 = process_cpu_s(own.process.pid) if own else float("nan")
         client_cpu0 = time.process_time()
         started = time.perf_counter()
-        results = asyncio.run(run_bots(url, slug, participants, concurrency=concurrency,
+        results = run_coroutine(run_bots(url, slug, participants, concurrency=concurrency,
                                        stimuli=stimuli, faults=faults, time_scale=time_scale,
                                        seed=seed, pid_prefix=f"BENCH{int(time.time())}x{seed}x",
                                        ramp_s=ramp_s))
@@ -263,7 +262,7 @@ def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants
         if database_url:
             check = verify_database(database_url, slug, results)
         else:
-            check = asyncio.run(verify_http(url, results))
+            check = run_coroutine(verify_http(url, results))
         latencies = [x for r in results for x in r.post_latencies_s]
         acks = [a.latency_s for r in results for a in r.answers]
         figures = {

@@ -3,7 +3,6 @@ model observer on real stimuli, ``socnav serve`` and ``socnav bench server``."""
 
 from __future__ import annotations
 
-import asyncio
 import hashlib
 import os
 import re
@@ -18,7 +17,7 @@ from sqlalchemy import select
 
 from server import crud
 from server.bot import (Bot, Faults, FaultyTransport, SimpleObserver, default_observer,
-                        load_observer_stimuli, make_client, run_bot)
+                        load_observer_stimuli, make_client, run_bot, run_coroutine)
 from server.models import Participant, Response
 
 REPO = Path(__file__).resolve().parents[2]
@@ -59,7 +58,7 @@ def test_lost_responses_and_requests_are_retried_with_the_same_id(live_server, f
         await client.aclose()
         return result, transport
 
-    result, transport = asyncio.run(go())
+    result, transport = run_coroutine(go())
     assert result.error is None and result.completed
     assert transport.dropped_responses > 3 and transport.dropped_requests > 1
     assert result.duplicates_sent > 2 and result.duplicate_mismatches == 0
@@ -76,7 +75,7 @@ def test_bot_gives_up_cleanly_when_the_server_is_gone(fake_study) -> None:
         async with make_client("http://127.0.0.1:9", timeout_s=0.5) as client:
             return await Bot(client, "test", max_attempts=2, backoff_s=0.01).run()
 
-    result = asyncio.run(go())
+    result = run_coroutine(go())
     assert result.error and "gave up after 2 attempts" in result.error and not result.completed
 
 

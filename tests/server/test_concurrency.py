@@ -17,7 +17,8 @@ import pytest
 from sqlalchemy import func, select
 
 from server import crud
-from server.bot import Bot, Faults, load_observer_stimuli, make_client, run_bots
+from server.bot import (Bot, Faults, load_observer_stimuli, make_client, run_bots,
+                        run_coroutine)
 from server.models import Participant, Response
 
 
@@ -30,7 +31,7 @@ def test_many_bots_with_faults_store_every_answer_exactly_once(live_server, fake
     bots = 40
     faults = Faults(drop_request_rate=0.05, drop_response_rate=0.15, duplicate_rate=0.3)
     stimuli = load_observer_stimuli(database, "test", episodes=False)
-    results = asyncio.run(run_bots(live_server.url, "test", bots, stimuli=stimuli, faults=faults,
+    results = run_coroutine(run_bots(live_server.url, "test", bots, stimuli=stimuli, faults=faults,
                                    seed=11, pid_prefix="CONC", replay_check=True))
     assert [r.error for r in results if r.error] == []
     assert all(r.completed and r.completion["code"] == "TEST-CODE" for r in results)
@@ -223,13 +224,13 @@ def test_resume_with_token_after_restart(app, settings, fake_study, database) ->
             return bot, result
 
     with BackgroundServer(app) as first:
-        bot, result = asyncio.run(part(first.url, None, 5))
+        bot, result = run_coroutine(part(first.url, None, 5))
         token = result.token
         assert len(result.answers) == 5
     with BackgroundServer(_restart_app(settings), port=first.port) as second:
         state = httpx.get(f"{second.url}/api/session", headers={"X-Session-Token": token}).json()
         assert state["answered"] == [0, 1, 2, 3, 4] and state["next_index"] == 5
-        _, rest = asyncio.run(part(second.url, token, None))
+        _, rest = run_coroutine(part(second.url, token, None))
         second.app.state.db.dispose()
     assert rest.completed and len(rest.answers) == 10
     assert stored_counts(database)["responses"] == 15
