@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test bench install clean
+.PHONY: run study test bench install clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -14,9 +14,14 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-## The main job: until the study server lands, the chapter 5 simulation study in quick mode.
+## The main job: the study server on 127.0.0.1:8000 with SQLite in var/data and the demo study
+## (its videos are designed and rendered on the first run, with progress).
 run: $(STAMP)
-	$(VENV)/bin/socnav bench social-momentum --quick --out var/study-quick
+	$(VENV)/bin/socnav serve --host 127.0.0.1 --port 8000 --data-dir var/data
+
+## The thesis' chapter 5 simulation study (200 scenarios x n = 3..6 x SM, SF, ORCA).
+study: $(STAMP)
+	$(VENV)/bin/socnav bench social-momentum --out var/study-social-momentum
 
 ## Installs everything the tests need on a fresh machine, then runs the whole suite.
 ## The browser tests drive Debian's Chromium: installed here (as root) when it is missing.
