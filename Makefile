@@ -25,6 +25,9 @@ study: $(STAMP)
 
 ## Installs everything the tests need on a fresh machine, then runs the whole suite.
 ## The browser tests drive Debian's Chromium: installed here (as root) when it is missing.
+## The PostgreSQL tests need PostgreSQL's server binaries (initdb, pg_ctl, postgres): Debian's
+## postgresql package, installed here (as root) when missing, without starting its system
+## service (a policy-rc.d denies it while apt runs); the tests start a throwaway server of their own.
 test: $(STAMP)
 	@if [ ! -x /usr/bin/chromium ]; then \
 	  if [ "$$(id -u)" != 0 ]; then \
@@ -32,6 +35,19 @@ test: $(STAMP)
 	    exit 1; \
 	  fi; \
 	  apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium; \
+	fi
+	@if ! ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1; then \
+	  if [ "$$(id -u)" != 0 ]; then \
+	    echo "make test: PostgreSQL's server binaries (/usr/lib/postgresql/*/bin/initdb) are missing; run as root, or: sudo apt-get install -y postgresql" >&2; \
+	    exit 1; \
+	  fi; \
+	  policy=; \
+	  if [ ! -e /usr/sbin/policy-rc.d ]; then \
+	    printf '#!/bin/sh\nexit 101\n' >/usr/sbin/policy-rc.d && chmod 755 /usr/sbin/policy-rc.d && policy=1; \
+	  fi; \
+	  apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y postgresql; status=$$?; \
+	  if [ -n "$$policy" ]; then rm -f /usr/sbin/policy-rc.d; fi; \
+	  exit $$status; \
 	fi
 	$(PY) -m pytest
 

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Iterable, Optional, Sequence
 
-from sqlalchemy import bindparam, func, insert, select, update
+from sqlalchemy import BigInteger, bindparam, cast, func, insert, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -420,6 +420,11 @@ def add_answer(session: Session, current: CurrentParticipant, body: AnswerCreate
                                  response_s=body.response_ms / 1000.0, duration_s=trial.duration_s)
     try:
         with session.begin_nested():
+            # begin_nested() is lazy: the SAVEPOINT is emitted when the session hands out its
+            # connection, so ask for it here (the same connection) rather than reusing the one
+            # from above, whose statements would run outside the savepoint; on PostgreSQL a
+            # failed INSERT would then abort the whole transaction.
+            connection = session.connection()
             connection.execute(_INSERT_RESPONSE, {
                 "participant_id": pid, "trial_index": body.trial_index,
                 "stimulus_id": trial.stimulus_id, "client_answer_id": client_answer_id,
@@ -458,7 +463,9 @@ def response_counts(session: Session, study_slug: str, *, include_bots: bool = T
     sub = base.subquery()
     row = session.execute(select(
         func.count(), func.count(func.distinct(sub.c.client_answer_id)),
-        func.count(func.distinct(sub.c.participant_id * 100_000 + sub.c.trial_index)))
+        # BIGINT: on PostgreSQL an INTEGER product overflows from participant id 21475 on.
+        func.count(func.distinct(cast(sub.c.participant_id, BigInteger) * 100_000
+                                 + sub.c.trial_index)))
         .select_from(sub)).one()
     psub = people.subquery()
     participants, completed = session.execute(

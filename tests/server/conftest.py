@@ -182,3 +182,57 @@ def settings_factory(tmp_path: Path, migrated_template: Path) -> Any:
         return make_settings(tmp_path / name, migrated_template, **overrides)
 
     return make
+
+
+# ---------------------------------------------------------------------- PostgreSQL
+#
+# A throwaway PostgreSQL server (tests/server/pg_fixture.py), started once per session by the
+# first test that asks for it and deleted at the end; each test gets its own database, copied
+# from one migrated once per session (like the SQLite template above). No binaries, no psycopg:
+# the tests that need them FAIL, saying to run `make test` (which installs them).
+
+
+@pytest.fixture(scope="session")
+def postgres_server() -> Iterator[Any]:
+    """A running :class:`pg_fixture.PostgresServer` (127.0.0.1, a free port, trust auth)."""
+    from pg_fixture import PostgresServer, PostgresUnavailable
+
+    try:
+        server, problem = PostgresServer(), None
+    except PostgresUnavailable as error:
+        server, problem = None, str(error)
+    if server is None:
+        pytest.fail(problem, pytrace=False)  # not a skip: `make test` installs what is missing
+    server.start()
+    try:
+        yield server
+    finally:
+        server.stop()
+
+
+@pytest.fixture(scope="session")
+def pg_template(postgres_server: Any) -> str:
+    """The name of a PostgreSQL database at the newest migration (copied per test)."""
+    from server.db import upgrade
+
+    name = "socnav_template"
+    upgrade(postgres_server.create_database(name))
+    return name
+
+
+@pytest.fixture
+def pg_settings_factory(tmp_path: Path, postgres_server: Any, pg_template: str) -> Iterator[Any]:
+    """``pg_settings_factory(name="custom", **overrides)``: like :func:`settings_factory`, with
+    ``database_url`` a fresh migrated PostgreSQL database (dropped after the test)."""
+    from sqlalchemy.engine import make_url
+
+    made: list[str] = []
+
+    def make(name: str = "custom", **overrides: Any) -> Settings:
+        url = postgres_server.create_database(template=pg_template)
+        made.append(make_url(url).database)
+        return make_settings(tmp_path / name, **{"database_url": url, **overrides})
+
+    yield make
+    for database in made:
+        postgres_server.drop_database(database)
