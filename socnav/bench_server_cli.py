@@ -12,19 +12,7 @@ from __future__ import annotations
 
 import argparse
 
-
-def _rate(text: str) -> float:
-    value = float(text)
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {value}")
-    return value
-
-
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+from socnav.argtypes import fraction, positive_int
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -38,16 +26,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--study", default="bench", help="study slug (default bench)")
     parser.add_argument("--database-url", default=None,
                         help="with --url: the server's database, to verify counts against it")
-    parser.add_argument("--participants", type=_positive, default=200)
-    parser.add_argument("--concurrency", type=_positive, default=200)
+    parser.add_argument("--participants", type=positive_int, default=200)
+    parser.add_argument("--concurrency", type=positive_int, default=200)
     parser.add_argument("--time-scale", type=float, default=0.1,
                         help="pause response_s * this before each answer (0: back-to-back; "
                              "1: real time). Default 0.1")
     parser.add_argument("--ramp", type=float, default=2.0, dest="ramp_s",
                         help="bots arrive spread over this many seconds (default 2; 0: all at once)")
-    parser.add_argument("--duplicate-rate", type=_rate, default=0.05,
+    parser.add_argument("--duplicate-rate", type=fraction, default=0.05,
                         help="fraction of answers posted twice at once (default 0.05)")
-    parser.add_argument("--drop-response-rate", type=_rate, default=0.02,
+    parser.add_argument("--drop-response-rate", type=fraction, default=0.02,
                         help="fraction of answer responses lost in transit (default 0.02)")
     parser.add_argument("--synchronous", default="FULL", choices=["OFF", "NORMAL", "FULL", "EXTRA"],
                         help="own server: SQLite PRAGMA synchronous (default FULL)")

@@ -12,15 +12,7 @@ import argparse
 import json
 from pathlib import Path
 
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+from socnav.argtypes import positive_int
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -29,7 +21,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "speed", help="speed figures: SM decision, SF vs PySocialForce, complexity, full study",
         description="Measure the kernel's speed figures (medians) and print each beside its "
                     "target with PASS/MISS.")
-    parser.add_argument("--repeats", type=_positive_int, default=200, metavar="N",
+    parser.add_argument("--repeats", type=positive_int, default=200, metavar="N",
                         help="timed calls per figure (default 200)")
     parser.add_argument("--quick", action="store_true",
                         help="at most 20 repeats and no full study: a few seconds")

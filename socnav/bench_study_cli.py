@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from socnav.argtypes import int_at_least, integer
+
 #: Where the study writes by default (relative to the working directory).
 DEFAULT_OUT = Path("var/study-social-momentum")
 
@@ -35,27 +37,6 @@ def parse_agents(text: str) -> list[int]:
     return sizes
 
 
-def _int_at_least(low: int):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"must be >= {low}, got {value}")
-        return value
-
-    parse.__name__ = f"integer >= {low}"
-    return parse
-
-
-def _int(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-
-
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``social-momentum`` under ``socnav bench``."""
     parser = subparsers.add_parser(
@@ -63,16 +44,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="the thesis' section 5.3.1 study: SM vs SF vs ORCA (Table 5.1, Figs 5.5-5.6)",
         description="Run SM, SF and ORCA on the same antipodal scenarios; print the report "
                     "and write results.json and Figures 5.5 and 5.6 (PNG, SVG).")
-    parser.add_argument("--scenarios", type=_int_at_least(2), default=200, metavar="N",
+    parser.add_argument("--scenarios", type=int_at_least(2), default=200, metavar="N",
                         help="scenarios per number of agents (default 200, as the thesis)")
     parser.add_argument("--agents", type=parse_agents, default=[3, 4, 5, 6], metavar="LIST",
                         help="numbers of agents, comma-separated (default 3,4,5,6)")
-    parser.add_argument("--seed", type=_int, default=0, metavar="S", help="study seed (default 0)")
+    parser.add_argument("--seed", type=integer, default=0, metavar="S", help="study seed (default 0)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="DIR",
                         help=f"output folder (default {DEFAULT_OUT})")
     parser.add_argument("--quick", action="store_true",
                         help="10 scenarios per size: a smoke run of a few seconds")
-    parser.add_argument("--workers", type=_int_at_least(1), default=None, metavar="W",
+    parser.add_argument("--workers", type=int_at_least(1), default=None, metavar="W",
                         help="worker processes (default: the CPU count)")
     parser.add_argument("--save-episodes", action="store_true",
                         help="also save every episode under DIR/episodes/")

@@ -19,7 +19,8 @@ from planners.errors import SocnavError
 COMMAND_MODULES = ("socnav.braid_cli", "socnav.sim_cli", "socnav.study_cli", "socnav.admin_cli",
                    "socnav.serve_cli")
 #: Modules that add ``socnav bench`` subcommands.
-BENCH_MODULES = ("socnav.bench_study_cli", "socnav.bench_speed_cli", "socnav.bench_server_cli")
+BENCH_MODULES = ("socnav.bench_study_cli", "socnav.bench_speed_cli", "socnav.bench_server_cli",
+                 "socnav.bench_sandbox_cli")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -40,8 +41,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    return run_handler(build_parser().parse_args(argv))
+
+
+def run_handler(args: argparse.Namespace) -> int:
+    """Call the parsed command's handler: user errors print a message and give status 2."""
     try:
         return int(args.func(args) or 0)
     except SocnavError as error:

@@ -49,19 +49,12 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m socnav.serve_cli [options]``: ``socnav serve`` without the other commands."""
     import sys
 
-    from planners.errors import SocnavError
+    from socnav.cli import run_handler
 
     parser = argparse.ArgumentParser(prog="socnav serve")
     commands = parser.add_subparsers(dest="command", required=True)
     add_parser(commands)
-    args = parser.parse_args(["serve", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return int(args.func(args) or 0)
-    except SocnavError as error:
-        print(f"socnav: error: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return 130
+    return run_handler(parser.parse_args(["serve", *(sys.argv[1:] if argv is None else argv)]))
 
 
 if __name__ == "__main__":

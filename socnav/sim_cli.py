@@ -9,6 +9,7 @@ from typing import Any
 
 from planners.errors import InvalidScenario
 from planners.world import PolicyAssignment
+from socnav.argtypes import positive_int
 
 
 def parse_population(spec: str, n: int, params: dict[str, dict[str, Any]]) -> tuple[PolicyAssignment, ...]:
@@ -50,16 +51,6 @@ def _json_object(text: str) -> dict[str, dict[str, Any]]:
     return value
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``socnav sim``."""
     from planners.scenarios import GENERATORS
@@ -69,7 +60,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description="Run one seeded episode and print its metrics and braid word.")
     parser.add_argument("--scenario", choices=sorted(GENERATORS), default="antipodal",
                         help="scenario generator (default: antipodal)")
-    parser.add_argument("--agents", type=_positive_int, default=5, help="number of agents")
+    parser.add_argument("--agents", type=positive_int, default=5, help="number of agents")
     parser.add_argument("--planner", default="sm",
                         help="a planner for everyone ('sm') or a mix ('sm:1,sf:3'); "
                              "see --list-planners")

@@ -16,19 +16,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+from socnav.argtypes import positive_int
 
 
 def _even_size(text: str) -> int:
-    value = _positive_int(text)
+    value = positive_int(text)
     if value < 16 or value % 2:
         raise argparse.ArgumentTypeError(f"must be an even number of pixels >= 16, got {value}")
     return value
@@ -53,20 +45,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "stimuli", help="design, render and list the legibility stimuli",
         description="Design the legibility stimulus set (5 agents, antipodal arcs, SM/SF/ORCA), "
                     "render the videos and write DIR/manifest.json.")
-    p.add_argument("--count", type=_positive_int, default=15, help="stimuli (default 15)")
+    p.add_argument("--count", type=positive_int, default=15, help="stimuli (default 15)")
     p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
     p.add_argument("--out", type=Path, default=Path("var/stimuli"),
                    help="stimulus folder (default var/stimuli)")
     p.add_argument("--render", action=argparse.BooleanOptionalAction, default=True,
                    help="render the videos (default: yes)")
     p.add_argument("--size", type=_even_size, default=720, help="video side, pixels (default 720)")
-    p.add_argument("--fps", type=_positive_int, default=30, help="frames per second (default 30)")
+    p.add_argument("--fps", type=positive_int, default=30, help="frames per second (default 30)")
     p.add_argument("--complexity-range", type=float, nargs=2, metavar=("LO", "HI"),
                    default=THESIS_COMPLEXITY_RANGE,
                    help="Complexity Index range (default: the thesis' 1.585 4.25)")
     p.add_argument("--duration-range", type=float, nargs=2, metavar=("LO", "HI"),
                    default=THESIS_DURATION_RANGE, help="video length range, s (default 6 16)")
-    p.add_argument("--candidates", type=_positive_int, default=600,
+    p.add_argument("--candidates", type=positive_int, default=600,
                    help="most episodes to simulate (default 600)")
     p.add_argument("--planners", type=_planner_list, default=DEFAULT_PLANNERS,
                    help="comma-separated planners (default sm,sf,orca)")
