@@ -14,7 +14,11 @@ from planners.topology import Braid
 DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "eth_ucy"
 HOTEL = DATA / "biwi_hotel.txt"
 ZARA = DATA / "crowds_zara01.txt"
-real_data = pytest.mark.skipif(not HOTEL.exists(), reason=f"shared data not found at {DATA}")
+
+
+def test_the_shared_recordings_are_there():
+    """CI lays ../shared beside the clone; without it the tests below would mean nothing."""
+    assert HOTEL.exists() and ZARA.exists(), f"shared data not found at {DATA}"
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +31,6 @@ def zara() -> Recording:
     return load_eth_ucy(ZARA)
 
 
-@real_data
 @pytest.mark.parametrize("name, peds, first, last", [("hotel", 390, 1, 18061), ("zara", 148, 0, 9000)])
 def test_real_files_load(name, peds, first, last, request):
     rec: Recording = request.getfixturevalue(name)
@@ -45,7 +48,6 @@ def test_real_files_load(name, peds, first, last, request):
     assert np.all(np.isnan(rec.positions[~rec.present]))
 
 
-@real_data
 @pytest.mark.parametrize("seconds", [2.0, 4.0, 8.0])
 def test_real_windows_are_co_present(zara, seconds):
     windows = list(zara.windows(seconds))
@@ -62,7 +64,6 @@ def test_real_windows_are_co_present(zara, seconds):
     assert all(b - a >= seconds - 1e-9 for a, b in zip(starts, starts[1:]))
 
 
-@real_data
 def test_real_windows_need_perturbation_and_window_braids_handle_it(hotel, zara):
     hits = 0
     for rec in (hotel, zara):
@@ -81,7 +82,6 @@ def test_real_windows_need_perturbation_and_window_braids_handle_it(hotel, zara)
     assert sum(len(r.braid) for r in rows) > 100
 
 
-@real_data
 def test_real_window_braid_matches_final_order(zara):
     for row in window_braids(zara, 8.0):
         w = row.window

@@ -1,6 +1,5 @@
 """The section 5.3.1 study end to end: quick mode, results.json, figures, report and CLI."""
 
-import importlib.util
 import json
 import math
 import os
@@ -22,10 +21,9 @@ REQUIRED_KEYS = {"complexity", "path_irregularity", "ttests", "lower_bound", "co
 
 
 def _planners():
-    """SM/SF/ORCA once registered (they are the study); until then what exists."""
-    if {"sm", "sf", "orca"} <= set(available()):
-        return THESIS_PLANNERS
-    return ("ORCA", "STRAIGHT")  # pragma: no cover - only while SM/SF are being written
+    """The study's planners; all three must be registered."""
+    assert {"sm", "sf", "orca"} <= set(available())
+    return THESIS_PLANNERS
 
 
 @pytest.fixture(scope="module")
@@ -94,10 +92,9 @@ def test_report_names_the_thesis_values_and_the_claims(quick):
     report = format_report(results)
     assert "Paired t-tests" in report and "Lower Bound" in report and "Wall time" in report
     assert "Claims of section 5.3.1.3" in report
-    if _planners() == THESIS_PLANNERS:
-        assert "-11.561" in report  # Table 5.1, 6 agents, SM-SF, complexity
-        assert len(results["claims"]) >= 6
-        assert all(c["reproduced"] in (True, False) for c in results["claims"])
+    assert "-11.561" in report  # Table 5.1, 6 agents, SM-SF, complexity
+    assert len(results["claims"]) >= 6
+    assert all(c["reproduced"] in (True, False) for c in results["claims"])
 
 
 def test_same_scenarios_for_every_worker_count(tmp_path):
@@ -128,21 +125,14 @@ def test_thesis_table_is_complete():
         (n, p) for n in (3, 4, 5, 6) for p in ("SM-SF", "SM-ORCA")}
 
 
-#: ``socnav.cli`` imports every bench module; the speed benchmark is another engineer's.
-needs_cli = pytest.mark.skipif(importlib.util.find_spec("socnav.bench_speed_cli") is None,
-                               reason="socnav.cli imports socnav.bench_speed_cli, not landed yet")
-
-
 def _socnav(*args, timeout=120):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.run([sys.executable, "-m", "socnav", "bench", "social-momentum", *args],
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
 
 
-@needs_cli
 def test_cli_quick_end_to_end(tmp_path):
-    if _planners() != THESIS_PLANNERS:  # pragma: no cover
-        pytest.skip("SM/SF not registered yet")
+    assert _planners() == THESIS_PLANNERS
     out = tmp_path / "cli"
     done = _socnav("--quick", "--out", str(out), "--workers", "2", "--no-progress")
     assert done.returncode == 0, done.stderr
@@ -151,7 +141,6 @@ def test_cli_quick_end_to_end(tmp_path):
     assert json.loads((out / "results.json").read_text())["config"]["quick"] is True
 
 
-@needs_cli
 @pytest.mark.parametrize("agents", ["x", "3,x", "1,3", "3,3", ""])
 def test_cli_rejects_bad_agents(agents, tmp_path):
     done = _socnav("--quick", "--agents", agents, "--out", str(tmp_path / "bad"), timeout=60)

@@ -81,7 +81,6 @@ def test_trajectories_errors(tmp_path):
         _run(["braid", "trajectories", str(text), "--format", "npz"])
 
 
-@pytest.mark.skipif(not ZARA.exists(), reason="shared data not found")
 def test_trajectories_eth_ucy(capsys):
     assert _run(["braid", "trajectories", str(ZARA), "--window", "8"]) == 0
     rows = [r.split("\t") for r in capsys.readouterr().out.splitlines()[1:]]
@@ -90,17 +89,6 @@ def test_trajectories_eth_ucy(capsys):
     assert all(float(r[4]) >= 0 for r in rows)
 
 
-def _full_cli_available() -> bool:
-    try:
-        from socnav.cli import build_parser
-
-        build_parser()
-    except Exception:  # the top-level CLI is assembled by other modules
-        return False
-    return True
-
-
-@pytest.mark.skipif(not _full_cli_available(), reason="socnav.cli does not build yet")
 def test_end_to_end_subprocess(tmp_path):
     py = sys.executable
     done = subprocess.run([py, "-m", "socnav", "braid", "complexity", "--strands", "3", "--", "2", "-1"],
