@@ -25,6 +25,7 @@ from server.api.main import ROUTERS, build_router
 from server.db import Database, upgrade
 from server.models import utcnow
 from server.ratelimit import TokenBuckets
+from server.sandbox.runtime import start_sandbox
 from server.settings import Settings
 
 log = logging.getLogger(__name__)
@@ -70,9 +71,11 @@ def create_app(settings: Optional[Settings] = None, *, database: Optional[Databa
         if upgrade_on_startup:
             await run_in_threadpool(upgrade, db)
         log.info("study server ready (database %s)", db.url.render_as_string(hide_password=True))
+        sandbox = await run_in_threadpool(start_sandbox, app)  # sandbox sessions + viser
         try:
             yield
         finally:
+            await run_in_threadpool(sandbox.stop)
             if database is None:
                 db.dispose()
 

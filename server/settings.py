@@ -67,6 +67,18 @@ class Settings(BaseSettings):
     demo_stimulus_count: int = Field(15, ge=1)
     demo_stimulus_seed: int = 0
 
+    # Live sandbox (server.sandbox) and its 3D braid views (viser).
+    #: Sandbox sessions (browser tabs, each with a stepping thread) that may run at once.
+    sandbox_max_sessions: int = Field(8, ge=1, le=256)
+    #: Start viser with the app (the 3D view); off: the sandbox runs without it.
+    viser_enabled: bool = True
+    #: Where viser listens: loopback only by default.
+    viser_host: str = "127.0.0.1"
+    #: viser's port (0 picks a free one; a taken port makes viser try the next ones).
+    viser_port: int = Field(8080, ge=0, le=65535)
+    #: The URL browsers reach viser at (behind a proxy); default http://viser_host:port.
+    viser_public_url: str | None = None
+
     @model_validator(mode="after")
     def _derive_paths(self) -> "Settings":
         if self.database_url is None:

@@ -19,6 +19,8 @@ ROUTERS: tuple[str, ...] = (
     # Researcher side (auth engineer):
     "server.api.routes.auth",
     "server.api.routes.admin",
+    # Live sandbox (page, websocket, downloads, 3D replays):
+    "server.api.routes.sandbox",
 )
 
 

@@ -1,0 +1,402 @@
+"""The live sandbox: the page, the planner/generator registries, the websocket, downloads and
+replays in the 3D view.
+
+- ``GET /sandbox`` — the page (``static/sandbox/index.html``);
+- ``GET /api/sandbox/planners`` — every registered planner's ``describe()`` (name, summary,
+  documented parameters), so the page offers planners added later without changing;
+- ``GET /api/sandbox/generators`` — scenario generators and their numeric options;
+- ``GET /api/sandbox/status`` — sessions running, the limit, the 3D view's state;
+- ``WS /api/sandbox/ws`` — one session per connection (:mod:`server.sandbox.protocol`); a
+  closed connection stops and removes its session;
+- ``GET /api/sandbox/{session}/episode.npz|.json|.mp4`` — the run so far (the MP4 is rendered
+  by :func:`studies.legibility.render.render_stimulus`);
+- ``POST /api/sandbox/{session}/replay/session|upload|stimulus`` — show the run so far, an
+  uploaded episode file, or a study stimulus (researchers only) in the session's 3D view, with
+  a timeline slider; ``GET /api/sandbox/stimuli`` lists the stimuli (researchers only).
+
+The session id is an unguessable token known only to the page that opened the websocket; it
+is the capability for that session's downloads and replays.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import shutil
+import tempfile
+import threading
+from collections import OrderedDict
+from pathlib import Path
+from typing import Annotated, Any, Optional
+from urllib.parse import urlsplit
+
+from fastapi import (APIRouter, Depends, File, HTTPException, Request, UploadFile, WebSocket,
+                     WebSocketDisconnect, status)
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
+from pydantic import BaseModel, ConfigDict, Field
+from sqlalchemy import select
+from starlette.background import BackgroundTask
+from starlette.concurrency import run_in_threadpool
+
+from planners.episode import Episode, EpisodeFileError
+from planners.errors import SocnavError
+from server.api.deps import ReadSessionDep, ResearcherDep
+from server.sandbox import protocol as p
+from server.sandbox.manager import SessionLimitReached
+from server.sandbox.runtime import SandboxRuntime
+from server.sandbox.session import Outbox, SandboxSession, _jsonable, generator_options
+
+log = logging.getLogger(__name__)
+
+router = APIRouter(tags=["sandbox"])
+
+#: The largest episode file accepted for replay, bytes.
+MAX_UPLOAD_BYTES = 32 * 1024 * 1024
+#: Sandbox videos: frame side (pixels) and rate (frames per second).
+VIDEO_SIZE_PX = 480
+VIDEO_FPS = 25
+#: Regenerated stimulus episodes kept in memory.
+STIMULUS_CACHE_SIZE = 32
+
+_MISSING = """<!doctype html><html lang="en"><meta charset="utf-8"><title>Not found</title>
+<body><h1>Not found</h1><p>The sandbox page is not available on this server.</p></body></html>"""
+
+
+def get_sandbox(request: Request) -> SandboxRuntime:
+    runtime = getattr(request.app.state, "sandbox", None)
+    if runtime is None:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE,
+                            "the sandbox is not running (the app's lifespan has not started it)")
+    return runtime
+
+
+SandboxDep = Annotated[SandboxRuntime, Depends(get_sandbox)]
+
+
+def _session(runtime: SandboxRuntime, session_id: str) -> SandboxSession:
+    session = runtime.manager.get(session_id)
+    if session is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND,
+                            "no such sandbox session (it ends when its page is closed)")
+    return session
+
+
+def _episode(runtime: SandboxRuntime, session_id: str) -> Episode:
+    episode = _session(runtime, session_id).episode()
+    if episode is None:
+        raise HTTPException(status.HTTP_409_CONFLICT, "this session has no scenario yet")
+    return episode
+
+
+def _filename(episode: Episode) -> str:
+    name = "".join(c if c.isalnum() or c in "-_" else "-" for c in episode.scenario.name)
+    return f"sandbox-{name or 'episode'}-{episode.n}agents-t{episode.duration:.1f}s"
+
+
+# ------------------------------------------------------------------------------ the page
+
+
+@router.get("/sandbox", include_in_schema=False)
+def sandbox_page(request: Request) -> Any:
+    path = Path(request.app.state.settings.static_dir) / "sandbox" / "index.html"
+    if path.is_file():
+        return FileResponse(path, media_type="text/html", headers={"Cache-Control": "no-cache"})
+    return HTMLResponse(_MISSING, status_code=404)
+
+
+# ------------------------------------------------------------------------------ registries
+
+
+@router.get("/api/sandbox/planners")
+def list_planners() -> dict[str, Any]:
+    """Every registered planner with its documented parameters (``Planner.describe()``)."""
+    from planners.policies import available, get_planner
+
+    return {"planners": [get_planner(name).describe() for name in available()]}
+
+
+@router.get("/api/sandbox/generators")
+def list_generators() -> dict[str, Any]:
+    """Scenario generators (:data:`planners.scenarios.GENERATORS`) and their numeric options."""
+    from planners.scenarios import GENERATORS
+
+    out = []
+    for name, generator in GENERATORS.items():
+        doc = (generator.__doc__ or "").strip().splitlines()
+        out.append({"name": name, "summary": doc[0] if doc else "",
+                    "options": generator_options(name),
+                    "workspace": "rectangle" if name == "hallway" else "circle"})
+    return {"generators": out}
+
+
+@router.get("/api/sandbox/status")
+def sandbox_status(runtime: SandboxDep) -> dict[str, Any]:
+    bridge = runtime.bridge
+    return {"sessions": len(runtime.manager), "max_sessions": runtime.manager.max_sessions,
+            "viser": {"running": bridge is not None and bridge.running,
+                      "port": bridge.port if bridge is not None else None,
+                      "error": runtime.viser_error}}
+
+
+# ------------------------------------------------------------------------------ websocket
+
+
+def _same_origin(websocket: WebSocket) -> bool:
+    """Browsers send ``Origin``: it must name this server (no cross-site sandbox sessions)."""
+    origin = websocket.headers.get("origin")
+    if origin is None:
+        return True  # not a browser (bench, tests)
+    return urlsplit(origin).netloc.lower() == (websocket.headers.get("host") or "").lower()
+
+
+def _dumps(message: dict[str, Any]) -> str:
+    try:
+        return json.dumps(message, separators=(",", ":"), allow_nan=False)
+    except ValueError:  # a NaN somewhere: send it as null/strings rather than invalid JSON
+        return json.dumps(_jsonable(message), separators=(",", ":"), allow_nan=False)
+
+
+async def _send_loop(websocket: WebSocket, outbox: Outbox, wake: asyncio.Event) -> None:
+    while True:
+        await wake.wait()
+        wake.clear()
+        for message in outbox.drain():
+            await websocket.send_text(_dumps(message))
+
+
+@router.websocket("/api/sandbox/ws")
+async def sandbox_socket(websocket: WebSocket) -> None:
+    """One sandbox session for the lifetime of this connection (see :mod:`server.sandbox`)."""
+    if not _same_origin(websocket):
+        await websocket.close(code=1008, reason="cross-origin sandbox connections are refused")
+        return
+    await websocket.accept()
+    runtime: Optional[SandboxRuntime] = getattr(websocket.app.state, "sandbox", None)
+    if runtime is None:
+        await websocket.send_text(_dumps(p.ErrorOut(code="internal",
+                                                    message="the sandbox is not running").model_dump()))
+        await websocket.close(code=1011)
+        return
+    loop = asyncio.get_running_loop()
+    wake = asyncio.Event()
+    outbox = Outbox(notify=lambda: loop.call_soon_threadsafe(wake.set))
+    try:
+        session = runtime.manager.create(outbox=outbox)
+    except SessionLimitReached as error:
+        await websocket.send_text(_dumps(p.ErrorOut(code="session_limit",
+                                                    message=str(error)).model_dump()))
+        await websocket.close(code=1013, reason="the sandbox is full")
+        return
+    bridge = runtime.bridge
+    viser_url = bridge.url_for(session.id, websocket.url.hostname) if bridge is not None else None
+    hello = p.HelloOut(session=session.id, viser_url=viser_url, viser_error=runtime.viser_error)
+    await websocket.send_text(_dumps(hello.model_dump()))
+    sender = asyncio.create_task(_send_loop(websocket, outbox, wake))
+    try:
+        while True:
+            message = await websocket.receive()
+            if message["type"] == "websocket.disconnect":
+                break
+            try:
+                parsed = p.parse_client_message(message.get("text"))
+            except p.BadMessage as error:
+                outbox.put(p.ErrorOut(code="bad_message", message=str(error)).model_dump())
+                continue
+            session.submit(parsed)
+            if sender.done():  # the socket is gone
+                break
+    except WebSocketDisconnect:
+        pass
+    finally:
+        sender.cancel()
+        try:
+            await sender
+        except (asyncio.CancelledError, Exception):  # noqa: BLE001 - closing anyway
+            pass
+        await run_in_threadpool(runtime.manager.close, session.id)
+
+
+# ------------------------------------------------------------------------------ downloads
+
+
+@router.get("/api/sandbox/{session_id}/episode.npz")
+def download_npz(session_id: str, runtime: SandboxDep) -> Response:
+    """The run so far as an episode file (:meth:`planners.episode.Episode.save`)."""
+    episode = _episode(runtime, session_id)
+    with tempfile.TemporaryDirectory(prefix="socnav-sandbox-") as folder:
+        data = episode.save(Path(folder) / "episode.npz").read_bytes()
+    return Response(data, media_type="application/octet-stream", headers={
+        "Content-Disposition": f'attachment; filename="{_filename(episode)}.npz"',
+        "Cache-Control": "no-store"})
+
+
+@router.get("/api/sandbox/{session_id}/episode.json")
+def download_json(session_id: str, runtime: SandboxDep) -> JSONResponse:
+    """The run so far as JSON (:meth:`planners.episode.Episode.to_json`)."""
+    episode = _episode(runtime, session_id)
+    return JSONResponse(episode.to_json(), headers={
+        "Content-Disposition": f'attachment; filename="{_filename(episode)}.json"',
+        "Cache-Control": "no-store"})
+
+
+@router.get("/api/sandbox/{session_id}/episode.mp4")
+def download_mp4(session_id: str, runtime: SandboxDep, red: Optional[int] = None,
+                 blue: Optional[int] = None) -> FileResponse:
+    """A top-view H.264 video of the run so far, rendered by the legibility renderer (red and
+    blue: two agents to colour; default the teleoperated agent, or 0, and the next one)."""
+    from studies.legibility.render import RenderError, render_stimulus
+
+    session = _session(runtime, session_id)
+    episode = _episode(runtime, session_id)
+    if episode.n < 2:
+        raise HTTPException(status.HTTP_409_CONFLICT,
+                            "a video needs at least two agents (the renderer colours a red and a "
+                            "blue one)")
+    if red is None:
+        red = session.teleop if session.teleop is not None else 0
+    if blue is None:
+        blue = (red + 1) % episode.n
+    folder = Path(tempfile.mkdtemp(prefix="socnav-sandbox-video-"))
+    try:
+        video = render_stimulus(episode, red, blue, out_dir=folder, size=VIDEO_SIZE_PX,
+                                fps=VIDEO_FPS)
+    except RenderError as error:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
+    except BaseException:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise
+    return FileResponse(video.path, media_type="video/mp4", filename=f"{_filename(episode)}.mp4",
+                        headers={"Cache-Control": "no-store"},
+                        background=BackgroundTask(shutil.rmtree, folder, ignore_errors=True))
+
+
+# ------------------------------------------------------------------------------ replays
+
+
+def _replayed(session: SandboxSession, episode: Episode, title: str) -> dict[str, Any]:
+    views = session.show_replay(episode, title)
+    return {"title": title, "duration": episode.duration, "n": episode.n, "views": views}
+
+
+@router.post("/api/sandbox/{session_id}/replay/session")
+def replay_session(session_id: str, runtime: SandboxDep) -> dict[str, Any]:
+    """Show this session's run so far in its 3D view, with a timeline slider."""
+    session = _session(runtime, session_id)
+    episode = _episode(runtime, session_id)
+    return _replayed(session, episode, f"this session: {episode.scenario.name}")
+
+
+@router.post("/api/sandbox/{session_id}/replay/upload")
+def replay_upload(session_id: str, runtime: SandboxDep,
+                  file: Annotated[UploadFile, File(description="an episode .npz file")]
+                  ) -> dict[str, Any]:
+    """Show a saved episode file (``Episode.save``'s ``.npz``) in this session's 3D view."""
+    session = _session(runtime, session_id)
+    with tempfile.TemporaryDirectory(prefix="socnav-sandbox-upload-") as folder:
+        path = Path(folder) / "episode.npz"
+        size = 0
+        with path.open("wb") as out:
+            while chunk := file.file.read(1 << 20):
+                size += len(chunk)
+                if size > MAX_UPLOAD_BYTES:
+                    raise HTTPException(status.HTTP_413_CONTENT_TOO_LARGE,
+                                        f"episode files may be at most {MAX_UPLOAD_BYTES >> 20} MiB")
+                out.write(chunk)
+        try:
+            episode = Episode.load(path)
+        except EpisodeFileError as error:
+            message = str(error).replace(str(path), file.filename or "the file")
+            raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, message) from None
+        except SocnavError as error:  # the scenario inside failed validation
+            raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT,
+                                f"{file.filename or 'the file'}: {error}") from None
+    return _replayed(session, episode, f"file {file.filename or 'episode.npz'}")
+
+
+class StimulusReplay(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    study: str = Field(..., max_length=64)
+    key: str = Field(..., max_length=128)
+
+
+def _stimulus_rows(db: Any, study: Optional[str] = None, key: Optional[str] = None) -> list[Any]:
+    from server.models import Stimulus, Study
+
+    query = select(Study.slug, Stimulus).join(Stimulus, Stimulus.study_id == Study.id) \
+        .order_by(Study.slug, Stimulus.position)
+    if study is not None:
+        query = query.where(Study.slug == study)
+    if key is not None:
+        query = query.where(Stimulus.key == key)
+    return list(db.execute(query).all())
+
+
+def _stimulus_data(row: Any) -> Optional[dict[str, Any]]:
+    """The :meth:`studies.legibility.stimuli.Stimulus.to_dict` of a database row, or ``None``
+    when the row does not record how to regenerate its episode."""
+    meta = dict(row.meta or {})
+    data = {**meta, "id": row.key, "seed": row.seed, "planner": row.planner,
+            "complexity": row.complexity, "red": row.red, "blue": row.blue, "truth": row.truth,
+            "passing_time_s": row.passing_time_s, "duration_s": row.duration_s,
+            "practice": row.is_practice}
+    if data.get("seed") is None or not isinstance(data.get("n"), int) \
+            or data.get("scenario", "antipodal") != "antipodal":
+        return None
+    return data
+
+
+@router.get("/api/sandbox/stimuli")
+def list_stimuli(researcher: ResearcherDep, db: ReadSessionDep) -> dict[str, Any]:
+    """Study stimuli that can be replayed (researchers only: the trajectories give the answers
+    away)."""
+    out = []
+    for slug, row in _stimulus_rows(db):
+        data = _stimulus_data(row)
+        out.append({"study": slug, "key": row.key, "planner": row.planner,
+                    "complexity": row.complexity, "n": (data or {}).get("n"),
+                    "practice": row.is_practice, "replayable": data is not None})
+    return {"stimuli": out}
+
+
+_stimulus_cache: "OrderedDict[tuple[str, str], Episode]" = OrderedDict()
+_stimulus_cache_lock = threading.Lock()
+
+
+def _stimulus_episode(study: str, data: dict[str, Any]) -> Episode:
+    from studies.legibility.stimuli import Stimulus
+
+    cache_key = (study, json.dumps(data, sort_keys=True, default=str))
+    with _stimulus_cache_lock:
+        if cache_key in _stimulus_cache:
+            _stimulus_cache.move_to_end(cache_key)
+            return _stimulus_cache[cache_key]
+    episode = Stimulus.from_dict(data).get_episode()  # simulated again, deterministically
+    with _stimulus_cache_lock:
+        _stimulus_cache[cache_key] = episode
+        while len(_stimulus_cache) > STIMULUS_CACHE_SIZE:
+            _stimulus_cache.popitem(last=False)
+    return episode
+
+
+@router.post("/api/sandbox/{session_id}/replay/stimulus")
+def replay_stimulus(session_id: str, body: StimulusReplay, runtime: SandboxDep,
+                    researcher: ResearcherDep, db: ReadSessionDep) -> dict[str, Any]:
+    """Show a study stimulus (its episode, regenerated from its seed) in this session's 3D view
+    (researchers only)."""
+    session = _session(runtime, session_id)
+    rows = _stimulus_rows(db, body.study, body.key)
+    if not rows:
+        raise HTTPException(status.HTTP_404_NOT_FOUND,
+                            f"no stimulus {body.key!r} in study {body.study!r}")
+    data = _stimulus_data(rows[0][1])
+    if data is None:
+        raise HTTPException(status.HTTP_409_CONFLICT,
+                            f"stimulus {body.key!r} does not record its scenario (n, seed), so its "
+                            f"episode cannot be regenerated")
+    try:
+        episode = _stimulus_episode(body.study, data)
+    except SocnavError as error:
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
+    return _replayed(session, episode, f"stimulus {body.key} ({body.study})")

@@ -1,0 +1,33 @@
+"""The live sandbox: per-tab simulations streamed to the page, and 3D braid views via viser.
+
+- :mod:`.protocol` — the websocket messages (pydantic, unknown fields refused);
+- :mod:`.session` — :class:`SandboxSession`: a simulation, its stepping thread, its outbox;
+- :mod:`.analysis` — the live braid word, complexity, windings and passing sides;
+- :mod:`.manager` — :class:`SessionManager`: the registry with its session limit;
+- :mod:`.viser_bridge` — :class:`ViserBridge` / :class:`BraidView`: per-client 3D scenes;
+- :mod:`.runtime` — the app-lifespan hook (:func:`start_sandbox`);
+- :mod:`.bench` — ``socnav bench sandbox``.
+"""
+
+from server.sandbox.analysis import LiveAnalysis, crossing_agents
+from server.sandbox.manager import SessionLimitReached, SessionManager
+from server.sandbox.protocol import BadMessage, parse_client_message
+from server.sandbox.runtime import SandboxRuntime, start_sandbox
+from server.sandbox.session import LiveData, Outbox, SandboxSession
+from server.sandbox.viser_bridge import BraidView, ViserBridge
+
+__all__ = [
+    "BadMessage",
+    "BraidView",
+    "LiveAnalysis",
+    "LiveData",
+    "Outbox",
+    "SandboxRuntime",
+    "SandboxSession",
+    "SessionLimitReached",
+    "SessionManager",
+    "ViserBridge",
+    "crossing_agents",
+    "parse_client_message",
+    "start_sandbox",
+]

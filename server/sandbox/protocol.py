@@ -1,0 +1,322 @@
+"""The messages of the sandbox websocket (``WS /api/sandbox/ws``), as pydantic models.
+
+Every message is one JSON object with a ``type``. Messages from the page are validated with
+:func:`parse_client_message` (unknown types, unknown fields and wrong types are refused with a
+:class:`BadMessage` naming the problem; the session goes on). Messages to the page are the
+``*Out`` models below, except the per-step ``frames`` batches, which the session builds as
+plain dicts for speed (their shape is :class:`FramesOut`, which the tests validate against).
+
+Units: metres, seconds, m/s, in the workspace's global frame (``+y`` up on the page). Times
+called ``ts`` are the server's wall clock, seconds since the Unix epoch (``time.time()``).
+
+From the page:
+
+``generate``  a scenario from a generator of :data:`planners.scenarios.GENERATORS`
+``setup``     an explicit scenario: a workspace and each agent's start, goal and planner
+``play`` / ``pause`` / ``step`` / ``reset``   run control (``reset`` restarts the scenario)
+``speed``     simulated seconds per wall second (``0`` = as fast as possible)
+``teleop``    which agent the keyboard drives (``null``: none), the thesis' TE condition
+``drive``     the keyboard's direction, each component in ``[-1, 1]`` (scaled by the agent's
+              preferred speed)
+``replay``    show this session's episode so far in the 3D view, with a timeline slider
+``live``      back to the live 3D view
+``ping``      echoed as ``pong`` (clock and latency checks)
+
+To the page: ``hello``, ``scenario``, ``status``, ``frames``, ``error``, ``pong``, ``replay``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal, Optional, Union
+
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
+
+#: The most agents a sandbox scenario may have (CPU time is shared by every session).
+MAX_AGENTS = 40
+#: The longest simulated run, seconds (bounds memory, downloads and video renders).
+MAX_TIME_LIMIT_S = 300.0
+#: The longest websocket text message accepted from the page, characters.
+MAX_MESSAGE_CHARS = 200_000
+#: Speeds the page may ask for: simulated seconds per wall second; 0 means "as fast as possible".
+MAX_SPEED = 64.0
+
+Point = tuple[float, float]
+
+
+class _In(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+
+
+class WorkspaceIn(_In):
+    """A circle (``diameter``) or a rectangle (``width`` along x by ``height`` along y), metres."""
+
+    kind: Literal["circle", "rectangle"]
+    diameter: Optional[float] = Field(None, gt=0, le=1000)
+    width: Optional[float] = Field(None, gt=0, le=1000)
+    height: Optional[float] = Field(None, gt=0, le=1000)
+    center: Point = (0.0, 0.0)
+
+
+class AgentIn(_In):
+    """One agent of an explicit scenario."""
+
+    start: Point
+    goal: Point
+    planner: str = Field("sm", max_length=64)
+    params: dict[str, Any] = Field(default_factory=dict)
+    radius: float = Field(0.3, description="disc radius, metres (validated by the kernel)")
+    speed: float = Field(1.0, description="preferred speed, m/s (validated by the kernel)")
+
+
+class GenerateIn(_In):
+    """A generated scenario: ``GENERATORS[generator](n, seed=seed, planner=..., **options)``.
+
+    ``planners`` optionally gives each agent its own planner (a list of ``n``); otherwise
+    ``planner`` with ``params`` drives everyone.
+    """
+
+    type: Literal["generate"]
+    generator: str = Field(..., max_length=64)
+    n: int = Field(..., ge=1, le=MAX_AGENTS)
+    seed: int = Field(0, ge=0, le=2**32 - 1)
+    planner: str = Field("sm", max_length=64)
+    params: dict[str, Any] = Field(default_factory=dict)
+    options: dict[str, Union[float, int]] = Field(default_factory=dict)
+    dt: float = Field(0.1, ge=0.01, le=1.0)
+    time_limit: float = Field(60.0, gt=0, le=MAX_TIME_LIMIT_S)
+
+
+class SetupIn(_In):
+    """An explicit scenario (agents placed on the page)."""
+
+    type: Literal["setup"]
+    workspace: WorkspaceIn
+    agents: list[AgentIn] = Field(..., min_length=1, max_length=MAX_AGENTS)
+    dt: float = Field(0.1, ge=0.01, le=1.0)
+    time_limit: float = Field(60.0, gt=0, le=MAX_TIME_LIMIT_S)
+    seed: int = Field(0, ge=0, le=2**32 - 1)
+    name: str = Field("sandbox", max_length=64)
+
+
+class PlayIn(_In):
+    type: Literal["play"]
+
+
+class PauseIn(_In):
+    type: Literal["pause"]
+
+
+class StepIn(_In):
+    """Advance ``count`` steps (pauses first)."""
+
+    type: Literal["step"]
+    count: int = Field(1, ge=1, le=1000)
+
+
+class ResetIn(_In):
+    type: Literal["reset"]
+
+
+class SpeedIn(_In):
+    """Simulated seconds per wall second; ``0`` = as fast as the planners allow."""
+
+    type: Literal["speed"]
+    value: float = Field(..., ge=0, le=MAX_SPEED)
+
+
+class TeleopIn(_In):
+    type: Literal["teleop"]
+    agent: Optional[int] = Field(..., ge=0, lt=MAX_AGENTS)
+
+
+class DriveIn(_In):
+    """The keyboard's direction: ``(x, y)`` each in ``[-1, 1]``; scaled to the preferred speed."""
+
+    type: Literal["drive"]
+    x: float = Field(..., ge=-1, le=1)
+    y: float = Field(..., ge=-1, le=1)
+
+
+class ReplayIn(_In):
+    type: Literal["replay"]
+
+
+class LiveIn(_In):
+    type: Literal["live"]
+
+
+class PingIn(_In):
+    type: Literal["ping"]
+    t: float = Field(0.0, description="the page's clock, echoed back")
+
+
+ClientMessage = Annotated[
+    Union[GenerateIn, SetupIn, PlayIn, PauseIn, StepIn, ResetIn, SpeedIn, TeleopIn, DriveIn,
+          ReplayIn, LiveIn, PingIn],
+    Field(discriminator="type"),
+]
+_CLIENT_MESSAGE: TypeAdapter[Any] = TypeAdapter(ClientMessage)
+#: The ``type`` values the page may send.
+CLIENT_TYPES = ("generate", "setup", "play", "pause", "step", "reset", "speed", "teleop", "drive",
+                "replay", "live", "ping")
+
+
+class BadMessage(ValueError):
+    """A websocket message that is not valid JSON or not a valid message; ``str()`` says why."""
+
+
+def parse_client_message(text: Any) -> Any:
+    """Validate one message from the page.
+
+    Args:
+        text: the websocket text frame (``str``); anything else is refused.
+
+    Returns:
+        One of the ``*In`` models.
+
+    Raises:
+        BadMessage: naming the first problem (field path and reason).
+    """
+    if not isinstance(text, str):
+        raise BadMessage("messages must be JSON text frames, not binary")
+    if len(text) > MAX_MESSAGE_CHARS:
+        raise BadMessage(f"message too long ({len(text)} characters, at most {MAX_MESSAGE_CHARS})")
+    try:
+        return _CLIENT_MESSAGE.validate_json(text)
+    except ValidationError as error:
+        raise BadMessage(_describe(error)) from None
+
+
+def _describe(error: ValidationError) -> str:
+    first = error.errors(include_url=False)[0]
+    kind = first.get("type", "")
+    location = ".".join(str(part) for part in first.get("loc", ()))
+    if kind == "json_invalid":
+        return f"not valid JSON: {first.get('msg', '')}"
+    if kind in ("union_tag_invalid", "union_tag_not_found"):
+        return f"unknown or missing message type (expected one of: {', '.join(CLIENT_TYPES)})"
+    if kind == "model_type" or kind == "model_attributes_type":
+        return "a message must be a JSON object with a 'type'"
+    where = f" at {location}" if location else ""
+    return f"bad message{where}: {first.get('msg', 'invalid')}"
+
+
+# --------------------------------------------------------------------------- to the page
+
+
+class _Out(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class HelloOut(_Out):
+    """First message of a session."""
+
+    type: Literal["hello"] = "hello"
+    session: str = Field(..., description="the session id (downloads: /api/sandbox/{session}/...)")
+    viser_url: Optional[str] = Field(None, description="the 3D view of this session (iframe src)")
+    viser_error: Optional[str] = Field(None, description="why there is no 3D view, if there is none")
+    max_agents: int = MAX_AGENTS
+    max_time_limit: float = MAX_TIME_LIMIT_S
+
+
+class AgentOut(_Out):
+    start: Point
+    goal: Point
+    radius: float
+    speed: float
+    planner: str
+    params: dict[str, Any]
+
+
+class ScenarioOut(_Out):
+    """The scenario now loaded (after ``generate``, ``setup`` or ``reset``)."""
+
+    type: Literal["scenario"] = "scenario"
+    name: str
+    workspace: dict[str, Any]
+    agents: list[AgentOut]
+    dt: float
+    time_limit: float
+    seed: int
+    projection: str = Field(..., description="the braid's projection line, in words")
+
+
+class StatusOut(_Out):
+    type: Literal["status"] = "status"
+    playing: bool
+    done: bool
+    speed: float
+    teleop: Optional[int]
+    step: int
+    t: float
+
+
+class ErrorOut(_Out):
+    """A refused request; ``field``/``value`` come from the kernel's ``InvalidScenario``."""
+
+    type: Literal["error"] = "error"
+    code: Literal["bad_message", "invalid_scenario", "session_limit", "not_ready", "internal"]
+    message: str
+    field: Optional[str] = None
+    value: Optional[Any] = None
+
+
+class FrameOut(_Out):
+    """One simulation step: ``k`` its index, ``t`` simulated seconds, ``ts`` server wall clock
+    when the step finished, ``p``/``v`` ``(n, 2)`` positions (m) and velocities (m/s), rounded."""
+
+    k: int
+    t: float
+    ts: float
+    p: list[Point]
+    v: list[Point]
+
+
+class PairOut(_Out):
+    """Agents ``i < j``: winding number so far (revolutions, counter-clockwise positive) and the
+    passing side (``planners.topology.passing_side``'s convention: the sign of the winding)."""
+
+    i: int
+    j: int
+    w: float
+    side: Literal["left", "right", "none"]
+
+
+class AnalysisOut(_Out):
+    """The live analysis at step ``k``."""
+
+    k: int
+    t: float
+    word: list[int] = Field(..., description="braid generators so far (+i = sigma_i)")
+    braid_error: Optional[str] = None
+    complexity: Optional[float]
+    complexity_changes: list[tuple[float, float]] = Field(
+        ..., description="(t, complexity) points since the previous batch")
+    pairs: list[PairOut]
+    arrived: list[bool]
+    social_momentum: list[dict[str, Any]] = Field(
+        ..., description="Social Momentum's diagnostics() of each SM group")
+    collisions: int
+
+
+class FramesOut(_Out):
+    """A batch of steps (downsampled when the page cannot keep up) and the latest analysis."""
+
+    type: Literal["frames"] = "frames"
+    frames: list[FrameOut]
+    dropped: int = Field(0, description="steps left out of this batch (downsampling)")
+    analysis: Optional[AnalysisOut] = None
+
+
+class PongOut(_Out):
+    type: Literal["pong"] = "pong"
+    t: float
+    ts: float
+
+
+class ReplayOut(_Out):
+    """The 3D view switched to a replay (``None`` title: back to live)."""
+
+    type: Literal["replay"] = "replay"
+    title: Optional[str]
+    duration: Optional[float] = None

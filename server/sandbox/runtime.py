@@ -1,0 +1,58 @@
+"""The sandbox's part of the application lifespan: sessions and the viser server.
+
+``create_app``'s lifespan calls :func:`start_sandbox` at startup and ``runtime.stop()`` at
+shutdown, so viser starts and stops with the app; the routes find the runtime at
+``app.state.sandbox``.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any, Optional
+
+from server.sandbox.manager import SessionManager
+from server.sandbox.viser_bridge import ViserBridge
+
+log = logging.getLogger(__name__)
+
+
+class SandboxRuntime:
+    """The session registry and (when enabled) the viser bridge of one app.
+
+    Args:
+        settings: :class:`server.settings.Settings` (``sandbox_max_sessions``, ``viser_*``).
+    """
+
+    def __init__(self, settings: Any) -> None:
+        self.settings = settings
+        self.manager = SessionManager(settings.sandbox_max_sessions)
+        self.bridge: Optional[ViserBridge] = None
+        #: why the 3D view is unavailable (``None`` when it runs)
+        self.viser_error: Optional[str] = None if settings.viser_enabled else \
+            "the 3D view is disabled on this server (SOCNAV_VISER_ENABLED=0)"
+
+    def start(self) -> "SandboxRuntime":
+        if self.settings.viser_enabled:
+            bridge = ViserBridge(self.manager.get, host=self.settings.viser_host,
+                                 port=self.settings.viser_port,
+                                 public_url=self.settings.viser_public_url)
+            try:
+                self.bridge = bridge.start()
+            except Exception as error:  # noqa: BLE001 - the sandbox still runs, without 3D
+                self.viser_error = f"the 3D view could not start: {type(error).__name__}: {error}"
+                log.error("%s", self.viser_error)
+        return self
+
+    def stop(self) -> None:
+        """Stop every session's thread, then viser."""
+        self.manager.close_all()
+        if self.bridge is not None:
+            self.bridge.stop()
+            self.bridge = None
+
+
+def start_sandbox(app: Any) -> SandboxRuntime:
+    """Start the sandbox runtime of ``app`` (``app.state.sandbox``); returns it."""
+    runtime = SandboxRuntime(app.state.settings).start()
+    app.state.sandbox = runtime
+    return runtime

@@ -1,0 +1,580 @@
+"""Live 3D space-time braid views through viser: :class:`ViserBridge` and :class:`BraidView`.
+
+One :class:`viser.ViserServer` serves every sandbox tab. Each tab's iframe loads viser's own
+client with the ``websocket`` URL parameter (a feature of viser's client) pointing at
+``ws://<viser host>:<port>/sandbox/<session id>``; viser's websocket server accepts any path,
+and the bridge reads the path of the client's websocket request to learn which sandbox session
+the client belongs to, then draws that session into the client's own scene
+(:attr:`viser.ClientHandle.scene`) and GUI. Nothing is added to the shared server scene, so
+every tab sees only its own session.
+
+viser 1.1 exposes no public accessor for a client's request path; :func:`client_request_path`
+reads it from the websocket server's live connections (a private attribute). viser is pinned
+to 1.1.x and :meth:`ViserBridge.start` checks that the attribute exists, failing loudly (and
+the tests failing) if an upgrade removes it.
+
+The picture (time is the vertical axis, ``z = t * z_per_s``):
+
+* one line-segments node per agent, its space-time strand ``(x, y, t)``, updated in place as
+  the run grows (downsampled to at most :data:`MAX_STRAND_POINTS` samples);
+* the projection line (the braid's x axis, at ``t = 0``) and, on a wall behind the scene
+  (``y`` beyond the workspace), every strand projected onto the ``(x, t)`` plane: the braid
+  diagram whose crossings are the generators;
+* each generator's crossing marked twice: a segment between the two agents at the crossing
+  time (orange for ``sigma_i``, violet for ``sigma_i^-1``) and a dot with its label on the wall;
+* the camera starts on the ``-y`` side looking along ``+y``, so ``x`` runs to the right and
+  time upwards: the braid reads as drawn in the thesis.
+
+Replays (a saved episode, a study stimulus, the session so far) add a timeline slider.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from typing import Any, Callable, Optional
+from urllib.parse import urlsplit
+
+import numpy as np
+
+from planners.episode import Episode
+from planners.errors import SocnavError
+from planners.topology import Braid
+from planners.world import CircleWorkspace, Scenario
+from server.sandbox.analysis import PROJECTION_ANGLE, crossing_agents
+
+log = logging.getLogger(__name__)
+
+#: The websocket path prefix that names a sandbox session: ``/sandbox/<session id>``.
+SESSION_PATH_PREFIX = "/sandbox/"
+#: A strand is drawn from at most this many samples (evenly spaced, the newest kept).
+MAX_STRAND_POINTS = 400
+#: At most this many crossings get a text label (every crossing gets its marks).
+MAX_CROSSING_LABELS = 60
+#: Colours of the agents (RGB); the sandbox page uses the same list.
+PALETTE = ((31, 119, 180), (214, 39, 40), (44, 160, 44), (255, 127, 14), (148, 103, 189),
+           (140, 86, 75), (227, 119, 194), (23, 190, 207), (188, 189, 34), (127, 127, 127),
+           (0, 0, 128), (128, 0, 0))
+POSITIVE_COLOUR = (235, 130, 0)
+NEGATIVE_COLOUR = (120, 60, 210)
+#: Seconds of simulated time per workspace extent on the vertical axis.
+SECONDS_PER_EXTENT = 12.0
+#: Vertical field of view of the initial camera, degrees.
+CAMERA_FOV_DEG = 40.0
+#: The live view's time axis (and camera) is laid out for this many seconds.
+LIVE_HEIGHT_S = 15.0
+
+
+def client_request_path(server: Any, client_id: int) -> Optional[str]:
+    """The path (with query) of viser client ``client_id``'s websocket request, or ``None``.
+
+    Reads viser 1.1's private ``ViserServer._websock_server._live_connections``; see the
+    module docstring.
+    """
+    websock = getattr(server, "_websock_server", None)
+    connections = getattr(websock, "_live_connections", None)
+    if connections is None:
+        return None
+    connection = connections.get(client_id)
+    request = getattr(connection, "request", None)
+    return getattr(request, "path", None)
+
+
+def session_id_from_path(path: Optional[str]) -> Optional[str]:
+    """``/sandbox/<id>`` (query ignored) -> ``<id>``; ``None`` for any other path."""
+    if not path:
+        return None
+    route = urlsplit(path).path
+    if not route.startswith(SESSION_PATH_PREFIX):
+        return None
+    session_id = route[len(SESSION_PATH_PREFIX):].strip("/")
+    return session_id if session_id and all(c.isalnum() or c in "-_" for c in session_id) \
+        else None
+
+
+_SUBSCRIPTS = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
+
+
+def word_text(word: tuple[int, ...], limit: int = 40) -> str:
+    """A braid word as text, ``+i`` -> ``σᵢ``, ``-i`` -> ``σᵢ⁻¹`` (``e`` when empty)."""
+    if not word:
+        return "e"
+    parts = [f"σ{str(abs(g)).translate(_SUBSCRIPTS)}{'⁻¹' if g < 0 else ''}" for g in word]
+    return " ".join(parts if len(parts) <= limit else ["…", *parts[-limit:]])
+
+
+def agent_colour(i: int) -> tuple[int, int, int]:
+    return PALETTE[i % len(PALETTE)]
+
+
+def _extent(workspace: Any) -> tuple[float, float, float, float, float]:
+    """``(xmin, ymin, xmax, ymax, extent)`` of a workspace, metres."""
+    xmin, ymin, xmax, ymax = workspace.bounds()
+    return xmin, ymin, xmax, ymax, max(xmax - xmin, ymax - ymin)
+
+
+def z_per_second(workspace: Any) -> float:
+    """Metres of the vertical (time) axis per simulated second."""
+    return _extent(workspace)[4] / SECONDS_PER_EXTENT
+
+
+def downsample_indices(count: int, limit: int = MAX_STRAND_POINTS) -> np.ndarray:
+    """At most ``limit`` indices into ``range(count)``, evenly spread, first and last kept."""
+    if count <= limit:
+        return np.arange(count)
+    return np.unique(np.linspace(0, count - 1, limit).round().astype(int))
+
+
+def polyline_segments(points: np.ndarray) -> np.ndarray:
+    """``(k, 3)`` points -> ``(max(k - 1, 1), 2, 3)`` float32 segments of the polyline (a single
+    zero-length segment for one point)."""
+    points = np.asarray(points, dtype=np.float32)
+    if points.shape[0] < 2:
+        return np.repeat(points[:1, None, :], 2, axis=1)
+    return np.stack([points[:-1], points[1:]], axis=1)
+
+
+class BraidView:
+    """The 3D braid of one sandbox session in one viser client's own scene.
+
+    Args:
+        client: a :class:`viser.ClientHandle` (its ``scene``, ``gui`` and ``camera`` are used).
+        session_id: the sandbox session drawn.
+        on_live: called when the viewer clicks "back to live" (the session redraws).
+    """
+
+    def __init__(self, client: Any, session_id: str, *,
+                 on_live: Optional[Callable[[], None]] = None) -> None:
+        self.client = client
+        self.session_id = session_id
+        self.mode = "live"
+        self.replay_title: Optional[str] = None
+        self._on_live = on_live
+        self._lock = threading.RLock()
+        self._scenario: Optional[Scenario] = None
+        self._workspace: Any = None
+        self._n = 0
+        self._zs = 1.0
+        self._wall_y = 0.0
+        self._strands: list[Any] = []
+        self._nodes: dict[str, Any] = {}
+        self._labels: list[Any] = []
+        self._crossing_labels: list[Any] = []
+        self._gui: list[Any] = []
+        self._status: Any = None
+        self._slider: Any = None
+        self._replay: Optional[tuple[Episode, list[tuple[float, int, int, int]]]] = None
+        self._animating = threading.Event()
+        self._detached = False
+        self.client_gone = False  #: set by the bridge when the viser client disconnected
+        self.updates = 0  #: how many times the strands were redrawn (for tests and stats)
+        with self._lock:
+            self._status = client.gui.add_markdown("**socnav braid** · waiting for a scenario")
+
+    # ------------------------------------------------------------------ scene building
+
+    def _clear_scene(self) -> None:
+        for handle in [*self._strands, *self._nodes.values(), *self._labels,
+                       *self._crossing_labels]:
+            try:
+                handle.remove()
+            except Exception:  # noqa: BLE001 - the client may be gone
+                pass
+        self._strands, self._nodes, self._labels, self._crossing_labels = [], {}, [], []
+
+    def _build(self, workspace: Any, n: int, height_s: float) -> None:
+        """Static geometry (workspace outline, projection line, time axis) and empty strands."""
+        scene = self.client.scene
+        self._clear_scene()
+        self._workspace, self._n = workspace, n
+        self._zs = z_per_second(workspace)
+        xmin, ymin, xmax, ymax, extent = _extent(workspace)
+        self._wall_y = ymax + 0.25 * extent
+        if isinstance(workspace, CircleWorkspace):
+            angle = np.linspace(0, 2 * math.pi, 73)
+            cx, cy = workspace.center
+            ring = np.column_stack([cx + workspace.radius * np.cos(angle),
+                                    cy + workspace.radius * np.sin(angle), np.zeros_like(angle)])
+        else:
+            ring = np.array([[xmin, ymin, 0], [xmax, ymin, 0], [xmax, ymax, 0], [xmin, ymax, 0],
+                             [xmin, ymin, 0]], dtype=float)
+        self._nodes["workspace"] = scene.add_line_segments(
+            "/braid/workspace", polyline_segments(ring), (120, 120, 120), thickness=0.015)
+        pad = 0.1 * extent
+        line = np.array([[[xmin - pad, self._wall_y, 0.0], [xmax + pad, self._wall_y, 0.0]],
+                         [[xmin - pad, 0.5 * (ymin + ymax), 0.0],
+                          [xmax + pad, 0.5 * (ymin + ymax), 0.0]]], dtype=np.float32)
+        self._nodes["projection"] = scene.add_line_segments(
+            "/braid/projection_line", line, (20, 20, 20), thickness=0.03)
+        self._labels.append(scene.add_label(
+            "/braid/projection_label", "projection line (x): strands ordered by x",
+            position=(xmax + pad, 0.5 * (ymin + ymax), 0.0), font_screen_scale=0.7))
+        top = max(height_s, 1.0) * self._zs
+        axis_x = xmin - pad
+        ticks = [[[axis_x, self._wall_y, 0.0], [axis_x, self._wall_y, top]]]
+        step = 5.0 if height_s > 12 else 2.0
+        t = 0.0
+        while t <= height_s + 1e-9:
+            z = t * self._zs
+            ticks.append([[axis_x - 0.04 * extent, self._wall_y, z], [axis_x, self._wall_y, z]])
+            self._labels.append(scene.add_label(f"/braid/tick_{len(self._labels)}", f"{t:g} s",
+                                                position=(axis_x - 0.05 * extent, self._wall_y, z),
+                                                font_screen_scale=0.6, anchor="center-right"))
+            t += step
+        self._nodes["time_axis"] = scene.add_line_segments(
+            "/braid/time_axis", np.array(ticks, dtype=np.float32), (60, 60, 60), thickness=0.012)
+        self._labels.append(scene.add_label("/braid/time_label", "time ↑",
+                                            position=(axis_x, self._wall_y, top + 0.04 * extent),
+                                            font_screen_scale=0.7))
+        empty = np.zeros((1, 2, 3), dtype=np.float32)
+        for i in range(n):
+            self._strands.append(scene.add_line_segments(
+                f"/braid/agents/{i}", empty, agent_colour(i), thickness=0.035))
+        self._nodes["shadow"] = scene.add_line_segments(
+            "/braid/projection_wall", empty, (170, 170, 170), thickness=0.02)
+        self._nodes["heads"] = scene.add_point_cloud(
+            "/braid/heads", np.zeros((n, 3), dtype=np.float32),
+            np.array([agent_colour(i) for i in range(n)], dtype=np.uint8), point_size=0.18,
+            point_shape="circle")
+        self._nodes["crossings"] = scene.add_line_segments(
+            "/braid/crossings", empty, POSITIVE_COLOUR, thickness=0.02, visible=False)
+        self._nodes["crossing_dots"] = scene.add_point_cloud(
+            "/braid/crossing_dots", np.zeros((1, 3), dtype=np.float32), POSITIVE_COLOUR,
+            point_size=0.12, point_shape="diamond", visible=False)
+        self._aim_camera(workspace, height_s)
+
+    def _aim_camera(self, workspace: Any, height_s: float) -> None:
+        """From the ``-y`` side, a little to the right and above, looking at the braid's middle:
+        x runs to the right and time upwards, as the braid is drawn; the braid fills the
+        view's height (vertical field of view :data:`CAMERA_FOV_DEG`)."""
+        xmin, ymin, xmax, ymax, extent = _extent(workspace)
+        height = max(height_s, 4.0) * self._zs
+        cx, cy = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
+        half_fov = math.radians(CAMERA_FOV_DEG) / 2.0
+        distance = 0.58 * max(height + 0.25 * extent, 0.8 * extent) / math.tan(half_fov) \
+            + 0.5 * extent
+        middle = 0.5 * height
+        camera = self.client.camera
+        try:
+            camera.fov = math.radians(CAMERA_FOV_DEG)
+            camera.position = (cx + 0.2 * distance, cy - distance, middle + 0.12 * distance)
+            camera.look_at = (cx, cy, middle)
+            camera.up_direction = (0.0, 0.0, 1.0)
+        except (AssertionError, ValueError):  # no camera state yet (a client that never sent one)
+            pass
+
+    def _draw(self, times: np.ndarray, positions: np.ndarray,
+              crossings: list[tuple[float, int, int, int]] | tuple, until: float) -> None:
+        """Redraw strands, heads, wall projection and crossings up to time ``until``."""
+        if not self._strands or positions.shape[1] != self._n:
+            return
+        keep = int(np.searchsorted(times, until + 1e-9, side="right"))
+        keep = max(1, min(keep, times.shape[0]))
+        t, pos = times[:keep], positions[:keep]
+        idx = downsample_indices(keep)
+        z = t[idx] * self._zs
+        shadow = []
+        for i, handle in enumerate(self._strands):
+            xyz = np.column_stack([pos[idx, i, 0], pos[idx, i, 1], z])
+            handle.points = polyline_segments(xyz)
+            wall = xyz.copy()
+            wall[:, 1] = self._wall_y
+            shadow.append(polyline_segments(wall))
+        self._nodes["shadow"].points = np.concatenate(shadow, axis=0)
+        heads = np.column_stack([pos[-1, :, 0], pos[-1, :, 1], np.full(self._n, t[-1] * self._zs)])
+        self._nodes["heads"].points = heads.astype(np.float32)
+        shown = [c for c in crossings if math.isfinite(c[0]) and c[0] <= until + 1e-9]
+        self._draw_crossings(times, positions, shown)
+        self.updates += 1
+
+    def _draw_crossings(self, times: np.ndarray, positions: np.ndarray,
+                        crossings: list[tuple[float, int, int, int]]) -> None:
+        segments, dots, colours = [], [], []
+        for tc, a, b, g in crossings:
+            pa = [np.interp(tc, times, positions[:, a, c]) for c in (0, 1)]
+            pb = [np.interp(tc, times, positions[:, b, c]) for c in (0, 1)]
+            z = tc * self._zs
+            colour = POSITIVE_COLOUR if g > 0 else NEGATIVE_COLOUR
+            segments.append([[pa[0], pa[1], z], [pb[0], pb[1], z]])
+            colours.append([colour, colour])
+            dots.append([0.5 * (pa[0] + pb[0]), self._wall_y - 0.01, z])
+        node, dot_node = self._nodes["crossings"], self._nodes["crossing_dots"]
+        if segments:
+            node.points = np.array(segments, dtype=np.float32)
+            node.colors = np.array(colours, dtype=np.uint8)
+            node.visible = True
+            dot_node.points = np.array(dots, dtype=np.float32)
+            dot_node.colors = np.array([c[0] for c in colours], dtype=np.uint8)
+            dot_node.visible = True
+        else:
+            node.visible = False
+            dot_node.visible = False
+        wanted = min(len(crossings), MAX_CROSSING_LABELS)
+        labels = self._crossing_labels
+        while len(labels) > wanted:
+            labels.pop().remove()
+        for k in range(wanted):
+            g = crossings[k][3]
+            text = word_text((g,))
+            position = tuple(float(x) for x in dots[k])
+            if k < len(labels):
+                labels[k].text = text
+                labels[k].position = position
+            else:
+                labels.append(self.client.scene.add_label(
+                    f"/braid/crossing_labels/{k}", text, position=position,
+                    font_screen_scale=0.55, anchor="bottom-center"))
+
+    # ------------------------------------------------------------------ the session's calls
+
+    def load(self, scenario: Scenario) -> None:
+        """A new scenario in the session: rebuild the live scene (unless replaying)."""
+        with self._lock:
+            self._scenario = scenario
+            if self._detached or self.client_gone or self.mode != "live":
+                return
+            self._build(scenario.workspace, scenario.n, min(scenario.time_limit, LIVE_HEIGHT_S))
+            self._status.content = (f"**Live** · {scenario.name} · {scenario.n} agents · "
+                                    f"time runs upward")
+
+    def live(self, data: Any) -> None:
+        """Redraw the live run (a :class:`server.sandbox.session.LiveData`)."""
+        with self._lock:
+            if self._detached or self.client_gone or self.mode != "live":
+                return
+            if self._scenario is not None and (not self._strands
+                                               or data.positions.shape[1] != self._n):
+                self._build(self._scenario.workspace, self._scenario.n,
+                            min(self._scenario.time_limit, LIVE_HEIGHT_S))
+            self._draw(data.times, data.positions, data.crossings, float(data.times[-1]))
+            self._status.content = (f"**Live** · t = {data.times[-1]:.1f} s · "
+                                    f"{len(data.crossings)} crossings")
+
+    def replay(self, episode: Episode, title: str) -> None:
+        """Show a recorded episode with a timeline slider (the live run waits)."""
+        try:
+            braid = Braid.from_trajectories(episode.positions, episode.times, PROJECTION_ANGLE,
+                                            perturb_on_coincidence=True)
+            crossings = crossing_agents(braid)
+            word = word_text(braid.word)
+        except SocnavError as error:
+            crossings, word = [], f"braid undefined: {error}"
+        with self._lock:
+            if self._detached or self.client_gone:
+                return
+            self._stop_animation()
+            self._remove_gui()
+            self.mode = "replay"
+            self.replay_title = title
+            self._replay = (episode, crossings)
+            duration = max(float(episode.duration), float(episode.scenario.dt))
+            self._build(episode.scenario.workspace, episode.n, duration)
+            self._status.content = (f"**Replay** · {title} · {episode.n} agents · "
+                                    f"{episode.duration:.1f} s\n\nbraid: {word}")
+            gui = self.client.gui
+            self._slider = gui.add_slider("time (s)", min=0.0, max=round(duration, 3),
+                                          step=float(episode.scenario.dt),
+                                          initial_value=round(duration, 3))
+            self._slider.on_update(lambda _event: self._scrub())
+            play = gui.add_button("Play from start")
+            play.on_click(lambda _event: self._animate())
+            back = gui.add_button("Back to live")
+            back.on_click(lambda _event: self._back_to_live())
+            self._gui = [self._slider, play, back]
+            self._draw(episode.times, episode.positions, crossings, duration)
+
+    def set_time(self, t: float) -> None:
+        """Move the replay's timeline slider to ``t`` seconds (redraws)."""
+        with self._lock:
+            if self._slider is not None:
+                self._slider.value = float(t)
+
+    def _scrub(self) -> None:
+        with self._lock:
+            if self._replay is None or self._slider is None:
+                return
+            episode, crossings = self._replay
+            self._draw(episode.times, episode.positions, crossings, float(self._slider.value))
+
+    def _animate(self) -> None:
+        if self._replay is None:
+            return
+        self._stop_animation()
+        self._animating.set()
+        episode = self._replay[0]
+
+        def run() -> None:
+            started = time.monotonic()
+            while self._animating.is_set() and not self._detached:
+                t = min(time.monotonic() - started, episode.duration)
+                self.set_time(round(t, 3))
+                if t >= episode.duration:
+                    break
+                time.sleep(0.05)
+            self._animating.clear()
+
+        threading.Thread(target=run, name=f"braid-replay-{self.session_id[:6]}",
+                         daemon=True).start()
+
+    def _stop_animation(self) -> None:
+        self._animating.clear()
+
+    def _back_to_live(self) -> None:
+        self.leave_replay()
+        if self._on_live is not None:
+            self._on_live()
+
+    def _remove_gui(self) -> None:
+        for handle in self._gui:
+            try:
+                handle.remove()
+            except Exception:  # noqa: BLE001
+                pass
+        self._gui, self._slider = [], None
+
+    def leave_replay(self) -> None:
+        """Back to the live run (the session pushes its state next)."""
+        with self._lock:
+            self._stop_animation()
+            self._remove_gui()
+            self._replay = None
+            self.replay_title = None
+            if self.mode != "live":
+                self.mode = "live"
+                self._strands = []  # rebuilt for the live scenario on the next live()
+                self._clear_scene()
+                if self._scenario is not None and not self._detached:
+                    self.load(self._scenario)
+
+    def detach(self) -> None:
+        """The session ended: clear the scene and say so."""
+        with self._lock:
+            self._detached = True
+            self._stop_animation()
+            if self.client_gone:
+                return
+            self._remove_gui()
+            self._clear_scene()
+            try:
+                self._status.content = "**The sandbox session ended.** Reload the sandbox page."
+            except Exception:  # noqa: BLE001
+                pass
+
+    @property
+    def strand_names(self) -> list[str]:
+        """Scene names of the agents' strand nodes (one per agent)."""
+        return [f"/braid/agents/{i}" for i in range(len(self._strands))]
+
+    def strand_points(self, i: int) -> np.ndarray:
+        """The current segments ``(S, 2, 3)`` of agent ``i``'s strand."""
+        return np.asarray(self._strands[i].points)
+
+
+class ViserBridge:
+    """Owns the :class:`viser.ViserServer` and pairs its clients with sandbox sessions.
+
+    Args:
+        resolve: ``session id -> SandboxSession | None``.
+        host: where viser listens (default loopback only).
+        port: its port; ``0`` picks a free one; a taken port makes viser try the next ones.
+        public_url: the base URL browsers reach viser at (default ``http://host:port``).
+    """
+
+    def __init__(self, resolve: Callable[[str], Any], *, host: str = "127.0.0.1", port: int = 8080,
+                 public_url: Optional[str] = None) -> None:
+        self._resolve = resolve
+        self.host = host
+        self.requested_port = port
+        self.public_url = public_url
+        self.server: Any = None
+        self._views: dict[int, BraidView] = {}
+        self._lock = threading.Lock()
+
+    @property
+    def running(self) -> bool:
+        return self.server is not None
+
+    @property
+    def port(self) -> Optional[int]:
+        return self.server.get_port() if self.server is not None else None
+
+    def start(self) -> "ViserBridge":
+        """Start viser (its own thread and event loop)."""
+        try:
+            import viser
+        except ImportError as error:  # a required dependency; say so plainly
+            raise SocnavError(f"viser is not installed ({error}); pip install 'viser>=1.1.1,<1.2'"
+                              ) from None
+        server = viser.ViserServer(host=self.host, port=self.requested_port,
+                                   label="socnav · space-time braid", verbose=False)
+        if getattr(getattr(server, "_websock_server", None), "_live_connections", None) is None:
+            server.stop()
+            raise SocnavError(f"viser {viser.__version__} does not keep its clients' websocket "
+                              f"requests where the sandbox reads them; pin viser 1.1.x")
+        server.scene.set_up_direction("+z")
+        server.on_client_connect(self._on_connect)
+        server.on_client_disconnect(self._on_disconnect)
+        self.server = server
+        log.info("viser listening on %s:%s", self.host, server.get_port())
+        return self
+
+    def stop(self) -> None:
+        server, self.server = self.server, None
+        with self._lock:
+            self._views.clear()
+        if server is not None:
+            server.stop()
+
+    def base_url(self, page_host: Optional[str] = None) -> Optional[str]:
+        """Where browsers reach viser: ``public_url``, else ``http://<host>:<port>`` (with the
+        page's host name when viser listens on every interface)."""
+        if self.server is None:
+            return None
+        if self.public_url:
+            return self.public_url.rstrip("/")
+        host = self.host
+        if host in ("0.0.0.0", "::", "") and page_host:
+            host = page_host
+        if ":" in host and not host.startswith("["):
+            host = f"[{host}]"
+        return f"http://{host}:{self.port}"
+
+    def url_for(self, session_id: str, page_host: Optional[str] = None) -> Optional[str]:
+        """The iframe URL of session ``session_id``'s 3D view."""
+        base = self.base_url(page_host)
+        if base is None:
+            return None
+        split = urlsplit(base)
+        scheme = "wss" if split.scheme == "https" else "ws"
+        socket_url = f"{scheme}://{split.netloc}{split.path.rstrip('/')}" \
+                     f"{SESSION_PATH_PREFIX}{session_id}"
+        return f"{base}/?websocket={socket_url}&hideViserLogo"
+
+    def views_of(self, session_id: str) -> list[BraidView]:
+        with self._lock:
+            return [v for v in self._views.values() if v.session_id == session_id]
+
+    def _on_connect(self, client: Any) -> None:
+        session_id = session_id_from_path(client_request_path(self.server, client.client_id))
+        session = self._resolve(session_id) if session_id else None
+        if session is None:
+            client.gui.add_markdown(
+                "**No sandbox session here.** Open the 3D view from the sandbox page "
+                "(`/sandbox`); this view shows the session that page runs.")
+            return
+        view = BraidView(client, session_id, on_live=session.show_live)
+        with self._lock:
+            self._views[client.client_id] = view
+        session.add_view(view)
+
+    def _on_disconnect(self, client: Any) -> None:
+        with self._lock:
+            view = self._views.pop(client.client_id, None)
+        if view is None:
+            return
+        view.client_gone = True
+        session = self._resolve(view.session_id)
+        if session is not None:
+            session.remove_view(view)

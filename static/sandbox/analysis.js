@@ -1,0 +1,140 @@
+// The live analysis panel: braid word, complexity index and its chart, pairwise windings and
+// passing sides, Social Momentum's momenta and chosen actions.
+
+const SUB = "₀₁₂₃₄₅₆₇₈₉";
+
+function subscript(i) {
+  return String(i).split("").map((d) => SUB[Number(d)]).join("");
+}
+
+/** A braid word as text: +i -> σᵢ, -i -> σᵢ⁻¹ (the identity is "e"). */
+export function wordText(word) {
+  if (!word.length) return "e";
+  return word.map((g) => `σ${subscript(Math.abs(g))}${g < 0 ? "⁻¹" : ""}`).join(" ");
+}
+
+function wordHtml(word, limit = 80) {
+  if (!word.length) return document.createTextNode("e");
+  const frag = document.createDocumentFragment();
+  const shown = word.length > limit ? word.slice(word.length - limit) : word;
+  if (shown.length < word.length) frag.append(document.createTextNode("… "));
+  shown.forEach((g, k) => {
+    const span = document.createElement("span");
+    span.className = g > 0 ? "pos" : "neg";
+    span.textContent = `σ${subscript(Math.abs(g))}${g < 0 ? "⁻¹" : ""}`;
+    frag.append(span);
+    if (k < shown.length - 1) frag.append(document.createTextNode(" "));
+  });
+  return frag;
+}
+
+export class AnalysisPanel {
+  constructor() {
+    this.word = document.getElementById("braid-word");
+    this.length = document.getElementById("braid-length");
+    this.complexity = document.getElementById("complexity-value");
+    this.collisions = document.getElementById("collisions");
+    this.pairs = document.getElementById("pairs-body");
+    this.sm = document.getElementById("sm-panel");
+    this.chart = document.getElementById("complexity-chart");
+    this.series = [[0, 0]];
+    this.now = 0;
+    this.timeLimit = 30;
+    this.lastWordKey = "";
+  }
+
+  reset(timeLimit) {
+    this.series = [[0, 0]];
+    this.now = 0;
+    this.timeLimit = timeLimit || 30;
+    this.lastWordKey = "";
+    this.drawChart();
+  }
+
+  update(a) {
+    const key = a.word.join(",");
+    if (key !== this.lastWordKey) {
+      this.lastWordKey = key;
+      this.word.replaceChildren(wordHtml(a.word));
+      this.word.title = wordText(a.word);
+    }
+    this.length.textContent = a.braid_error ? `(${a.braid_error})` : `${a.word.length} generators`;
+    this.complexity.textContent = a.complexity === null ? "undefined" : a.complexity.toFixed(3);
+    this.collisions.textContent = String(a.collisions);
+    for (const change of a.complexity_changes) this.series.push(change);
+    this.now = a.t;
+    this.drawChart();
+    this.drawPairs(a.pairs);
+    this.drawSocialMomentum(a.social_momentum);
+  }
+
+  drawPairs(pairs) {
+    const rows = pairs.map((p) => {
+      const tr = document.createElement("tr");
+      const arrow = p.side === "left" ? "left ↺" : p.side === "right" ? "right ↻" : "—";
+      tr.innerHTML = `<td>${p.i}–${p.j}</td><td class="num">${p.w.toFixed(3)}</td>` +
+        `<td class="side-${p.side}">${arrow}</td>`;
+      return tr;
+    });
+    this.pairs.replaceChildren(...rows);
+  }
+
+  drawSocialMomentum(groups) {
+    const agents = groups.flatMap((g) => g.agents || []);
+    if (!agents.length) {
+      const p = document.createElement("p");
+      p.className = "muted small";
+      p.textContent = groups.length ? "Social Momentum has not decided yet." : "No agent uses Social Momentum.";
+      this.sm.replaceChildren(p);
+      return;
+    }
+    const table = document.createElement("table");
+    table.className = "sm";
+    table.innerHTML = "<thead><tr><th>agent</th><th>action</th><th>velocity</th><th>score</th>" +
+      "<th>momenta L<sub>ij</sub> (m²/s)</th></tr></thead>";
+    const body = document.createElement("tbody");
+    for (const a of agents) {
+      const tr = document.createElement("tr");
+      const momenta = Object.entries(a.momenta).map(([j, m]) => `${j}: ${m.toFixed(2)}`).join(", ") || "—";
+      const v = a.velocity.length ? `(${a.velocity[0].toFixed(2)}, ${a.velocity[1].toFixed(2)})` : "—";
+      tr.innerHTML = `<td>${a.agent}</td><td>#${a.action}${a.fallback ? " ⚠" : ""}</td><td>${v}</td>` +
+        `<td>${a.score === null ? "—" : a.score.toFixed(3)}</td><td></td>`;
+      tr.lastChild.textContent = momenta;
+      if (a.fallback) tr.title = "no collision-free action: the max-clearance fallback was taken";
+      body.append(tr);
+    }
+    table.append(body);
+    this.sm.replaceChildren(table);
+  }
+
+  drawChart() {
+    const c = this.chart, ctx = c.getContext("2d");
+    const w = c.width, h = c.height, left = 34, bottom = 22, top = 8, right = 8;
+    ctx.clearRect(0, 0, w, h);
+    const tMax = Math.max(5, this.now * 1.1, ...this.series.map((s) => s[0]));
+    const cMax = Math.max(2, ...this.series.map((s) => s[1])) * 1.15;
+    const x = (t) => left + (t / tMax) * (w - left - right);
+    const y = (v) => h - bottom - (v / cMax) * (h - bottom - top);
+    ctx.strokeStyle = "#c6ccd5"; ctx.lineWidth = 1; ctx.fillStyle = "#5e6875";
+    ctx.font = "10px system-ui, sans-serif";
+    ctx.beginPath(); ctx.moveTo(left, top); ctx.lineTo(left, h - bottom); ctx.lineTo(w - right, h - bottom); ctx.stroke();
+    for (let v = 0; v <= cMax; v += Math.max(1, Math.round(cMax / 4))) {
+      ctx.fillText(v.toFixed(0), 6, y(v) + 3);
+    }
+    const tStep = tMax > 40 ? 10 : 5;
+    for (let t = 0; t <= tMax; t += tStep) ctx.fillText(`${t}s`, x(t) - 6, h - 6);
+    ctx.fillText("complexity", left + 4, top + 8);
+    // step function of the complexity over time
+    ctx.strokeStyle = "#2458c6"; ctx.lineWidth = 2;
+    ctx.beginPath();
+    let [t0, v0] = this.series[0];
+    ctx.moveTo(x(t0), y(v0));
+    for (let k = 1; k < this.series.length; k++) {
+      const [t1, v1] = this.series[k];
+      ctx.lineTo(x(t1), y(v0)); ctx.lineTo(x(t1), y(v1));
+      v0 = v1;
+    }
+    ctx.lineTo(x(Math.max(this.now, this.series[this.series.length - 1][0])), y(v0));
+    ctx.stroke();
+  }
+}

@@ -1,0 +1,218 @@
+// The live 2D top view: workspace, goals, trails, agents, velocities; dragging starts and goals
+// and placing agents by clicking. World frame: metres, +y up (the canvas is flipped).
+
+export const PALETTE = [
+  [31, 119, 180], [214, 39, 40], [44, 160, 44], [255, 127, 14], [148, 103, 189], [140, 86, 75],
+  [227, 119, 194], [23, 190, 207], [188, 189, 34], [127, 127, 127], [0, 0, 128], [128, 0, 0],
+];
+
+export function colour(i, alpha = 1) {
+  const [r, g, b] = PALETTE[i % PALETTE.length];
+  return alpha === 1 ? `rgb(${r},${g},${b})` : `rgba(${r},${g},${b},${alpha})`;
+}
+
+export function bounds(workspace) {
+  const [cx, cy] = workspace.center || [0, 0];
+  if (workspace.kind === "circle") {
+    const r = workspace.diameter / 2;
+    return [cx - r, cy - r, cx + r, cy + r];
+  }
+  return [cx - workspace.width / 2, cy - workspace.height / 2, cx + workspace.width / 2, cy + workspace.height / 2];
+}
+
+export class TopView {
+  constructor(canvas, { onEdit, onPlace } = {}) {
+    this.canvas = canvas;
+    this.ctx = canvas.getContext("2d");
+    this.onEdit = onEdit;       // (agents) after a drag ends
+    this.onPlace = onPlace;     // ([x, y]) click in placement mode
+    this.workspace = null;
+    this.agents = [];           // draft: [{start, goal, radius, planner, ...}]
+    this.positions = null;      // latest frame positions [[x, y]...]
+    this.velocities = null;
+    this.trails = [];           // per agent: [[x, y]...]
+    this.arrived = [];
+    this.teleop = null;
+    this.editable = true;
+    this.placing = false;
+    this.drag = null;
+    this.invalid = false;
+    canvas.addEventListener("pointerdown", (e) => this._down(e));
+    canvas.addEventListener("pointermove", (e) => this._move(e));
+    canvas.addEventListener("pointerup", (e) => this._up(e));
+    canvas.addEventListener("pointercancel", () => { this.drag = null; });
+  }
+
+  setScenario(workspace, agents) {
+    this.workspace = workspace;
+    this.agents = agents.map((a) => ({ ...a, start: [...a.start], goal: [...a.goal] }));
+    this.positions = this.agents.map((a) => [...a.start]);
+    this.velocities = this.agents.map(() => [0, 0]);
+    this.trails = this.agents.map((a) => [[...a.start]]);
+    this.arrived = this.agents.map(() => false);
+    this.invalid = false;
+    this.draw();
+  }
+
+  setDraft(workspace, agents, invalid = false) {
+    this.workspace = workspace;
+    this.agents = agents;
+    this.positions = agents.map((a) => [...a.start]);
+    this.velocities = agents.map(() => [0, 0]);
+    this.trails = agents.map((a) => [[...a.start]]);
+    this.invalid = invalid;
+    this.draw();
+  }
+
+  addFrames(frames) {
+    for (const frame of frames) {
+      if (frame.k === 0) this.trails = frame.p.map((p) => [[...p]]);
+      else frame.p.forEach((p, i) => { if (this.trails[i]) this.trails[i].push([...p]); });
+      this.positions = frame.p;
+      this.velocities = frame.v;
+    }
+    this.draw();
+  }
+
+  // ------------------------------------------------------------ coordinates
+  _transform() {
+    const [x0, y0, x1, y1] = bounds(this.workspace);
+    const pad = 0.06 * Math.max(x1 - x0, y1 - y0) + 0.4;
+    const w = this.canvas.width, h = this.canvas.height;
+    const scale = Math.min(w / (x1 - x0 + 2 * pad), h / (y1 - y0 + 2 * pad));
+    const cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
+    return { scale, toPx: ([x, y]) => [w / 2 + (x - cx) * scale, h / 2 - (y - cy) * scale],
+      toWorld: (px, py) => [cx + (px - w / 2) / scale, cy - (py - h / 2) / scale] };
+  }
+
+  _eventWorld(e) {
+    const rect = this.canvas.getBoundingClientRect();
+    const px = (e.clientX - rect.left) * (this.canvas.width / rect.width);
+    const py = (e.clientY - rect.top) * (this.canvas.height / rect.height);
+    return this._transform().toWorld(px, py);
+  }
+
+  _hit(world) {
+    // goals first (drawn on top of the start discs when they overlap)
+    const { scale } = this._transform();
+    const tol = 10 / scale;
+    for (let i = this.agents.length - 1; i >= 0; i--) {
+      const g = this.agents[i].goal;
+      if (Math.hypot(world[0] - g[0], world[1] - g[1]) <= Math.max(tol, 0.15)) return { i, what: "goal" };
+    }
+    for (let i = this.agents.length - 1; i >= 0; i--) {
+      const s = this.agents[i].start;
+      if (Math.hypot(world[0] - s[0], world[1] - s[1]) <= Math.max(this.agents[i].radius || 0.3, tol)) return { i, what: "start" };
+    }
+    return null;
+  }
+
+  _down(e) {
+    if (!this.workspace) return;
+    this.canvas.focus();
+    if (!this.editable) return;
+    const world = this._eventWorld(e);
+    const hit = this._hit(world);
+    if (hit) {
+      this.drag = { ...hit, moved: false };
+      this.canvas.setPointerCapture(e.pointerId);
+    } else if (this.placing && this.onPlace) {
+      this.onPlace(world.map((v) => Math.round(v * 100) / 100));
+    }
+  }
+
+  _move(e) {
+    if (!this.drag) return;
+    const world = this._eventWorld(e).map((v) => Math.round(v * 100) / 100);
+    const agent = this.agents[this.drag.i];
+    agent[this.drag.what] = world;
+    if (this.drag.what === "start") { this.positions[this.drag.i] = [...world]; this.trails[this.drag.i] = [[...world]]; }
+    this.drag.moved = true;
+    this.draw();
+  }
+
+  _up() {
+    const drag = this.drag;
+    this.drag = null;
+    if (drag && drag.moved && this.onEdit) this.onEdit(this.agents);
+  }
+
+  // ------------------------------------------------------------ drawing
+  draw() {
+    const ctx = this.ctx, w = this.canvas.width, h = this.canvas.height;
+    ctx.clearRect(0, 0, w, h);
+    if (!this.workspace) {
+      ctx.fillStyle = "#5e6875"; ctx.font = "16px system-ui, sans-serif";
+      ctx.fillText("Generate a scenario or place agents", 20, 30);
+      return;
+    }
+    const { scale, toPx } = this._transform();
+    // floor
+    ctx.fillStyle = "#eeeeee"; ctx.strokeStyle = this.invalid ? "#b3261e" : "#5a5a5a"; ctx.lineWidth = 2;
+    ctx.beginPath();
+    if (this.workspace.kind === "circle") {
+      const [px, py] = toPx(this.workspace.center || [0, 0]);
+      ctx.arc(px, py, (this.workspace.diameter / 2) * scale, 0, 2 * Math.PI);
+    } else {
+      const [x0, y0, x1, y1] = bounds(this.workspace);
+      const [ax, ay] = toPx([x0, y1]);
+      ctx.rect(ax, ay, (x1 - x0) * scale, (y1 - y0) * scale);
+    }
+    ctx.fill(); ctx.stroke();
+    // projection line (the braid's x axis)
+    const [x0, , x1] = bounds(this.workspace);
+    const cy = (this.workspace.center || [0, 0])[1];
+    ctx.setLineDash([4, 6]); ctx.strokeStyle = "rgba(0,0,0,0.25)"; ctx.lineWidth = 1;
+    ctx.beginPath(); ctx.moveTo(...toPx([x0, cy])); ctx.lineTo(...toPx([x1, cy])); ctx.stroke();
+    ctx.setLineDash([]);
+    const n = this.agents.length;
+    // start-goal guides in edit mode
+    if (this.editable) {
+      ctx.setLineDash([3, 4]); ctx.lineWidth = 1;
+      for (let i = 0; i < n; i++) {
+        ctx.strokeStyle = colour(i, 0.45);
+        ctx.beginPath(); ctx.moveTo(...toPx(this.agents[i].start)); ctx.lineTo(...toPx(this.agents[i].goal)); ctx.stroke();
+      }
+      ctx.setLineDash([]);
+    }
+    // goals
+    for (let i = 0; i < n; i++) {
+      const [gx, gy] = toPx(this.agents[i].goal);
+      ctx.strokeStyle = colour(i); ctx.lineWidth = 2.5;
+      const s = 6;
+      ctx.beginPath(); ctx.moveTo(gx - s, gy - s); ctx.lineTo(gx + s, gy + s);
+      ctx.moveTo(gx - s, gy + s); ctx.lineTo(gx + s, gy - s); ctx.stroke();
+    }
+    // trails
+    ctx.lineWidth = 1.6;
+    this.trails.forEach((trail, i) => {
+      if (trail.length < 2) return;
+      ctx.strokeStyle = colour(i, 0.6);
+      ctx.beginPath(); ctx.moveTo(...toPx(trail[0]));
+      for (let k = 1; k < trail.length; k++) ctx.lineTo(...toPx(trail[k]));
+      ctx.stroke();
+    });
+    // agents
+    const positions = this.positions || [];
+    positions.forEach((p, i) => {
+      const [px, py] = toPx(p);
+      const r = (this.agents[i] ? this.agents[i].radius : 0.3) * scale;
+      ctx.fillStyle = colour(i, this.arrived[i] ? 0.45 : 0.9);
+      ctx.beginPath(); ctx.arc(px, py, r, 0, 2 * Math.PI); ctx.fill();
+      if (i === this.teleop) {
+        ctx.strokeStyle = "#111"; ctx.lineWidth = 3;
+        ctx.beginPath(); ctx.arc(px, py, r + 4, 0, 2 * Math.PI); ctx.stroke();
+      }
+      const v = this.velocities && this.velocities[i];
+      if (v && (v[0] || v[1])) {
+        ctx.strokeStyle = "#222"; ctx.lineWidth = 1.5;
+        const [ex, ey] = toPx([p[0] + v[0] * 0.6, p[1] + v[1] * 0.6]);
+        ctx.beginPath(); ctx.moveTo(px, py); ctx.lineTo(ex, ey); ctx.stroke();
+      }
+      ctx.fillStyle = "#fff"; ctx.font = `bold ${Math.max(10, Math.min(16, r))}px system-ui, sans-serif`;
+      ctx.textAlign = "center"; ctx.textBaseline = "middle";
+      ctx.fillText(String(i), px, py);
+    });
+    ctx.textAlign = "start"; ctx.textBaseline = "alphabetic";
+  }
+}

@@ -1,0 +1,143 @@
+"""The live sandbox in a real browser (headless Debian Chromium through Playwright).
+
+The page runs against the shared live server (tests/browser/conftest.py), whose app starts
+viser with its lifespan: the page's iframe loads viser's own client, which connects to the
+sandbox session of its tab.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from typing import Any
+
+import pytest
+
+
+def _readout(page: Any) -> tuple[float, float]:
+    data = page.eval_on_selector("#teleop-readout", "e => [e.dataset.x, e.dataset.y]")
+    return float(data[0]), float(data[1])
+
+
+def _wait_until(predicate: Any, timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out waiting for {what}")
+        time.sleep(0.05)
+
+
+def test_sandbox_teleoperation_braid_and_3d_view(live_server: Any, browser: Any, page: Any,
+                                                 screenshots_dir: Any) -> None:
+    runtime = live_server.app.state.sandbox
+    page.goto(f"{live_server.url}/sandbox")
+    page.wait_for_selector("#agents-body tr")  # a scenario was generated on connect
+    assert page.locator("#agents-body tr").count() == 6
+    planners = page.eval_on_selector_all("#gen-planner option", "os => os.map(o => o.value)")
+    from planners.policies import available
+    assert planners == sorted(available())  # the registry, whatever it holds
+
+    # bad input: a workspace too small for the agents is refused with the kernel's message
+    page.fill("#ws-diameter", "1")
+    page.click("#apply-workspace")
+    page.wait_for_selector("#message:not([hidden])")
+    assert re.search(r"starts\[\d\].*outside the circle workspace", page.inner_text("#message"))
+    page.fill("#ws-diameter", "5")
+    page.click("#apply-workspace")
+    page.wait_for_function("document.getElementById('message').hidden")
+
+    # teleoperation (TE): agent 0 driven with the arrow keys while the planners run
+    page.select_option("#teleop", "0")
+    page.wait_for_function("window.sandbox.state.status.teleop === 0")
+    page.click("#play")
+    page.wait_for_function("document.getElementById('teleop-readout').dataset.x !== undefined")
+    page.click("#topview")
+    x0, y0 = _readout(page)
+    key, sign = ("ArrowDown", -1.0) if y0 > 0 else ("ArrowUp", 1.0)  # towards the centre
+    page.keyboard.down(key)
+    page.wait_for_function(f"Math.abs(Number(document.getElementById('teleop-readout').dataset.y)"
+                           f" - {y0}) > 0.6", timeout=10_000)
+    page.keyboard.up(key)
+    x1, y1 = _readout(page)
+    assert (y1 - y0) * sign > 0.6, (x0, y0, x1, y1)
+    assert abs(x1 - x0) < 0.2  # only the vertical key was held: no drift along x
+    page.keyboard.press("KeyD")  # WASD works too
+    page.select_option("#teleop", "")
+
+    # the run goes on (planners only now): the braid word and the complexity appear
+    page.select_option("#speed", "0")
+    page.wait_for_function("document.getElementById('braid-word').textContent.includes('σ')",
+                           timeout=20_000)
+    page.wait_for_function("Number(document.getElementById('complexity-value').textContent) > 0",
+                           timeout=20_000)
+    assert page.locator("#pairs-body tr").count() == 15
+    assert "momenta" in page.inner_text("#sm-panel")
+
+    # the 3D view of this tab is this tab's session (viser client paired by its websocket path)
+    session = page.evaluate("window.sandbox.state.session")
+    frame_src = page.get_attribute("#viser-frame", "src")
+    assert f"/sandbox/{session}" in frame_src and "127.0.0.1" in frame_src
+    page.locator("#viser-frame").scroll_into_view_if_needed()  # Chromium pauses hidden iframes
+    _wait_until(lambda: runtime.bridge.views_of(session), 30.0, "the tab's viser client")
+
+    other = page.context.new_page()
+    other.goto(f"{live_server.url}/sandbox")
+    other.wait_for_selector("#agents-body tr")
+    other.locator("#viser-frame").scroll_into_view_if_needed()
+    other_session = other.evaluate("window.sandbox.state.session")
+    assert other_session != session
+    _wait_until(lambda: runtime.bridge.views_of(other_session), 30.0, "the second tab's client")
+    mine = {v.client.client_id for v in runtime.bridge.views_of(session)}
+    theirs = {v.client.client_id for v in runtime.bridge.views_of(other_session)}
+    assert mine and theirs and not mine & theirs
+    other.close()
+    _wait_until(lambda: runtime.manager.get(other_session) is None, 15.0, "the closed tab's cleanup")
+
+    page.wait_for_timeout(500)
+    page.screenshot(path=str(screenshots_dir / "sandbox.png"), full_page=True)
+    assert not page.js_errors, page.js_errors  # type: ignore[attr-defined]
+
+
+def test_sandbox_places_agents_by_clicking(live_server: Any, page: Any) -> None:
+    page.goto(f"{live_server.url}/sandbox")
+    page.wait_for_selector("#agents-body tr")
+    page.click("#clear-agents")
+    page.wait_for_function("window.sandbox.state.draft.agents.length === 0")
+    def click_world(x: float, y: float) -> None:
+        px, py = page.evaluate(
+            """([x, y]) => { const v = window.sandbox.view, c = v.canvas, r = c.getBoundingClientRect();
+                 const [px, py] = v._transform().toPx([x, y]);
+                 return [r.left + px * r.width / c.width, r.top + py * r.height / c.height]; }""",
+            [x, y])
+        page.mouse.click(px, py)
+
+    click_world(-1.0, 0.5)
+    page.wait_for_function("window.sandbox.state.scenario.agents.length === 1")
+    click_world(1.0, 0.5)
+    page.wait_for_function("window.sandbox.state.scenario.agents.length === 2")
+    agents = page.evaluate("window.sandbox.state.scenario.agents")
+    assert agents[0]["start"] == pytest.approx([-1.0, 0.5], abs=0.02)
+    assert agents[0]["goal"] == pytest.approx([1.0, -0.5], abs=0.02)  # mirrored through the centre
+    # a click 0.45 m from agent 1 (outside its disc, so not a drag) would overlap it
+    click_world(1.45, 0.5)
+    page.wait_for_selector("#message:not([hidden])")
+    assert "overlaps agent" in page.inner_text("#message")
+    # the refused agent is listed (and drawn) so it can be removed or dragged elsewhere
+    page.wait_for_function("document.querySelectorAll('#agents-body tr').length === 3")
+    page.click("#agents-body tr:nth-child(3) button.remove")
+    page.wait_for_function("document.getElementById('message').hidden")
+    # a parameter out of range is refused with its field
+    page.click("#agents-body tr:first-child details summary")
+    page.fill("#agents-body tr:first-child input[data-param='lam']", "3")
+    page.press("#agents-body tr:first-child input[data-param='lam']", "Enter")
+    page.wait_for_function("document.getElementById('message').textContent.includes('lam')")
+    assert "must lie in [0.0, 1.0]" in page.inner_text("#message")
+    assert not page.js_errors  # type: ignore[attr-defined]
+
+
+@pytest.fixture(autouse=True)
+def _close_sessions(live_server: Any) -> Any:
+    yield
+    runtime = getattr(live_server.app.state, "sandbox", None)
+    if runtime is not None:
+        runtime.manager.close_all()

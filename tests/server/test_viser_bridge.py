@@ -1,0 +1,225 @@
+"""The viser bridge: a real ViserServer on a free port and a minimal viser client speaking its
+wire protocol (what the browser client does: connect with the ``viser-v<version>`` subprotocol
+to the websocket URL of the iframe, send a camera message, decode the zstd/msgpack batches).
+
+Checks that each sandbox session's client receives one strand node per agent, updated in place
+as the run grows; that two sessions' clients see only their own scenes; that a saved episode
+replays with a timeline slider; and that closing the session clears the client's scene.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any, Callable, Iterator
+
+import numpy as np
+import pytest
+
+viser = pytest.importorskip("viser")
+
+from planners.episode import Episode  # noqa: E402
+from planners.scenarios import antipodal  # noqa: E402
+from planners.sim import simulate  # noqa: E402
+from server.sandbox import protocol as p  # noqa: E402
+from server.sandbox.manager import SessionManager  # noqa: E402
+from server.sandbox.viser_bridge import (ViserBridge, client_request_path,  # noqa: E402
+                                         session_id_from_path)
+
+TIMEOUT_S = 15.0
+
+
+class MiniViserClient:
+    """Connects like viser's browser client and keeps every scene/GUI message it receives."""
+
+    def __init__(self, url: str) -> None:
+        import msgspec
+        from websockets.sync.client import connect
+
+        from viser import _messages
+
+        self.ws = connect(url, subprotocols=[f"viser-v{viser.__version__}"],
+                          open_timeout=TIMEOUT_S, max_size=None)
+        camera = _messages.ViewerCameraMessage(
+            wxyz=(1.0, 0.0, 0.0, 0.0), position=(3.0, 3.0, 3.0), fov=1.0, near=0.01, far=100.0,
+            image_height=480, image_width=640, look_at=(0.0, 0.0, 0.0),
+            up_direction=(0.0, 0.0, 1.0))
+        self.ws.send(msgspec.msgpack.encode(camera.as_serializable_dict()))
+        self.messages: list[dict[str, Any]] = []
+        self._lock = threading.Lock()
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        import msgspec
+        import zstandard
+
+        decompressor = zstandard.ZstdDecompressor()
+        while True:
+            try:
+                raw = self.ws.recv()
+            except Exception:  # noqa: BLE001 - closed
+                return
+            size = int.from_bytes(raw[:8], "little")
+            compressed = int.from_bytes(raw[8:16], "little")
+            payload = msgspec.msgpack.decode(
+                decompressor.decompress(raw[16:16 + compressed], max_output_size=size))
+            offset = 16 + compressed
+            buffers = []
+            for length in payload["binaryBufferLengths"]:
+                offset += (8 - offset % 8) % 8
+                buffers.append(raw[offset:offset + length])
+                offset += length
+            decoded = [_resolve(m, buffers) for m in payload["messages"]]
+            with self._lock:
+                self.messages.extend(decoded)
+
+    def wait_for(self, predicate: Callable[[dict[str, Any]], bool], what: str,
+                 timeout: float = TIMEOUT_S) -> dict[str, Any]:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self._lock:
+                for message in self.messages:
+                    if predicate(message):
+                        return message
+            time.sleep(0.02)
+        raise TimeoutError(f"no {what} within {timeout} s; got "
+                           f"{sorted({m['type'] for m in self.messages})}")
+
+    def names(self, kind: str) -> set[str]:
+        with self._lock:
+            return {m.get("name") for m in self.messages if m["type"] == kind}
+
+    def points_updates(self, name: str) -> list[np.ndarray]:
+        with self._lock:
+            return [m["updates"]["points"].reshape(-1, 2, 3) for m in self.messages
+                    if m["type"] == "SceneNodeUpdateMessage" and m["name"] == name
+                    and "points" in m["updates"]]
+
+    def close(self) -> None:
+        self.ws.close()
+
+
+def _resolve(value: Any, buffers: list[bytes]) -> Any:
+    if isinstance(value, dict):
+        if "__binary_index" in value and "dtype" in value:
+            return np.frombuffer(buffers[value["__binary_index"]], dtype=np.dtype(value["dtype"]))
+        return {k: _resolve(v, buffers) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_resolve(v, buffers) for v in value]
+    return value
+
+
+@pytest.fixture
+def bridge() -> Iterator[tuple[SessionManager, ViserBridge]]:
+    manager = SessionManager(4)
+    bridge = ViserBridge(manager.get, host="127.0.0.1", port=0).start()
+    try:
+        yield manager, bridge
+    finally:
+        manager.close_all()
+        bridge.stop()
+
+
+def _socket_url(bridge: ViserBridge, session_id: str) -> str:
+    url = bridge.url_for(session_id)
+    assert url.startswith(f"http://127.0.0.1:{bridge.port}/?websocket=")
+    return url.split("websocket=")[1].split("&")[0]
+
+
+def _wait(predicate: Callable[[], bool], what: str, timeout: float = TIMEOUT_S) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise TimeoutError(what)
+        time.sleep(0.02)
+
+
+def test_paths_name_sessions() -> None:
+    assert session_id_from_path("/sandbox/abc-_9") == "abc-_9"
+    assert session_id_from_path("/sandbox/abc?x=1") == "abc"
+    for path in (None, "", "/", "/other/abc", "/sandbox/", "/sandbox/a b", "/sandbox/../x"):
+        assert session_id_from_path(path) is None
+
+
+def test_each_session_client_gets_its_own_strands_updated_in_place(bridge: Any) -> None:
+    manager, viser_bridge = bridge
+    small, large = manager.create(), manager.create()
+    small.submit(p.GenerateIn(type="generate", generator="antipodal", n=3, seed=1, planner="orca"))
+    large.submit(p.GenerateIn(type="generate", generator="hallway", n=5, seed=2, planner="sf"))
+    _wait(lambda: small.scenario is not None and large.scenario is not None, "scenarios")
+    a = MiniViserClient(_socket_url(viser_bridge, small.id))
+    b = MiniViserClient(_socket_url(viser_bridge, large.id))
+    try:
+        _wait(lambda: viser_bridge.views_of(small.id) and viser_bridge.views_of(large.id), "views")
+        assert client_request_path(viser_bridge.server, viser_bridge.views_of(small.id)[0]
+                                   .client.client_id) == f"/sandbox/{small.id}"
+        for client, n in ((a, 3), (b, 5)):
+            client.wait_for(lambda m, n=n: m["type"] == "LineSegmentsMessage"
+                            and m["name"] == f"/braid/agents/{n - 1}", f"strand {n - 1}")
+            strands = {x for x in client.names("LineSegmentsMessage") if x.startswith("/braid/agents/")}
+            assert strands == {f"/braid/agents/{i}" for i in range(n)}  # one node per agent
+        # the camera was aimed from the -y side, looking along +y, time upward
+        position = a.wait_for(lambda m: m["type"] == "SetCameraPositionMessage", "camera")
+        look_at = a.wait_for(lambda m: m["type"] == "SetCameraLookAtMessage", "look at")
+        assert position["position"][1] < look_at["look_at"][1]
+
+        small.submit(p.StepIn(type="step", count=12))
+        _wait(lambda: small.sim.step_index == 12, "12 steps")
+        update = a.wait_for(lambda m: m["type"] == "SceneNodeUpdateMessage"
+                            and m["name"] == "/braid/agents/0" and "points" in m["updates"]
+                            and m["updates"]["points"].size == 12 * 6, "a 12-segment strand")
+        segments = update["updates"]["points"].reshape(-1, 2, 3)
+        episode = small.episode()
+        assert np.allclose(segments[:, 0, :2], episode.positions[:-1, 0], atol=1e-5)
+        assert np.allclose(segments[-1, 1, 2], 12 * small.scenario.dt
+                           * viser_bridge.views_of(small.id)[0]._zs, atol=1e-5)
+        # the other tab's client saw nothing of this session's steps
+        time.sleep(0.3)
+        assert all(u.shape[0] == 1 for u in b.points_updates("/braid/agents/0"))
+    finally:
+        a.close()
+        b.close()
+    _wait(lambda: not viser_bridge.views_of(small.id) and not small.views, "detached views")
+
+
+def test_replays_a_saved_episode_with_a_timeline_slider(bridge: Any, tmp_path: Any) -> None:
+    manager, viser_bridge = bridge
+    session = manager.create()
+    saved = simulate(antipodal(4, seed=5, planner="orca"))
+    episode = Episode.load(saved.save(tmp_path / "saved.npz"))
+    client = MiniViserClient(_socket_url(viser_bridge, session.id))
+    try:
+        _wait(lambda: viser_bridge.views_of(session.id), "a view")
+        assert session.show_replay(episode, "file saved.npz") == 1
+        slider = client.wait_for(lambda m: m["type"] == "GuiSliderMessage", "a timeline slider")
+        assert slider["props"]["max"] == pytest.approx(episode.duration, abs=1e-3)
+        expected = min(episode.times.size, 400) - 1
+        client.wait_for(lambda m: m["type"] == "SceneNodeUpdateMessage"
+                        and m["name"] == "/braid/agents/3" and "points" in m["updates"]
+                        and m["updates"]["points"].size == expected * 6, "the full strand")
+        client.wait_for(lambda m: m["type"] == "LabelMessage"
+                        and m["name"].startswith("/braid/crossing_labels/"), "a crossing label")
+        view = viser_bridge.views_of(session.id)[0]
+        assert view.mode == "replay"
+        view.set_time(1.0)  # what dragging the slider does
+        client.wait_for(lambda m: m["type"] == "SceneNodeUpdateMessage"
+                        and m["name"] == "/braid/agents/3" and "points" in m["updates"]
+                        and m["updates"]["points"].size == 10 * 6, "the strand up to 1 s")
+        session.close()
+        client.wait_for(lambda m: m["type"] == "RemoveSceneNodeMessage"
+                        and m["name"] == "/braid/agents/0", "the scene cleared")
+    finally:
+        client.close()
+
+
+def test_a_client_without_a_session_is_told_so(bridge: Any) -> None:
+    _, viser_bridge = bridge
+    client = MiniViserClient(f"ws://127.0.0.1:{viser_bridge.port}/sandbox/unknown")
+    try:
+        message = client.wait_for(lambda m: m["type"] == "GuiMarkdownMessage", "a note")
+        assert "No sandbox session" in message["props"]["_markdown"] or \
+            "No sandbox session" in str(message)
+        assert not client.names("LineSegmentsMessage")
+    finally:
+        client.close()
