@@ -2,6 +2,7 @@
 // passing sides, Social Momentum's momenta and chosen actions.
 
 const SUB = "₀₁₂₃₄₅₆₇₈₉";
+const TABLE_INTERVAL_MS = 250;
 
 function subscript(i) {
   return String(i).split("").map((d) => SUB[Number(d)]).join("");
@@ -41,6 +42,9 @@ export class AnalysisPanel {
     this.now = 0;
     this.timeLimit = 30;
     this.lastWordKey = "";
+    this.lastTables = -Infinity;
+    this.tableTimer = null;
+    this.latest = null;
   }
 
   reset(timeLimit) {
@@ -64,8 +68,20 @@ export class AnalysisPanel {
     for (const change of a.complexity_changes) this.series.push(change);
     this.now = a.t;
     this.drawChart();
-    this.drawPairs(a.pairs);
-    this.drawSocialMomentum(a.social_momentum);
+    // the tables can be long (n(n-1)/2 pairs): rebuilt at most every TABLE_INTERVAL_MS
+    this.latest = a;
+    const wait = this.lastTables + TABLE_INTERVAL_MS - performance.now();
+    if (wait <= 0) this.drawTables();
+    else if (!this.tableTimer) this.tableTimer = setTimeout(() => this.drawTables(), wait);
+  }
+
+  drawTables() {
+    clearTimeout(this.tableTimer);
+    this.tableTimer = null;
+    this.lastTables = performance.now();
+    if (!this.latest) return;
+    this.drawPairs(this.latest.pairs);
+    this.drawSocialMomentum(this.latest.social_momentum);
   }
 
   drawPairs(pairs) {

@@ -71,7 +71,14 @@ export class TopView {
       this.positions = frame.p;
       this.velocities = frame.v;
     }
-    this.draw();
+    this.requestDraw();
+  }
+
+  /** Draw at the next animation frame (many batches a second become one redraw). */
+  requestDraw() {
+    if (this._pending) return;
+    this._pending = true;
+    requestAnimationFrame(() => { this._pending = false; this.draw(); });
   }
 
   // ------------------------------------------------------------ coordinates

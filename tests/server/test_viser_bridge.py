@@ -15,16 +15,14 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 import pytest
+import viser
 
-viser = pytest.importorskip("viser")
-
-from planners.episode import Episode  # noqa: E402
-from planners.scenarios import antipodal  # noqa: E402
-from planners.sim import simulate  # noqa: E402
-from server.sandbox import protocol as p  # noqa: E402
-from server.sandbox.manager import SessionManager  # noqa: E402
-from server.sandbox.viser_bridge import (ViserBridge, client_request_path,  # noqa: E402
-                                         session_id_from_path)
+from planners.episode import Episode
+from planners.scenarios import antipodal
+from planners.sim import simulate
+from server.sandbox import protocol as p
+from server.sandbox.manager import SessionManager
+from server.sandbox.viser_bridge import ViserBridge, client_request_path, session_id_from_path
 
 TIMEOUT_S = 15.0
 
