@@ -35,20 +35,12 @@ from typing import Any, Optional, TextIO
 import httpx
 
 from planners.errors import SocnavError
+from server.timing import percentile
 from server.bot import BotResult, Faults, run_bots, run_coroutine
 
 
 class BenchError(SocnavError):
     """The benchmark could not run (server did not start, study missing...)."""
-
-
-def percentile(values: list[float], q: float) -> float:
-    """The ``q``-th percentile (0-100, nearest-rank); NaN for no values."""
-    if not values:
-        return float("nan")
-    ordered = sorted(values)
-    rank = max(1, min(len(ordered), int(-(-q * len(ordered) // 100))))
-    return ordered[rank - 1]
 
 
 @dataclass

@@ -75,7 +75,9 @@ def _database(args: argparse.Namespace):
     return database
 
 
-def _create_user(args: argparse.Namespace) -> int:
+def _with_new_password(args: argparse.Namespace, apply) -> str:
+    """Read and check a new password, then run ``apply(db, password) -> username`` in one
+    write transaction; returns the username."""
     from server import auth
 
     password = _read_password(args)
@@ -86,34 +88,33 @@ def _create_user(args: argparse.Namespace) -> int:
     database = _database(args)
     try:
         with database.transaction() as db:
-            try:
-                user = auth.create_user(db, args.username, password)
-            except ValueError as error:
-                raise AdminError(str(error)) from None
-            name = user.username
+            return apply(db, password)
     finally:
         database.dispose()
-    print(f"created researcher {name!r}")
+
+
+def _create_user(args: argparse.Namespace) -> int:
+    from server import auth
+
+    def create(db, password: str) -> str:
+        try:
+            return auth.create_user(db, args.username, password).username
+        except ValueError as error:
+            raise AdminError(str(error)) from None
+
+    print(f"created researcher {_with_new_password(args, create)!r}")
     return 0
 
 
 def _set_password(args: argparse.Namespace) -> int:
     from server import auth
 
-    password = _read_password(args)
-    try:
-        auth.check_password_strength(password)
-    except ValueError as error:
-        raise AdminError(str(error)) from None
-    database = _database(args)
-    try:
-        with database.transaction() as db:
-            user = auth.get_user(db, args.username)
-            if user is None:
-                raise AdminError(f"no researcher {auth.normalise_username(args.username)!r}")
-            auth.set_password(db, user, password)
-            name = user.username
-    finally:
-        database.dispose()
-    print(f"password of {name!r} changed; their sessions were ended")
+    def change(db, password: str) -> str:
+        user = auth.get_user(db, args.username)
+        if user is None:
+            raise AdminError(f"no researcher {auth.normalise_username(args.username)!r}")
+        auth.set_password(db, user, password)
+        return user.username
+
+    print(f"password of {_with_new_password(args, change)!r} changed; their sessions were ended")
     return 0

@@ -32,19 +32,11 @@ from dataclasses import dataclass, field
 from typing import Any, Optional, Sequence
 
 from planners.errors import SocnavError
+from server.timing import percentile
 
 
 class SandboxBenchError(SocnavError):
     """The benchmark could not run (the server did not start, a session was refused...)."""
-
-
-def percentile(values: Sequence[float], q: float) -> float:
-    """The ``q``-th percentile (0-100, nearest rank); NaN for no values."""
-    if not values:
-        return float("nan")
-    ordered = sorted(values)
-    rank = max(1, min(len(ordered), int(-(-q * len(ordered) // 100))))
-    return ordered[rank - 1]
 
 
 @dataclass

@@ -266,14 +266,11 @@ def test_exports_have_one_row_per_response(admin: Any, client: Any, fake_study: 
 
 
 @pytest.fixture
-def cli_main(monkeypatch: pytest.MonkeyPatch) -> Any:
-    """``socnav.cli.main`` with only ``socnav admin`` registered (other command groups are
-    other people's and must not break these tests); the registration itself is checked."""
+def cli_main() -> Any:
+    """The real ``socnav.cli.main``, with ``socnav admin`` registered."""
     from socnav import cli
 
     assert "socnav.admin_cli" in cli.COMMAND_MODULES
-    monkeypatch.setattr(cli, "COMMAND_MODULES", ("socnav.admin_cli",))
-    monkeypatch.setattr(cli, "BENCH_MODULES", ())
     return cli.main
 
 

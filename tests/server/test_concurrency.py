@@ -16,15 +16,11 @@ import httpx
 import pytest
 from sqlalchemy import func, select
 
+from bot_checks import assert_every_answer_stored_once, stored_counts
 from server import crud
 from server.bot import (Bot, Faults, load_observer_stimuli, make_client, run_bots,
                         run_coroutine)
-from server.models import Participant, Response
-
-
-def stored_counts(database, slug: str = "test") -> dict[str, int]:
-    with database.read_session() as session:
-        return crud.response_counts(session, slug)
+from server.models import Participant
 
 
 def test_many_bots_with_faults_store_every_answer_exactly_once(live_server, fake_study, database) -> None:
@@ -33,23 +29,12 @@ def test_many_bots_with_faults_store_every_answer_exactly_once(live_server, fake
     stimuli = load_observer_stimuli(database, "test", episodes=False)
     results = run_coroutine(run_bots(live_server.url, "test", bots, stimuli=stimuli, faults=faults,
                                    seed=11, pid_prefix="CONC", replay_check=True))
-    assert [r.error for r in results if r.error] == []
-    assert all(r.completed and r.completion["code"] == "TEST-CODE" for r in results)
-    assert sum(r.duplicates_sent for r in results) > 20
-    assert sum(r.retries for r in results) > 20  # the injected faults really happened
-    assert sum(r.duplicate_mismatches + r.replay_mismatches + r.conflicts for r in results) == 0
-    expected = bots * fake_study.trial_count
-    assert stored_counts(database) == {"responses": expected, "distinct_client_ids": expected,
-                                       "distinct_trials": expected, "participants": bots,
-                                       "completed": bots}
-    acked = {a.client_answer_id for r in results for a in r.answers}
-    with database.read_session() as session:
-        stored = set(session.execute(select(Response.client_answer_id)).scalars().all())
+    assert_every_answer_stored_once(results, database, bots=bots,
+                                    trial_count=fake_study.trial_count, min_duplicates=20,
+                                    min_retries=20)
+    with database.read_session() as session:  # bots are flagged as bots
         assert session.execute(select(func.count()).select_from(Participant)
                                .where(Participant.is_bot.is_(False))).scalar_one() == 0
-    assert stored == acked and len(acked) == expected
-    for result in results:  # each bot's score is the sum of its acknowledged points
-        assert result.answers[-1].score == sum(a.points for a in result.answers)
 
 
 def _enrolled_token(url: str) -> str:
@@ -238,7 +223,7 @@ def test_resume_with_token_after_restart(app, settings, fake_study, database) ->
 
 @pytest.mark.parametrize("n", [3])
 def test_bench_helpers(n) -> None:
-    from server.loadtest import percentile
+    from server.timing import percentile
 
     assert percentile([3.0, 1.0, 2.0], 50) == 2.0
     assert percentile([1.0] * 99 + [100.0], 99) == 1.0

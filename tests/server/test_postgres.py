@@ -30,6 +30,7 @@ from alembic.script import ScriptDirectory
 from argon2 import PasswordHasher
 from sqlalchemy import func, select, text
 
+from bot_checks import assert_every_answer_stored_once, stored_counts
 from server import auth, crud
 from server.bot import Faults, load_observer_stimuli, run_bots, run_coroutine
 from server.db import Database, alembic_config, current_revision, upgrade
@@ -47,11 +48,6 @@ def head() -> str:
 
 def headers(token: str) -> dict[str, str]:
     return {"X-Session-Token": token}
-
-
-def stored_counts(database: Any, slug: str = "test") -> dict[str, int]:
-    with database.read_session() as session:
-        return crud.response_counts(session, slug)
 
 
 # ---------------------------------------------------------------------- backends
@@ -372,23 +368,12 @@ def test_bots_with_duplicate_posts_end_with_exact_counts(live_server: Any, fake_
     stimuli = load_observer_stimuli(database, "test", episodes=False)
     results = run_coroutine(run_bots(live_server.url, "test", bots, stimuli=stimuli, faults=faults,
                                      seed=23, pid_prefix="PGBOT", replay_check=True))
-    assert [r.error for r in results if r.error] == []
-    assert all(r.completed and r.completion["code"] == "TEST-CODE" for r in results)
-    assert sum(r.duplicates_sent for r in results) > 10
-    assert sum(r.retries for r in results) > 5  # the injected faults really happened
-    assert sum(r.duplicate_mismatches + r.replay_mismatches + r.conflicts for r in results) == 0
-    expected = bots * fake_study.trial_count
-    assert stored_counts(database) == {"responses": expected, "distinct_client_ids": expected,
-                                       "distinct_trials": expected, "participants": bots,
-                                       "completed": bots}
-    acked = {a.client_answer_id for r in results for a in r.answers}
-    with database.read_session() as session:
-        stored = set(session.execute(select(Response.client_answer_id)).scalars().all())
-        if backend == "postgresql":
+    assert_every_answer_stored_once(results, database, bots=bots,
+                                    trial_count=fake_study.trial_count, min_duplicates=10,
+                                    min_retries=5)
+    if backend == "postgresql":
+        with database.read_session() as session:
             assert min(session.execute(select(Participant.id)).scalars()) >= 50000
-    assert stored == acked and len(acked) == expected
-    for result in results:
-        assert result.answers[-1].score == sum(a.points for a in result.answers)
 
 
 # ---------------------------------------------------------------------- researcher export

@@ -9,7 +9,7 @@ from __future__ import annotations
 import io
 import json
 import time
-from typing import Any, Callable, Iterator, Optional
+from typing import Any, Callable, Iterator
 
 import httpx
 import numpy as np

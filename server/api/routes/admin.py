@@ -34,7 +34,7 @@ import traceback
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
-from typing import Annotated, Any, Callable, Iterator, Literal, Optional
+from typing import Annotated, Any, Iterator, Literal, Optional
 
 from fastapi import APIRouter, HTTPException, Path as PathParam, Query, Request, status
 from fastapi.responses import JSONResponse, StreamingResponse
@@ -44,7 +44,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from server import crud
-from server.api.deps import DatabaseDep, ReadSessionDep, ResearcherDep, SessionDep, SettingsDep
+from server.api.deps import ReadSessionDep, ResearcherDep, SessionDep, SettingsDep
 from server.models import Decline, Participant, Response, Stimulus, Study, utcnow
 from server.schemas import StimulusCreate
 
