@@ -31,6 +31,8 @@ from typing import Any, Mapping, Optional
 
 import httpx
 
+from server.aio import run_coroutine
+
 #: Statuses worth retrying with the same body.
 RETRY_STATUSES = frozenset({408, 429, 500, 502, 503, 504})
 
@@ -439,31 +441,6 @@ async def run_bots(base_url: str, slug: str, count: int, *, concurrency: Optiona
                 return await bot.run(replay_check=replay_check)
 
     return list(await asyncio.gather(*(one(i) for i in range(count))))
-
-
-def run_coroutine(coroutine: Any) -> Any:
-    """``asyncio.run(coroutine)``, in a helper thread when this thread already runs an event
-    loop (e.g. under Playwright's sync API)."""
-    try:
-        asyncio.get_running_loop()
-    except RuntimeError:
-        return asyncio.run(coroutine)
-    import threading
-
-    outcome: dict[str, Any] = {}
-
-    def target() -> None:
-        try:
-            outcome["value"] = asyncio.run(coroutine)
-        except BaseException as error:  # noqa: BLE001 - re-raised in the caller's thread
-            outcome["error"] = error
-
-    thread = threading.Thread(target=target, name="socnav-bot-loop")
-    thread.start()
-    thread.join()
-    if "error" in outcome:
-        raise outcome["error"]
-    return outcome["value"]
 
 
 def run_bot(base_url: str, slug: str, **options: Any) -> BotResult:

@@ -36,7 +36,8 @@ import httpx
 
 from planners.errors import SocnavError
 from server.timing import percentile
-from server.bot import BotResult, Faults, run_bots, run_coroutine
+from server.aio import run_coroutine
+from server.bot import BotResult, Faults, run_bots
 
 
 class BenchError(SocnavError):

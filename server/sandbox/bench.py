@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from typing import Any, Optional, Sequence
 
 from planners.errors import SocnavError
+from server.aio import run_coroutine
 from server.timing import percentile
 
 
@@ -174,10 +175,10 @@ def bench_sandbox(*, url: Optional[str] = None, sessions: int = 4, agents: int =
     try:
         for planner in planners:
             dt = 0.1
-            fast = asyncio.run(_phase(ws_url, planner=planner, sessions=sessions, agents=agents,
+            fast = run_coroutine(_phase(ws_url, planner=planner, sessions=sessions, agents=agents,
                                       generator=generator, speed=0.0, seconds=seconds,
                                       warmup_s=warmup_s))
-            paced = asyncio.run(_phase(ws_url, planner=planner, sessions=sessions, agents=agents,
+            paced = run_coroutine(_phase(ws_url, planner=planner, sessions=sessions, agents=agents,
                                        generator=generator, speed=rate * dt, seconds=seconds,
                                        warmup_s=warmup_s))
             per_session = [c.steps / seconds for c in fast]

@@ -32,7 +32,8 @@ from sqlalchemy import func, select, text
 
 from bot_checks import assert_every_answer_stored_once, stored_counts
 from server import auth, crud
-from server.bot import Faults, load_observer_stimuli, run_bots, run_coroutine
+from server.aio import run_coroutine
+from server.bot import Faults, load_observer_stimuli, run_bots
 from server.db import Database, alembic_config, current_revision, upgrade
 from server.models import Participant, Response
 from server.scoring import DEFAULT_RULE
