@@ -7,6 +7,7 @@ implementation vectorises over its agents (and candidate actions) with numpy.
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 from typing import Any, ClassVar, Mapping
 
@@ -35,7 +36,7 @@ class NoParams:
     """A planner without parameters."""
 
 
-class Planner:
+class Planner(abc.ABC):
     """Base class of every planner.
 
     Subclasses set ``name``, ``summary`` and ``Params`` (a frozen dataclass whose fields are made
@@ -59,9 +60,9 @@ class Planner:
         self.scenario = scenario
         self.rng = rng
 
+    @abc.abstractmethod
     def compute(self, snapshot: WorldSnapshot) -> np.ndarray:
         """Commanded velocities ``(k, 2)`` m/s, global frame, for ``self.agents``."""
-        raise NotImplementedError(f"{type(self).__name__}.compute")
 
     def diagnostics(self) -> dict[str, Any]:
         """What the planner reasoned about in its last decision (for the sandbox); JSON-ready."""

@@ -7,6 +7,7 @@ import pytest
 from alembic.script import ScriptDirectory
 from sqlalchemy import func, select, text
 
+from migration_checks import assert_downgrades_to_base_and_back, head
 from server.db import Database, alembic_config, current_revision, upgrade
 
 
@@ -16,8 +17,6 @@ def revisions() -> list[str]:
     return [rev.revision for rev in reversed(list(script.walk_revisions()))]
 
 
-def head() -> str:
-    return ScriptDirectory.from_config(alembic_config("sqlite://")).get_current_head()
 
 
 def test_there_is_one_head_and_an_initial_revision() -> None:
@@ -73,22 +72,10 @@ def test_database_at_a_revision_upgrades_in_place_keeping_data(tmp_path, start) 
 
 
 def test_downgrade_to_base_and_up_again(tmp_path) -> None:
-    from alembic import command
 
     url = f"sqlite:///{tmp_path / 'db.sqlite3'}"
     upgrade(url)
-    database = Database(url)
-    try:
-        config = alembic_config(url)
-        with database.engine.connect() as connection:
-            config.attributes["connection"] = connection
-            command.downgrade(config, "base")
-            connection.commit()
-        assert set(database.table_names()) == {"alembic_version"}
-    finally:
-        database.dispose()
-    upgrade(url)
-    assert current_revision(url) == head()
+    assert_downgrades_to_base_and_back(url, Database(url))
 
 
 def test_models_and_migrations_agree(tmp_path) -> None:

@@ -26,7 +26,6 @@ from typing import Any
 
 import httpx
 import pytest
-from alembic.script import ScriptDirectory
 from argon2 import PasswordHasher
 from sqlalchemy import func, select, text
 
@@ -34,7 +33,8 @@ from bot_checks import assert_every_answer_stored_once, stored_counts
 from server import auth, crud
 from server.aio import run_coroutine
 from server.bot import Faults, load_observer_stimuli, run_bots
-from server.db import Database, alembic_config, current_revision, upgrade
+from migration_checks import assert_downgrades_to_base_and_back, head
+from server.db import Database, current_revision, upgrade
 from server.models import Participant, Response
 from server.scoring import DEFAULT_RULE
 
@@ -43,8 +43,6 @@ TABLES = {"study", "stimulus", "participant", "participant_session", "trial_assi
 USER, PASSWORD = "pgresearcher", "researcher password 1"
 
 
-def head() -> str:
-    return ScriptDirectory.from_config(alembic_config("sqlite://")).get_current_head()
 
 
 def headers(token: str) -> dict[str, str]:
@@ -95,7 +93,6 @@ def test_the_database_is_the_backend_asked_for(database: Any, settings: Any, bac
 
 
 def test_postgres_migration_from_empty_to_head_and_models_agree(postgres_server: Any) -> None:
-    from alembic import command
     from alembic.autogenerate import compare_metadata
     from alembic.migration import MigrationContext
 
@@ -119,16 +116,10 @@ def test_postgres_migration_from_empty_to_head_and_models_agree(postgres_server:
             assert connection.execute(text(
                 "SELECT count(*) FROM information_schema.columns WHERE column_name = 'id' "
                 "AND table_schema = 'public' AND column_default LIKE 'nextval(%'")).scalar_one() == 9
-        config = alembic_config(url)
-        with database.engine.connect() as connection:
-            config.attributes["connection"] = connection
-            command.downgrade(config, "base")
-            connection.commit()
-        assert set(database.table_names()) == {"alembic_version"}
-    finally:
+    except BaseException:
         database.dispose()
-    upgrade(url)
-    assert current_revision(url) == head()
+        raise
+    assert_downgrades_to_base_and_back(url, database)
 
 
 def test_postgres_app_startup_migrates_an_empty_database(postgres_server: Any, tmp_path: Any) -> None:
