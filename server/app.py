@@ -84,6 +84,8 @@ def create_app(settings: Optional[Settings] = None, *, database: Optional[Databa
     app.state.settings = settings
     app.state.db = db
     app.state.answer_limiter = TokenBuckets(settings.answer_rate_per_s, settings.answer_burst)
+    # Presentation reports are rate-limited like answers, in buckets of their own.
+    app.state.presentation_limiter = TokenBuckets(settings.answer_rate_per_s, settings.answer_burst)
     app.state.enrol_limiter = TokenBuckets(settings.enrol_rate_per_s, settings.enrol_burst)
     app.add_middleware(ReceivedAtMiddleware)
     app.include_router(build_router(routers))

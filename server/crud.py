@@ -33,10 +33,10 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from server.models import (Decline, Participant, ParticipantSession, Response, Stimulus, Study,
-                           TrialAssignment, utcnow)
+                           TrialAssignment, UTCDateTime, utcnow)
 from server.schemas import (AnswerCreate, AnswerPublic, CompletionPublic, EnrolmentCreate,
-                            PracticePublic, SessionState, StimulusCreate, StudyPublic,
-                            TrialPublic)
+                            PracticePublic, PresentationCreate, PresentationPublic, SessionState,
+                            StimulusCreate, StudyPublic, TrialPublic)
 from server.scoring import DEFAULT_RULE, ScoringRule
 
 #: Where the browser fetches a stimulus video (``server.api.routes.media``).
@@ -64,6 +64,10 @@ class AlreadyCompleted(Refused):
 
 class AnswerConflict(Refused):
     """The answer contradicts what is stored (trial already answered, id reused, out of order)."""
+
+
+class NotNextTrial(Refused):
+    """The trial is not the participant's next unanswered one (presentations are taken for it only)."""
 
 
 class InvalidTrial(Refused):
@@ -356,7 +360,7 @@ _SELECT_ANSWERED = (
     .where(Response.participant_id == bindparam("pid")))
 _SELECT_TRIALS = (
     select(TrialAssignment.order_index, TrialAssignment.stimulus_id, Stimulus.truth,
-           Stimulus.duration_s)
+           Stimulus.duration_s, TrialAssignment.presentations)
     .join(Stimulus, Stimulus.id == TrialAssignment.stimulus_id)
     .where(TrialAssignment.participant_id == bindparam("pid")))
 _INSERT_RESPONSE = insert(Response)
@@ -432,7 +436,8 @@ def add_answer(session: Session, current: CurrentParticipant, body: AnswerCreate
                 "response_ms": body.response_ms, "media_time_s": body.media_time_s,
                 "dropped_frames": body.dropped_frames, "presented_frames": body.presented_frames,
                 "client_first_frame_at": body.client_first_frame_at,
-                "client_clicked_at": body.client_clicked_at, "server_received_at": received_at})
+                "client_clicked_at": body.client_clicked_at, "server_received_at": received_at,
+                "presentations": trial.presentations})
             if len(done) + 1 == len(trials):
                 connection.execute(_MARK_COMPLETED, {"pid": pid, "done_at": received_at})
     except IntegrityError:
@@ -446,6 +451,61 @@ def add_answer(session: Session, current: CurrentParticipant, body: AnswerCreate
     return _public(current, client_answer_id=client_answer_id, trial_index=body.trial_index,
                    answer=body.answer, correct=correct, points=points,
                    score=sum(row.points for row in answered) + points, trial_count=len(trials))
+
+
+# ---------------------------------------------------------------------- presentations
+
+
+_NEXT_UNANSWERED = (
+    select(func.min(TrialAssignment.order_index))
+    .where(TrialAssignment.participant_id == bindparam("pid"),
+           ~select(Response.id).where(Response.participant_id == TrialAssignment.participant_id,
+                                      Response.trial_index == TrialAssignment.order_index)
+           .exists()))
+# Counts a presentation unless it is the last one reported (a retry): on PostgreSQL a concurrent
+# duplicate waits for the row lock and then re-checks the WHERE, so it counts once too.
+_COUNT_PRESENTATION = (
+    update(TrialAssignment)
+    .where(TrialAssignment.participant_id == bindparam("pid"),
+           TrialAssignment.order_index == bindparam("idx"),
+           (TrialAssignment.presentation_client_id.is_(None))
+           | (TrialAssignment.presentation_client_id != bindparam("cid")))
+    .values(presentations=TrialAssignment.presentations + 1,
+            presentation_client_id=bindparam("cid"),
+            presented_at=func.coalesce(TrialAssignment.presented_at,
+                                       bindparam("now", type_=UTCDateTime()))))
+_SELECT_PRESENTATION = (
+    select(TrialAssignment.presented_at, TrialAssignment.presentations)
+    .where(TrialAssignment.participant_id == bindparam("pid"),
+           TrialAssignment.order_index == bindparam("idx")))
+
+
+def add_presentation(session: Session, current: CurrentParticipant, trial_index: int,
+                     body: PresentationCreate, *, received_at: datetime) -> PresentationPublic:
+    """Count one page load's presentation of trial ``trial_index`` (the caller commits).
+
+    The first report sets ``presented_at`` (server time) and ``presentations = 1``; a report
+    with another ``client_presentation_id`` (a new page load) adds one; a retry with the last
+    reported id changes nothing. (Only the last id is kept: a retry from an earlier page load
+    arriving after a newer one counts again — the page cannot send it once it has been left.)
+
+    Raises:
+        NotNextTrial: ``trial_index`` is not the participant's next unanswered trial.
+    """
+    pid = current.participant_id
+    connection = session.connection()
+    # Refusals are raised before anything is written (the batched writer's contract).
+    next_index = connection.execute(_NEXT_UNANSWERED, {"pid": pid}).scalar_one_or_none()
+    if next_index is None or next_index != trial_index:
+        raise NotNextTrial(
+            f"trial {trial_index} is not the next unanswered trial"
+            + ("" if next_index is None else f" (that is {next_index})"))
+    connection.execute(_COUNT_PRESENTATION, {
+        "pid": pid, "idx": trial_index, "cid": str(body.client_presentation_id),
+        "now": received_at})
+    row = connection.execute(_SELECT_PRESENTATION, {"pid": pid, "idx": trial_index}).one()
+    return PresentationPublic(trial_index=trial_index, presented_at=row.presented_at,
+                              presentations=row.presentations)
 
 
 # ---------------------------------------------------------------------- counts (tests, bench)

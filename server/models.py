@@ -170,7 +170,14 @@ class ParticipantSession(Base):
 
 
 class TrialAssignment(Base):
-    """Trial ``order_index`` (0-based) of a participant shows ``stimulus_id``; fixed at enrolment."""
+    """Trial ``order_index`` (0-based) of a participant shows ``stimulus_id``; fixed at enrolment.
+
+    ``presented_at`` is the server's clock when the trial's video was first presented (the page
+    reports its first frame: ``POST /api/session/trials/{index}/presented``), ``presentations``
+    how many page loads presented it (0 = never reported; 2 or more = the video was shown again
+    after a reload, so the participant could re-watch it), and ``presentation_client_id`` the
+    client id of the last report (a retry with the same id counts nothing).
+    """
 
     __tablename__ = "trial_assignment"
     __table_args__ = (UniqueConstraint("participant_id", "order_index"),)
@@ -179,6 +186,9 @@ class TrialAssignment(Base):
     participant_id: Mapped[int] = mapped_column(ForeignKey("participant.id", ondelete="CASCADE"))
     order_index: Mapped[int] = mapped_column(Integer)
     stimulus_id: Mapped[int] = mapped_column(ForeignKey("stimulus.id", ondelete="CASCADE"))
+    presented_at: Mapped[Optional[datetime]] = mapped_column(UTCDateTime)
+    presentations: Mapped[int] = mapped_column(Integer, server_default="0")
+    presentation_client_id: Mapped[Optional[str]] = mapped_column(String(36))
 
     stimulus: Mapped[Stimulus] = relationship()
 
@@ -192,7 +202,8 @@ class Response(Base):
     ``media_time_s`` (video position at the click), frame counters, and the client's epoch
     milliseconds of the first frame and of the click; ``server_received_at`` is the server's
     clock when the request arrived. ``correct`` and ``points`` are computed by
-    :mod:`server.scoring`.
+    :mod:`server.scoring`. ``presentations`` is the trial assignment's count when the answer was
+    committed (1 = seen once; more = re-watched after a reload; 0 = not reported).
     """
 
     __tablename__ = "response"
@@ -216,6 +227,7 @@ class Response(Base):
     client_first_frame_at: Mapped[float] = mapped_column(Float)
     client_clicked_at: Mapped[float] = mapped_column(Float)
     server_received_at: Mapped[datetime] = mapped_column(UTCDateTime)
+    presentations: Mapped[int] = mapped_column(Integer, server_default="0")
 
 
 class Decline(Base):

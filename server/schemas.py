@@ -6,6 +6,7 @@ Every request model forbids unknown fields and checks types strictly (``"5"`` is
 
 from __future__ import annotations
 
+from datetime import datetime
 from typing import Any, Literal, Optional
 from uuid import UUID
 
@@ -60,6 +61,25 @@ class AnswerCreate(_Request):
                                          description="epoch ms, client clock")
     client_clicked_at: float = Field(..., strict=True, ge=0, le=_EPOCH_MS_MAX,
                                      description="epoch ms, client clock")
+
+
+class PresentationCreate(_Request):
+    """``POST /api/session/trials/{index}/presented``: the trial's first video frame was shown.
+
+    ``client_presentation_id`` is generated once per page load and trial; resend it on retry.
+    """
+
+    client_presentation_id: UUID = Field(..., description="one per page load and trial")
+    client_presented_at: float = Field(..., strict=True, ge=0, le=_EPOCH_MS_MAX,
+                                       description="epoch ms of the first frame, client clock")
+
+
+class PresentationPublic(BaseModel):
+    """The trial's presentation record: ``presentations`` counts page loads that showed it."""
+
+    trial_index: int
+    presented_at: datetime
+    presentations: int
 
 
 class TrialPublic(BaseModel):

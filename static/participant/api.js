@@ -138,3 +138,28 @@ export async function flushPending(store, token, onAttempt, onAck = () => {}) {
   const pending = Object.values(store.pending()).sort((a, b) => a.trial_index - b.trial_index);
   for (const body of pending) onAck(await sendAnswer(store, token, body, onAttempt));
 }
+
+/**
+ * Report that trial `trialIndex`'s first video frame was presented, until the server
+ * acknowledges it. `presentationId` is one id per page load and trial (a retry resends it, so it
+ * is counted once; a reload makes a new one, so the server counts the video shown again).
+ * Transient failures are retried like answers; resolves to the server's body, or to
+ * `{conflict: true}` on 409 (not the next unanswered trial); other 4xx resolve to
+ * `{error}` — the report is bookkeeping, the participant sees nothing of it.
+ */
+export async function sendPresented(token, trialIndex, presentationId, presentedAtMs) {
+  const body = { client_presentation_id: presentationId, client_presented_at: presentedAtMs };
+  for (let attempt = 0; ; attempt++) {
+    try {
+      const { data } = await api(`/api/session/trials/${trialIndex}/presented`, { method: "POST", body, token });
+      return data;
+    } catch (error) {
+      const status = error instanceof ApiError ? error.status : 0;
+      if (status === 409) return { conflict: true };
+      const transient = status === 0 || status === 408 || status === 429 || status >= 500;
+      if (!transient) return { error };
+      const backoff = Math.min(15000, 500 * 2 ** attempt) * (0.8 + 0.4 * Math.random());
+      await sleep(Math.max(backoff, (error.retryAfter || 0) * 1000));
+    }
+  }
+}

@@ -4,7 +4,7 @@
 // committed. A reload resumes at the next unanswered trial: the session token is kept in
 // localStorage under the study slug, and unacknowledged answers are re-sent with their ids.
 
-import { api, ApiError, StudyStore, flushPending, sendAnswer, uuid4 } from "./api.js";
+import { api, ApiError, StudyStore, flushPending, sendAnswer, sendPresented, uuid4 } from "./api.js";
 import { runTrial, keyAnswer } from "./trial.js";
 
 const $ = (id) => document.getElementById(id);
@@ -83,9 +83,9 @@ function answerButtons() {
   return [$("answer-left"), $("answer-right")];
 }
 
-async function playOne(url) {
+async function playOne(url, onPresented = null) {
   show("trial");
-  return runTrial({ box: $("video-box"), url, buttons: answerButtons() });
+  return runTrial({ box: $("video-box"), url, buttons: answerButtons(), onPresented });
 }
 
 async function practice() {
@@ -141,7 +141,13 @@ async function trials() {
     show("ready");
     await waitGo($("ready-go"));
 
-    const result = await playOne(trial.video_url);
+    // The server counts the page loads that presented this trial's video (a reload shows it
+    // again); the report is sent at the first frame, and settled before the answer is sent.
+    const presentationId = uuid4();
+    let presented = Promise.resolve(null);
+    const result = await playOne(trial.video_url, (atMs) => {
+      presented = sendPresented(token, trial.index, presentationId, atMs);
+    });
     const body = {
       client_answer_id: uuid4(),
       trial_index: trial.index,
@@ -166,6 +172,7 @@ async function trials() {
     $("feedback-next").textContent = "Next";
     show("feedback");
 
+    await presented;
     const ack = await sendAnswer(store, token, body, (attempt) => {
       $("save-status").textContent = `Saving… (connection problem, retry ${attempt})`;
     });

@@ -55,11 +55,12 @@ function waitPlayable(video, timeoutMs) {
 }
 
 /**
- * Run a trial in `box` with the two answer buttons; resolves to
+ * Run a trial in `box` with the two answer buttons; `onPresented(epochMs)` is called once, when
+ * the first frame is presented. Resolves to
  * `{answer, response_ms, media_time_s, dropped_frames, presented_frames,
  *   client_first_frame_at, client_clicked_at, first_frame_media_time_s}`.
  */
-export async function runTrial({ box, url, buttons, loadTimeoutMs = 30000, graceMs = 3000 }) {
+export async function runTrial({ box, url, buttons, loadTimeoutMs = 30000, graceMs = 3000, onPresented = null }) {
   box.replaceChildren();
   const video = makeVideo(url);
   box.append(video);
@@ -77,6 +78,10 @@ export async function runTrial({ box, url, buttons, loadTimeoutMs = 30000, grace
         ? metadata.expectedDisplayTime : now;
       firstFrame = { display, mediaTime: metadata.mediaTime };
       for (const b of buttons) b.disabled = false;
+      // Tell the caller (the server records the presentation; a reload shows the video again).
+      if (onPresented) {
+        try { onPresented(performance.timeOrigin + display); } catch (error) { console.error(error); }
+      }
     };
     if (typeof video.requestVideoFrameCallback === "function") {
       video.requestVideoFrameCallback(onFrame);

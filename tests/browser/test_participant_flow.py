@@ -5,7 +5,9 @@ trial with the keyboard, sees the score after each trial and the completion code
 the answers then appear in the admin export exactly once each, with the timing fields filled.
 A reload mid-study resumes at the next unanswered trial, and an answer whose acknowledgement was
 lost (the server committed, the browser saw a network error) is resent with the same id and
-stored once.
+stored once. A reload while a trial's video plays shows that video again from the start: the
+server counts the presentations, so the export says ``presentations`` 2 for that trial (1 for
+the others) and the participant sees nothing of it.
 """
 
 from __future__ import annotations
@@ -124,6 +126,8 @@ def test_participant_does_the_whole_study(page: Any, live_server: LiveServer, sc
     _check_rows(rows, started_ms)
     assert str(sum(r["points"] for r in rows)) == final
     assert {r["prolific_study_id"] for r in rows} == {"STUDY1"}
+    # Every video was presented once (no reload): the page reported each first frame.
+    assert [r["presentations"] for r in rows] == [1] * DEMO_TRIALS
     # Nothing is left in the outbox once everything was acknowledged.
     assert page.evaluate(f"localStorage.getItem('socnav:{DEMO_SLUG}:pending')") is None
 
@@ -156,6 +160,17 @@ def test_reload_resumes_and_lost_acks_are_stored_once(page: Any, live_server: Li
     page.locator("#screen-ready").wait_for(state="visible")
     assert page.inner_text("#ready-title") == f"Video 3 of {DEMO_TRIALS}"
     assert page.evaluate(f"localStorage.getItem('socnav:{DEMO_SLUG}:pending')") is None
+
+    # Trial 3: reloaded while its video plays (after the first frame was reported), so the
+    # video is shown again from the start on the next page load.
+    with page.expect_response(lambda r: r.url.endswith(f"/api/session/trials/{DEMO_TRIALS - 1}/presented")
+                              and r.request.method == "POST") as presented:
+        page.keyboard.press("Space")
+    assert presented.value.status == 200 and presented.value.json()["presentations"] == 1
+    page.wait_for_function("!document.getElementById('answer-left').disabled")
+    page.reload()
+    page.locator("#screen-ready").wait_for(state="visible")
+    assert page.inner_text("#ready-title") == f"Video 3 of {DEMO_TRIALS}"
     _answer_trial(page, "ArrowRight")
     page.keyboard.press("Enter")
     page.locator("#screen-debrief").wait_for(state="visible")
@@ -167,6 +182,8 @@ def test_reload_resumes_and_lost_acks_are_stored_once(page: Any, live_server: Li
     # The correct-answer count survives the reload (kept with the acknowledgements).
     assert page.inner_text("#stat-correct") == str(sum(r["correct"] for r in rows))
     assert lost[0] in {r["client_answer_id"] for r in rows}
+    # The video re-watched after the reload is flagged; the others were presented once.
+    assert {r["trial_index"]: r["presentations"] for r in rows} == {0: 1, 1: 1, DEMO_TRIALS - 1: 2}
 
 
 def test_declining_consent_posts_only_a_decline(page: Any, live_server: LiveServer) -> None:

@@ -262,6 +262,74 @@ def test_exports_have_one_row_per_response(admin: Any, client: Any, fake_study: 
     assert admin.get("/api/admin/studies/nope/export.csv").status_code == 404
 
 
+def take_study_reporting_presentations(client: Any, fake_study: Any, enrol: Any,
+                                       answer_body: Any, *, pid: str,
+                                       reloads: dict[int, int]) -> list[dict]:
+    """Enrol, and for each trial report its presentation (``1 + reloads.get(index, 0)`` page
+    loads, each its own id, each sent twice as a retry would) before answering it."""
+    import uuid
+
+    token, state = enrol(client, fake_study.slug, prolific_pid=pid)
+    auth_header = {"X-Session-Token": token}
+    sent = []
+    for n, trial in enumerate(state["trials"]):
+        index = trial["index"]
+        row = next(s for s in fake_study.stimuli if f"/{s.file_name}" in trial["video_url"])
+        for _ in range(1 + reloads.get(index, 0)):
+            body = {"client_presentation_id": str(uuid.uuid4()), "client_presented_at": 1.7e12}
+            for _retry in range(2):
+                reply = client.post(f"/api/session/trials/{index}/presented", json=body,
+                                    headers=auth_header)
+                assert reply.status_code == 200, reply.text
+        response_s = row.duration_s * (0.2 + 0.08 * row.complexity) + 0.01 * (n % 3)
+        wrong = (n + len(pid)) % 5 == 0
+        answer = ("left" if row.truth == "right" else "right") if wrong else row.truth
+        body = answer_body(index, answer, response_ms=response_s * 1000.0, media_time_s=response_s)
+        assert client.post("/api/session/answers", json=body, headers=auth_header).status_code == 200
+        sent.append(body)
+    return sent
+
+
+def test_exports_and_analysis_flag_rewatched_videos(admin: Any, client: Any, fake_study: Any,
+                                                    enrol: Any, answer_body: Any) -> None:
+    slug = fake_study.slug
+    n = fake_study.trial_count
+    reloads = {"PWATCH0": {0: 1, 5: 2}, "PWATCH1": {}, "PWATCH2": {3: 1}, "PWATCH3": {}}
+    for pid, extra in reloads.items():
+        take_study_reporting_presentations(client, fake_study, enrol, answer_body, pid=pid,
+                                           reloads=extra)
+    rows = admin.get(f"/api/admin/studies/{slug}/export.json").json()
+    assert "presentations" in rows["columns"]
+    assert len(rows["rows"]) == 4 * n
+    for row in rows["rows"]:
+        expected = 1 + reloads[row["prolific_pid"]].get(row["trial_index"], 0)
+        assert row["presentations"] == expected, row
+    table = list(csv.DictReader(io.StringIO(admin.get(f"/api/admin/studies/{slug}/export.csv").text)))
+    assert [int(r["presentations"]) for r in table] == [r["presentations"] for r in rows["rows"]]
+    assert sorted(r["presentations"] for r in table if r["presentations"] != "1") == ["2", "2", "3"]
+
+    # The analysis leaves the 3 re-watched responses out by default, and says so.
+    result = admin.get(f"/api/admin/studies/{slug}/analysis").json()
+    assert result["include_rewatched"] is False and result["n_rewatched_excluded"] == 3
+    assert result["n_rows"] == 4 * n - 3
+    assert result["messages"][0].startswith("3 responses excluded")
+    kept = admin.get(f"/api/admin/studies/{slug}/analysis", params={"include_rewatched": "true"}).json()
+    assert kept["include_rewatched"] is True and kept["n_rewatched_excluded"] == 0
+    assert kept["n_rows"] == 4 * n
+    assert not any("excluded" in m for m in kept["messages"])
+
+
+def test_analysis_input_excludes_rewatched_rows() -> None:
+    from server.api.routes.admin import analysis_input
+
+    base = {"participant_id": 1, "stimulus_id": 2, "complexity": 0.5, "duration_s": 8.0,
+            "passing_time_s": 4.0, "correct": True, "response_ms": 1500.0}
+    rows = [{**base, "presentations": p} for p in (0, 1, 2, 5)]
+    assert len(analysis_input(rows)) == 2  # 0 (not reported) and 1 are kept
+    assert len(analysis_input(rows, include_rewatched=True)) == 4
+    assert analysis_input(rows[:1])[0]["response_s"] == 1.5
+
+
 # ---------------------------------------------------------------------- socnav admin
 
 

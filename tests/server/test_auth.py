@@ -33,6 +33,7 @@ PUBLIC_ROUTES = {
     # Participant routes: they need the participant's X-Session-Token instead (own tests).
     ("/api/session", "GET"),
     ("/api/session/answers", "POST"),
+    ("/api/session/trials/{index}/presented", "POST"),
     # The API description (no data).
     ("/api/openapi.json", "GET"),
     ("/api/docs", "GET"),

@@ -53,6 +53,15 @@ def test_database_at_a_revision_upgrades_in_place_keeping_data(tmp_path, start) 
             crud.create_study(session, slug="kept", title="Kept", completion_code="K",
                               stimuli=synthetic_stimuli(tmp_path / "stimuli", count=3))
             crud.enrol(session, "kept", EnrolmentCreate(consent=True), ttl_s=60)
+            # An answer, with the columns every revision has (written as SQL, not by the models).
+            session.execute(text(
+                "INSERT INTO response (participant_id, trial_index, stimulus_id, client_answer_id,"
+                " answer, correct, points, response_ms, media_time_s, dropped_frames,"
+                " presented_frames, client_first_frame_at, client_clicked_at, server_received_at)"
+                " SELECT participant_id, order_index, stimulus_id, 'kept-answer', 'left', 1, 50,"
+                " 900.0, 1.0, 0, 30, 1.0, 901.0, '2026-01-01 00:00:00' FROM trial_assignment"
+                " WHERE order_index = 0"))
+            session.commit()
     finally:
         database.dispose()
     upgrade(url)
@@ -67,6 +76,14 @@ def test_database_at_a_revision_upgrades_in_place_keeping_data(tmp_path, start) 
             assert session.execute(select(func.count()).select_from(Stimulus)).scalar_one() == 4
             assert session.execute(select(func.count()).select_from(Participant)).scalar_one() == 1
             assert session.execute(select(func.count()).select_from(TrialAssignment)).scalar_one() == 3
+            # Rows from before 0002 get the trial presentation columns with their defaults.
+            assert session.execute(select(TrialAssignment.presentations,
+                                          TrialAssignment.presented_at,
+                                          TrialAssignment.presentation_client_id)).all() == [(0, None, None)] * 3
+            from server.models import Response
+
+            assert session.execute(select(Response.client_answer_id, Response.presentations)).all() == [
+                ("kept-answer", 0)]
     finally:
         database.dispose()
 

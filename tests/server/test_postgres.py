@@ -10,7 +10,9 @@ conftest.py, from tests/server/pg_fixture.py), ``settings.database_url`` =
   completion only after the last answer); concurrent duplicate posts of one answer (first and
   last trial); concurrent different answers to one trial; concurrent enrolments of one
   PROLIFIC_PID; bots with duplicate-post and dropped-request faults ending with exact counts;
-  the researcher export listing each answer once.
+  the researcher export listing each answer once; trial presentation reports (a retry counted
+  once, a reload counted again, concurrent duplicates counted once, the count copied to the
+  answer).
 
 Without the server binaries or psycopg these tests fail (saying to run ``make test``).
 """
@@ -418,3 +420,53 @@ def test_export_lists_each_answer_once(live_server: Any, fake_study: Any, databa
     assert [r["client_answer_id"] for r in csv_rows] == ids
     assert len(humans.json()["rows"]) == total - len(sent["BOTEXP"])
     assert progress.json()["started"] == 3 and progress.json()["completed"] == 1
+
+
+def test_presentation_reports_count_page_loads_even_when_concurrent(
+        live_server: Any, fake_study: Any, database: Any, answer_body: Any) -> None:
+    """16 copies of one report at once count one presentation; 6 reports of distinct page loads
+    at once count 6 more; a retry changes nothing; the answer copies the count."""
+    import uuid
+
+    from server.models import TrialAssignment
+
+    url = live_server.url
+    token, _ = _enrolled(url)
+    path = "/api/session/trials/0/presented"
+
+    def post_together(bodies: list[dict[str, Any]]) -> list[httpx.Response]:
+        barrier = threading.Barrier(len(bodies))
+
+        def post(body: dict[str, Any]) -> httpx.Response:
+            with httpx.Client(base_url=url, timeout=30) as client:
+                barrier.wait()
+                return client.post(path, json=body, headers=headers(token))
+
+        with ThreadPoolExecutor(len(bodies)) as pool:
+            return list(pool.map(post, bodies))
+
+    def report() -> dict[str, Any]:
+        return {"client_presentation_id": str(uuid.uuid4()), "client_presented_at": 1.7e12}
+
+    first = report()
+    replies = post_together([first] * 16)
+    assert [r.status_code for r in replies] == [200] * 16, [r.text for r in replies]
+    assert {r.json()["presentations"] for r in replies} == {1}
+    presented_at = replies[0].json()["presented_at"]
+    replies = post_together([report() for _ in range(6)])
+    assert [r.status_code for r in replies] == [200] * 6
+    assert sorted(r.json()["presentations"] for r in replies) == list(range(2, 8))
+    assert {r.json()["presented_at"] for r in replies} == {presented_at}
+    with httpx.Client(base_url=url) as client:
+        # A retry of the report counted last (only the last page load's id is kept).
+        last = next(r for r in replies if r.json()["presentations"] == 7).request.content
+        again = client.post(path, content=last, headers={**headers(token),
+                                                          "Content-Type": "application/json"})
+        assert again.status_code == 200 and again.json()["presentations"] == 7
+        assert client.post("/api/session/answers", json=answer_body(0),
+                           headers=headers(token)).status_code == 200
+        assert client.post(path, json=report(), headers=headers(token)).status_code == 409
+    with database.read_session() as session:
+        assert session.execute(select(TrialAssignment.presentations).where(
+            TrialAssignment.order_index == 0)).scalar_one() == 7
+        assert session.execute(select(Response.presentations)).scalar_one() == 7

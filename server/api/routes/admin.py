@@ -18,7 +18,9 @@ to the database until the very end, in one transaction, so no half-made study is
 
 Bots (participants enrolled with ``bot: true``) are left out of progress and analysis unless
 ``include_bots=true``; exports include them unless ``include_bots=false``, with an ``is_bot``
-column either way.
+column either way. Responses whose video was presented again after a reload
+(``presentations > 1`` in the export) are left out of the analysis unless
+``include_rewatched=true``; the result says how many.
 """
 
 from __future__ import annotations
@@ -298,6 +300,7 @@ def response_rows(session: Session, study: Study, *, include_bots: bool) -> list
             "client_clicked_at": response.client_clicked_at,
             "server_received_at": response.server_received_at.isoformat(),
             "client_answer_id": response.client_answer_id,
+            "presentations": response.presentations,
         })
     return rows
 
@@ -307,11 +310,23 @@ EXPORT_COLUMNS = ("study", "participant_id", "prolific_pid", "prolific_study_id"
                   "planner", "complexity", "duration_s", "passing_time_s", "truth", "answer",
                   "correct", "points", "response_ms", "media_time_s", "dropped_frames",
                   "presented_frames", "client_first_frame_at", "client_clicked_at",
-                  "server_received_at", "client_answer_id")
+                  "server_received_at", "client_answer_id", "presentations")
 
 
-def analysis_input(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The rows :mod:`studies.legibility.analysis` takes (answered and timed-out trials)."""
+def rewatched(row: dict[str, Any]) -> bool:
+    """The response's video was presented again after a reload (``presentations > 1``): the
+    participant may have re-watched it, so its response time is not comparable."""
+    return (row.get("presentations") or 0) > 1
+
+
+def analysis_input(rows: list[dict[str, Any]], *,
+                   include_rewatched: bool = False) -> list[dict[str, Any]]:
+    """The rows :mod:`studies.legibility.analysis` takes (answered and timed-out trials).
+
+    Responses to re-watched videos (:func:`rewatched`) are left out unless ``include_rewatched``.
+    """
+    if not include_rewatched:
+        rows = [r for r in rows if not rewatched(r)]
     return [{"participant_id": r["participant_id"], "stimulus_id": r["stimulus_id"],
              "complexity": r["complexity"], "duration_s": r["duration_s"],
              "passing_time_s": r["passing_time_s"], "correct": bool(r["correct"]),
@@ -423,16 +438,32 @@ def progress(slug: Slug, researcher: ResearcherDep, session: ReadSessionDep,
 
 @router.get("/studies/{slug}/analysis")
 def analysis(slug: Slug, researcher: ResearcherDep, session: ReadSessionDep,
-             include_bots: IncludeBots = False) -> JSONResponse:
-    """The Fig 5.8 analysis (:func:`studies.legibility.analysis.analyse`) of the responses."""
+             include_bots: IncludeBots = False,
+             include_rewatched: Annotated[bool, Query(
+                 description="keep responses whose video was presented again after a reload "
+                             "(presentations > 1)")] = False) -> JSONResponse:
+    """The Fig 5.8 analysis (:func:`studies.legibility.analysis.analyse`) of the responses.
+
+    Responses whose video was presented more than once (the page was reloaded during the trial,
+    so it could be re-watched: ``presentations > 1``) are left out unless
+    ``include_rewatched=true``; ``n_rewatched_excluded`` and a message say how many.
+    """
     from studies.legibility import analysis as legibility
 
     study = _study_or_404(session, slug)
-    rows = analysis_input(response_rows(session, study, include_bots=include_bots))
+    all_rows = response_rows(session, study, include_bots=include_bots)
+    rows = analysis_input(all_rows, include_rewatched=include_rewatched)
+    excluded = len(all_rows) - len(rows)
     result = legibility.analyse(rows)
     payload = _json_safe(result)
     if isinstance(payload, dict):
-        payload = {"study": study.slug, "include_bots": include_bots, **payload}
+        messages = list(payload.get("messages") or [])
+        if not include_rewatched:
+            messages.insert(0, f"{excluded} responses excluded: their video was presented again "
+                               f"after a reload (presentations > 1; include_rewatched=true keeps them)")
+        payload = {"study": study.slug, "include_bots": include_bots,
+                   "include_rewatched": include_rewatched, "n_rewatched_excluded": excluded,
+                   **payload, "messages": messages}
     return JSONResponse(payload, headers={"Cache-Control": "no-store"})
 
 

@@ -1,4 +1,6 @@
-"""A participant's session: the state to resume from, and answer submission.
+"""A participant's session: the state to resume from, answer submission, and the reports of
+when a trial's video was presented (a reload presents it again: counted, so the export can flag
+re-watched videos).
 
 The answer route is the hot path: an ``async`` route that hands one function to the database's
 writer (:meth:`server.db.Database.run_batched`), which looks the token up, applies the rate
@@ -11,14 +13,15 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Optional
 
-from fastapi import APIRouter, Header, HTTPException, Request, status
+from fastapi import APIRouter, Header, HTTPException, Path, Request, status
 
 from server import crud
 from server.api.deps import ParticipantDep, ReadSessionDep, rate_limited
 from sqlalchemy.orm import Session
 from server.models import utcnow
 from server.ratelimit import TokenBuckets
-from server.schemas import AnswerCreate, AnswerPublic, SessionState
+from server.schemas import (AnswerCreate, AnswerPublic, PresentationCreate, PresentationPublic,
+                            SessionState)
 
 router = APIRouter(prefix="/api/session", tags=["session"])
 
@@ -66,3 +69,39 @@ async def submit_answer(body: AnswerCreate, request: Request,
     received_at = request.scope.get("socnav_received_at") or utcnow()
     return await state.db.run_batched(_submit, state.answer_limiter, x_session_token, body,
                                       received_at)
+
+
+def _present(session: Session, limiter: TokenBuckets, token: str, trial_index: int,
+             body: PresentationCreate, received_at: datetime) -> PresentationPublic:
+    current = crud.participant_by_token(session, token)
+    if current is None:
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "unknown or expired session token")
+    wait_s = limiter.take(current.participant_id)
+    if wait_s:
+        raise rate_limited(wait_s)
+    try:
+        return crud.add_presentation(session, current, trial_index, body, received_at=received_at)
+    except crud.NotNextTrial as error:
+        raise HTTPException(status.HTTP_409_CONFLICT, str(error)) from None
+
+
+@router.post("/trials/{index}/presented", response_model=PresentationPublic,
+             responses={401: {"description": "missing, unknown or expired X-Session-Token"},
+                        409: {"description": "the trial is not the next unanswered one"},
+                        422: {"description": "invalid body or index"},
+                        429: {"description": "too many reports; retry after Retry-After seconds"}})
+async def trial_presented(body: PresentationCreate, request: Request,
+                          index: Annotated[int, Path(ge=0, le=10_000)],
+                          x_session_token: TokenHeader = None) -> PresentationPublic:
+    """Record that the trial's first video frame was presented (idempotent per page load).
+
+    The first report sets ``presented_at`` and ``presentations = 1``; one with a new
+    ``client_presentation_id`` (the page was reloaded and the video shown again) adds one; a
+    retry with the same id changes nothing.
+    """
+    if not x_session_token:
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "missing X-Session-Token header")
+    state = request.app.state
+    received_at = request.scope.get("socnav_received_at") or utcnow()
+    return await state.db.run_batched(_present, state.presentation_limiter, x_session_token,
+                                      index, body, received_at)
