@@ -35,14 +35,21 @@ def read_session_state(current: ParticipantDep, session: ReadSessionDep) -> Sess
     return crud.session_state(session, current)
 
 
-def _submit(session: Session, limiter: TokenBuckets, token: str, body: AnswerCreate,
-            received_at: datetime) -> AnswerPublic:
+def _rate_limited_participant(session: Session, limiter: TokenBuckets, token: str):
+    """The participant of ``token`` (401 if unknown or expired), after taking one request from
+    their bucket in ``limiter`` (429 when it is empty). Runs inside the write job."""
     current = crud.participant_by_token(session, token)
     if current is None:
         raise HTTPException(status.HTTP_401_UNAUTHORIZED, "unknown or expired session token")
     wait_s = limiter.take(current.participant_id)
     if wait_s:
         raise rate_limited(wait_s)
+    return current
+
+
+def _submit(session: Session, limiter: TokenBuckets, token: str, body: AnswerCreate,
+            received_at: datetime) -> AnswerPublic:
+    current = _rate_limited_participant(session, limiter, token)
     try:
         return crud.add_answer(session, current, body, received_at=received_at)
     except crud.InvalidTrial as error:
@@ -73,12 +80,7 @@ async def submit_answer(body: AnswerCreate, request: Request,
 
 def _present(session: Session, limiter: TokenBuckets, token: str, trial_index: int,
              body: PresentationCreate, received_at: datetime) -> PresentationPublic:
-    current = crud.participant_by_token(session, token)
-    if current is None:
-        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "unknown or expired session token")
-    wait_s = limiter.take(current.participant_id)
-    if wait_s:
-        raise rate_limited(wait_s)
+    current = _rate_limited_participant(session, limiter, token)
     try:
         return crud.add_presentation(session, current, trial_index, body, received_at=received_at)
     except crud.NotNextTrial as error:
