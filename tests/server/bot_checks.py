@@ -7,7 +7,17 @@ from typing import Any
 from sqlalchemy import select
 
 from server import crud
+from server.aio import run_coroutine
+from server.bot import Faults, load_observer_stimuli, run_bots
 from server.models import Response
+
+
+def run_faulty_bots(url: str, database: Any, bots: int, *, faults: Faults, seed: int,
+                    pid_prefix: str) -> list:
+    """``bots`` model-observer participants take study "test" at ``url`` with injected faults."""
+    stimuli = load_observer_stimuli(database, "test", episodes=False)
+    return run_coroutine(run_bots(url, "test", bots, stimuli=stimuli, faults=faults, seed=seed,
+                                  pid_prefix=pid_prefix, replay_check=True))
 
 
 def stored_counts(database: Any, slug: str = "test") -> dict[str, int]:

@@ -16,19 +16,17 @@ import httpx
 import pytest
 from sqlalchemy import func, select
 
-from bot_checks import assert_every_answer_stored_once, stored_counts
+from bot_checks import assert_every_answer_stored_once, run_faulty_bots, stored_counts
 from server import crud
-from server.bot import (Bot, Faults, load_observer_stimuli, make_client, run_bots,
-                        run_coroutine)
+from server.bot import (Bot, Faults, load_observer_stimuli, make_client, run_coroutine)
 from server.models import Participant
 
 
 def test_many_bots_with_faults_store_every_answer_exactly_once(live_server, fake_study, database) -> None:
     bots = 40
     faults = Faults(drop_request_rate=0.05, drop_response_rate=0.15, duplicate_rate=0.3)
-    stimuli = load_observer_stimuli(database, "test", episodes=False)
-    results = run_coroutine(run_bots(live_server.url, "test", bots, stimuli=stimuli, faults=faults,
-                                   seed=11, pid_prefix="CONC", replay_check=True))
+    results = run_faulty_bots(live_server.url, database, bots, faults=faults, seed=11,
+                              pid_prefix="CONC")
     assert_every_answer_stored_once(results, database, bots=bots,
                                     trial_count=fake_study.trial_count, min_duplicates=20,
                                     min_retries=20)

@@ -334,27 +334,30 @@ def test_enrolment_validation(client, fake_study, body) -> None:
     assert response.json()["detail"][0]["msg"]
 
 
-def test_answers_are_rate_limited_per_participant(settings_factory, answer_body) -> None:
+@pytest.mark.parametrize("route", ["answers", "presented"])
+def test_reports_are_rate_limited_per_participant(settings_factory, answer_body, route) -> None:
+    """Answers and presentation reports each have a per-participant token bucket (burst 3)."""
     from fastapi.testclient import TestClient
 
     from server.app import create_app
     from server.demo import create_synthetic_study
 
+    path, make_body = {"answers": ("/api/session/answers", lambda: answer_body(0)),
+                       "presented": ("/api/session/trials/0/presented", presented_body)}[route]
     settings = settings_factory(answer_rate_per_s=0.01, answer_burst=3)
     app = create_app(settings)
     create_synthetic_study(app.state.db, settings.stimuli_dir, slug="test")
     with TestClient(app) as client:
         tokens = [client.post("/api/studies/test/sessions", json={"consent": True}).json()["session_token"]
                   for _ in range(2)]
-        body = answer_body(0)
-        codes = [client.post("/api/session/answers", json=body, headers=headers(tokens[0])).status_code
+        body = make_body()
+        codes = [client.post(path, json=body, headers=headers(tokens[0])).status_code
                  for _ in range(4)]
         assert codes == [200, 200, 200, 429]
-        limited = client.post("/api/session/answers", json=body, headers=headers(tokens[0]))
+        limited = client.post(path, json=body, headers=headers(tokens[0]))
         assert limited.status_code == 429 and int(limited.headers["Retry-After"]) >= 1
         # The limit is per participant.
-        assert client.post("/api/session/answers", json=answer_body(0),
-                           headers=headers(tokens[1])).status_code == 200
+        assert client.post(path, json=make_body(), headers=headers(tokens[1])).status_code == 200
     app.state.db.dispose()
 
 
@@ -640,24 +643,3 @@ def test_presentation_needs_a_token(client, fake_study, enrol) -> None:
                        headers=headers("nope")).status_code == 401
 
 
-def test_presentations_are_rate_limited_per_participant(settings_factory) -> None:
-    from fastapi.testclient import TestClient
-
-    from server.app import create_app
-    from server.demo import create_synthetic_study
-
-    settings = settings_factory(answer_rate_per_s=0.01, answer_burst=3)
-    app = create_app(settings)
-    create_synthetic_study(app.state.db, settings.stimuli_dir, slug="test")
-    with TestClient(app) as client:
-        tokens = [client.post("/api/studies/test/sessions", json={"consent": True}).json()["session_token"]
-                  for _ in range(2)]
-        body = presented_body()
-        codes = [client.post("/api/session/trials/0/presented", json=body,
-                             headers=headers(tokens[0])).status_code for _ in range(4)]
-        assert codes == [200, 200, 200, 429]
-        limited = client.post("/api/session/trials/0/presented", json=body, headers=headers(tokens[0]))
-        assert limited.status_code == 429 and int(limited.headers["Retry-After"]) >= 1
-        assert client.post("/api/session/trials/0/presented", json=body,
-                           headers=headers(tokens[1])).status_code == 200
-    app.state.db.dispose()

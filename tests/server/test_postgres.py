@@ -31,10 +31,9 @@ import pytest
 from argon2 import PasswordHasher
 from sqlalchemy import func, select, text
 
-from bot_checks import assert_every_answer_stored_once, stored_counts
+from bot_checks import assert_every_answer_stored_once, run_faulty_bots, stored_counts
 from server import auth, crud
-from server.aio import run_coroutine
-from server.bot import Faults, load_observer_stimuli, run_bots
+from server.bot import Faults
 from migration_checks import assert_downgrades_to_base_and_back, head
 from server.db import Database, current_revision, upgrade
 from server.models import Participant, Response
@@ -359,9 +358,8 @@ def test_bots_with_duplicate_posts_end_with_exact_counts(live_server: Any, fake_
             session.execute(text("ALTER SEQUENCE participant_id_seq RESTART WITH 50000"))
     bots = 10
     faults = Faults(drop_request_rate=0.05, drop_response_rate=0.15, duplicate_rate=0.4)
-    stimuli = load_observer_stimuli(database, "test", episodes=False)
-    results = run_coroutine(run_bots(live_server.url, "test", bots, stimuli=stimuli, faults=faults,
-                                     seed=23, pid_prefix="PGBOT", replay_check=True))
+    results = run_faulty_bots(live_server.url, database, bots, faults=faults, seed=23,
+                              pid_prefix="PGBOT")
     assert_every_answer_stored_once(results, database, bots=bots,
                                     trial_count=fake_study.trial_count, min_duplicates=10,
                                     min_retries=5)
