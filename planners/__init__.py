@@ -4,3 +4,7 @@ Knows nothing of files beyond episodes, HTTP or screens. See ``planners.topology
 ``planners.world``, ``planners.scenarios``, ``planners.sim``, ``planners.policies`` and
 ``planners.metrics``.
 """
+
+# Importing the planner modules fills the registry (planners.registry) before any scenario is
+# checked against it.
+from planners import policies as _policies  # noqa: E402,F401

@@ -18,7 +18,8 @@ import numpy as np
 
 from planners.episode import Episode
 from planners.errors import SocnavError
-from planners.policies import Planner, get_planner
+from planners.policies import Planner
+from planners.registry import get_planner
 from planners.snapshot import WorldSnapshot
 from planners.world import Scenario
 

@@ -1,53 +1,24 @@
-"""The planner registry: every planner by name, with documented parameters.
+"""Every planner of the kernel, one module each; importing this package registers them all.
 
     >>> from planners.policies import available, get_planner
     >>> sorted(available())[:2]
     ['orca', 'sf']
 
-Planner modules register themselves with :func:`register` when imported; this package imports
-them all, so the registry is complete once ``planners.policies`` is imported.
+The registry itself is :mod:`planners.registry`: planner modules register there (with
+:func:`~planners.registry.register`) and never import this package, so nothing imports in a
+circle. A new planner is one module here plus its line below.
 """
 
 from __future__ import annotations
 
-from planners.errors import UnknownPlanner
 from planners.policies.base import Planner, param
+from planners.policies.orca import Orca
+from planners.policies.social_force import SocialForce
+from planners.policies.social_momentum import SocialMomentum
+from planners.policies.straight import StraightLine
+from planners.registry import available, get_planner, register
 
-_REGISTRY: dict[str, type[Planner]] = {}
+#: The planner classes this package provides (each registered under its ``name``).
+PLANNERS: tuple[type[Planner], ...] = (Orca, SocialForce, SocialMomentum, StraightLine)
 
-
-def register(cls: type[Planner]) -> type[Planner]:
-    """Class decorator adding a planner to the registry under ``cls.name``."""
-    if not cls.name:
-        raise ValueError(f"{cls.__name__} has no name")
-    if cls.name in _REGISTRY and _REGISTRY[cls.name] is not cls:
-        raise ValueError(f"two planners are named {cls.name!r}")
-    _REGISTRY[cls.name] = cls
-    return cls
-
-
-def get_planner(name: str) -> type[Planner]:
-    """The planner class registered as ``name``.
-
-    Raises:
-        UnknownPlanner: naming the planners that exist.
-    """
-    try:
-        return _REGISTRY[name]
-    except (KeyError, TypeError):
-        raise UnknownPlanner("planner", name,
-                             f"unknown planner (available: {', '.join(sorted(_REGISTRY))})") from None
-
-
-def available() -> dict[str, str]:
-    """Planner names and one-line summaries."""
-    return {name: cls.summary for name, cls in sorted(_REGISTRY.items())}
-
-
-# Importing the modules registers the planners.
-from planners.policies import orca as _orca  # noqa: E402,F401
-from planners.policies import social_force as _social_force  # noqa: E402,F401
-from planners.policies import social_momentum as _social_momentum  # noqa: E402,F401
-from planners.policies import straight as _straight  # noqa: E402,F401
-
-__all__ = ["Planner", "param", "register", "get_planner", "available"]
+__all__ = ["PLANNERS", "Planner", "param", "register", "get_planner", "available"]

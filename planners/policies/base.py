@@ -15,6 +15,7 @@ import numpy as np
 
 from planners.errors import InvalidScenario
 from planners.snapshot import WorldSnapshot
+from planners.world import Scenario
 
 
 def param(default: Any, doc: str, *, low: float | None = None, high: float | None = None,
@@ -53,7 +54,7 @@ class Planner(abc.ABC):
     summary: ClassVar[str] = ""
     Params: ClassVar[type] = NoParams
 
-    def __init__(self, params: Any, agents: np.ndarray, scenario: Any,
+    def __init__(self, params: Any, agents: np.ndarray, scenario: Scenario,
                  rng: np.random.Generator) -> None:
         self.params = params
         self.agents = np.asarray(agents, dtype=int)

@@ -17,9 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planners.policies import register
+from planners.registry import register
 from planners.policies.base import Planner, param
 from planners.snapshot import WorldSnapshot, preferred_velocities
+from planners.world import Scenario
 
 
 @dataclass(frozen=True)
@@ -45,7 +46,8 @@ class Orca(Planner):
     summary = "ORCA: reciprocal velocity obstacles, the real RVO2 library (pyrvo)"
     Params = OrcaParams
 
-    def __init__(self, params: OrcaParams, agents: np.ndarray, scenario, rng) -> None:
+    def __init__(self, params: OrcaParams, agents: np.ndarray, scenario: Scenario,
+                 rng: np.random.Generator) -> None:
         super().__init__(params, agents, scenario, rng)
         import pyrvo  # a required dependency, imported here to keep `import planners` light
 

@@ -54,10 +54,10 @@ from typing import Any
 
 import numpy as np
 
-from planners.policies import register
+from planners.registry import register
 from planners.policies.base import Planner, param
 from planners.snapshot import WorldSnapshot, goal_directions
-from planners.world import CircleWorkspace
+from planners.world import Scenario, Workspace
 
 #: Distances below this (metres) are treated as zero when normalising vectors.
 _EPS = 1e-9
@@ -109,7 +109,7 @@ class SocialForceParams:
 
 def social_force_accelerations(positions: np.ndarray, velocities: np.ndarray,
                                desired: np.ndarray, agents: np.ndarray, *,
-                               params: SocialForceParams, dt: float, workspace: Any,
+                               params: SocialForceParams, dt: float, workspace: Workspace,
                                goal_distance: np.ndarray,
                                arrived: np.ndarray | None = None) -> np.ndarray:
     """Accelerations ``(k, 2)`` m/s² of the ``agents`` under the Social Force model.
@@ -121,7 +121,7 @@ def social_force_accelerations(positions: np.ndarray, velocities: np.ndarray,
         agents: ``(k,)`` indices of the agents the forces act on.
         params: model parameters.
         dt: seconds, for the ellipse's step ``v_b dt`` unless ``params.step_time > 0``.
-        workspace: a circle or rectangle workspace (boundary repulsion).
+        workspace: the workspace; one repulsion term per wall (:meth:`Workspace.walls`).
         goal_distance: ``(k,)`` metres from each agent to its goal (boundary fading).
         arrived: ``(n,)`` bool, agents waiting at their goals (weighted by
             ``params.arrived_weight``); ``None`` treats everyone as walking.
@@ -183,20 +183,10 @@ def social_force_accelerations(positions: np.ndarray, velocities: np.ndarray,
 
     # --- boundary repulsion ------------------------------------------------------------------
     if p.u0 > 0:
-        center = np.asarray(workspace.center, dtype=float)
-        offset = q - center
-        if isinstance(workspace, CircleWorkspace):
-            dist_c = np.sqrt(np.einsum("kc,kc->k", offset, offset))
-            outward = offset / np.maximum(dist_c, _EPS)[:, None]
-            rim = np.maximum(workspace.radius - dist_c, 0.0)
-            boundary = -(p.u0 / p.boundary_range) * np.exp(-rim / p.boundary_range)[:, None] * outward
-        else:  # rectangle: one term per wall, each pushing inwards along its normal
-            half = np.array([workspace.width / 2.0, workspace.height / 2.0])
-            to_low = np.maximum(offset + half, 0.0)  # distance to the left / bottom walls
-            to_high = np.maximum(half - offset, 0.0)  # to the right / top walls
-            scale = p.u0 / p.boundary_range
-            boundary = scale * (np.exp(-to_low / p.boundary_range)
-                                - np.exp(-to_high / p.boundary_range))
+        # one term per wall (the circle has one, a rectangle four), each pushing inwards
+        wall_distance, outward = workspace.walls(q)
+        strength = (p.u0 / p.boundary_range) * np.exp(-wall_distance / p.boundary_range)
+        boundary = -np.einsum("km,kmc->kc", strength, outward)
         if p.boundary_goal_fade > 0:
             fade = np.minimum(1.0, goal_distance / p.boundary_goal_fade) ** 2
             boundary = boundary * fade[:, None]
@@ -212,7 +202,8 @@ class SocialForce(Planner):
     summary = "Social Force (Helbing & Molnar 1995): goal attraction, elliptical agent and boundary repulsion"
     Params = SocialForceParams
 
-    def __init__(self, params: SocialForceParams, agents: np.ndarray, scenario, rng) -> None:
+    def __init__(self, params: SocialForceParams, agents: np.ndarray, scenario: Scenario,
+                 rng: np.random.Generator) -> None:
         super().__init__(params, agents, scenario, rng)
         self._last: dict[str, Any] = {}
 

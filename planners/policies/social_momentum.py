@@ -65,10 +65,10 @@ from typing import Any
 
 import numpy as np
 
-from planners.policies import register
+from planners.registry import register
 from planners.policies.base import Planner, param
 from planners.snapshot import WorldSnapshot
-from planners.world import CircleWorkspace
+from planners.world import Scenario
 
 #: Below this speed (m/s) an agent's heading is its goal direction, not its velocity direction.
 HEADING_MIN_SPEED = 0.05
@@ -227,7 +227,8 @@ class SocialMomentum(Planner):
     summary = "Social Momentum (thesis 5.2): legible avoidance by reinforcing pairwise angular momenta"
     Params = SocialMomentumParams
 
-    def __init__(self, params: SocialMomentumParams, agents: np.ndarray, scenario, rng) -> None:
+    def __init__(self, params: SocialMomentumParams, agents: np.ndarray, scenario: Scenario,
+                 rng: np.random.Generator) -> None:
         super().__init__(params, agents, scenario, rng)
         p = params
         half = math.radians(p.heading_span)
@@ -328,7 +329,7 @@ class SocialMomentum(Planner):
         left = snapshot.goals[ag][:, None, :] - ends
         d_end = np.sqrt(np.einsum("kac,kac->ka", left, left))
         floor = self.scenario.goal_tolerance if self.scenario is not None else 1e-3
-        inside = _inside(snapshot.workspace, ends) | (d_end <= floor)
+        inside = snapshot.workspace.contains(ends, BOUNDARY_SLACK) | (d_end <= floor)
         collision_free = inside & ~hits.any(axis=2) & self._selectable
         clearance = np.where(inside, clearance, -np.inf)
 
@@ -402,13 +403,3 @@ class SocialMomentum(Planner):
                 "fallback": bool(ev.fallback[row]),
             })
         return {"time": float(self._last_time), "n_actions": self.n_actions, "agents": per_agent}
-
-
-def _inside(workspace: Any, points: np.ndarray) -> np.ndarray:
-    """Which points ``(..., 2)`` lie in the workspace (with :data:`BOUNDARY_SLACK`)."""
-    offset = points - np.asarray(workspace.center, dtype=float)
-    if isinstance(workspace, CircleWorkspace):
-        limit = (workspace.radius + BOUNDARY_SLACK) ** 2
-        return np.einsum("...c,...c->...", offset, offset) <= limit
-    half = np.array([workspace.width / 2.0, workspace.height / 2.0]) + BOUNDARY_SLACK
-    return np.all(np.abs(offset) <= half, axis=-1)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planners.policies import register
+from planners.registry import register
 from planners.policies.base import Planner
 from planners.snapshot import WorldSnapshot, preferred_velocities
 

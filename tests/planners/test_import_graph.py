@@ -1,0 +1,113 @@
+"""The kernel's import graph: no cycles (late and type-checking imports included), layers down.
+
+Every ``import`` and ``from ... import`` statement anywhere in a module counts, at module level
+or inside a function, so a late import cannot hide a cycle.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _modules(package: str) -> dict[str, Path]:
+    return {_module_name(p): p for p in sorted((ROOT / package).rglob("*.py"))}
+
+
+def import_graph(package: str) -> dict[str, set[str]]:
+    """Edges ``module -> modules of the package it imports`` (``from A import B`` counts A.B
+    when that is a module, else A)."""
+    modules = _modules(package)
+    graph: dict[str, set[str]] = {name: set() for name in modules}
+    for name, path in modules.items():
+        is_package = path.name == "__init__.py"
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            targets: list[str] = []
+            if isinstance(node, ast.Import):
+                targets = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    anchor = name.split(".") if is_package else name.split(".")[:-1]
+                    anchor = anchor[: len(anchor) - (node.level - 1)]
+                    base = ".".join(anchor + ([base] if base else []))
+                for alias in node.names:
+                    sub = f"{base}.{alias.name}"
+                    targets.append(sub if sub in modules else base)
+            graph[name].update(t for t in targets if t in modules and t != name)
+    return graph
+
+
+def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One cycle as a list of modules (first repeated last), or ``None``."""
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = 1
+        stack.append(node)
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == 1:
+                return stack[stack.index(nxt):] + [nxt]
+            if nxt not in state:
+                found = visit(nxt)
+                if found:
+                    return found
+        stack.pop()
+        state[node] = 2
+        return None
+
+    for start in sorted(graph):
+        if start not in state:
+            found = visit(start)
+            if found:
+                return found
+    return None
+
+
+def test_the_checker_finds_a_cycle() -> None:
+    assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert find_cycle({"a": {"b"}, "b": set()}) is None
+
+
+def test_the_graph_sees_late_imports() -> None:
+    graph = import_graph("planners")
+    assert "planners.registry" in graph["planners.world"]
+    assert "planners.topology" in graph["planners.metrics"]  # imported inside a function
+
+
+@pytest.mark.parametrize("package", ["planners", "studies", "server", "socnav"])
+def test_no_import_cycle(package: str) -> None:
+    cycle = find_cycle(import_graph(package))
+    assert cycle is None, " -> ".join(cycle or [])
+
+
+@pytest.mark.parametrize("package, above", [("planners", ("studies", "server", "socnav")),
+                                            ("studies", ("server", "socnav"))])
+def test_imports_only_go_down(package: str, above: tuple[str, ...]) -> None:
+    upward = []
+    for name, path in _modules(package).items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level
+                     else [])
+            upward += [f"{name} -> {n}" for n in names if n.split(".")[0] in above]
+    assert upward == []
+
+
+def test_registry_imports_nothing_that_registers() -> None:
+    graph = import_graph("planners")
+    assert graph["planners.registry"] <= {"planners.errors"}
+    for planner_module in ("orca", "social_force", "social_momentum", "straight"):
+        assert "planners.policies" not in graph[f"planners.policies.{planner_module}"]
