@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from planners.errors import SocnavError
+from planners.jsonsafe import array_json
 from planners.world import Scenario
 
 #: Bumped when the file layout changes; :meth:`Episode.load` refuses unknown versions.
@@ -102,9 +103,7 @@ class Episode:
     def to_json(self) -> dict[str, Any]:
         """A JSON-ready dict of the whole record (for browsers and exports)."""
         return {"scenario": self.scenario.to_dict(), "planner_names": list(self.planner_names),
-                **{name: np.where(np.isnan(a), None, a).tolist() if a.dtype.kind == "f"
-                   else a.tolist() for name, a in
-                   ((name, getattr(self, name)) for name in self._ARRAYS)}}
+                **{name: array_json(getattr(self, name)) for name in self._ARRAYS}}
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Episode):

@@ -44,6 +44,9 @@ from typing import Any
 
 import numpy as np
 
+from planners.jsonsafe import finite_or_none
+from planners.topology.braids import DEFAULT_PROJECTION_ANGLE, Braid
+
 __all__ = [
     "counted_segments",
     "path_lengths",
@@ -307,34 +310,24 @@ def experiment_time(times: np.ndarray) -> float:
     return float(times[-1] - times[0]) if times.size else 0.0
 
 
-def topological_complexity(positions: np.ndarray, times: np.ndarray, angle: float = 0.0) -> float:
+def topological_complexity(positions: np.ndarray, times: np.ndarray,
+                           angle: float = DEFAULT_PROJECTION_ANGLE) -> float:
     """Complexity index of the braid of the trajectories (dimensionless, base 2).
 
     The braid is the projection on the global ``x``-``t`` plane (``angle = 0``), as in the
     thesis (BraidLab's ``braid(XY, 0)``); on an exact tie of projected coordinates the angle is
     perturbed by at most a few micro-radians.
     """
-    braid = _braid_class().from_trajectories(positions, times, angle, perturb_on_coincidence=True)
+    braid = Braid.from_trajectories(positions, times, angle, perturb_on_coincidence=True)
     return float(braid.complexity())
 
 
-def _braid_class() -> Any:
-    """``planners.topology.Braid`` (imported late: the topology package is heavier)."""
-    from planners.topology import Braid
-
-    return Braid
-
-
-def _json_number(value: Any) -> Any:
-    value = float(value)
-    return value if math.isfinite(value) else None
-
 
 def _json_list(values: np.ndarray) -> list[Any]:
-    return [_json_number(v) for v in np.asarray(values, dtype=float).tolist()]
+    return [finite_or_none(v) for v in np.asarray(values, dtype=float).tolist()]
 
 
-def episode_metrics(episode: Any, *, angle: float = 0.0,
+def episode_metrics(episode: Any, *, angle: float = DEFAULT_PROJECTION_ANGLE,
                     braid: Any | None = None) -> dict[str, Any]:
     """Every measure of one :class:`~planners.episode.Episode`, JSON-ready.
 
@@ -363,7 +356,7 @@ def episode_metrics(episode: Any, *, angle: float = 0.0,
     counted = counted_segments(times, episode.arrival_times)
     arrived = np.isfinite(episode.arrival_times)
     if braid is None:
-        braid = _braid_class().from_trajectories(positions, times, angle,
+        braid = Braid.from_trajectories(positions, times, angle,
                                                  perturb_on_coincidence=True)
     irregularity = path_irregularity(positions, episode.goals, counted)
     turning = turning_rate(positions, episode.goals, counted)
@@ -377,22 +370,22 @@ def episode_metrics(episode: Any, *, angle: float = 0.0,
         "n": int(episode.n),
         "complexity": float(braid.complexity()),
         "braid_word": [int(g) for g in braid.word],
-        "path_irregularity": _json_number(_nanmean(irregularity)),
+        "path_irregularity": finite_or_none(_nanmean(irregularity)),
         "path_irregularity_per_agent": _json_list(irregularity),
-        "turning_rate": _json_number(_nanmean(turning)),
+        "turning_rate": finite_or_none(_nanmean(turning)),
         "turning_rate_per_agent": _json_list(turning),
-        "path_efficiency": _json_number(_nanmean(efficiency)),
+        "path_efficiency": finite_or_none(_nanmean(efficiency)),
         "path_efficiency_per_agent": _json_list(efficiency),
-        "average_acceleration": _json_number(_nanmean(acceleration)),
+        "average_acceleration": finite_or_none(_nanmean(acceleration)),
         "average_acceleration_per_agent": _json_list(acceleration),
-        "energy": _json_number(_nanmean(work)),
+        "energy": finite_or_none(_nanmean(work)),
         "energy_per_agent": _json_list(work),
-        "path_length": _json_number(_nanmean(length)),
+        "path_length": finite_or_none(_nanmean(length)),
         "path_length_per_agent": _json_list(length),
-        "minimum_clearance": _json_number(clearance),
+        "minimum_clearance": finite_or_none(clearance),
         "minimum_clearance_at": [k, i, j],
         "time_to_goal": _json_list(ttg),
-        "mean_time_to_goal": _json_number(_nanmean(ttg)),
+        "mean_time_to_goal": finite_or_none(_nanmean(ttg)),
         "experiment_time": experiment_time(times),
         "arrivals": int(arrived.sum()),
         "success": bool(episode.success),

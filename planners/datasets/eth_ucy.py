@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from planners.errors import CoincidentProjection, DatasetError, InvalidBraid
-from planners.topology.braids import Braid
+from planners.topology.braids import DEFAULT_PROJECTION_ANGLE, Braid
 
 __all__ = [
     "NOMINAL_DT",
@@ -386,7 +386,7 @@ class WindowBraid:
 def window_braids(
     recording: Recording,
     seconds: float,
-    angle: float = 0.0,
+    angle: float = DEFAULT_PROJECTION_ANGLE,
     *,
     stride: float | None = None,
     min_agents: int = 2,

@@ -65,6 +65,7 @@ from typing import Any
 
 import numpy as np
 
+from planners.jsonsafe import finite_or_none
 from planners.registry import register
 from planners.policies.base import Planner, param
 from planners.snapshot import WorldSnapshot
@@ -396,7 +397,7 @@ class SocialMomentum(Planner):
                 "momenta": {str(j): float(ev.momenta[row, j]) for j in reactive.tolist()},
                 "velocity": ev.actions[row, c].tolist(),
                 "action": c,
-                "score": float(score) if np.isfinite(score) else None,
+                "score": finite_or_none(score),
                 "social": float(ev.social[row, c]),
                 "efficiency": float(ev.efficiency[row, c]),
                 "collision_free_actions": int(ev.collision_free[row].sum()),

@@ -7,7 +7,8 @@
   the Lower Bound braid.
 """
 
-from planners.topology.braids import PERTURBATION_ANGLES, POSITIVE_CROSSING, PROJECTION, Braid
+from planners.topology.braids import (DEFAULT_PROJECTION_ANGLE, PERTURBATION_ANGLES,
+                                      POSITIVE_CROSSING, PROJECTION, Braid)
 from planners.topology.dynnikov import (
     act,
     complexity,
@@ -35,6 +36,7 @@ loop_coordinates = loop_coordinates_of_E
 
 __all__ = [
     "Braid",
+    "DEFAULT_PROJECTION_ANGLE",
     "POSITIVE_CROSSING",
     "PROJECTION",
     "PERTURBATION_ANGLES",

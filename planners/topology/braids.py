@@ -20,7 +20,12 @@ import numpy as np
 from planners.errors import CoincidentProjection, InvalidBraid
 from planners.topology import dynnikov
 
-__all__ = ["Braid", "POSITIVE_CROSSING", "PROJECTION", "PERTURBATION_ANGLES"]
+__all__ = ["Braid", "DEFAULT_PROJECTION_ANGLE", "POSITIVE_CROSSING", "PROJECTION",
+           "PERTURBATION_ANGLES"]
+
+#: The projection angle every braid of the project uses unless told otherwise, radians: the
+#: x axis, as in the thesis (BraidLab's ``braid(XY, 0)``). See :data:`PROJECTION`.
+DEFAULT_PROJECTION_ANGLE = 0.0
 
 #: The projection used by :meth:`Braid.from_trajectories` (defined once, here).
 PROJECTION = (
@@ -138,7 +143,7 @@ class Braid:
         cls,
         positions: np.ndarray,
         times: np.ndarray | Sequence[float],
-        angle: float = 0.0,
+        angle: float = DEFAULT_PROJECTION_ANGLE,
         *,
         perturb_on_coincidence: bool = False,
     ) -> Braid:

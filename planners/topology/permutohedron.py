@@ -43,7 +43,7 @@ from collections.abc import Iterator, Sequence
 import numpy as np
 
 from planners.errors import CoincidentProjection, InvalidBraid
-from planners.topology.braids import Braid
+from planners.topology.braids import DEFAULT_PROJECTION_ANGLE, Braid
 from planners.topology.dynnikov import _apply, _intaxis
 
 __all__ = [
@@ -65,7 +65,8 @@ __all__ = [
 EXACT_SEARCH_MAX_INVERSIONS = 10
 
 
-def order_permutation(points_xy: np.ndarray | Sequence[Sequence[float]], angle: float = 0.0) -> tuple[int, ...]:
+def order_permutation(points_xy: np.ndarray | Sequence[Sequence[float]],
+                      angle: float = DEFAULT_PROJECTION_ANGLE) -> tuple[int, ...]:
     """Agents ordered along the projection line (the thesis's ``f_x``).
 
     Args:
@@ -301,7 +302,7 @@ def joint_strategies(
 def lower_bound_braid(
     starts: np.ndarray | Sequence[Sequence[float]],
     goals: np.ndarray | Sequence[Sequence[float]],
-    angle: float = 0.0,
+    angle: float = DEFAULT_PROJECTION_ANGLE,
     *,
     method: str = "auto",
     max_states: int | None = 2_000_000,

@@ -14,21 +14,21 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _module_name(path: Path) -> str:
-    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+def _module_name(path: Path, root: Path = ROOT) -> str:
+    parts = list(path.relative_to(root).with_suffix("").parts)
     if parts[-1] == "__init__":
         parts.pop()
     return ".".join(parts)
 
 
-def _modules(package: str) -> dict[str, Path]:
-    return {_module_name(p): p for p in sorted((ROOT / package).rglob("*.py"))}
+def _modules(package: str, root: Path = ROOT) -> dict[str, Path]:
+    return {_module_name(p, root): p for p in sorted((root / package).rglob("*.py"))}
 
 
-def import_graph(package: str) -> dict[str, set[str]]:
+def import_graph(package: str, root: Path = ROOT) -> dict[str, set[str]]:
     """Edges ``module -> modules of the package it imports`` (``from A import B`` counts A.B
     when that is a module, else A)."""
-    modules = _modules(package)
+    modules = _modules(package, root)
     graph: dict[str, set[str]] = {name: set() for name in modules}
     for name, path in modules.items():
         is_package = path.name == "__init__.py"
@@ -81,10 +81,16 @@ def test_the_checker_finds_a_cycle() -> None:
     assert find_cycle({"a": {"b"}, "b": set()}) is None
 
 
-def test_the_graph_sees_late_imports() -> None:
-    graph = import_graph("planners")
-    assert "planners.registry" in graph["planners.world"]
-    assert "planners.topology" in graph["planners.metrics"]  # imported inside a function
+def test_the_graph_sees_late_and_relative_imports(tmp_path: Path) -> None:
+    package = tmp_path / "pkg"
+    package.mkdir()
+    (package / "__init__.py").write_text("from . import a\n")
+    (package / "a.py").write_text("def f():\n    from pkg.b import g\n    return g\n")
+    (package / "b.py").write_text("import typing\nif typing.TYPE_CHECKING:\n    import pkg.a\n")
+    graph = import_graph("pkg", tmp_path)
+    assert graph == {"pkg": {"pkg.a"}, "pkg.a": {"pkg.b"}, "pkg.b": {"pkg.a"}}
+    assert find_cycle(graph) == ["pkg.a", "pkg.b", "pkg.a"]
+    assert "planners.registry" in import_graph("planners")["planners.world"]
 
 
 @pytest.mark.parametrize("package", ["planners", "studies", "server", "socnav"])
