@@ -38,6 +38,7 @@ import numpy as np
 
 from planners.episode import Episode
 from planners.errors import SocnavError
+from planners.world import Workspace
 
 __all__ = [
     "RENDERER_VERSION",
@@ -174,7 +175,7 @@ class FrameRasteriser:
             at the start and the goal).
     """
 
-    def __init__(self, workspace: Any, radii: np.ndarray, colours: np.ndarray, *, size: int,
+    def __init__(self, workspace: Workspace, radii: np.ndarray, colours: np.ndarray, *, size: int,
                  pad: float) -> None:
         self.size = int(size)
         xmin, ymin, xmax, ymax = workspace.bounds()
@@ -197,27 +198,17 @@ class FrameRasteriser:
         row = (self.origin[1] - p[..., 1]) * self.scale - 0.5
         return np.stack([col, row], axis=-1)
 
-    def _background(self, workspace: Any) -> np.ndarray:
+    def _background(self, workspace: Workspace) -> np.ndarray:
         size = self.size
         img = np.empty((size, size, 3), dtype=np.float32)
         img[:] = COLOURS["background"]
-        rows, cols = np.mgrid[0:size, 0:size].astype(np.float32)
         rim_px = max(1.0, size / 240.0)
-        if getattr(workspace, "kind", "circle") == "circle":
-            c = self.to_pixels(np.array(workspace.center))
-            dist = np.hypot(cols - c[0], rows - c[1])
-            r = workspace.radius * self.scale
-            inside = np.clip(r - dist + 0.5, 0.0, 1.0)[..., None]
-            ring = np.clip(rim_px / 2.0 - np.abs(dist - r) + 0.5, 0.0, 1.0)[..., None]
-        else:
-            xmin, ymin, xmax, ymax = workspace.bounds()
-            a = self.to_pixels(np.array([xmin, ymax]))
-            b = self.to_pixels(np.array([xmax, ymin]))
-            dx = np.minimum(cols - a[0], b[0] - cols)
-            dy = np.minimum(rows - a[1], b[1] - rows)
-            inner = np.minimum(dx, dy)
-            inside = np.clip(inner + 0.5, 0.0, 1.0)[..., None]
-            ring = np.clip(rim_px / 2.0 - np.abs(inner) + 0.5, 0.0, 1.0)[..., None]
+        rows, cols = np.mgrid[0:size, 0:size].astype(float)
+        world = np.stack([(cols + 0.5) / self.scale + self.origin[0],
+                          self.origin[1] - (rows + 0.5) / self.scale], axis=-1)
+        inner = (workspace.signed_distance(world) * self.scale).astype(np.float32)  # pixels
+        inside = np.clip(inner + 0.5, 0.0, 1.0)[..., None]
+        ring = np.clip(rim_px / 2.0 - np.abs(inner) + 0.5, 0.0, 1.0)[..., None]
         img = img * (1 - inside) + np.array(COLOURS["floor"], np.float32) * inside
         img = img * (1 - ring) + np.array(COLOURS["rim"], np.float32) * ring
         return np.clip(img + 0.5, 0, 255).astype(np.uint8)
