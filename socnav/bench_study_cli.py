@@ -71,6 +71,6 @@ def handle(args: argparse.Namespace) -> int:
     print(format_report(results))
     print()
     print("Wrote:")
-    for path in results["files"]:
+    for path in results.files:
         print(f"  {path}")
     return 0

@@ -243,7 +243,7 @@ def bench_study(quick: bool) -> dict[str, Any]:
     started = time.perf_counter()
     results = run_study(out=None, progress=False)
     outer = time.perf_counter() - started
-    wall = float(results.get("wall_seconds", outer))
+    wall = float(results.wall_seconds)
     return {"wall_seconds": wall, "outer_seconds": outer, "workers": os.cpu_count(),
             "target_seconds": TARGETS["study_seconds"],
             "pass": wall <= TARGETS["study_seconds"]}

@@ -1,4 +1,8 @@
-"""The section 5.3.1 study end to end: quick mode, results.json, figures, report and CLI."""
+"""The section 5.3.1 study end to end: quick mode, results.json, figures, report and CLI.
+
+``run_study`` returns a typed :class:`StudyResults`; the structure tests read its JSON form
+(``to_dict()``, what ``results.json`` holds).
+"""
 
 import json
 import math
@@ -11,8 +15,8 @@ import pytest
 
 from planners.errors import SocnavError
 from planners.policies import available
-from studies.social_momentum import (THESIS_TABLE_5_1, StudyError, format_report, run_study,
-                                     scenario_seed)
+from studies.social_momentum import (THESIS_TABLE_5_1, Claim, StudyError, StudyResults,
+                                     evaluate_claims, format_report, run_study, scenario_seed)
 
 ROOT = Path(__file__).resolve().parents[2]
 THESIS_PLANNERS = ("SM", "SF", "ORCA")
@@ -38,7 +42,9 @@ def _finite(value):
 
 
 def test_quick_results_have_the_documented_structure(quick):
-    results, _ = quick
+    record, _ = quick
+    assert isinstance(record, StudyResults)
+    results = record.to_dict()
     labels = _planners()
     sizes = ["3", "4", "5", "6"]
     assert REQUIRED_KEYS <= set(results)
@@ -71,8 +77,9 @@ def test_quick_writes_results_json_and_figures(quick):
     with (out / "results.json").open() as handle:
         saved = json.load(handle)
     assert REQUIRED_KEYS <= set(saved)
-    assert saved["complexity"] == results["complexity"]
-    assert saved["ttests"] == results["ttests"]
+    assert saved == results.to_dict()
+    assert list(saved) == list(results.to_dict())
+    assert saved["files"][0] == str(out / "results.json")
     for name in ("fig_5_5_complexity", "fig_5_6_path_irregularity"):
         for suffix in (".png", ".svg"):
             path = out / (name + suffix)
@@ -81,10 +88,35 @@ def test_quick_writes_results_json_and_figures(quick):
     assert b"<svg" in (out / "fig_5_6_path_irregularity.svg").read_bytes()[:2000]
 
 
+def test_results_json_reads_back_to_the_same_record_and_report(quick):
+    results, out = quick
+    saved = json.loads((out / "results.json").read_text())
+    again = StudyResults.from_dict(saved)
+    assert again.to_dict() == saved
+    assert json.loads(json.dumps(again.to_dict())) == saved
+    assert format_report(again) == format_report(results)
+    assert again.cells == results.cells and again.ttests == results.ttests
+    assert again.lower_bounds == results.lower_bounds and again.claims == results.claims
+
+
+def test_records_answer_by_planner_and_size(quick):
+    results, _ = quick
+    assert results.labels == list(THESIS_PLANNERS) and results.sizes == [3, 4, 5, 6]
+    cell = results.cells["SM"][4]
+    assert cell.episodes == 10 and len(cell.samples["complexity"]) == 10
+    assert results.mean("complexity", "SM", 4) == cell.summaries["complexity"].mean
+    test = results.find_test("complexity", 4, "SM-SF")
+    assert test is not None and (test.reference, test.other, test.pair) == ("SM", "SF", "SM-SF")
+    assert results.find_test("complexity", 4, "SF-SM") is None
+    claims = evaluate_claims(results)
+    assert all(isinstance(c, Claim) for c in claims) and tuple(claims) == results.claims
+
+
 def test_lower_bound_is_log2_3_for_antipodal_scenarios(quick):
     results, _ = quick
-    for value in results["lower_bound"].values():
-        assert value == pytest.approx(math.log2(3))
+    for bound in results.lower_bounds.values():
+        assert bound.mean == pytest.approx(math.log2(3))
+        assert bound.minimum == bound.maximum == pytest.approx(math.log2(3))
 
 
 def test_report_names_the_thesis_values_and_the_claims(quick):
@@ -93,17 +125,19 @@ def test_report_names_the_thesis_values_and_the_claims(quick):
     assert "Paired t-tests" in report and "Lower Bound" in report and "Wall time" in report
     assert "Claims of section 5.3.1.3" in report
     assert "-11.561" in report  # Table 5.1, 6 agents, SM-SF, complexity
-    assert len(results["claims"]) >= 6
-    assert all(c["reproduced"] in (True, False) for c in results["claims"])
+    assert len(results.claims) >= 6
+    assert all(c.reproduced in (True, False) for c in results.claims)
 
 
 def test_same_scenarios_for_every_worker_count(tmp_path):
     kwargs = dict(scenarios=2, agents=(3, 4), seed=7, progress=False, planners=_planners())
     one = run_study(workers=1, **kwargs)
     two = run_study(workers=2, out=tmp_path, **kwargs)
-    assert one["samples"] == two["samples"]
-    assert one["config"]["scenario_seeds"]["3"] == [scenario_seed(7, 3, s) for s in range(2)]
-    assert len(set(one["config"]["scenario_seeds"]["3"] + one["config"]["scenario_seeds"]["4"])) == 4
+    assert one.to_dict()["samples"] == two.to_dict()["samples"]
+    seeds = one.to_dict()["config"]["scenario_seeds"]
+    assert seeds["3"] == [scenario_seed(7, 3, s) for s in range(2)]
+    assert len(set(seeds["3"] + seeds["4"])) == 4
+    assert one.files == () and len(two.files) == 5
 
 
 def test_unregistered_planner_is_named():

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Mapping
+
+from studies.social_momentum.records import StudyResults
 
 __all__ = ["plot_study", "plot_complexity", "plot_path_irregularity"]
 
@@ -37,63 +38,61 @@ def _ci95(sd: float | None, count: int) -> float:
     return float(stats.t.ppf(0.975, count - 1) * sd / math.sqrt(count))
 
 
-def _significance(results: Mapping[str, Any], metric: str, n: int, alpha: float,
+def _significance(results: StudyResults, metric: str, n: int, alpha: float,
                   direction: int | None) -> tuple[list[str], list[str]]:
-    """Which pairs (reference vs other) are significant for ``metric`` at ``n``."""
+    """Which other planners the reference differs from significantly for ``metric`` at ``n``
+    (``direction`` -1: lower only; ``None``: either way), and which were tested."""
     significant, tested = [], []
-    for row in results["ttests"]:
-        if row["metric"] != metric or row["n"] != n:
+    for row in results.ttests:
+        if row.metric != metric or row.n != n:
             continue
-        other = row["pair"].split("-", 1)[1]
-        tested.append(other)
-        t, p = row["t"], row["p"]
-        if t is None or p is None:
+        tested.append(row.other)
+        if row.t is None or row.p is None:
             continue
-        if p < alpha and (direction is None or t * direction > 0):
-            significant.append(other)
+        if row.p < alpha and (direction is None or row.t * direction > 0):
+            significant.append(row.other)
     return significant, tested
 
 
-def _plot_metric(results: Mapping[str, Any], metric: str, stem: Path, *, title: str,
+def _plot_metric(results: StudyResults, metric: str, stem: Path, *, title: str,
                  ylabel: str, direction: int | None, lower_bound: bool) -> list[Path]:
     plt = _pyplot()
-    config = results.get("config", {})
-    count = int(config.get("scenarios", 0))
-    alpha = float(config.get("alpha", 0.05))
-    labels = list(results[metric])
-    sizes = sorted(int(n) for n in results[metric][labels[0]])
+    count = results.config.scenarios
+    alpha = results.config.alpha
+    labels = results.labels
+    sizes = sorted(results.sizes)
     fig, ax = plt.subplots(figsize=(6.0, 4.2))
     offsets = {label: (k - (len(labels) - 1) / 2) * 0.06 for k, label in enumerate(labels)}
     for k, label in enumerate(labels):
         colour = COLOURS.get(label, _FALLBACK[k % len(_FALLBACK)])
         means, errs, xs = [], [], []
         for n in sizes:
-            cell = results[metric][label][str(n)]
-            if cell["mean"] is None:
+            cell = results.summary(metric, label, n)
+            if cell.mean is None:
                 continue
             xs.append(n + offsets[label])
-            means.append(cell["mean"])
-            errs.append(_ci95(cell["sd"], count))
+            means.append(cell.mean)
+            errs.append(_ci95(cell.sd, count))
         ax.errorbar(xs, means, yerr=errs, color=colour, marker="o", markersize=5, capsize=3,
                     linewidth=1.5, label=label)
     reference = labels[0]
     marked_all = marked_some = False
     for n in sizes:
-        cell = results[metric][reference][str(n)]
-        if cell["mean"] is None:
+        cell = results.summary(metric, reference, n)
+        if cell.mean is None:
             continue
         significant, tested = _significance(results, metric, n, alpha, direction)
         if not significant:
             continue
         full = set(significant) == set(tested)
-        ax.plot([n + offsets[reference]], [cell["mean"]], marker="o", markersize=9,
+        ax.plot([n + offsets[reference]], [cell.mean], marker="o", markersize=9,
                 color="black" if full else "green", zorder=5, linestyle="none",
                 label=None)
         marked_all |= full
         marked_some |= not full
-    if lower_bound and "lower_bound" in results:
-        values = [(n, results["lower_bound"][str(n)]) for n in sizes
-                  if results["lower_bound"].get(str(n)) is not None]
+    if lower_bound:
+        values = [(n, results.lower_bounds[n].mean) for n in sizes
+                  if results.lower_bounds[n].mean is not None]
         if values:
             ax.plot([n for n, _ in values], [v for _, v in values], color=COLOURS["LB"],
                     linestyle="--", marker="s", markersize=4, label="Lower Bound")
@@ -120,21 +119,21 @@ def _plot_metric(results: Mapping[str, Any], metric: str, stem: Path, *, title: 
     return paths
 
 
-def plot_complexity(results: Mapping[str, Any], out: Path) -> list[Path]:
+def plot_complexity(results: StudyResults, out: Path) -> list[Path]:
     """Figure 5.5: mean complexity index per planner and n, with the Lower Bound."""
     return _plot_metric(results, "complexity", Path(out) / "fig_5_5_complexity",
                         title="Fig. 5.5: average Complexity Index", ylabel="complexity index",
                         direction=-1, lower_bound=True)
 
 
-def plot_path_irregularity(results: Mapping[str, Any], out: Path) -> list[Path]:
+def plot_path_irregularity(results: StudyResults, out: Path) -> list[Path]:
     """Figure 5.6: mean path irregularity per agent, per planner and n."""
     return _plot_metric(results, "path_irregularity", Path(out) / "fig_5_6_path_irregularity",
                         title="Fig. 5.6: average Path Irregularity per agent",
                         ylabel="path irregularity (rad/m)", direction=None, lower_bound=False)
 
 
-def plot_study(results: Mapping[str, Any], out: Path) -> list[Path]:
+def plot_study(results: StudyResults, out: Path) -> list[Path]:
     """Both figures into ``out`` (created); returns the four paths (PNG and SVG each)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,80 @@
+"""The protocol of the section 5.3.1 study: planners, scenario settings, measures, thesis values.
+
+Constants only (and :func:`scenario_seed`, the one rule that maps a study seed to scenarios):
+every other module of the study reads them from here.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from planners.errors import SocnavError
+
+__all__ = ["PLANNERS", "QUICK_SCENARIOS", "ALPHA", "THESIS_LOWER_BOUND", "THESIS_TABLE_5_1",
+           "THESIS_SCENARIOS", "THESIS_AGENTS", "SCENARIO", "METRICS", "FIELDS", "EXTRA_METRICS",
+           "DESCRIPTIONS", "StudyError", "scenario_seed"]
+
+#: Study labels of the planners and their registry names.
+PLANNERS: dict[str, str] = {"SM": "sm", "SF": "sf", "ORCA": "orca"}
+#: Scenarios per size in quick mode.
+QUICK_SCENARIOS = 10
+#: Significance level of the figures' markers.
+ALPHA = 0.05
+#: The thesis' Lower Bound for every n (section 5.3.1.3): log2(3).
+THESIS_LOWER_BOUND = 1.5850
+#: The thesis' design: scenarios per size and numbers of agents.
+THESIS_SCENARIOS = 200
+THESIS_AGENTS = (3, 4, 5, 6)
+#: Table 5.1 of the thesis: paired t-tests of SM against SF and ORCA, N = 200 scenarios.
+#: ``p_below`` marks the entries printed as "< 0.001" (``p`` then holds 0.001).
+THESIS_TABLE_5_1: list[dict[str, Any]] = [
+    {"n": n, "pair": pair, "metric": metric, "t": t, "p": p, "p_below": below}
+    for n, pair, ct, cp, cb, it, ip, ib in (
+        (3, "SM-SF", -2.497, 0.013, False, -26.397, 0.001, True),
+        (3, "SM-ORCA", -0.593, 0.553, False, 9.197, 0.001, True),
+        (4, "SM-SF", -7.963, 0.001, True, -34.514, 0.001, True),
+        (4, "SM-ORCA", -5.740, 0.001, True, 17.336, 0.001, True),
+        (5, "SM-SF", -9.424, 0.001, True, -41.400, 0.001, True),
+        (5, "SM-ORCA", -5.395, 0.001, True, 7.934, 0.001, True),
+        (6, "SM-SF", -11.561, 0.001, True, -51.430, 0.001, True),
+        (6, "SM-ORCA", -5.250, 0.001, True, 0.152, 0.879, False),
+    )
+    for metric, t, p, below in (("complexity", ct, cp, cb), ("path_irregularity", it, ip, ib))
+]
+#: Scenario generator settings (section 5.3.1.1), passed to ``planners.scenarios.antipodal``;
+#: lengths in m, speeds in m/s, times in s.
+SCENARIO = {"generator": "antipodal", "diameter": 5.0, "agent_diameter": 0.6,
+            "preferred_speed": 1.0, "dt": 0.1, "time_limit": 30.0}
+#: The thesis' two measures (Table 5.1): complexity index and path irregularity (rad/m).
+METRICS = ("complexity", "path_irregularity")
+#: Per-episode numbers sent back by the workers, in this order (columns of the sample arrays).
+FIELDS = ("complexity", "path_irregularity", "turning_rate", "collisions", "arrivals", "success",
+          "experiment_time", "path_efficiency", "average_acceleration", "energy",
+          "minimum_clearance", "mean_time_to_goal")
+#: Means reported under ``"metrics"`` (besides the two measures of the thesis).
+EXTRA_METRICS = ("turning_rate", "path_efficiency", "average_acceleration", "energy",
+                 "minimum_clearance", "mean_time_to_goal", "experiment_time")
+#: How the study computes what it reports, written into ``results.json`` under ``"config"``.
+DESCRIPTIONS = {
+    "scenario_seed": "numpy.random.SeedSequence([seed, n, s]).generate_state(1)[0]",
+    "braid_projection": "global x-t plane (angle 0)",
+    "ttest": "scipy.stats.ttest_rel, paired over scenarios, dof = N - 1 (t = 0, p = 1 "
+             "when every paired difference is exactly 0, where scipy gives NaN)",
+    "figure_error_bars": "95% confidence interval of the mean (t distribution)",
+}
+
+
+class StudyError(SocnavError, ValueError):
+    """A study that cannot run as asked (an unregistered planner, a bad size, ...)."""
+
+
+def scenario_seed(seed: int, n: int, index: int) -> int:
+    """The seed of scenario ``index`` with ``n`` agents in a study seeded ``seed``.
+
+    Deterministic and collision-free in practice (``numpy.random.SeedSequence``); the same for
+    every planner, so all planners meet the same scenario. Returns an int in ``[0, 2**32)``.
+    """
+    state = np.random.SeedSequence([int(seed), int(n), int(index)]).generate_state(1)
+    return int(state[0])
