@@ -105,11 +105,22 @@ class Episode:
         return {"scenario": self.scenario.to_dict(), "planner_names": list(self.planner_names),
                 **{name: array_json(getattr(self, name)) for name in self._ARRAYS}}
 
+    #: The arrays a seed determines: all but the wall-clock ``planner_seconds``.
+    _SEEDED = tuple(a for a in _ARRAYS if a != "planner_seconds")
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Episode):
             return NotImplemented
+        return self._equal(other, self._ARRAYS)
+
+    def same_run(self, other: "Episode") -> bool:
+        """Equal in everything the scenario and its seed determine: every array but the
+        wall-clock ``planner_seconds`` (two runs of one seed are ``same_run``, never ``==``)."""
+        return self._equal(other, self._SEEDED)
+
+    def _equal(self, other: "Episode", arrays: tuple[str, ...]) -> bool:
         return (self.scenario == other.scenario and self.planner_names == other.planner_names
                 and all(np.array_equal(getattr(self, a), getattr(other, a), equal_nan=True)
-                        for a in self._ARRAYS))
+                        for a in arrays))
 
     __hash__ = None  # type: ignore[assignment]

@@ -88,8 +88,8 @@ def random_crossing(n: int, *, seed: int = 0, planner: str = "sm",
     for _ in range(MAX_DRAWS):
         angles = rng.uniform(0.0, 2.0 * math.pi, n)
         rim = radius * np.column_stack([np.cos(angles), np.sin(angles)])
-        starts = _inside_circle(rim + rng.normal(0.0, position_sd, (n, 2)), radius)
-        goals = _inside_circle(-rim + rng.normal(0.0, position_sd, (n, 2)), radius)
+        starts = workspace.clamp(rim + rng.normal(0.0, position_sd, (n, 2)))
+        goals = workspace.clamp(-rim + rng.normal(0.0, position_sd, (n, 2)))
         if first_overlap(starts, radii) is None and first_overlap(goals, radii) is None:
             break
     else:
@@ -158,10 +158,3 @@ def generate(name: str, n: int, **options: Any) -> Scenario:
 def _check_count(n: Any) -> None:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise InvalidScenario("n", n, "the number of agents must be an integer >= 1")
-
-
-def _inside_circle(points: np.ndarray, radius: float) -> np.ndarray:
-    """Pull ``(k, 2)`` points at most ``radius`` from the origin (radially)."""
-    norm = np.hypot(points[:, 0], points[:, 1])
-    scale = np.minimum(1.0, radius / np.maximum(norm, 1e-12))
-    return points * scale[:, None]

@@ -59,8 +59,8 @@ class Workspace(abc.ABC):
 
         Returns:
             ``(distance, outward)``: ``(..., m)`` metres, clipped at 0 for points beyond a
-            wall, and ``(..., m, 2)`` unit outward normals (zero where undefined, e.g. at the
-            centre of a circle).
+            wall, and ``(..., m, 2)`` unit outward normals at each wall's nearest point (at the
+            centre of a circle, where every direction is nearest, +x).
         """
 
     @abc.abstractmethod
@@ -146,6 +146,8 @@ class CircleWorkspace(Workspace):
         offset = self._offsets(points)
         distance = np.sqrt(np.einsum("...c,...c->...", offset, offset))
         outward = offset / np.maximum(distance, _TINY)[..., None]
+        # at the centre every boundary point is nearest: take the +x one
+        outward[distance < _TINY] = (1.0, 0.0)
         return np.maximum(self.radius - distance, 0.0)[..., None], outward[..., None, :]
 
     def outline(self, samples: int = 72) -> np.ndarray:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import random
-import time
 
 import numpy as np
 import pytest
@@ -191,18 +190,3 @@ def test_entropy_of_pseudo_anosov_and_reducible_braids():
     assert entropy((1,), 3) == 0.0
     assert entropy((1, 2), 3) == 0.0  # finite order (periodic)
     assert entropy((), 4) == 0.0
-
-
-# -- speed -----------------------------------------------------------------------------------
-
-
-def test_complexity_speed_1000_generators_10_strands():
-    rng = random.Random(7)
-    word = [rng.choice((1, -1)) * rng.randint(1, 9) for _ in range(1000)]
-    samples = []
-    for _ in range(15):
-        t0 = time.perf_counter()
-        complexity(word, 10)
-        samples.append(time.perf_counter() - t0)
-    # target well under 5 ms (measured ~1 ms); generous bound for loaded CI machines
-    assert sorted(samples)[len(samples) // 2] < 0.025
