@@ -16,6 +16,7 @@ ROUTERS: tuple[str, ...] = (
     "server.api.routes.studies",
     "server.api.routes.session",
     "server.api.routes.media",
+    "server.api.routes.constants",
     # Researcher side (auth engineer):
     "server.api.routes.auth",
     "server.api.routes.admin",

@@ -3,10 +3,10 @@
 //
 // Routes (location.hash): #/studies, #/studies/{slug}/analysis[?bots=1]
 
-import { api, ApiError, setCsrf } from "./api.js";
+import { $, node } from "../common/dom.js";
+import { api, ApiError, errorText, setCsrf } from "../common/http.js";
 import { plot, fmt, fmtP } from "./plots.js";
 
-const $ = (id) => document.getElementById(id);
 let me = null;
 let pollTimer = null;
 
@@ -23,18 +23,6 @@ function flash(text, isError = false) {
   f.className = isError ? "flash error" : "flash";
   f.hidden = !text;
   if (text && !isError) setTimeout(() => { if (f.textContent === text) f.hidden = true; }, 4000);
-}
-
-function node(tag, attrs = {}, ...children) {
-  const n = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) {
-    if (k === "class") n.className = v;
-    else if (k === "dataset") Object.assign(n.dataset, v);
-    else if (k.startsWith("on")) n.addEventListener(k.slice(2), v);
-    else if (v !== undefined && v !== null && v !== false) n.setAttribute(k, v === true ? "" : String(v));
-  }
-  for (const c of children) if (c !== null && c !== undefined) n.append(c instanceof Node ? c : String(c));
-  return n;
 }
 
 function duration(seconds) {
@@ -325,7 +313,7 @@ function handleError(error, where) {
     showView("login");
     return;
   }
-  const text = error instanceof ApiError ? `Error ${error.status}: ${error.message}` : String(error.message || error);
+  const text = error instanceof ApiError ? `Error ${error.status}: ${errorText(error)}` : errorText(error);
   if (where) { where.textContent = text; where.hidden = false; } else flash(text, true);
 }
 
@@ -340,4 +328,4 @@ async function route() {
 }
 
 window.addEventListener("hashchange", route);
-loadMe().then(route).catch((error) => flash(String(error.message || error), true));
+loadMe().then(route).catch((error) => flash(errorText(error), true));

@@ -4,10 +4,10 @@
 // committed. A reload resumes at the next unanswered trial: the session token is kept in
 // localStorage under the study slug, and unacknowledged answers are re-sent with their ids.
 
-import { api, ApiError, StudyStore, flushPending, sendAnswer, sendPresented, uuid4 } from "./api.js";
+import { $, node } from "../common/dom.js";
+import { api, ApiError } from "../common/http.js";
+import { StudyStore, flushPending, sendAnswer, sendPresented, uuid4 } from "./outbox.js";
 import { runTrial, keyAnswer } from "./trial.js";
-
-const $ = (id) => document.getElementById(id);
 
 const slug = decodeURIComponent(location.pathname.replace(/\/+$/, "").split("/").pop() || "");
 const query = new URLSearchParams(location.search);
@@ -125,8 +125,7 @@ function countCorrect() {
 }
 
 async function refreshState() {
-  const { data } = await api("/api/session", { token });
-  state = data;
+  state = await api("/api/session", { sessionToken: token });
   correctCount = countCorrect();
   updateStats();
 }
@@ -245,7 +244,7 @@ async function enrol() {
   const body = { consent: true };
   for (const [key, value] of Object.entries(prolific)) if (value) body[key] = value;
   try {
-    const { data } = await api(`/api/studies/${encodeURIComponent(slug)}/sessions`, { method: "POST", body });
+    const data = await api(`/api/studies/${encodeURIComponent(slug)}/sessions`, { method: "POST", body });
     token = data.session_token;
     store.token = token;
     state = data.state;
@@ -264,11 +263,7 @@ async function enrol() {
   if (state.answered && state.answered.length > 0) return true;
 
   $("instructions-text").replaceChildren(
-    ...String(study.instructions || "").split(/\n\s*\n/).filter(Boolean).map((para) => {
-      const p = document.createElement("p");
-      p.textContent = para;
-      return p;
-    }),
+    ...String(study.instructions || "").split(/\n\s*\n/).filter(Boolean).map((para) => node("p", {}, para)),
   );
   const scoring = describeScoring(study.scoring);
   if (scoring) $("scoring-text").textContent = scoring;
@@ -281,7 +276,7 @@ async function enrol() {
 async function main() {
   if (!slug) { message("Study not found", "This link does not name a study."); return; }
   try {
-    ({ data: study } = await api(`/api/studies/${encodeURIComponent(slug)}`));
+    study = await api(`/api/studies/${encodeURIComponent(slug)}`);
   } catch (error) {
     if (error instanceof ApiError && error.status === 404) message("Study not found", "Please check the link.");
     else message("Cannot reach the study server", "Please reload the page in a moment.");

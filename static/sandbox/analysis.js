@@ -1,18 +1,9 @@
 // The live analysis panel: braid word, complexity index and its chart, pairwise windings and
 // passing sides, Social Momentum's momenta and chosen actions.
 
-const SUB = "₀₁₂₃₄₅₆₇₈₉";
+import { generatorText, wordText } from "../common/format.js";
+
 const TABLE_INTERVAL_MS = 250;
-
-function subscript(i) {
-  return String(i).split("").map((d) => SUB[Number(d)]).join("");
-}
-
-/** A braid word as text: +i -> σᵢ, -i -> σᵢ⁻¹ (the identity is "e"). */
-export function wordText(word) {
-  if (!word.length) return "e";
-  return word.map((g) => `σ${subscript(Math.abs(g))}${g < 0 ? "⁻¹" : ""}`).join(" ");
-}
 
 function wordHtml(word, limit = 80) {
   if (!word.length) return document.createTextNode("e");
@@ -22,7 +13,7 @@ function wordHtml(word, limit = 80) {
   shown.forEach((g, k) => {
     const span = document.createElement("span");
     span.className = g > 0 ? "pos" : "neg";
-    span.textContent = `σ${subscript(Math.abs(g))}${g < 0 ? "⁻¹" : ""}`;
+    span.textContent = generatorText(g);
     frag.append(span);
     if (k < shown.length - 1) frag.append(document.createTextNode(" "));
   });

@@ -1,10 +1,10 @@
 // The live sandbox page: one websocket = one simulation on the server (its own thread).
 // Everything the page shows comes from the server's messages (server/sandbox/protocol.py).
 
+import { $ } from "../common/dom.js";
+import { api, errorText, setCsrf } from "../common/http.js";
 import { AnalysisPanel } from "./analysis.js";
-import { TopView, bounds, colour } from "./topview.js";
-
-const $ = (id) => document.getElementById(id);
+import { TopView, bounds } from "./topview.js";
 
 const state = {
   ws: null,
@@ -162,25 +162,6 @@ function onReplay(m) {
 
 // ------------------------------------------------------------------ set-up
 
-async function getJson(path) {
-  const response = await fetch(path, { credentials: "same-origin", cache: "no-store" });
-  const data = await response.json().catch(() => ({}));
-  if (!response.ok) { const e = new Error(data.detail || response.statusText); e.status = response.status; throw e; }
-  return data;
-}
-
-async function postJson(path, body) {
-  const headers = { Accept: "application/json" };
-  const init = { method: "POST", credentials: "same-origin", headers };
-  if (body instanceof FormData) init.body = body;
-  else if (body !== undefined) { headers["Content-Type"] = "application/json"; init.body = JSON.stringify(body); }
-  if (state.csrf) headers["X-CSRF-Token"] = state.csrf;
-  const response = await fetch(path, init);
-  const data = await response.json().catch(() => ({}));
-  if (!response.ok) throw new Error(typeof data.detail === "string" ? data.detail : JSON.stringify(data.detail || response.statusText));
-  return data;
-}
-
 function plannerOptions(select, selected) {
   select.replaceChildren(...state.planners.map((p) => {
     const o = document.createElement("option");
@@ -295,7 +276,7 @@ function renderAgents() {
     const tr = document.createElement("tr");
     tr.dataset.agent = i;
     const idx = document.createElement("td");
-    idx.innerHTML = `<span class="swatch" style="background:${colour(i)}"></span>${i}`;
+    idx.innerHTML = `<span class="swatch" style="background:${view.colour(i)}"></span>${i}`;
     const plannerCell = document.createElement("td");
     const select = document.createElement("select");
     select.className = "agent-planner";
@@ -397,9 +378,9 @@ window.addEventListener("blur", () => { state.keys.clear(); updateDrive(); });
 
 async function loadStimuli() {
   try {
-    const me = await getJson("/api/auth/me");
-    state.csrf = me.csrf_token;
-    const data = await getJson("/api/sandbox/stimuli");
+    const me = await api("/api/auth/me");
+    setCsrf(me.csrf_token);   // a researcher logged in on the dashboard may replay stimuli
+    const data = await api("/api/sandbox/stimuli");
     const select = $("stimulus-select");
     const options = [new Option(`study stimuli (${data.stimuli.length})…`, "")];
     for (const s of data.stimuli) {
@@ -418,12 +399,12 @@ async function loadStimuli() {
 async function replay(kind, body) {
   if (!state.session) return;
   try {
-    const result = await postJson(`/api/sandbox/${encodeURIComponent(state.session)}/replay/${kind}`, body);
+    const result = await api(`/api/sandbox/${encodeURIComponent(state.session)}/replay/${kind}`, { method: "POST", body });
     showMessage(result.views
       ? `3D view: replaying ${result.title} (${result.duration.toFixed(1)} s) — drag the timeline slider in the 3D view.`
       : `No 3D view is connected to this session, so there is nothing to show the replay in.`, "info");
   } catch (error) {
-    showMessage(`Replay refused: ${error.message}`);
+    showMessage(`Replay refused: ${errorText(error)}`);
   }
 }
 
@@ -477,11 +458,13 @@ $("back-live").addEventListener("click", () => send({ type: "live" }));
 async function main() {
   $("generate").disabled = true;
   try {
-    const [planners, generators] = await Promise.all([getJson("/api/sandbox/planners"), getJson("/api/sandbox/generators")]);
+    const [planners, generators, constants] = await Promise.all(
+      [api("/api/sandbox/planners"), api("/api/sandbox/generators"), api("/api/constants")]);
     state.planners = planners.planners;
     state.generators = generators.generators;
+    view.palette = constants.palette;   // the server's agent colours (its 3D views use them too)
   } catch (error) {
-    showMessage(`Could not load the planner registry: ${error.message}`);
+    showMessage(`Could not load the planner registry and the palette: ${errorText(error)}`);
     return;
   }
   $("generator").replaceChildren(...state.generators.map((g) => new Option(g.name, g.name)));

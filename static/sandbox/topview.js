@@ -1,13 +1,12 @@
 // The live 2D top view: workspace, goals, trails, agents, velocities; dragging starts and goals
 // and placing agents by clicking. World frame: metres, +y up (the canvas is flipped).
+//
+// Agent colours come from the server (GET /api/constants, server/presentation.py), the same
+// palette its 3D views draw with: the page sets `view.palette` before any agent is drawn.
 
-export const PALETTE = [
-  [31, 119, 180], [214, 39, 40], [44, 160, 44], [255, 127, 14], [148, 103, 189], [140, 86, 75],
-  [227, 119, 194], [23, 190, 207], [188, 189, 34], [127, 127, 127], [0, 0, 128], [128, 0, 0],
-];
-
-export function colour(i, alpha = 1) {
-  const [r, g, b] = PALETTE[i % PALETTE.length];
+/** Agent `i`'s colour as CSS: palette[i % length] ([r, g, b], 0-255), grey while none is set. */
+export function colour(palette, i, alpha = 1) {
+  const [r, g, b] = palette && palette.length ? palette[i % palette.length] : [127, 127, 127];
   return alpha === 1 ? `rgb(${r},${g},${b})` : `rgba(${r},${g},${b},${alpha})`;
 }
 
@@ -21,8 +20,9 @@ export function bounds(workspace) {
 }
 
 export class TopView {
-  constructor(canvas, { onEdit, onPlace } = {}) {
+  constructor(canvas, { onEdit, onPlace, palette = [] } = {}) {
     this.canvas = canvas;
+    this.palette = palette;     // agent colours [[r, g, b]...] (the server's)
     this.ctx = canvas.getContext("2d");
     this.onEdit = onEdit;       // (agents) after a drag ends
     this.onPlace = onPlace;     // ([x, y]) click in placement mode
@@ -72,6 +72,11 @@ export class TopView {
       this.velocities = frame.v;
     }
     this.requestDraw();
+  }
+
+  /** Agent `i`'s colour as CSS (see colour()). */
+  colour(i, alpha = 1) {
+    return colour(this.palette, i, alpha);
   }
 
   /** Draw at the next animation frame (many batches a second become one redraw). */
@@ -177,7 +182,7 @@ export class TopView {
     if (this.editable) {
       ctx.setLineDash([3, 4]); ctx.lineWidth = 1;
       for (let i = 0; i < n; i++) {
-        ctx.strokeStyle = colour(i, 0.45);
+        ctx.strokeStyle = this.colour(i, 0.45);
         ctx.beginPath(); ctx.moveTo(...toPx(this.agents[i].start)); ctx.lineTo(...toPx(this.agents[i].goal)); ctx.stroke();
       }
       ctx.setLineDash([]);
@@ -185,7 +190,7 @@ export class TopView {
     // goals
     for (let i = 0; i < n; i++) {
       const [gx, gy] = toPx(this.agents[i].goal);
-      ctx.strokeStyle = colour(i); ctx.lineWidth = 2.5;
+      ctx.strokeStyle = this.colour(i); ctx.lineWidth = 2.5;
       const s = 6;
       ctx.beginPath(); ctx.moveTo(gx - s, gy - s); ctx.lineTo(gx + s, gy + s);
       ctx.moveTo(gx - s, gy + s); ctx.lineTo(gx + s, gy - s); ctx.stroke();
@@ -194,7 +199,7 @@ export class TopView {
     ctx.lineWidth = 1.6;
     this.trails.forEach((trail, i) => {
       if (trail.length < 2) return;
-      ctx.strokeStyle = colour(i, 0.6);
+      ctx.strokeStyle = this.colour(i, 0.6);
       ctx.beginPath(); ctx.moveTo(...toPx(trail[0]));
       for (let k = 1; k < trail.length; k++) ctx.lineTo(...toPx(trail[k]));
       ctx.stroke();
@@ -204,7 +209,7 @@ export class TopView {
     positions.forEach((p, i) => {
       const [px, py] = toPx(p);
       const r = (this.agents[i] ? this.agents[i].radius : 0.3) * scale;
-      ctx.fillStyle = colour(i, this.arrived[i] ? 0.45 : 0.9);
+      ctx.fillStyle = this.colour(i, this.arrived[i] ? 0.45 : 0.9);
       ctx.beginPath(); ctx.arc(px, py, r, 0, 2 * Math.PI); ctx.fill();
       if (i === this.teleop) {
         ctx.strokeStyle = "#111"; ctx.lineWidth = 3;

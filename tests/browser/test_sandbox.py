@@ -135,6 +135,48 @@ def test_sandbox_places_agents_by_clicking(live_server: Any, page: Any) -> None:
     assert not page.js_errors  # type: ignore[attr-defined]
 
 
+def test_sandbox_draws_with_the_servers_palette(live_server: Any, page: Any) -> None:
+    from server.presentation import PALETTE
+
+    page.goto(f"{live_server.url}/sandbox")
+    page.wait_for_selector("#agents-body tr")
+    # The palette comes from the server (GET /api/constants), not from a copy in the page.
+    assert page.evaluate("window.sandbox.view.palette") == [list(c) for c in PALETTE]
+    swatches = page.eval_on_selector_all("#agents-body .swatch", "ss => ss.map(s => s.style.background)")
+    assert swatches[:2] == [f"rgb({r}, {g}, {b})" for r, g, b in PALETTE[:2]]
+    # ... and the canvas is drawn with it: agent 1's disc (left of its label) has its colour.
+    pixel = page.evaluate("""() => { const v = window.sandbox.view;
+        const [px, py] = v._transform().toPx(v.positions[1]);
+        const r = v.agents[1].radius * v._transform().scale;
+        const d = v.ctx.getImageData(Math.round(px - 0.7 * r), Math.round(py), 1, 1).data;
+        return [d[0], d[1], d[2]]; }""")
+    expected = [0.9 * c + 0.1 * 0xee for c in PALETTE[1]]  # alpha 0.9 over the #eeeeee floor
+    assert all(abs(a - b) <= 3 for a, b in zip(pixel, expected)), (pixel, expected)
+    assert not page.js_errors  # type: ignore[attr-defined]
+
+
+def test_a_logged_in_researcher_replays_a_study_stimulus(live_server: Any, page: Any) -> None:
+    """The sandbox sends the researcher's CSRF token (from GET /api/auth/me) with the
+    researcher-only stimulus replay, through the pages' one HTTP helper."""
+    login = page.request.post(f"{live_server.url}/api/auth/login",  # the page's cookies
+                              data={"username": "researcher", "password": "a long enough test password"})
+    assert login.ok
+    csrf = login.json()["csrf_token"]
+    page.goto(f"{live_server.url}/sandbox")
+    page.wait_for_selector("#agents-body tr")
+    page.wait_for_function("document.querySelectorAll('#stimulus-select option:not([disabled])').length > 1")
+    value = page.eval_on_selector_all("#stimulus-select option:not([disabled])",
+                                      "os => os.map(o => o.value).filter(Boolean)[0]")
+    page.select_option("#stimulus-select", value)
+    with page.expect_request(lambda r: r.url.endswith("/replay/stimulus")) as sent:
+        page.click("#replay-stimulus")
+    assert sent.value.headers.get("x-csrf-token") == csrf
+    page.wait_for_function("/replaying|No 3D view/.test(document.getElementById('message').textContent)",
+                           timeout=30_000)
+    assert "refused" not in page.inner_text("#message")
+    assert not page.js_errors  # type: ignore[attr-defined]
+
+
 @pytest.fixture(autouse=True)
 def _close_sessions(live_server: Any) -> Any:
     yield

@@ -29,6 +29,8 @@ PUBLIC_ROUTES = {
     ("/api/studies/{slug}/sessions", "POST"),
     ("/api/studies/{slug}/declines", "POST"),
     ("/media/stimuli/{name}", "GET"),
+    # Shared presentation constants (the agent palette; no data).
+    ("/api/constants", "GET"),
     ("/api/auth/login", "POST"),
     # Participant routes: they need the participant's X-Session-Token instead (own tests).
     ("/api/session", "GET"),

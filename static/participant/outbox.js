@@ -1,43 +1,11 @@
-// HTTP helpers of the participant page, and the answer outbox.
+// The participant page's answer outbox (HTTP itself is static/common/http.js).
 //
 // Every answer gets a client-generated id and is written to localStorage *before* it is sent;
 // it stays there until the server acknowledges it (a 200 with the committed answer). Sending is
 // retried with exponential backoff and always with the same id, so the server stores each
 // answer exactly once (the answers endpoint is idempotent on client_answer_id).
 
-export class ApiError extends Error {
-  constructor(status, body) {
-    const detail = body && body.detail ? body.detail : body;
-    super(`HTTP ${status}: ${typeof detail === "string" ? detail : JSON.stringify(detail)}`);
-    this.status = status;
-    this.body = body;
-  }
-}
-
-/** Fetch JSON. Throws ApiError on a non-2xx answer and TypeError on a network failure. */
-export async function api(path, { method = "GET", body, token } = {}) {
-  const headers = { Accept: "application/json" };
-  if (body !== undefined) headers["Content-Type"] = "application/json";
-  if (token) headers["X-Session-Token"] = token;
-  const response = await fetch(path, {
-    method,
-    headers,
-    body: body === undefined ? undefined : JSON.stringify(body),
-    credentials: "same-origin",
-    cache: "no-store",
-  });
-  const text = await response.text();
-  let data = null;
-  if (text) {
-    try { data = JSON.parse(text); } catch { data = { detail: text }; }
-  }
-  if (!response.ok) {
-    const error = new ApiError(response.status, data);
-    error.retryAfter = Number(response.headers.get("Retry-After")) || 0;
-    throw error;
-  }
-  return { status: response.status, data };
-}
+import { api, ApiError } from "../common/http.js";
 
 /** A random RFC 4122 v4 UUID (crypto.randomUUID needs a secure context). */
 export function uuid4() {
@@ -99,6 +67,19 @@ export class StudyStore {
 
 const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
 
+/** The HTTP status of a failed request, 0 for a network failure (no answer at all). */
+const failedStatus = (error) => (error instanceof ApiError ? error.status : 0);
+
+/** Worth retrying: no answer, a timeout, too many requests, or a server error. */
+const isTransient = (status) => status === 0 || status === 408 || status === 429 || status >= 500;
+
+/** Milliseconds before retry `attempt` (from 0): 0.5 s doubling up to 15 s, ±20 % jitter, and
+ * never sooner than the server's Retry-After. */
+function retryDelayMs(attempt, error) {
+  const backoff = Math.min(15000, 500 * 2 ** attempt) * (0.8 + 0.4 * Math.random());
+  return Math.max(backoff, (error.retryAfter || 0) * 1000);
+}
+
 /**
  * Send one stored answer until the server acknowledges it.
  *
@@ -111,22 +92,20 @@ const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
 export async function sendAnswer(store, token, body, onAttempt = () => {}) {
   for (let attempt = 0; ; attempt++) {
     try {
-      const { data } = await api("/api/session/answers", { method: "POST", body, token });
+      const data = await api("/api/session/answers", { method: "POST", body, sessionToken: token });
       store.removePending(body.client_answer_id);
       return data;
     } catch (error) {
-      const status = error instanceof ApiError ? error.status : 0;
+      const status = failedStatus(error);
       if (status === 409) {
         store.removePending(body.client_answer_id);
         return { conflict: true };
       }
-      const transient = status === 0 || status === 408 || status === 429 || status >= 500;
-      if (!transient) {
+      if (!isTransient(status)) {
         store.removePending(body.client_answer_id);
         throw error;
       }
-      const backoff = Math.min(15000, 500 * 2 ** attempt) * (0.8 + 0.4 * Math.random());
-      const wait = Math.max(backoff, (error.retryAfter || 0) * 1000);
+      const wait = retryDelayMs(attempt, error);
       onAttempt(attempt + 1, error);
       await sleep(wait);
     }
@@ -151,15 +130,12 @@ export async function sendPresented(token, trialIndex, presentationId, presented
   const body = { client_presentation_id: presentationId, client_presented_at: presentedAtMs };
   for (let attempt = 0; ; attempt++) {
     try {
-      const { data } = await api(`/api/session/trials/${trialIndex}/presented`, { method: "POST", body, token });
-      return data;
+      return await api(`/api/session/trials/${trialIndex}/presented`, { method: "POST", body, sessionToken: token });
     } catch (error) {
-      const status = error instanceof ApiError ? error.status : 0;
+      const status = failedStatus(error);
       if (status === 409) return { conflict: true };
-      const transient = status === 0 || status === 408 || status === 429 || status >= 500;
-      if (!transient) return { error };
-      const backoff = Math.min(15000, 500 * 2 ** attempt) * (0.8 + 0.4 * Math.random());
-      await sleep(Math.max(backoff, (error.retryAfter || 0) * 1000));
+      if (!isTransient(status)) return { error };
+      await sleep(retryDelayMs(attempt, error));
     }
   }
 }

@@ -1,0 +1,31 @@
+"""The constants the browser pages share with the server (public, no data):
+
+- ``GET /api/constants`` — ``{"palette": [[r, g, b], ...]}``, the agent colours of
+  :data:`server.presentation.PALETTE` (0-255 channels; agent ``i`` gets ``palette[i % len]``).
+
+The server is their single source: the pages draw with these values instead of copies of
+their own.
+"""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Response
+from pydantic import BaseModel, Field
+
+from server.presentation import PALETTE
+
+router = APIRouter(prefix="/api", tags=["constants"])
+
+
+class ConstantsPublic(BaseModel):
+    """Presentation constants shared by the server's views and the pages."""
+
+    palette: list[tuple[int, int, int]] = Field(
+        description="agent colours, (r, g, b) with 0-255 channels; agent i is palette[i % len(palette)]")
+
+
+@router.get("/constants", response_model=ConstantsPublic)
+def read_constants(response: Response) -> ConstantsPublic:
+    """The agent palette (the same one the 3D views draw with)."""
+    response.headers["Cache-Control"] = "no-cache"
+    return ConstantsPublic(palette=[tuple(c) for c in PALETTE])
