@@ -8,9 +8,11 @@
   faster). PySocialForce is an optional dependency (``pip install 'socnav[bench]'``).
 * **complexity**: :func:`planners.topology.complexity` of a random 1000-generator braid on 10
   strands (no target; reported).
+* **Lower Bound**: :func:`planners.topology.lower_bound_braid` of the antipodal scenes with
+  n = 3..6 (no target; reported).
 * **full study**: the wall time of the chapter-5 study,
   :func:`studies.social_momentum.run_study` with its defaults (200 scenarios x n = 3..6 x 3
-  planners; target <= 60 s). Skipped with ``quick`` or when that module is missing.
+  planners; target <= 60 s). Skipped with ``quick``.
 
 What PySocialForce computes that ours does not, and the reverse: its pedestrian interaction is
 Moussaïd et al.'s (2009) velocity- and angle-dependent social force (two exponentials per pair,
@@ -39,6 +41,9 @@ from typing import Any, Callable
 import numpy as np
 
 from planners.errors import SocnavError
+from planners.scenarios import antipodal
+from planners.topology import complexity, lower_bound_braid
+from studies.social_momentum import run_study
 
 __all__ = ["run_speed_benchmark", "format_speed_report", "TARGETS", "SpeedBenchmarkError"]
 
@@ -218,10 +223,6 @@ def bench_sf_step(repeats: int) -> dict[str, Any]:
 
 def bench_complexity(repeats: int) -> dict[str, Any]:
     """Median ms of the complexity index of a random 1000-generator braid on 10 strands."""
-    try:
-        from planners.topology import complexity
-    except ImportError as error:  # pragma: no cover - the topology package is part of the kernel
-        return {"skipped": f"planners.topology.complexity is not available ({error})"}
     rng = np.random.default_rng(0)
     strands, length = 10, 1000
     word = (rng.integers(1, strands, length) * rng.choice((-1, 1), length)).tolist()
@@ -231,15 +232,27 @@ def bench_complexity(repeats: int) -> dict[str, Any]:
             "complexity": float(value), "repeats": repeats}
 
 
+def bench_lower_bound(repeats: int, sizes: tuple[int, ...] = (3, 4, 5, 6)) -> dict[str, Any]:
+    """Median ms of the Lower Bound braid (thesis section 5.3.1.3) of antipodal scenes.
+
+    Returns ``{"median_ms": {n: ms}, "complexity": {n: value}, "repeats"}`` for each n in
+    ``sizes`` (keys are strings, JSON-ready).
+    """
+    medians, values = {}, {}
+    for n in sizes:
+        scenario = antipodal(n, seed=0, planner="straight")
+        _, value = lower_bound_braid(scenario.starts, scenario.goals)
+        medians[str(n)] = _median_ms(lambda: lower_bound_braid(scenario.starts, scenario.goals),
+                                     repeats, warmup=1)
+        values[str(n)] = float(value)
+    return {"median_ms": medians, "complexity": values, "repeats": repeats}
+
+
 def bench_study(quick: bool) -> dict[str, Any]:
-    """Wall seconds of the full chapter-5 study (skipped in quick mode or without the module)."""
+    """Wall seconds of the full chapter-5 study (skipped in quick mode)."""
     if quick:
         return {"skipped": "quick mode: the full study (200 scenarios x 4 sizes x 3 planners) "
                            "is not run"}
-    try:
-        from studies.social_momentum import run_study
-    except ImportError as error:
-        return {"skipped": f"studies.social_momentum is not available ({error})"}
     started = time.perf_counter()
     results = run_study(out=None, progress=False)
     outer = time.perf_counter() - started
@@ -260,6 +273,7 @@ def run_speed_benchmark(*, repeats: int = 200, quick: bool = False) -> dict[str,
     Returns:
         ``{"sm_decision": {...median_ms, target_ms, pass}, "sf_step": {ours_ms,
         pysocialforce_ms, ratio, target_ratio, pass}, "complexity": {median_ms, ...},
+        "lower_bound": {median_ms: {n: ms}, complexity: {n: value}, repeats},
         "study": {wall_seconds, target_seconds, pass} or {"skipped": why}, "machine": {...},
         "repeats", "quick", "seconds"}``. ``sf_step`` has ``error`` (and ``None`` figures) when
         PySocialForce is not installed.
@@ -273,6 +287,7 @@ def run_speed_benchmark(*, repeats: int = 200, quick: bool = False) -> dict[str,
         "sm_decision": bench_sm_decision(repeats),
         "sf_step": bench_sf_step(repeats),
         "complexity": bench_complexity(max(3, repeats // 20)),
+        "lower_bound": bench_lower_bound(max(3, repeats // 20)),
         "study": bench_study(quick),
         "repeats": repeats,
         "quick": quick,
@@ -314,6 +329,9 @@ def format_speed_report(result: dict[str, Any]) -> str:
         lines.append(f"  complexity, random {cx['generators']}-generator braid on "
                      f"{cx['strands']} strands: {cx['median_ms']:.3f} ms "
                      f"(c = {cx['complexity']:.2f})   no target")
+    lb = result["lower_bound"]
+    lines.append("  Lower Bound braid, antipodal n = " + ", ".join(
+        f"{n}: {ms:.2f} ms" for n, ms in lb["median_ms"].items()) + "   no target")
     st = result["study"]
     if "skipped" in st:
         lines.append(f"  full chapter-5 study: skipped ({st['skipped']})   "
