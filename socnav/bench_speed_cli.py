@@ -15,6 +15,10 @@ from pathlib import Path
 from socnav.argtypes import positive_int
 
 
+#: ``--json`` without a path: the JSON goes to standard output.
+STDOUT = Path("-")
+
+
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``speed`` under ``socnav bench``."""
     parser = subparsers.add_parser(
@@ -25,8 +29,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="timed calls per figure (default 200)")
     parser.add_argument("--quick", action="store_true",
                         help="at most 20 repeats and no full study: a few seconds")
-    parser.add_argument("--json", type=Path, default=None, metavar="PATH",
-                        help="also write the figures to PATH as JSON")
+    parser.add_argument("--json", type=Path, nargs="?", const=STDOUT, default=None,
+                        metavar="PATH",
+                        help="print every figure as JSON (stable keys under \"figures\") "
+                             "instead of the report; with PATH, write the JSON there and "
+                             "print the report")
     parser.set_defaults(func=handle)
 
 
@@ -35,6 +42,9 @@ def handle(args: argparse.Namespace) -> int:
     from studies.speed import format_speed_report, run_speed_benchmark
 
     result = run_speed_benchmark(repeats=args.repeats, quick=args.quick)
+    if args.json == STDOUT:
+        print(json.dumps(result, indent=2, default=float))
+        return 0
     print(format_speed_report(result))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -45,7 +45,8 @@ from planners.scenarios import antipodal
 from planners.topology import complexity, lower_bound_braid
 from studies.social_momentum import run_study
 
-__all__ = ["run_speed_benchmark", "format_speed_report", "TARGETS", "SpeedBenchmarkError"]
+__all__ = ["run_speed_benchmark", "format_speed_report", "flat_figures", "TARGETS",
+           "SpeedBenchmarkError"]
 
 #: The targets each figure is judged against.
 TARGETS: dict[str, float] = {
@@ -275,7 +276,7 @@ def run_speed_benchmark(*, repeats: int = 200, quick: bool = False) -> dict[str,
         pysocialforce_ms, ratio, target_ratio, pass}, "complexity": {median_ms, ...},
         "lower_bound": {median_ms: {n: ms}, complexity: {n: value}, repeats},
         "study": {wall_seconds, target_seconds, pass} or {"skipped": why}, "machine": {...},
-        "repeats", "quick", "seconds"}``. ``sf_step`` has ``error`` (and ``None`` figures) when
+        "repeats", "quick", "seconds", "figures": :func:`flat_figures`}``. ``sf_step`` has ``error`` (and ``None`` figures) when
         PySocialForce is not installed.
     """
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
@@ -296,7 +297,26 @@ def run_speed_benchmark(*, repeats: int = 200, quick: bool = False) -> dict[str,
                     "cpus": os.cpu_count()},
     }
     result["seconds"] = time.perf_counter() - started
+    result["figures"] = flat_figures(result)
     return result
+
+
+def flat_figures(result: dict[str, Any]) -> dict[str, float | None]:
+    """Every figure of :func:`run_speed_benchmark` under one stable, flat key (ms unless the
+    key says otherwise); ``None`` where a figure was not measured. What ``socnav bench speed
+    --json`` prints under ``"figures"``."""
+    sm, sf, cx, lb, st = (result[k] for k in ("sm_decision", "sf_step", "complexity",
+                                                "lower_bound", "study"))
+    figures: dict[str, float | None] = {
+        "sm_decision_ms": sm["median_ms"],
+        "sf_step_ms": sf["ours_ms"],
+        "pysocialforce_step_ms": sf.get("pysocialforce_ms"),
+        "sf_speedup": sf.get("ratio"),
+        "complexity_ms": cx["median_ms"],
+        **{f"lower_bound_n{n}_ms": ms for n, ms in lb["median_ms"].items()},
+        "study_seconds": st.get("wall_seconds"),
+    }
+    return figures
 
 
 def _verdict(passed: bool | None) -> str:

@@ -9,7 +9,7 @@ import pytest
 
 from planners.errors import SocnavError
 from socnav.cli import main
-from studies.speed import TARGETS, format_speed_report, run_speed_benchmark
+from studies.speed import TARGETS, format_speed_report, run_speed_benchmark, flat_figures
 
 
 @pytest.fixture(scope="module")
@@ -73,3 +73,23 @@ def test_cli_rejects_bad_repeats(capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["bench", "speed", "--repeats", "0"])
     assert exit_.value.code == 2
+
+
+def test_flat_figures_have_stable_keys(quick_result):
+    figures = quick_result["figures"]
+    assert figures == flat_figures(quick_result)
+    for key in ("sm_decision_ms", "sf_step_ms", "sf_speedup", "complexity_ms",
+                "lower_bound_n3_ms", "lower_bound_n6_ms"):
+        assert _positive(figures[key]), key
+    assert figures["study_seconds"] is None  # quick mode
+    lb = quick_result["lower_bound"]
+    assert lb["complexity"] == {str(n): pytest.approx(math.log2(3)) for n in (3, 4, 5, 6)}
+
+
+def test_cli_speed_json_prints_the_figures(capsys, monkeypatch, quick_result):
+    import studies.speed
+
+    monkeypatch.setattr(studies.speed, "run_speed_benchmark", lambda **_: quick_result)
+    assert main(["bench", "speed", "--quick", "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["figures"] == quick_result["figures"]
