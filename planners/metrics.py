@@ -56,6 +56,7 @@ __all__ = [
     "average_acceleration",
     "energy",
     "minimum_clearance",
+    "collision_onsets",
     "times_to_goal",
     "experiment_time",
     "topological_complexity",
@@ -297,6 +298,36 @@ def minimum_clearance(positions: np.ndarray, radii: np.ndarray) -> tuple[float, 
     gap = np.hypot(diff[..., 0], diff[..., 1]) - (radii[iu] + radii[ju])[None, :]
     k, p = np.unravel_index(int(np.argmin(gap)), gap.shape)
     return float(gap[k, p]), int(k), int(iu[p]), int(ju[p])
+
+
+def collision_onsets(positions: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Where two discs begin to overlap: the collisions of a run.
+
+    Discs ``i`` and ``j`` overlap at a sample when their centre distance is less than
+    ``radii[i] + radii[j]``; a collision is the *onset* of an overlap: they overlap at sample
+    ``k`` and did not at sample ``k - 1``. Overlaps already present at sample 0 are not onsets.
+    This is the one definition: :class:`planners.sim.Simulation` records
+    ``Episode.collisions`` with it (one step at a time, on samples ``k-1, k``) and the live
+    sandbox counts collisions with it.
+
+    Args:
+        positions: ``(T, n, 2)`` disc centres, metres.
+        radii: ``(n,)`` disc radii, metres (a scalar applies to every disc).
+
+    Returns:
+        ``(m, 3)`` int64 rows ``[sample, i, j]`` with ``i < j`` and ``sample >= 1``, ordered by
+        sample, then ``i``, then ``j``; ``(0, 3)`` with fewer than two samples or agents.
+    """
+    pos = _check_positions(positions)
+    samples, n = pos.shape[0], pos.shape[1]
+    if n < 2 or samples < 2:
+        return np.zeros((0, 3), dtype=np.int64)
+    radii = np.broadcast_to(np.asarray(radii, dtype=float), (n,))
+    iu, ju = np.triu_indices(n, 1)
+    diff = pos[:, iu] - pos[:, ju]  # (T, P, 2)
+    overlap = np.hypot(diff[..., 0], diff[..., 1]) < (radii[iu] + radii[ju])[None, :]
+    k, pair = np.nonzero(overlap[1:] & ~overlap[:-1])
+    return np.column_stack([k + 1, iu[pair], ju[pair]]).astype(np.int64)
 
 
 def times_to_goal(arrival_times: np.ndarray) -> np.ndarray:

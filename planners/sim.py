@@ -6,6 +6,12 @@ No agent sees another's new state mid-step (as in RVO2's ``doStep``).
 
 Arrived agents (within ``goal_tolerance`` of their goal) wait there until everyone has arrived
 or the time limit is reached. Collisions (discs overlapping) are recorded, never hidden.
+
+Callers drive a running simulation only through its public operations (:meth:`Simulation.step`,
+:meth:`~Simulation.override_velocity`, :meth:`~Simulation.reactivate`,
+:meth:`~Simulation.restart`) and read it through :meth:`~Simulation.snapshot`,
+:meth:`~Simulation.trajectory` and :meth:`~Simulation.episode`; the arrays it exposes are
+read-only.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ import numpy as np
 
 from planners.episode import Episode
 from planners.errors import SocnavError
+from planners.metrics import collision_onsets
 from planners.policies import Planner
 from planners.registry import get_planner
 from planners.snapshot import WorldSnapshot
@@ -26,6 +33,11 @@ from planners.world import Scenario
 
 class PlannerFailure(SocnavError):
     """A planner returned commands of the wrong shape or non-finite values."""
+
+
+class InvalidCommand(SocnavError, ValueError):
+    """A command given to a running simulation names no agent or is not a finite ``(2,)``
+    velocity."""
 
 
 class Simulation:
@@ -37,10 +49,16 @@ class Simulation:
 
     Attributes:
         planners: one planner instance per policy assignment of the scenario.
+        step_index: the index ``k`` of the current sample (0 at the start).
     """
 
     def __init__(self, scenario: Scenario, *, rng: np.random.Generator | None = None) -> None:
         self.scenario = scenario
+        self._begin(rng)
+
+    def _begin(self, rng: np.random.Generator | None) -> None:
+        """Everything at time 0: fresh planners, empty records."""
+        scenario = self.scenario
         self.rng = rng if rng is not None else np.random.default_rng(scenario.seed)
         self.planners: list[Planner] = []
         for assignment in scenario.policies:
@@ -58,13 +76,33 @@ class Simulation:
         self._positions[0] = scenario.starts
         self._goals[0] = scenario.goals
         self.step_index = 0
-        self.arrival_times = np.full(n, np.nan)
-        self.arrived = np.zeros(n, dtype=bool)
+        self._arrival_times = np.full(n, np.nan)
+        self._arrived = np.zeros(n, dtype=bool)
         self._collisions: list[tuple[int, int, int]] = []
+        self._overrides: dict[int, np.ndarray] = {}
         self._pending_changes = sorted(scenario.goal_changes, key=lambda change: change.time)
-        self._contact_threshold = scenario.radii[:, None] + scenario.radii[None, :]
-        self._upper = np.triu(np.ones((n, n), dtype=bool), 1)
-        self._in_contact = self._contacts(scenario.starts)
+
+    def restart(self, *, rng: np.random.Generator | None = None) -> None:
+        """Back to time 0 of the same scenario: new planner instances (their state is lost),
+        the record emptied, pending overrides dropped.
+
+        Args:
+            rng: the randomness of the new run; by default
+                ``np.random.default_rng(scenario.seed)``, so a restarted run repeats the first
+                one exactly (as a new :class:`Simulation` of the scenario would).
+        """
+        self._begin(rng)
+
+    @property
+    def arrived(self) -> np.ndarray:
+        """``(n,)`` bool, read-only: which agents are at their goal now."""
+        return _read_only(self._arrived)
+
+    @property
+    def arrival_times(self) -> np.ndarray:
+        """``(n,)`` seconds, read-only: when each agent last reached its goal, NaN if never
+        (reset to NaN when a goal change gives it a new goal)."""
+        return _read_only(self._arrival_times)
 
     @property
     def time(self) -> float:
@@ -74,7 +112,7 @@ class Simulation:
     @property
     def done(self) -> bool:
         """Everyone has arrived, or the next step would pass the time limit."""
-        return bool(self.arrived.all()) or self.step_index + 1 >= self._times.shape[0]
+        return bool(self._arrived.all()) or self.step_index + 1 >= self._times.shape[0]
 
     def snapshot(self) -> WorldSnapshot:
         """The read-only world at the current step."""
@@ -83,26 +121,83 @@ class Simulation:
         positions = self._positions[k]
         velocities = self._velocities[k]
         goals = self._goals[k]
-        arrived = self.arrived.copy()
+        arrived = self._arrived.copy()
         for array in (positions, velocities, goals, arrived):
             array.setflags(write=False)
         return WorldSnapshot(time=self.time, dt=s.dt, positions=positions, velocities=velocities,
                              goals=goals, radii=s.radii, preferred_speeds=s.preferred_speeds,
                              arrived=arrived, workspace=s.workspace)
 
+    def trajectory(self) -> tuple[np.ndarray, np.ndarray]:
+        """The samples so far, ``k = 0 .. step_index``, without copying.
+
+        Returns:
+            ``(times, positions)``: ``(k + 1,)`` seconds and ``(k + 1, n, 2)`` metres, read-only
+            views of the record. Recorded samples are never rewritten (:meth:`restart` starts a
+            new record), so the views may be kept: they go on showing these samples.
+        """
+        end = self.step_index + 1
+        return _read_only(self._times[:end]), _read_only(self._positions[:end])
+
+    def override_velocity(self, agent: int, velocity: np.ndarray) -> None:
+        """Command agent ``agent``'s velocity for the next :meth:`step` only, replacing its
+        planner's output (e.g. a teleoperated agent, the thesis' TE condition).
+
+        Every planner computes from the snapshot as usual; the override is applied in phase
+        two, so the other agents see it in the next step's snapshot. A non-zero velocity given
+        to an arrived agent re-activates it (:meth:`reactivate`): a human driving it away from
+        its goal makes it no longer arrived. A zero velocity leaves an arrived agent arrived.
+
+        Args:
+            agent: the agent's index, ``0 <= agent < n``.
+            velocity: ``(2,)`` m/s, finite.
+
+        Raises:
+            InvalidCommand: for an unknown agent or a velocity that is not finite ``(2,)``.
+        """
+        index = self._agent(agent)
+        command = np.asarray(velocity, dtype=float)
+        if command.shape != (2,) or not np.all(np.isfinite(command)):
+            raise InvalidCommand(f"override velocity of agent {index} must be two finite "
+                                 f"numbers (m/s), got {velocity!r}")
+        if np.any(command != 0):
+            self.reactivate(index)
+        self._overrides[index] = command.copy()
+
+    def reactivate(self, agent: int) -> None:
+        """Agent ``agent`` is no longer counted as arrived: its command (its planner's, or an
+        override's) moves it again until it is back within ``goal_tolerance`` of its goal,
+        when its arrival time is recorded anew. Its recorded arrival time stays until then.
+        Does nothing to an agent that has not arrived.
+
+        Raises:
+            InvalidCommand: for an unknown agent.
+        """
+        self._arrived[self._agent(agent)] = False
+
+    def _agent(self, agent: int) -> int:
+        if isinstance(agent, bool) or not isinstance(agent, (int, np.integer)) \
+                or not 0 <= agent < self.scenario.n:
+            raise InvalidCommand(f"no agent {agent!r} (n={self.scenario.n})")
+        return int(agent)
+
     def step(self, overrides: dict[int, np.ndarray] | None = None) -> WorldSnapshot:
         """Advance one step of ``dt`` seconds and return the new snapshot.
 
         Args:
-            overrides: optional commanded velocities (m/s) that replace a planner's output for
-                given agents (e.g. a teleoperated agent); they are applied in phase two.
+            overrides: optional commanded velocities (m/s, ``(2,)`` each) that replace a
+                planner's output for given agents, exactly as :meth:`override_velocity` for
+                each of them before the step.
 
         Raises:
             PlannerFailure: if a planner's output has the wrong shape or is not finite.
+            InvalidCommand: for a bad override.
             SocnavError: if the run is already done.
         """
         if self.done:
             raise SocnavError("the simulation is done: every agent arrived or time ran out")
+        for agent, velocity in (overrides or {}).items():
+            self.override_velocity(agent, velocity)
         snap = self.snapshot()
         k = self.step_index
         commands = np.zeros((self.scenario.n, 2))
@@ -114,10 +209,10 @@ class Simulation:
                 raise PlannerFailure(f"planner {planner.name!r} returned {out.shape} commands "
                                      f"(expected ({planner.agents.size}, 2), finite) at t={snap.time:.2f}s")
             commands[planner.agents] = out
-        if overrides:
-            for agent, velocity in overrides.items():
-                commands[agent] = velocity
-        commands[self.arrived] = 0.0
+        for agent, velocity in self._overrides.items():
+            commands[agent] = velocity
+        self._overrides = {}
+        commands[self._arrived] = 0.0
         dt = self.scenario.dt
         positions = snap.positions + commands * dt
         self._positions[k + 1] = positions
@@ -128,7 +223,7 @@ class Simulation:
         self._apply_goal_changes(goals)
         self._goals[k + 1] = goals
         self._update_arrivals(positions, goals)
-        self._record_collisions(positions)
+        self._record_collisions()
         return self.snapshot()
 
     def run(self, *, progress: Callable[[float], None] | None = None) -> Episode:
@@ -150,7 +245,7 @@ class Simulation:
         return Episode(scenario=self.scenario, times=self._times[:end].copy(),
                        positions=self._positions[:end].copy(),
                        velocities=self._velocities[:end].copy(), goals=self._goals[:end].copy(),
-                       arrival_times=self.arrival_times.copy(), collisions=collisions,
+                       arrival_times=self._arrival_times.copy(), collisions=collisions,
                        planner_seconds=self._planner_seconds[:end].copy(),
                        planner_names=tuple(p.name for p in self.planners))
 
@@ -159,29 +254,29 @@ class Simulation:
         while self._pending_changes and self._pending_changes[0].time <= now:
             change = self._pending_changes.pop(0)
             goals[change.agent] = change.goal
-            self.arrived[change.agent] = False
-            self.arrival_times[change.agent] = np.nan
+            self._arrived[change.agent] = False
+            self._arrival_times[change.agent] = np.nan
 
     def _update_arrivals(self, positions: np.ndarray, goals: np.ndarray) -> None:
         offsets = goals - positions
         reached = np.hypot(offsets[:, 0], offsets[:, 1]) <= self.scenario.goal_tolerance
-        newly = reached & ~self.arrived
-        self.arrival_times[newly] = self.time
-        self.arrived |= reached
+        newly = reached & ~self._arrived
+        self._arrival_times[newly] = self.time
+        self._arrived |= reached
 
-    def _contacts(self, positions: np.ndarray) -> np.ndarray:
-        """``(n, n)`` bool, upper triangle: pairs whose discs overlap."""
-        diff = positions[:, None, :] - positions[None, :, :]
-        distance = np.hypot(diff[..., 0], diff[..., 1])
-        return (distance < self._contact_threshold) & self._upper
+    def _record_collisions(self) -> None:
+        """The collisions of the step just taken (from sample ``k - 1`` to ``k``)."""
+        k = self.step_index
+        for _, i, j in collision_onsets(self._positions[k - 1:k + 1],
+                                        self.scenario.radii).tolist():
+            self._collisions.append((k, i, j))
 
-    def _record_collisions(self, positions: np.ndarray) -> None:
-        contact = self._contacts(positions)
-        onset = contact & ~self._in_contact
-        if onset.any():
-            for i, j in np.argwhere(onset).tolist():
-                self._collisions.append((self.step_index, i, j))
-        self._in_contact = contact
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    """A view of ``array`` that cannot be written through."""
+    view = array.view()
+    view.setflags(write=False)
+    return view
 
 
 def simulate(scenario: Scenario, *, rng: np.random.Generator | None = None) -> Episode:

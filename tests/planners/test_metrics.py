@@ -9,7 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planners import metrics
-from planners.metrics import (average_acceleration, counted_segments, energy, episode_metrics,
+from planners.metrics import (average_acceleration, collision_onsets, counted_segments, energy,
+                              episode_metrics,
                               experiment_time, minimum_clearance, path_efficiency,
                               path_irregularity, path_lengths, times_to_goal,
                               topological_complexity)
@@ -136,6 +137,39 @@ def test_clearance_of_two_passing_agents():
     assert len(braid.word) == 1
     assert topological_complexity(pos, times) == pytest.approx(braid.complexity())
     assert topological_complexity(pos, times) > 0.0
+
+
+def test_collision_onsets_count_each_start_of_an_overlap_once():
+    # agents 0 and 1 (radius 0.3) meet at samples 2-3, part, and meet again at sample 5;
+    # agent 2 overlaps agent 0 from the start (not an onset) and leaves
+    x = np.array([2.0, 1.0, 0.5, 0.5, 1.0, 0.4])
+    pos = np.zeros((6, 3, 2))
+    pos[:, 1, 0] = x
+    pos[:, 2] = [[0.0, 0.4], [0.0, 0.5], [0.0, 3.0], [0.0, 3.0], [0.0, 3.0], [0.0, 3.0]]
+    onsets = collision_onsets(pos, np.array([0.3, 0.3, 0.3]))
+    assert onsets.dtype == np.int64
+    assert onsets.tolist() == [[2, 0, 1], [5, 0, 1]]
+    assert collision_onsets(pos, 0.3).tolist() == onsets.tolist()  # a scalar radius
+    touching = pos.copy()
+    touching[:, 1, 0] = 0.6  # exactly r_i + r_j apart: touching is not overlapping
+    assert collision_onsets(touching[:, :2], 0.3).shape == (0, 3)
+    assert collision_onsets(pos[:1], 0.3).shape == (0, 3)
+    assert collision_onsets(pos[:, :1], 0.3).shape == (0, 3)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 6), st.integers(2, 30))
+def test_collision_onsets_of_a_trajectory_are_those_of_its_steps(seed, n, samples):
+    """Counting over the whole trajectory equals counting step by step (as the simulation
+    and the live sandbox do)."""
+    rng = np.random.default_rng(seed)
+    pos = np.cumsum(rng.normal(0, 0.2, (samples, n, 2)), axis=0)
+    radii = rng.uniform(0.1, 0.5, n)
+    whole = collision_onsets(pos, radii)
+    stepwise = [[k, i, j] for k in range(1, samples)
+                for _, i, j in collision_onsets(pos[k - 1:k + 1], radii).tolist()]
+    assert whole.tolist() == stepwise
+    assert np.all(whole[:, 1] < whole[:, 2])
 
 
 def test_times():

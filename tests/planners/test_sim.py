@@ -6,7 +6,8 @@ import pytest
 from planners.episode import Episode, EpisodeFileError
 from planners.policies import Planner, register
 from planners.scenarios import antipodal
-from planners.sim import PlannerFailure, Simulation, simulate
+from planners.metrics import collision_onsets
+from planners.sim import InvalidCommand, PlannerFailure, Simulation, simulate
 from planners.world import CircleWorkspace, GoalChange, PolicyAssignment, Scenario, homogeneous
 
 
@@ -121,3 +122,114 @@ def test_step_after_done_raises():
     sim.run()
     with pytest.raises(Exception, match="done"):
         sim.step()
+
+
+def test_trajectory_is_the_record_so_far_read_only_and_stays_valid():
+    sim = Simulation(two_agents())
+    for _ in range(5):
+        sim.step()
+    times, positions = sim.trajectory()
+    assert times.shape == (6,) and positions.shape == (6, 2, 2)
+    episode = sim.episode()
+    np.testing.assert_array_equal(times, episode.times)
+    np.testing.assert_array_equal(positions, episode.positions)
+    with pytest.raises(ValueError):
+        positions[0, 0, 0] = 9.0
+    kept = positions.copy()
+    sim.step()
+    np.testing.assert_array_equal(positions, kept)  # recorded samples are never rewritten
+    assert sim.trajectory()[1].shape == (7, 2, 2)
+
+
+def test_the_arrays_a_simulation_exposes_are_read_only():
+    sim = Simulation(two_agents())
+    for array in (sim.arrived, sim.arrival_times):
+        with pytest.raises(ValueError):
+            array[0] = 1
+
+
+def test_override_velocity_replaces_the_planner_for_one_step_and_others_see_it_next():
+    _Recorder.seen.clear()
+    sim = Simulation(two_agents())
+    sim.override_velocity(0, np.array([0.0, 0.5]))  # m/s
+    snap = sim.step()
+    np.testing.assert_allclose(snap.positions[0], [-2.0, 0.05])  # dt = 0.1 s
+    np.testing.assert_allclose(snap.velocities[0], [0.0, 0.5])
+    np.testing.assert_allclose(_Recorder.seen[-1][1][0], [-2.0, 0.0])  # planners saw the old state
+    snap = sim.step()  # the override was for one step: the planner drives again
+    np.testing.assert_allclose(snap.velocities[0], [1.0, -0.05], atol=1e-9)
+    _Recorder.seen.clear()
+    sim.step({1: [0.0, 0.0]})  # the dict form does the same
+    assert np.allclose(sim.snapshot().velocities[1], 0.0)
+    np.testing.assert_allclose(_Recorder.seen[0][1][0], snap.positions[0])
+
+
+@pytest.mark.parametrize("agent,velocity", [(2, [0.0, 0.0]), (-1, [0.0, 0.0]), (True, [0, 0]),
+                                            (0, [np.nan, 0.0]), (0, [1.0, 2.0, 3.0])])
+def test_bad_commands_are_refused(agent, velocity):
+    sim = Simulation(two_agents())
+    with pytest.raises(InvalidCommand):
+        sim.override_velocity(agent, velocity)
+    with pytest.raises(InvalidCommand):
+        sim.step({agent: velocity})
+    if not isinstance(agent, bool) and agent in (2, -1):
+        with pytest.raises(InvalidCommand, match="no agent"):
+            sim.reactivate(agent)
+
+
+def _arrive_first_agent():
+    s = two_agents(starts=[[-2.0, 1.0], [2.0, -1.0]], goals=[[-1.8, 1.0], [-2.0, -1.0]])
+    sim = Simulation(s)
+    while not sim.arrived[0]:
+        sim.step()
+    return sim
+
+
+def test_a_non_zero_override_reactivates_an_arrived_agent_and_it_arrives_again():
+    sim = _arrive_first_agent()
+    first_arrival = float(sim.arrival_times[0])
+    goal = sim.snapshot().goals[0].copy()
+    sim.override_velocity(0, [0.0, 0.0])  # a zero command leaves it arrived
+    assert sim.arrived[0]
+    sim.step()
+    sim.override_velocity(0, [0.0, 2.0])  # driven away: no longer arrived
+    assert not sim.arrived[0]
+    sim.step()
+    assert not sim.arrived[0] and sim.snapshot().positions[0, 1] > goal[1] + 0.05
+    assert sim.arrival_times[0] == first_arrival  # kept until it arrives again
+    while not sim.arrived[0]:  # its planner brings it back
+        sim.step()
+    assert sim.arrival_times[0] > first_arrival
+    assert np.linalg.norm(sim.snapshot().positions[0] - goal) <= sim.scenario.goal_tolerance
+
+
+def test_reactivate_lets_the_planner_move_an_arrived_agent_again():
+    sim = _arrive_first_agent()
+    sim.reactivate(0)
+    assert not sim.arrived[0]
+    sim.reactivate(1)  # not arrived: nothing changes
+    assert not sim.arrived[1]
+    sim.step()  # the straight planner is within tolerance: it arrives again at once
+    assert sim.arrived[0]
+
+
+def test_restart_repeats_the_run_exactly():
+    scenario = antipodal(4, seed=3, planner="sm")
+    first = simulate(scenario)
+    sim = Simulation(scenario)
+    for _ in range(7):
+        sim.step()
+    sim.override_velocity(0, [0.3, 0.0])  # dropped by the restart
+    sim.restart()
+    assert sim.step_index == 0 and sim.time == 0.0 and not sim.arrived.any()
+    np.testing.assert_array_equal(sim.trajectory()[1][0], scenario.starts)
+    again = sim.run()
+    for name in ("times", "positions", "velocities", "goals", "arrival_times", "collisions"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(first, name))
+
+
+def test_recorded_collisions_are_the_kernels_collision_onsets():
+    for seed in range(3):
+        episode = simulate(antipodal(6, seed=seed, planner="straight", time_limit=8.0))
+        np.testing.assert_array_equal(episode.collisions,
+                                      collision_onsets(episode.positions, episode.scenario.radii))
