@@ -35,6 +35,25 @@ divergence is measured against the goal pursued in each segment, so turning to f
 goal is not unnecessary. The episode's value is the mean of ``PI_i`` over agents that moved.
 Examples: a straight line has ``PI = 0``; the detour ``(0,0) -> (1,1) -> (2,0)`` to the goal
 ``(2,0)`` has ``U = pi/4 + pi/4 + pi/2 = pi`` and ``PI = pi / (2 sqrt 2) = 1.11 rad/m``.
+
+**Three readings of "unnecessary rotation".** The thesis' words admit three measures, all
+here, each named in :data:`PATH_IRREGULARITY_READINGS` and reported by the chapter-5 study
+beside the thesis' Table 5.1:
+
+* ``"divergence_variation"`` (:func:`path_irregularity`, the study's ``path_irregularity``):
+  the total variation of the divergence ``delta`` per metre, above; rad/m.
+* ``"excess_turning"`` (:func:`turning_rate`): how much the heading itself turns, beyond the
+  turn the most direct path needs (none, for an agent that starts facing a fixed goal), per
+  metre: Guzzi et al.'s "total rotation minus the rotation needed on the most direct path";
+  rad/m. It ignores how the goal direction drifts as the agent moves off the straight line.
+* ``"mean_divergence"`` (:func:`mean_divergence`): the divergence itself integrated along the
+  path, ``int |delta| ds / L``: how far, on average per metre walked, the heading points away
+  from the goal; rad. It counts a steady detour fully, where the two rates count only turns.
+
+For the detour above: divergence variation 1.11 rad/m, excess turning
+``(pi/4 + pi/2) / (2 sqrt 2) = 0.83`` rad/m, mean divergence (trapezoid per segment:
+``|delta|`` goes from pi/4 to pi/2 along the first leg and is 0 along the second)
+``(3 pi / 8) sqrt 2 / (2 sqrt 2) = 3 pi / 16 = 0.589`` rad.
 """
 
 from __future__ import annotations
@@ -52,6 +71,8 @@ __all__ = [
     "path_lengths",
     "path_irregularity",
     "turning_rate",
+    "mean_divergence",
+    "PATH_IRREGULARITY_READINGS",
     "path_efficiency",
     "average_acceleration",
     "energy",
@@ -211,6 +232,58 @@ def turning_rate(positions: np.ndarray, goals: np.ndarray, counted: np.ndarray |
     travelled = np.where(counted, length, 0.0).sum(axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(travelled > 0.0, total / np.where(travelled > 0, travelled, 1.0), np.nan)
+
+
+def mean_divergence(positions: np.ndarray, goals: np.ndarray, counted: np.ndarray | None = None,
+                    *, min_step: float = MIN_STEP) -> np.ndarray:
+    """Divergence of the heading from the goal direction, integrated along the path per metre.
+
+    ``int |delta| ds / L``, ``(n,)`` rad, with ``delta = wrap(heading - direction to goal)`` as
+    in :func:`path_irregularity`; along each moving counted segment ``|delta|`` is averaged
+    between its ends (trapezoid) and weighted by the segment's length. 0 for a straight walk to
+    the goal, ``pi/2`` for a walk perpendicular to the goal direction. NaN for an agent that
+    did not move.
+
+    Args:
+        positions: ``(T, n, 2)`` metres. goals: ``(n, 2)`` or ``(T, n, 2)`` (the goal of segment
+            ``k`` is ``goals[k-1]``), metres. counted: ``(T-1, n)`` bool (default: all).
+        min_step: segments shorter than this (metres) have no heading and weigh nothing.
+    """
+    pos = _check_positions(positions)
+    T, n, _ = pos.shape
+    counted = _counted_or_all(counted, pos)
+    if T < 2:
+        return np.full(n, np.nan)
+    goals = np.asarray(goals, dtype=float)
+    goal_of_segment = (np.broadcast_to(goals, (T - 1, n, 2)) if goals.shape == (n, 2)
+                       else goals[:-1])
+    start, end = pos[:-1], pos[1:]
+    step = end - start
+    length = np.hypot(step[..., 0], step[..., 1])
+    moving = (length > min_step) & counted
+    heading = np.arctan2(step[..., 1], step[..., 0])
+    to_start = goal_of_segment - start
+    to_end = goal_of_segment - end
+    d_start = np.abs(_wrap(heading - np.arctan2(to_start[..., 1], to_start[..., 0])))
+    on_goal = np.hypot(to_end[..., 0], to_end[..., 1]) <= 0.0
+    d_end = np.where(on_goal, d_start,
+                     np.abs(_wrap(heading - np.arctan2(to_end[..., 1], to_end[..., 0]))))
+    integral = np.where(moving, 0.5 * (d_start + d_end) * length, 0.0).sum(axis=0)
+    travelled = np.where(counted, length, 0.0).sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(travelled > 0.0, integral / np.where(travelled > 0, travelled, 1.0),
+                        np.nan)
+
+
+#: The three readings of the thesis' path irregularity, by name: (function, unit, what it is).
+PATH_IRREGULARITY_READINGS: dict[str, tuple[Any, str, str]] = {
+    "divergence_variation": (path_irregularity, "rad/m",
+                             "total variation of heading minus goal direction, per metre"),
+    "excess_turning": (turning_rate, "rad/m",
+                       "heading turned beyond the necessary turn, per metre"),
+    "mean_divergence": (mean_divergence, "rad",
+                        "divergence from the goal direction integrated along the path, per metre"),
+}
 
 
 def path_efficiency(positions: np.ndarray, counted: np.ndarray | None = None) -> np.ndarray:
@@ -374,7 +447,9 @@ def episode_metrics(episode: Any, *, angle: float = DEFAULT_PROJECTION_ANGLE,
     Returns:
         ``n``; ``complexity`` (braid complexity index) and ``braid_word``;
         ``path_irregularity`` (rad/m, mean) and ``path_irregularity_per_agent``;
-        ``turning_rate`` (rad/m, mean) and ``turning_rate_per_agent``;
+        ``turning_rate`` (rad/m, mean) and ``turning_rate_per_agent``; ``mean_divergence``
+        (rad, mean) and ``mean_divergence_per_agent`` (the three readings of
+        :data:`PATH_IRREGULARITY_READINGS`);
         ``path_efficiency`` (mean over arrived agents) and ``..._per_agent`` (None if not
         arrived); ``average_acceleration`` (m/s^2), ``energy`` (m^2/s), ``path_length`` (m),
         each as a mean and per agent; ``minimum_clearance`` (m) with
@@ -391,6 +466,7 @@ def episode_metrics(episode: Any, *, angle: float = DEFAULT_PROJECTION_ANGLE,
                                                  perturb_on_coincidence=True)
     irregularity = path_irregularity(positions, episode.goals, counted)
     turning = turning_rate(positions, episode.goals, counted)
+    divergence = mean_divergence(positions, episode.goals, counted)
     efficiency = np.where(arrived, path_efficiency(positions, counted), np.nan)
     acceleration = average_acceleration(positions, times, counted)
     work = energy(positions, times, counted)
@@ -405,6 +481,8 @@ def episode_metrics(episode: Any, *, angle: float = DEFAULT_PROJECTION_ANGLE,
         "path_irregularity_per_agent": _json_list(irregularity),
         "turning_rate": finite_or_none(_nanmean(turning)),
         "turning_rate_per_agent": _json_list(turning),
+        "mean_divergence": finite_or_none(_nanmean(divergence)),
+        "mean_divergence_per_agent": _json_list(divergence),
         "path_efficiency": finite_or_none(_nanmean(efficiency)),
         "path_efficiency_per_agent": _json_list(efficiency),
         "average_acceleration": finite_or_none(_nanmean(acceleration)),

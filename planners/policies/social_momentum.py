@@ -7,7 +7,8 @@ For each agent ``i`` driven by this planner, every step (frequent replanning):
 
 1. **Action set** ``A``: candidate velocities at ``n_headings`` headings spread evenly over
    ``±heading_span`` degrees around the direction to the goal, each at ``n_speeds`` speeds
-   evenly spaced in ``[min_speed_fraction, 1] × preferred speed`` (default 15 headings over
+   evenly spaced in ``[min_speed_fraction, 1] × preferred speed`` (or × ``speed`` where that
+   parameter is set; default 15 headings over
    ±90° at 0.5 and 1.0 × the preferred speed: 30 actions), plus "stop" (zero velocity) when
    ``allow_stop``; stop is off by default, as in the thesis' action sets of straight segments
    (a stopped pair has no momentum to read, and two stopped SM agents tend to stay stopped).
@@ -35,22 +36,28 @@ For each agent ``i`` driven by this planner, every step (frequent replanning):
    conserved, so it equals ``((q_i - q_j) × (u_a - v_j)) / 2``.) Then
    ``L(a) = Σ_{j∈R} w_j |L̂_ij(a)|`` with ``w_j = 1 / |q_i - q_j|`` if
    ``L_ij L̂_ij(a) > 0`` for every ``j ∈ R``, and ``L(a) = 0`` otherwise.
-   A pair with ``|L_ij| < momentum_eps`` has no established passing side yet (two agents on an
-   exact collision course, or standing still, as at the start of every antipodal scenario).
-   Read literally, eq. 5.6 then scores every action 0 (``sign(0) = 0``). By default
-   (``unestablished="keep_right"``) such a pair expects the counter-clockwise sign instead, the
-   side both agents get by each passing on its right, so agents that meet head-on agree on a
-   side at once instead of each picking the side its own estimate favours (which, tried as
-   ``"free"``, makes head-on pairs swerve to opposite sides and oscillate). This convention is
-   what brings homogeneous SM close to the Lower Bound in the antipodal study (mean complexity
-   1.59-1.61 for n = 4..6 on tuning seeds 10000-10029, with the defaults below); eq. 5.6 read
-   literally (``unestablished="literal"``, all else default) gives 2.31 / 2.34 / 2.56 there,
-   about Social Force's level (1.71 / 2.17 / 2.67).
+   A pair with ``|L_ij| < momentum_eps`` (default ``MOMENTUM_EPS`` = 1e-3 m²/s) has no
+   established passing side yet: two agents on an exact collision course, or standing still,
+   as at the start of every antipodal scenario. Below that epsilon ``L_ij`` is floating-point
+   noise or a side too faint to read (at t = 0.1 s of an antipodal scenario many pair momenta
+   are ``0 < |L| < 1e-9``), so it counts as ``sign(L_ij) = 0``, and eq. 5.6 as written gives
+   ``sign(0 · L̂) = 0``, not ``> 0``: every action scores ``L(a) = 0`` and the decision is the
+   efficient one. That is the default (``unestablished="zero"``), the thesis as written.
+   Two rules that are **additions to the thesis** are available: ``"keep_right"`` (the
+   registered variant ``sm-kr``, :class:`SocialMomentumKeepRight`) expects the
+   counter-clockwise sign of such a pair, the side both agents get by each passing on its
+   right, a shared traffic rule that makes head-on pairs agree at once; ``"free"`` imposes
+   no sign condition for such a pair. The sign condition runs over the reactive set ``R``
+   (Algorithm 5) by default; ``momentum_agents="all"`` runs it, and the sum, over every
+   other agent ``N_i`` as eq. 5.6 writes it.
 5. **Efficiency** ``E(a) = 1 / max(|end(a) - goal|, goal_tolerance)``: the inverse length of the
    unobstructed line from the action's end point to the destination.
-6. **Decision** (eq. 5.7): ``E`` and ``L`` are on different scales, so both are normalised to
-   ``[0, 1]`` over ``A_cf`` (``E`` by min-max, ``L`` by its maximum) and
-   ``a* = argmax_{A_cf} lam E + (1 - lam) L`` if ``R`` is non-empty, else ``argmax_{A_cf} E``.
+6. **Decision** (eq. 5.7): ``a* = argmax_{A_cf} lam E + (1 - lam) L`` if ``R`` is non-empty,
+   else ``argmax_{A_cf} E``. ``E`` and ``L`` are on different scales; with
+   ``normalise="max"`` (default) both are normalised over ``A_cf`` (``E`` by min-max, ``L``
+   by its maximum) to ``[0, 1]``; ``normalise="none"`` uses them raw (1/m and m/s), so
+   ``lam`` does the scaling, as the thesis' "a parameter accounting for proper scaling and
+   weighting of the two quantities" may be read.
    Exact ties (mirror-image actions) go to the clockwise (right-hand) heading. If ``A_cf`` is
    empty the agent takes, among the actions, "stop" and ``n_evasive`` full-speed headings
    behind the span (backing away), the one with the largest minimum clearance over its
@@ -78,6 +85,10 @@ BOUNDARY_SLACK = 1e-6
 #: Tie-break weight favouring clockwise (right-hand) headings, per radian of heading offset.
 TIE_BREAK = 1e-9
 _EPS = 1e-12
+#: Default ``momentum_eps``, m²/s: a pair momentum below this has no established sign.
+MOMENTUM_EPS = 1e-3
+#: The rules for a pair without an established passing side; only ``"zero"`` is the thesis'.
+UNESTABLISHED_RULES = ("zero", "keep_right", "free")
 
 
 @dataclass(frozen=True)
@@ -86,11 +97,14 @@ class SocialMomentumParams:
 
     ``lam``, ``sensing_radius``, ``horizon`` and ``margin`` were chosen by a sweep (lam 0.2-0.8,
     sensing radius 2-5 m, horizon 0.5-2 s, margin 0.05-0.15 m) over antipodal scenarios with
-    n = 4, 5, 6 and seeds 10000-10029, which the chapter-5 study does not use: the defaults
-    are among the settings with no collision, every agent arriving and the lowest mean
-    complexity, and were confirmed on seeds 20000-20029 with n = 3..6. Lower ``lam`` (more
-    weight on momentum) gave fewer collisions at the price of slower arrivals; ``lam >= 0.5``
-    gave collisions in a few percent of the episodes.
+    n = 4, 5, 6 and seeds 10000-10029, which the chapter-5 study does not use, *with the
+    keep-right rule* (now the variant ``sm-kr``): the defaults are among the settings with no
+    collision, every agent arriving and the lowest mean complexity, and were confirmed on seeds
+    20000-20029 with n = 3..6. Lower ``lam`` (more weight on momentum) gave fewer collisions at
+    the price of slower arrivals; ``lam >= 0.5`` gave collisions in a few percent of the
+    episodes. The default rule for unestablished pairs is the thesis' (``"zero"``); what the
+    other choices (chapter 4's 31 headings, the thesis' lambda and speeds, the normalisation,
+    the sign filter) do is measured in :mod:`studies.social_momentum.tuning`.
     """
 
     lam: float = param(0.3, "lambda of eq. 5.7: weight of efficiency vs. social momentum (both "
@@ -117,13 +131,24 @@ class SocialMomentumParams:
                           choices=("clearance", "stop"))
     margin: float = param(0.1, "clearance added to r_i + r_j in the collision check, metres",
                           low=0.0, high=10.0)
-    momentum_eps: float = param(1e-3, "|L_ij| below this (m^2/s) means no passing side is "
-                                      "established for the pair", low=0.0, high=100.0)
+    momentum_eps: float = param(MOMENTUM_EPS, "|L_ij| below this (m^2/s) counts as sign 0: "
+                                              "no passing side established for the pair",
+                                low=0.0, high=100.0)
     unestablished: str = param(
-        "keep_right", "how a pair without an established side is scored: 'keep_right' expects "
-                      "the counter-clockwise sign (both pass on the right), 'free' imposes no sign "
-                      "condition, 'literal' reads eq. 5.6 literally (sign(0) = 0: L(a) = 0)",
-        choices=("keep_right", "free", "literal"))
+        "zero", "how a pair without an established side is scored: 'zero' reads eq. 5.6 as "
+                "written (sign 0: L(a) = 0, the thesis); 'keep_right' (an addition to the "
+                "thesis) expects the counter-clockwise sign, both pass on the right; 'free' (an "
+                "addition) imposes no sign condition", choices=UNESTABLISHED_RULES)
+    momentum_agents: str = param(
+        "reactive", "whose momenta eq. 5.6 sums and sign-checks: 'reactive' the set R "
+                    "(Algorithm 5), 'all' every other agent not at its goal (N_i, eq. 5.6)",
+        choices=("reactive", "all"))
+    normalise: str = param(
+        "max", "scaling of E and L before eq. 5.7: 'max' normalises both to [0, 1] over A_cf "
+               "(E min-max, L by its maximum); 'none' uses them raw (1/m, m/s)",
+        choices=("max", "none"))
+    speed: float = param(0.0, "speed of the full-speed actions, m/s; 0 = the agent's preferred "
+                              "speed (the thesis' SM: 1.2 m/s)", low=0.0, high=20.0)
 
 
 @dataclass(frozen=True)
@@ -186,33 +211,35 @@ def pairwise_momenta(rel_positions: np.ndarray, rel_velocities: np.ndarray) -> n
 
 
 def social_momentum_cost(momenta: np.ndarray, predicted: np.ndarray, weights: np.ndarray,
-                         reactive: np.ndarray, *, momentum_eps: float = 0.0,
-                         unestablished: str = "literal") -> np.ndarray:
+                         reactive: np.ndarray, *, momentum_eps: float = MOMENTUM_EPS,
+                         unestablished: str = "zero") -> np.ndarray:
     """The Social Momentum cost ``L(a)`` of eq. 5.6, for every agent and action.
 
     Args:
         momenta: ``(k, n)`` current momenta ``L_ij``, m²/s.
         predicted: ``(k, A, n)`` expected momenta ``L̂_ij(a)``, m²/s.
         weights: ``(k, n)`` ``w_j`` (the thesis: inverse distance), 1/m.
-        reactive: ``(k, n)`` bool, which ``j`` are in ``R``.
-        momentum_eps: pairs with ``|L_ij| <`` this have no established passing side.
-        unestablished: what such a pair requires of ``L̂_ij(a)``: ``"literal"`` the product
-            ``L_ij L̂_ij(a) > 0`` as written (never true for ``L_ij = 0``); ``"keep_right"``
-            ``L̂_ij(a) > 0`` (counter-clockwise: both pass on the right); ``"free"`` nothing.
+        reactive: ``(k, n)`` bool, which ``j`` the cost runs over (``R``, or ``N_i``).
+        momentum_eps: pairs with ``|L_ij| <`` this have no established passing side: their
+            sign counts as 0.
+        unestablished: what such a pair requires of ``L̂_ij(a)``: ``"zero"`` the product
+            ``sign(L_ij) L̂_ij(a) > 0`` as written, never true for ``sign(L_ij) = 0`` (the
+            thesis); ``"keep_right"`` ``L̂_ij(a) > 0`` (counter-clockwise: both pass on the
+            right; an addition to the thesis); ``"free"`` nothing (an addition).
 
     Returns:
-        ``(k, A)``: ``Σ_{j∈R} w_j |L̂_ij(a)|`` if every reactive pair keeps its sign
-        (``L_ij L̂_ij(a) > 0``, or the rule above for unestablished pairs), else 0.
+        ``(k, A)``: ``Σ_{j} w_j |L̂_ij(a)|`` if every counted pair keeps its sign, else 0.
     """
     established = np.abs(momenta) >= momentum_eps  # (k, n)
-    if unestablished == "keep_right":
+    if unestablished == "zero":
+        reference = np.where(established, momenta, 0.0)
+    elif unestablished == "keep_right":
         reference = np.where(established, momenta, 1.0)
     elif unestablished == "free":
         reference = np.where(established, momenta, np.nan)
-    elif unestablished == "literal":
-        reference = momenta
     else:
-        raise ValueError(f"unknown rule for unestablished pairs: {unestablished!r}")
+        raise ValueError(f"unknown rule for unestablished pairs: {unestablished!r} "
+                         f"(known: {', '.join(UNESTABLISHED_RULES)})")
     agrees = (reference[:, None, :] * predicted > 0) | ~reactive[:, None, :]
     if unestablished == "free":
         agrees |= ~established[:, None, :]
@@ -285,7 +312,8 @@ class SocialMomentum(Planner):
         e = to_goal / np.maximum(d_goal, _EPS)[:, None]
 
         # 1. actions: rotate the goal direction by each offset, scale by each speed level
-        speed = snapshot.preferred_speeds[ag][:, None] * self._levels[None, :]  # (k, A)
+        full = (np.full(k, p.speed) if p.speed > 0 else snapshot.preferred_speeds[ag])
+        speed = full[:, None] * self._levels[None, :]  # (k, A)
         ux = e[:, 0:1] * self._cos - e[:, 1:2] * self._sin
         uy = e[:, 0:1] * self._sin + e[:, 1:2] * self._cos
         ux *= speed
@@ -346,19 +374,25 @@ class SocialMomentum(Planner):
         momenta[~others] = 0.0
         predicted = 0.5 * (px * wy - py * wx)  # L̂_ij(a), conserved along the action
         weights = 1.0 / np.maximum(dist, _EPS)
-        social = social_momentum_cost(momenta, predicted, weights, reactive,
+        counted = (reactive if p.momentum_agents == "reactive"
+                   else others & ~snapshot.arrived[None, :])
+        social = social_momentum_cost(momenta, predicted, weights, counted,
                                       momentum_eps=p.momentum_eps, unestablished=p.unestablished)
 
         # 5. efficiency: inverse distance from the action's end point to the goal
         efficiency = 1.0 / np.maximum(d_end, floor)
 
-        # 6. normalise over A_cf and combine (eq. 5.7)
-        e_lo = np.where(collision_free, efficiency, np.inf).min(axis=1, keepdims=True)
-        e_hi = np.where(collision_free, efficiency, -np.inf).max(axis=1, keepdims=True)
-        span = e_hi - e_lo
-        e_norm = np.where(span > _EPS, (efficiency - e_lo) / np.where(span > _EPS, span, 1.0), 1.0)
-        l_hi = np.where(collision_free, social, 0.0).max(axis=1, keepdims=True)
-        l_norm = social / np.where(l_hi > 0, l_hi, 1.0)
+        # 6. normalise over A_cf (or not) and combine (eq. 5.7)
+        if p.normalise == "max":
+            e_lo = np.where(collision_free, efficiency, np.inf).min(axis=1, keepdims=True)
+            e_hi = np.where(collision_free, efficiency, -np.inf).max(axis=1, keepdims=True)
+            span = e_hi - e_lo
+            e_norm = np.where(span > _EPS, (efficiency - e_lo) / np.where(span > _EPS, span, 1.0),
+                              1.0)
+            l_hi = np.where(collision_free, social, 0.0).max(axis=1, keepdims=True)
+            l_norm = social / np.where(l_hi > 0, l_hi, 1.0)
+        else:
+            e_norm, l_norm = efficiency, social
         any_reactive = reactive.any(axis=1, keepdims=True)
         objective = np.where(any_reactive, p.lam * e_norm + (1.0 - p.lam) * l_norm, e_norm)
         score = np.where(collision_free, objective + self._tie, -np.inf)
@@ -404,3 +438,30 @@ class SocialMomentum(Planner):
                 "fallback": bool(ev.fallback[row]),
             })
         return {"time": float(self._last_time), "n_actions": self.n_actions, "agents": per_agent}
+
+
+@dataclass(frozen=True)
+class SocialMomentumKeepRightParams(SocialMomentumParams):
+    """:class:`SocialMomentumParams` with the keep-right rule, an addition to the thesis."""
+
+    unestablished: str = param(
+        "keep_right", "how a pair without an established side is scored: 'keep_right' (this "
+                      "variant's default, an addition to the thesis) expects the "
+                      "counter-clockwise sign, both pass on the right; 'zero' is eq. 5.6 as "
+                      "written; 'free' imposes no sign condition", choices=UNESTABLISHED_RULES)
+
+
+@register
+class SocialMomentumKeepRight(SocialMomentum):
+    """Social Momentum with a keep-right rule for pairs with no established side (not the thesis).
+
+    Where ``|L_ij| < momentum_eps`` this variant requires the counter-clockwise sign, the side
+    both agents get by each passing on its right: a traffic rule every agent shares. It is an
+    addition to the thesis (eq. 5.6 scores such pairs 0) and a form of coordination: in the
+    antipodal study it lands homogeneous SM on the Lower Bound in most scenarios.
+    """
+
+    name = "sm-kr"
+    summary = ("Social Momentum + keep-right for unestablished pairs (an addition to the "
+               "thesis: a shared traffic rule)")
+    Params = SocialMomentumKeepRightParams

@@ -225,3 +225,22 @@ def test_turning_rate_counts_heading_changes_only():
         pos = one_agent(resample(DETOUR, per_segment))
         assert turning_rate(pos, goal)[0] == pytest.approx(0.75 * math.pi / (2 * math.sqrt(2)))
     assert turning_rate(one_agent([[0, 0], [1, 0], [2, 0]]), goal)[0] == pytest.approx(0.0)
+
+
+def test_three_readings_of_path_irregularity_on_known_geometry():
+    from planners.metrics import PATH_IRREGULARITY_READINGS, mean_divergence
+
+    assert set(PATH_IRREGULARITY_READINGS) == {"divergence_variation", "excess_turning",
+                                               "mean_divergence"}
+    detour = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 0.0]])[:, None, :]
+    goal = np.array([[2.0, 0.0]])
+    values = {name: float(f(detour, goal)[0])
+              for name, (f, _, _) in PATH_IRREGULARITY_READINGS.items()}
+    length = 2.0 * math.sqrt(2.0)
+    assert values["divergence_variation"] == pytest.approx(math.pi / length)
+    assert values["excess_turning"] == pytest.approx((math.pi / 4 + math.pi / 2) / length)
+    assert values["mean_divergence"] == pytest.approx(3.0 * math.pi / 16.0)
+    # a walk perpendicular to a far goal diverges by pi/2 all along; a straight walk by 0
+    side = np.stack([np.linspace(0, 1, 11), np.zeros(11)], axis=1)[:, None, :]
+    assert mean_divergence(side, np.array([[0.0, 1e6]]))[0] == pytest.approx(math.pi / 2, abs=1e-5)
+    assert mean_divergence(side, np.array([[2.0, 0.0]]))[0] == pytest.approx(0.0)

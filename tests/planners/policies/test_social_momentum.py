@@ -103,7 +103,7 @@ def test_unestablished_pairs_rules():
     reactive = np.array([[False, True]])
     kw = dict(momentum_eps=1e-3)
     np.testing.assert_allclose(
-        social_momentum_cost(momenta, predicted, weights, reactive, unestablished="literal", **kw),
+        social_momentum_cost(momenta, predicted, weights, reactive, unestablished="zero", **kw),
         [[0.0, 0.0]])
     np.testing.assert_allclose(
         social_momentum_cost(momenta, predicted, weights, reactive, unestablished="keep_right",
@@ -111,6 +111,56 @@ def test_unestablished_pairs_rules():
     np.testing.assert_allclose(
         social_momentum_cost(momenta, predicted, weights, reactive, unestablished="free", **kw),
         [[1.0, 1.0]])
+
+
+def test_noise_below_epsilon_counts_as_sign_zero_as_eq_5_6_reads():
+    # |L| = 1e-12 is floating-point noise: the thesis' rule scores every action 0 (the noise's
+    # sign decides nothing), while an established momentum of the same sign scores
+    predicted = np.array([[[0.0, 0.7], [0.0, -0.7]]])
+    weights = np.ones((1, 2))
+    reactive = np.array([[False, True]])
+    for noise in (1e-12, -1e-12, 5e-4):
+        cost = social_momentum_cost(np.array([[0.0, noise]]), predicted, weights, reactive)
+        np.testing.assert_array_equal(cost, [[0.0, 0.0]])
+    cost = social_momentum_cost(np.array([[0.0, 2e-3]]), predicted, weights, reactive)
+    np.testing.assert_allclose(cost, [[0.7, 0.0]])
+
+
+def test_thesis_rule_is_the_default_and_keep_right_a_named_variant():
+    from planners.policies.social_momentum import SocialMomentumKeepRight
+
+    assert SocialMomentumParams().unestablished == "zero"
+    variant = get_planner("sm-kr")
+    assert variant is SocialMomentumKeepRight and issubclass(variant, SocialMomentum)
+    assert variant.validate_params({}).unestablished == "keep_right"
+    assert "addition to the thesis" in variant.summary
+    assert "literal" not in dict((d["name"], d) for d in
+                                 SocialMomentum.describe()["params"])["unestablished"]["choices"]
+
+
+def test_without_an_established_side_the_decision_is_the_efficient_one():
+    # head-on, both at rest: L = 0 for the pair, so eq. 5.6 scores every action 0 and SM
+    # takes the action that gets closest to its goal; keep-right instead veers right
+    scenario = _scenario([[-1.0, 0.0], [1.0, 0.0]], [[4.0, 0.0], [-4.0, 0.0]])
+    snap = _snapshot(scenario, [[-1.0, 0.0], [1.0, 0.0]], [[0.0, 0.0], [0.0, 0.0]])
+    literal = _planner(scenario, agents=(0, 1)).evaluate(snap)
+    assert np.all(literal.social == 0.0)
+    cf = literal.collision_free[0]
+    best = np.argmax(np.where(cf, literal.efficiency[0], -np.inf))
+    assert literal.efficiency[0, literal.choice[0]] == pytest.approx(literal.efficiency[0, best])
+    kept = _planner(scenario, agents=(0, 1), unestablished="keep_right").evaluate(snap)
+    assert kept.velocities[0, 1] < 0  # agent 0 (heading +x) veers right (-y)
+
+
+def test_sign_filter_over_every_agent_counts_agents_behind():
+    # agent 2 is behind agent 0: not reactive, but eq. 5.6 over N_i counts it
+    scenario = _scenario([[0.0, 0.0], [2.0, 0.3], [-1.5, 0.5]], [[4.0, 0.0], [-4, 0.3], [-4, 0.5]])
+    snap = _snapshot(scenario, [[0.0, 0.0], [2.0, 0.3], [-1.5, 0.5]],
+                     [[1.0, 0.0], [-1.0, 0.0], [-1.0, 0.0]])
+    reactive_only = _planner(scenario, agents=(0,)).evaluate(snap)
+    everyone = _planner(scenario, agents=(0,), momentum_agents="all").evaluate(snap)
+    assert reactive_only.reactive[0].tolist() == [False, True, False]
+    assert not np.allclose(reactive_only.social, everyone.social)
 
 
 def test_actions_flipping_the_momentum_score_zero_on_a_snapshot():
