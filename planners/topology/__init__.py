@@ -5,6 +5,10 @@
 * :mod:`.winding` -- pairwise winding numbers and passing sides.
 * :mod:`.permutohedron` -- orders along the projection line, minimal transposition paths,
   the Lower Bound braid.
+* :mod:`.strategies` -- candidate joint strategies of section 3.3: Yen's K shortest
+  permutation paths per final order, all sign assignments.
+* :mod:`.inference` -- the analytic belief over joint strategies of section 3.2 (eqs.
+  3.9-3.21) and its entropy (eq. 3.23).
 """
 
 from planners.topology.braids import (DEFAULT_PROJECTION_ANGLE, PERTURBATION_ANGLES,
@@ -31,6 +35,23 @@ from planners.topology.permutohedron import (
     relative_permutation,
 )
 from planners.topology.winding import passing_side, winding_numbers
+from planners.topology.strategies import (DEFAULT_K, StrategySet, generator_index,
+                                          k_shortest_transposition_paths, permutohedron_graph,
+                                          plan_strategies, signed_words)
+from planners.topology.inference import (
+    AnalyticBelief,
+    analytic_belief,
+    angular_momentum_eq_3_20,
+    assignment_probabilities_eq_3_13,
+    final_permutation_probabilities_eq_3_12,
+    generator_probabilities_eq_3_17,
+    goal_probabilities_eq_3_14,
+    score_permutations_algorithm_1,
+    sign_probabilities_eq_3_21,
+    strategy_entropy_eq_3_23,
+    strategy_probabilities_eq_3_8,
+    swap_probabilities_eq_3_18,
+)
 
 loop_coordinates = loop_coordinates_of_E
 
@@ -60,4 +81,23 @@ __all__ = [
     "joint_strategies",
     "lower_bound_braid",
     "EXACT_SEARCH_MAX_INVERSIONS",
+    "DEFAULT_K",
+    "StrategySet",
+    "generator_index",
+    "k_shortest_transposition_paths",
+    "permutohedron_graph",
+    "plan_strategies",
+    "signed_words",
+    "AnalyticBelief",
+    "analytic_belief",
+    "angular_momentum_eq_3_20",
+    "assignment_probabilities_eq_3_13",
+    "final_permutation_probabilities_eq_3_12",
+    "generator_probabilities_eq_3_17",
+    "goal_probabilities_eq_3_14",
+    "score_permutations_algorithm_1",
+    "sign_probabilities_eq_3_21",
+    "strategy_entropy_eq_3_23",
+    "strategy_probabilities_eq_3_8",
+    "swap_probabilities_eq_3_18",
 ]
