@@ -9,6 +9,22 @@ positions are integrated by :class:`planners.sim.Simulation`.
 
 RVO2 assumes every neighbour shares the avoidance effort (reciprocity); in a mixed population
 that assumption is wrong for non-ORCA agents, exactly as in the thesis' comparisons.
+
+Three settings make the baseline fair against Social Momentum (each a parameter; the thesis
+says only that the planners had "similar tunings with respect to sensitivity to obstacles"):
+
+* **Preferred-velocity noise** (``pref_noise``, m/s): RVO2's own examples perturb every
+  preferred velocity a little "to avoid deadlocks due to perfect symmetry"; here a vector of
+  uniform direction and uniform magnitude in ``[0, pref_noise)`` is added each step, drawn
+  from the run's generator. Without it ORCA deadlocks in symmetric antipodal encounters.
+* **The workspace boundary as RVO2 obstacles** (``boundary="obstacle"``): RVO2 obstacles are
+  solid on the *outside* of a polygon listed counter-clockwise; listed clockwise, a polygon
+  is a wall around a free space inside it. The wall is :meth:`Workspace.outline` offset
+  outwards by the largest agent radius plus ``radius_margin`` (a mitred polygon offset), so
+  the agents' *centres* stay inside the workspace, as SM's collision check requires (the
+  thesis' starts and goals lie on the circumference). ``boundary="none"`` leaves it open.
+* **Clearance** (``radius_margin``): 0.05 m on every radius, so two agents keep
+  ``r_i + r_j + 0.1`` m, SM's ``margin``.
 """
 
 from __future__ import annotations
@@ -34,8 +50,45 @@ class OrcaParams:
     time_horizon_obst: float = param(2.0, "seconds, the same for static obstacles", low=1e-3)
     max_speed_factor: float = param(1.3, "max speed as a multiple of the preferred speed", low=1.0,
                                     high=5.0)
-    radius_margin: float = param(0.02, "metres added to each radius inside RVO2 (safety)",
+    radius_margin: float = param(0.05, "metres added to each radius inside RVO2, so a pair keeps "
+                                       "r_i + r_j + 2 x this (0.1 m: SM's margin)",
                                  low=0.0, high=1.0)
+    pref_noise: float = param(0.2, "preferred-velocity noise, m/s: each step a vector of uniform "
+                                   "direction and uniform magnitude below this is added to the "
+                                   "preferred velocity (RVO2's practice against symmetric "
+                                   "deadlock), from the run's generator; 0 = none",
+                              low=0.0, high=10.0)
+    boundary: str = param("obstacle", "the workspace boundary: 'obstacle' adds it to RVO2 as a "
+                                      "wall (the outline offset by the agent radius, so centres "
+                                      "stay inside), 'none' leaves the space open",
+                          choices=("obstacle", "none"))
+    boundary_samples: int = param(72, "vertices of the polygon approximating a curved boundary",
+                                  low=3, high=10000)
+
+
+def boundary_wall(outline: np.ndarray, offset: float) -> np.ndarray:
+    """The RVO2 wall around a free space: ``outline`` offset outwards, listed clockwise.
+
+    Args:
+        outline: ``(m, 2)`` the boundary polygon, metres, either orientation; a closing vertex
+            equal to the first is dropped.
+        offset: metres each edge moves outwards (a mitred offset: every edge stays parallel).
+
+    Returns:
+        ``(m', 2)`` vertices in clockwise order (RVO2: solid outside, free inside).
+    """
+    pts = np.asarray(outline, dtype=float)
+    if len(pts) > 1 and np.allclose(pts[0], pts[-1]):
+        pts = pts[:-1]
+    area = 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1])
+    if area < 0:
+        pts = pts[::-1]  # counter-clockwise from here on
+    edge = np.roll(pts, -1, axis=0) - pts  # edge k from vertex k to k+1
+    normal = np.column_stack([edge[:, 1], -edge[:, 0]])  # outward for a ccw polygon
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    before = np.roll(normal, 1, axis=0)  # the edge ending at vertex k
+    mitre = (before + normal) / (1.0 + np.einsum("kc,kc->k", before, normal))[:, None]
+    return (pts + offset * mitre)[::-1].copy()
 
 
 @register
@@ -61,6 +114,11 @@ class Orca(Planner):
             self._sim.set_agent_radius(index, float(scenario.radii[i] + p.radius_margin))
             self._sim.set_agent_max_speed(index,
                                           float(scenario.preferred_speeds[i] * p.max_speed_factor))
+        if p.boundary == "obstacle":
+            wall = boundary_wall(scenario.workspace.outline(p.boundary_samples),
+                                 float(np.max(scenario.radii)) + p.radius_margin)
+            self._sim.add_obstacle([(float(x), float(y)) for x, y in wall])
+            self._sim.process_obstacles()
         self._others = np.setdiff1d(np.arange(scenario.n), self.agents)
 
     def compute(self, snapshot: WorldSnapshot) -> np.ndarray:
@@ -71,7 +129,15 @@ class Orca(Planner):
         for i in range(snapshot.n):  # RVO2's API takes one agent per call
             sim.set_agent_position(i, positions[i])
             sim.set_agent_velocity(i, velocities[i])
-        preferred = preferred_velocities(snapshot, self.agents).tolist()
+        preferred = preferred_velocities(snapshot, self.agents)
+        if self.params.pref_noise > 0:
+            k = self.agents.size
+            angle = self.rng.uniform(0.0, 2.0 * np.pi, k)
+            size = self.rng.uniform(0.0, self.params.pref_noise, k)
+            moving = ~snapshot.arrived[self.agents]
+            preferred = preferred + (np.where(moving, size, 0.0)[:, None]
+                                     * np.column_stack([np.cos(angle), np.sin(angle)]))
+        preferred = preferred.tolist()
         for i, v in zip(self.agents.tolist(), preferred):
             sim.set_agent_pref_velocity(i, v)
         for i in self._others.tolist():

@@ -44,6 +44,13 @@ the boundary faded (1 m) but no other change 6.7 % still do not:
 
 With all three, every SF agent arrived in that sample and none collided; the complexity of
 the braids was unchanged within noise.
+
+A fourth, ``keep_inside`` (default on), keeps the agents' centres inside the workspace, as
+SM's collision check and ORCA's boundary wall do: with the boundary force faded near the
+goals, 85 % of six-agent SF episodes (tuning seeds) went more than 5 cm outside the 5 m circle
+(up to 0.22 m). The commanded velocity is cut so that the next position is the workspace's
+:meth:`~planners.world.Workspace.clamp` of ``q + v dt`` (the agent slides along the wall).
+``keep_inside=False`` is the model as listed.
 """
 
 from __future__ import annotations
@@ -77,9 +84,9 @@ class SocialForceParams:
       ``v_a^0 = 1.6 m/s`` (with ``v_max = 1.7``); pass ``desired_speed=1.6`` to reproduce it.
     * ``step_time`` is 0, meaning the simulation step ``dt`` is the ``dt`` of ``y_b = v_b dt``
       (the thesis kept ``dt = 0.2 s`` for SF; Helbing & Molnár used about 2 s).
-    * ``noise``, ``arrived_weight`` and ``boundary_goal_fade`` are not in the thesis; see the
-      module docstring for why they exist and ``noise=0, arrived_weight=1,
-      boundary_goal_fade=0`` for the model exactly as listed.
+    * ``noise``, ``arrived_weight``, ``boundary_goal_fade`` and ``keep_inside`` are not in the
+      thesis; see the module docstring for why they exist and ``noise=0, arrived_weight=1,
+      boundary_goal_fade=0, keep_inside=False`` for the model exactly as listed.
     """
 
     v_max: float = param(1.7, "speed cap, m/s (thesis v_max)", low=0.0, high=20.0)
@@ -105,6 +112,9 @@ class SocialForceParams:
     boundary_goal_fade: float = param(
         2.0, "the boundary force fades as (d_goal / this)^2 within this distance of the "
              "agent's goal, m; 0 = never fades", low=0.0, high=100.0)
+    keep_inside: bool = param(True, "cut the commanded velocity so the agent's centre stays "
+                                    "inside the workspace (the next position is clamped to it); "
+                                    "not in the thesis' listing")
 
 
 def social_force_accelerations(positions: np.ndarray, velocities: np.ndarray,
@@ -225,6 +235,9 @@ class SocialForce(Planner):
         out = snapshot.velocities[agents] + accel * dt
         speed = np.sqrt(np.einsum("kc,kc->k", out, out))
         out = out * (np.minimum(1.0, p.v_max / np.maximum(speed, _EPS)))[:, None]
+        if p.keep_inside:
+            q = snapshot.positions[agents]
+            out = (snapshot.workspace.clamp(q + out * dt) - q) / dt
         out[snapshot.arrived[agents]] = 0.0
         self._last = {"time": snapshot.time, "accel": accel}
         return out

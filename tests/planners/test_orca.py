@@ -39,3 +39,40 @@ def test_orca_avoids_a_non_reactive_agent():
     episode = simulate(mixed)
     assert episode.collisions.shape[0] == 0
     assert np.isfinite(episode.arrival_times).all()
+
+
+def test_boundary_wall_is_clockwise_and_offset_outwards():
+    from planners.policies.orca import boundary_wall
+    from planners.world import CircleWorkspace
+
+    outline = CircleWorkspace(diameter=5.0).outline(72)
+    wall = boundary_wall(outline, 0.35)
+    assert wall.shape == (72, 2)
+    area = 0.5 * np.sum(wall[:, 0] * np.roll(wall[:, 1], -1) - np.roll(wall[:, 0], -1) * wall[:, 1])
+    assert area < 0  # clockwise: RVO2 treats the inside as free space
+    # every edge lies 0.35 m outside the inscribed polygon's edge: its midpoint at R cos + 0.35
+    mid = 0.5 * (wall + np.roll(wall, -1, axis=0))
+    assert np.allclose(np.linalg.norm(mid, axis=1), 2.5 * np.cos(np.pi / 72) + 0.35)
+    square = boundary_wall(np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float), 0.5)
+    assert {tuple(v) for v in square.round(9)} == {(-0.5, -0.5), (1.5, -0.5), (1.5, 1.5),
+                                                    (-0.5, 1.5)}
+
+
+def test_agents_stay_inside_the_circle_with_the_wall_and_leave_it_without():
+    inside, outside = [], []
+    for seed in range(4):
+        walled = simulate(antipodal(6, seed=seed, planner="orca"))
+        open_ = simulate(antipodal(6, seed=seed, planner="orca",
+                                   params={"boundary": "none", "pref_noise": 0.0}))
+        inside.append(np.linalg.norm(walled.positions, axis=2).max())
+        outside.append(np.linalg.norm(open_.positions, axis=2).max())
+    assert max(inside) <= 2.5 + 0.01
+    assert max(outside) > 2.6  # without the wall ORCA agents cut outside the 5 m circle
+
+
+def test_preferred_velocity_noise_comes_from_the_run_seed():
+    a = simulate(antipodal(4, seed=3, planner="orca"))
+    b = simulate(antipodal(4, seed=3, planner="orca"))
+    quiet = simulate(antipodal(4, seed=3, planner="orca", params={"pref_noise": 0.0}))
+    assert np.array_equal(a.positions, b.positions)
+    assert not np.array_equal(a.positions[:20], quiet.positions[:20])

@@ -176,3 +176,14 @@ def test_goal_change_reaches_the_new_goal():
     assert np.isfinite(episode.arrival_times[0])
     assert np.linalg.norm(episode.positions[-1, 0] - np.array([0.0, 2.0])) <= 0.1 + 1e-9
     assert episode.arrival_times[0] > 1.5
+
+
+def test_keep_inside_holds_the_centres_in_the_circle():
+    far_kept, far_free = [], []
+    for seed in (10000, 10002, 10005):
+        kept = simulate(antipodal(6, seed=seed, planner="sf"))
+        free = simulate(antipodal(6, seed=seed, planner="sf", params={"keep_inside": False}))
+        far_kept.append(np.linalg.norm(kept.positions, axis=2).max())
+        far_free.append(np.linalg.norm(free.positions, axis=2).max())
+    assert max(far_kept) <= 2.5 + 1e-9
+    assert max(far_free) > 2.55
