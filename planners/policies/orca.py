@@ -47,7 +47,10 @@ class OrcaParams:
     max_neighbors: int = param(10, "how many neighbours are considered at most", low=1, high=1000)
     time_horizon: float = param(2.0, "seconds over which velocities are made collision-free",
                                 low=1e-3)
-    time_horizon_obst: float = param(2.0, "seconds, the same for static obstacles", low=1e-3)
+    time_horizon_obst: float = param(1.0, "seconds, the same for static obstacles (the "
+                                          "boundary wall; 1 s keeps the wall's neighbour search "
+                                          "short: 2 s was twice as slow, same outcomes)",
+                                     low=1e-3)
     max_speed_factor: float = param(1.3, "max speed as a multiple of the preferred speed", low=1.0,
                                     high=5.0)
     radius_margin: float = param(0.05, "metres added to each radius inside RVO2, so a pair keeps "
@@ -62,7 +65,7 @@ class OrcaParams:
                                       "wall (the outline offset by the agent radius, so centres "
                                       "stay inside), 'none' leaves the space open",
                           choices=("obstacle", "none"))
-    boundary_samples: int = param(72, "vertices of the polygon approximating a curved boundary",
+    boundary_samples: int = param(48, "vertices of the polygon approximating a curved boundary",
                                   low=3, high=10000)
 
 
