@@ -1,8 +1,9 @@
 """``socnav study``: build the legibility user study (thesis section 5.3.2).
 
-``socnav study stimuli --count 15 --seed 0 --out var/stimuli`` designs the stimulus set, prints
-it, saves every episode (``DIR/episodes/{id}.npz``), renders the videos (``DIR/{sha256}.mp4``,
-cached by content) and writes ``DIR/manifest.json``.
+``socnav study stimuli --count 15 --seed 0 --out var/stimuli`` designs the stimulus set and
+renders the videos (``DIR/{sha256}.mp4``, cached by content) with
+:func:`studies.legibility.pipeline.build_stimulus_videos`, prints it, saves every episode
+(``DIR/episodes/{id}.npz``) and writes ``DIR/manifest.json``.
 """
 
 from __future__ import annotations
@@ -12,7 +13,6 @@ import json
 import os
 import sys
 import tempfile
-import time
 from pathlib import Path
 from typing import Any
 
@@ -95,33 +95,16 @@ def format_table(stimuli: Any) -> str:
 
 def run_stimuli(args: argparse.Namespace) -> int:
     """Handler of ``socnav study stimuli``."""
-    from tqdm import tqdm
-
-    from studies.legibility.stimuli import (StimulusDesignError, design_stimulus_set,
-                                            practice_stimulus)
+    from studies.legibility.pipeline import build_stimulus_videos, console_progress
 
     out: Path = args.out
-    started = time.perf_counter()
-    bar = tqdm(total=args.candidates, unit="episode", desc="simulating", file=sys.stderr,
-               leave=False)
-    try:
-        def progress(done: int, total: int) -> None:
-            bar.update(done - bar.n)
-
-        try:
-            design = design_stimulus_set(args.count, args.seed, tuple(args.complexity_range),
-                                         tuple(args.duration_range), args.candidates,
-                                         planners=args.planners, strict=not args.best_effort,
-                                         progress=progress)
-        except StimulusDesignError as error:
-            if args.best_effort and error.partial is not None:
-                design = error.partial
-            else:
-                raise
-    finally:
-        bar.close()
-    design_seconds = time.perf_counter() - started
-    practice = practice_stimulus(args.seed)
+    with console_progress() as progress:
+        build = build_stimulus_videos(
+            args.count, args.seed, out_dir=out, complexity_range=tuple(args.complexity_range),
+            duration_range=tuple(args.duration_range), candidates=args.candidates,
+            planners=args.planners, strict=not args.best_effort, render=args.render,
+            size=args.size, fps=args.fps, progress=progress)
+    design, practice = build.design, build.practice.stimulus
 
     episode_files: dict[str, str] = {}
     (out / "episodes").mkdir(parents=True, exist_ok=True)
@@ -130,22 +113,9 @@ def run_stimuli(args: argparse.Namespace) -> int:
         stimulus.get_episode().save(out / name)
         episode_files[stimulus.id] = name
 
-    videos: dict[str, Any] = {}
-    practice_video = None
-    render_seconds = 0.0
-    frames_rendered = 0
-    if args.render:
-        from studies.legibility.render import render_stimulus, render_stimulus_set
-
-        render_started = time.perf_counter()
-        videos = render_stimulus_set(design.stimuli, out, size=args.size, fps=args.fps,
-                                     progress=True)
-        practice_video = render_stimulus(practice, out_dir=out, size=args.size, fps=args.fps)
-        render_seconds = time.perf_counter() - render_started
-        frames_rendered = sum(v.frames for v in (*videos.values(), practice_video) if not v.cached)
-
-    manifest = design.manifest(videos=videos, practice=practice, practice_video=practice_video,
-                               episode_files=episode_files)
+    design_seconds, render_seconds = build.design_seconds, build.render_seconds
+    frames_rendered = build.frames_rendered
+    manifest = build.manifest(episode_files=episode_files)
     manifest["design"]["design_seconds"] = round(design_seconds, 3)
     if args.render:
         manifest["render"] = {"size": args.size, "fps": args.fps,

@@ -395,12 +395,17 @@ def render_stimulus(source: Any, red: int | None = None, blue: int | None = None
 
 
 def render_stimulus_set(stimuli: Sequence[Any], out_dir: str | Path = "var/stimuli", *,
-                        size: int = 720, fps: int = 30,
-                        progress: bool = True) -> dict[str, RenderedVideo]:
+                        size: int = 720, fps: int = 30, progress: bool = True,
+                        on_progress: Callable[[int, int, int, int], None] | None = None,
+                        ) -> dict[str, RenderedVideo]:
     """Render every stimulus (cached ones are reused); returns ``{stimulus.id: RenderedVideo}``.
 
     Args:
         progress: show a tqdm bar of frames on stderr.
+        on_progress: called as ``on_progress(videos_done, videos_total, frames_done,
+            frames_total)`` after each encoded frame of the video in progress (``videos_done``
+            is its index) and as ``on_progress(videos_done, videos_total, 0, 0)`` after each
+            video (rendered or cached).
     """
     bar = None
     callback = None
@@ -417,13 +422,26 @@ def render_stimulus_set(stimuli: Sequence[Any], out_dir: str | Path = "var/stimu
             bar.update(done - state["last"])
             state["last"] = done
 
+    def frame_callback(index: int) -> Callable[[int, int], None] | None:
+        if on_progress is None:
+            return callback
+
+        def report(done: int, total: int) -> None:
+            if callback is not None:
+                callback(done, total)
+            on_progress(index, len(stimuli), done, total)
+
+        return report
+
     videos: dict[str, RenderedVideo] = {}
     try:
-        for stimulus in stimuli:
+        for index, stimulus in enumerate(stimuli):
             videos[stimulus.id] = render_stimulus(stimulus, out_dir=out_dir, size=size, fps=fps,
-                                                  progress=callback)
+                                                  progress=frame_callback(index))
             if bar is not None:
                 bar.set_postfix_str(f"{len(videos)}/{len(stimuli)} videos")
+            if on_progress is not None:
+                on_progress(index + 1, len(stimuli), 0, 0)
     finally:
         if bar is not None:
             bar.close()

@@ -180,3 +180,46 @@ def test_cli_reports_an_uncoverable_range_as_a_socnav_error(tmp_path):
                               str(tmp_path / "x")])
     with pytest.raises(SocnavError):
         args.func(args)
+
+
+def test_pipeline_builds_practice_first_with_videos_and_reports_progress(tmp_path):
+    from studies.legibility.pipeline import build_stimulus_videos
+
+    events = []
+    build = build_stimulus_videos(2, seed=4, complexity_range=RANGE, candidates=300,
+                                  out_dir=tmp_path, size=32, fps=10, progress=events.append)
+    assert [item.position for item in build.items] == [0, 1, 2]
+    assert build.practice.is_practice and build.practice.stimulus.practice
+    assert [item.stimulus for item in build.trials] == list(build.design.stimuli)
+    for item in build.items:
+        assert item.video is not None and item.video.path.is_file()
+        assert item.video.path.parent == tmp_path and item.video.fps == 10
+    assert set(build.videos) == {s.id for s in build.design.stimuli}
+    assert build.frames_rendered == sum(item.video.frames for item in build.items) > 0
+    # Designing first (from 0 of the budget), then rendering with the design known.
+    assert (events[0].stage, events[0].done, events[0].total) == ("designing", 0, 300)
+    rendering = [e for e in events if e.stage == "rendering"]
+    assert events.index(rendering[0]) > 0 and all(e.design is build.design for e in rendering)
+    finished = [(e.done, e.total) for e in rendering if not e.frames_total]
+    assert finished == [(0, 3), (1, 3), (2, 3), (3, 3)]
+    assert any(e.frames_done == e.frames_total > 0 for e in rendering)
+    manifest = build.manifest()
+    assert manifest["practice"]["video"]["name"] == build.practice.video.name
+    assert [e["video"]["name"] for e in manifest["stimuli"]] == [i.video.name for i in build.trials]
+
+    again = build_stimulus_videos(2, seed=4, complexity_range=RANGE, candidates=300,
+                                  out_dir=tmp_path, size=32, fps=10)
+    assert again.frames_rendered == 0  # every video came from the cache
+    assert [i.video.sha256 for i in again.items] == [i.video.sha256 for i in build.items]
+
+
+def test_pipeline_without_rendering_has_no_videos(tmp_path):
+    from studies.legibility.pipeline import build_stimulus_videos
+
+    events = []
+    build = build_stimulus_videos(2, seed=4, complexity_range=RANGE, candidates=300,
+                                  out_dir=tmp_path / "none", render=False, progress=events.append)
+    assert not build.rendered and all(item.video is None for item in build.items)
+    assert build.videos == {} and build.frames_rendered == 0 and build.render_seconds == 0
+    assert {e.stage for e in events} == {"designing"}
+    assert not (tmp_path / "none").exists()

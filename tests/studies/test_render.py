@@ -102,6 +102,26 @@ def test_progress_reports_every_frame(short_episode, tmp_path):
     assert seen == [(k, video.frames) for k in range(1, video.frames + 1)]
 
 
+def test_a_set_reports_frames_and_videos(short_episode, tmp_path):
+    from studies.legibility.render import render_stimulus_set
+
+    def stimulus(key, red, blue):
+        return Stimulus(id=key, seed=1, planner="orca", n=3, complexity=1.0, red=red, blue=blue,
+                        truth="left", passing_time_s=1.0, duration_s=short_episode.duration,
+                        episode=short_episode)
+
+    seen = []
+    videos = render_stimulus_set([stimulus("a", 0, 1), stimulus("b", 1, 0)], tmp_path, size=32,
+                                 fps=10, progress=False, on_progress=lambda *a: seen.append(a))
+    frames = videos["a"].frames
+    assert seen == ([(0, 2, k, frames) for k in range(1, frames + 1)] + [(1, 2, 0, 0)]
+                    + [(1, 2, k, frames) for k in range(1, frames + 1)] + [(2, 2, 0, 0)])
+    seen.clear()
+    render_stimulus_set([stimulus("a", 0, 1)], tmp_path, size=32, fps=10, progress=False,
+                        on_progress=lambda *a: seen.append(a))
+    assert seen == [(1, 1, 0, 0)]  # cached: no frames, the video counted
+
+
 def test_render_a_stimulus_uses_its_pair(short_episode, tmp_path):
     stimulus = Stimulus(id="x", seed=1, planner="orca", n=3, complexity=1.0, red=2, blue=0,
                         truth="left", passing_time_s=1.0, duration_s=short_episode.duration,

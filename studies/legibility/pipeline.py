@@ -1,0 +1,227 @@
+"""The legibility stimulus pipeline: design the set, add the practice trial, render every video.
+
+:func:`build_stimulus_videos` is the one place where a stimulus set is made. ``socnav study
+stimuli`` (:mod:`socnav.study_cli`), the demo study (:func:`server.demo.ensure_demo_study`) and
+the dashboard's study build (:mod:`server.study_build`) all call it; what they do with the
+result (a manifest on disk, rows in the database) is theirs.
+
+The result is a :class:`StimulusBuild`: the :class:`~studies.legibility.stimuli.StimulusSet`
+and one :class:`StimulusVideo` per trial — the practice trial first (position 0), then the
+designed stimuli in order of complexity — each with its
+:class:`~studies.legibility.render.RenderedVideo`. Progress is reported to a callback as
+:class:`BuildProgress` records; :func:`console_progress` draws them as progress bars.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterator, Literal, Mapping, Optional, Sequence, TextIO
+
+from studies.legibility.render import RenderedVideo, render_stimulus_set
+from studies.legibility.stimuli import (DEFAULT_PLANNERS, THESIS_COMPLEXITY_RANGE,
+                                        THESIS_DURATION_RANGE, Stimulus, StimulusSet,
+                                        design_stimulus_set, practice_stimulus)
+
+__all__ = ["BuildProgress", "StimulusBuild", "StimulusVideo", "build_stimulus_videos",
+           "console_progress"]
+
+Stage = Literal["designing", "rendering"]
+
+
+@dataclass(frozen=True)
+class BuildProgress:
+    """Where a build stands; passed to the ``progress`` callback of :func:`build_stimulus_videos`.
+
+    Attributes:
+        stage: ``"designing"`` (simulating candidate episodes) or ``"rendering"`` (the videos).
+        done, total: designing: candidate episodes simulated, of at most ``total``; rendering:
+            videos finished (rendered or found in the cache), of ``total`` (practice included).
+        frames_done, frames_total: rendering: frames encoded of the video in progress
+            (``0, 0`` at the start and end of each video; a cached video reports none).
+        design: the designed set, from the first rendering report on (``None`` while designing).
+    """
+
+    stage: Stage
+    done: int
+    total: int
+    frames_done: int = 0
+    frames_total: int = 0
+    design: Optional[StimulusSet] = None
+
+
+@dataclass(frozen=True)
+class StimulusVideo:
+    """One trial of a built set: its stimulus and its video.
+
+    Attributes:
+        position: the trial's position: 0 is the practice trial, then the designed stimuli in
+            order of complexity.
+        stimulus: the :class:`~studies.legibility.stimuli.Stimulus` (with its episode).
+        video: the rendered (or cached) video, ``out_dir/{sha256}.mp4``; ``None`` when the set
+            was built with ``render=False``.
+    """
+
+    position: int
+    stimulus: Stimulus
+    video: Optional[RenderedVideo]
+
+    @property
+    def is_practice(self) -> bool:
+        """Whether this is the (unscored) practice trial."""
+        return self.position == 0
+
+
+@dataclass(frozen=True)
+class StimulusBuild:
+    """The result of :func:`build_stimulus_videos`.
+
+    Attributes:
+        design: the designed set (its report says how well the complexity range is covered).
+        items: every trial, the practice trial first (``items[i].position == i``).
+        design_seconds: wall seconds of the design (simulating candidates).
+        render_seconds: wall seconds of the rendering (0 without rendering).
+        rendered: whether the videos were rendered.
+        size, fps: frame side (pixels) and frame rate (Hz) of the videos.
+    """
+
+    design: StimulusSet
+    items: tuple[StimulusVideo, ...]
+    design_seconds: float
+    render_seconds: float
+    rendered: bool
+    size: int
+    fps: int
+
+    @property
+    def practice(self) -> StimulusVideo:
+        """The practice trial (position 0)."""
+        return self.items[0]
+
+    @property
+    def trials(self) -> tuple[StimulusVideo, ...]:
+        """The designed stimuli (positions 1...), in order of complexity."""
+        return self.items[1:]
+
+    @property
+    def videos(self) -> dict[str, RenderedVideo]:
+        """``{stimulus id: video}`` of the designed stimuli (empty without rendering)."""
+        return {item.stimulus.id: item.video for item in self.trials if item.video is not None}
+
+    @property
+    def frames_rendered(self) -> int:
+        """Frames encoded by this build (cached videos count nothing)."""
+        return sum(item.video.frames for item in self.items
+                   if item.video is not None and not item.video.cached)
+
+    def manifest(self, *, episode_files: Optional[Mapping[str, str]] = None) -> dict[str, Any]:
+        """The JSON manifest of the set (:meth:`StimulusSet.manifest` with the videos)."""
+        return self.design.manifest(videos=self.videos, practice=self.practice.stimulus,
+                                    practice_video=self.practice.video,
+                                    episode_files=episode_files)
+
+
+def build_stimulus_videos(count: int = 15, seed: int = 0, *, out_dir: str | Path,
+                          complexity_range: tuple[float, float] = THESIS_COMPLEXITY_RANGE,
+                          duration_range: tuple[float, float] = THESIS_DURATION_RANGE,
+                          candidates: int = 600, planners: Sequence[str] = DEFAULT_PLANNERS,
+                          strict: bool = True, render: bool = True, size: int = 720,
+                          fps: int = 30,
+                          progress: Optional[Callable[[BuildProgress], None]] = None) -> StimulusBuild:
+    """Design ``count`` stimuli and a practice trial, and render their videos into ``out_dir``.
+
+    The set is :func:`~studies.legibility.stimuli.design_stimulus_set` of ``count``, ``seed``,
+    ``complexity_range`` (Complexity Index), ``duration_range`` (s), ``candidates``,
+    ``planners`` and ``strict``; the practice trial is
+    :func:`~studies.legibility.stimuli.practice_stimulus` of ``seed``. The videos are rendered
+    by :func:`~studies.legibility.render.render_stimulus_set` (cached by content, so a second
+    build of the same set renders nothing), practice first.
+
+    Args:
+        out_dir: the folder of the videos (``{sha256}.mp4``, created).
+        strict: refuse a set that misses the complexity targets (else a best-effort set, with
+            ``design.covered`` false).
+        render: render the videos (else every :attr:`StimulusVideo.video` is ``None``).
+        size: frame side, pixels (even, >= 16). fps: frames per second.
+        progress: called with a :class:`BuildProgress` at the start of each stage, after each
+            simulated candidate, after each encoded frame and after each video.
+
+    Raises:
+        StimulusDesignError: the set cannot be designed (see ``design_stimulus_set``).
+        RenderError: bad ``size`` or ``fps``.
+    """
+    report = progress or (lambda event: None)
+    report(BuildProgress("designing", 0, candidates))
+
+    def on_design(done: int, total: int) -> None:
+        report(BuildProgress("designing", done, total))
+
+    started = time.perf_counter()
+    design = design_stimulus_set(count, seed, complexity_range, duration_range, candidates,
+                                 planners=planners, strict=strict, progress=on_design)
+    design_seconds = time.perf_counter() - started
+    practice = practice_stimulus(seed=seed)
+    everything = [practice, *design.stimuli]
+    videos: Mapping[str, RenderedVideo] = {}
+    render_seconds = 0.0
+    if render:
+        report(BuildProgress("rendering", 0, len(everything), design=design))
+
+        def on_render(videos_done: int, videos_total: int, frames_done: int,
+                      frames_total: int) -> None:
+            report(BuildProgress("rendering", videos_done, videos_total, frames_done,
+                                 frames_total, design=design))
+
+        render_started = time.perf_counter()
+        videos = render_stimulus_set(everything, out_dir, size=size, fps=fps, progress=False,
+                                     on_progress=on_render)
+        render_seconds = time.perf_counter() - render_started
+    items = tuple(StimulusVideo(position, stimulus, videos.get(stimulus.id) if render else None)
+                  for position, stimulus in enumerate(everything))
+    return StimulusBuild(design=design, items=items, design_seconds=design_seconds,
+                         render_seconds=render_seconds, rendered=render, size=size, fps=fps)
+
+
+@contextmanager
+def console_progress(file: TextIO = sys.stderr) -> Iterator[Callable[[BuildProgress], None]]:
+    """A ``progress`` callback that draws tqdm bars on ``file`` (closed on exit).
+
+    Designing: a ``simulating`` bar of episodes, cleared when the stage ends. Rendering: a
+    ``rendering`` bar of frames (each video's frames added when it starts), with ``k/n videos``.
+    """
+    from tqdm import tqdm
+
+    bars: dict[str, Any] = {}
+    last_frame = [0]
+
+    def show(event: BuildProgress) -> None:
+        if event.stage == "designing":
+            bar = bars.get("designing")
+            if bar is None:
+                bar = bars["designing"] = tqdm(total=event.total, unit="episode", desc="simulating",
+                                               file=file, leave=False)
+            bar.update(event.done - bar.n)
+            return
+        if "designing" in bars:
+            bars.pop("designing").close()
+        bar = bars.get("rendering")
+        if bar is None:
+            bar = bars["rendering"] = tqdm(total=0, unit="frame", file=file, desc="rendering",
+                                           leave=True)
+        if event.frames_total:
+            if event.frames_done == 1:
+                bar.total += event.frames_total
+                last_frame[0] = 0
+            bar.update(event.frames_done - last_frame[0])
+            last_frame[0] = event.frames_done
+        elif event.done:
+            bar.set_postfix_str(f"{event.done}/{event.total} videos")
+
+    try:
+        yield show
+    finally:
+        for bar in bars.values():
+            bar.close()
