@@ -1,7 +1,7 @@
 """``socnav bench server``: many concurrent bot participants against a real server.
 
 Either against a running server (``url``), or — the default — against a server this function
-starts itself: a separate process (``python -m socnav.serve_cli``) on a free 127.0.0.1 port with
+starts itself: a separate process (``python -m server.serve``) on a free 127.0.0.1 port with
 a temporary data folder holding a synthetic 15-trial study, so the load generator and the server
 do not share an interpreter.
 
@@ -90,7 +90,7 @@ def start_own_server(data_dir: Path, *, slug: str = "bench", synchronous: str = 
         "SOCNAV_ENROL_RATE_PER_S": "100000", "SOCNAV_ENROL_BURST": "100000",
         "SOCNAV_VISER_ENABLED": "false",  # the live sandbox's 3D server is not under test
     })
-    command = [sys.executable, "-m", "socnav.serve_cli", "--host", "127.0.0.1", "--port", str(port),
+    command = [sys.executable, "-m", "server.serve", "--host", "127.0.0.1", "--port", str(port),
                "--data-dir", str(data_dir), "--no-demo", "--log-level", "warning"]
     log = open(data_dir / "server.log", "wb")
     process = subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT)

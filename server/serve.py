@@ -1,5 +1,6 @@
-"""Running the server: ``socnav serve`` (:func:`serve`) and an in-process server for tests
-(:class:`BackgroundServer`).
+"""Running the server: ``socnav serve`` (:func:`serve`), the server's own entry point
+``python -m server.serve`` (:func:`main`, the same options; what ``socnav bench server`` starts
+in a child process) and an in-process server for tests (:class:`BackgroundServer`).
 
 ``socnav serve`` upgrades the database, ensures the demo study (designing and rendering its
 videos on the first run), prints the participant and dashboard URLs and how to create a
@@ -9,12 +10,14 @@ prints client addresses, which the study does not keep.
 
 from __future__ import annotations
 
+import argparse
 import logging
 import socket
 import sys
 import threading
 import time
-from typing import Any, Optional
+from pathlib import Path
+from typing import Any, Optional, Sequence
 
 import uvicorn
 
@@ -146,3 +149,44 @@ def serve(settings: Settings, *, demo: bool = True, access_log: bool = False,
         sock.close()
         database.dispose()
     return 0
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of :func:`main` (where to listen, the data folder, the demo, logging)."""
+    parser.add_argument("--host", default=None, help="address to listen on (default 127.0.0.1)")
+    parser.add_argument("--port", type=int, default=None, help="port (default 8000; 0 picks one)")
+    parser.add_argument("--data-dir", type=Path, default=None,
+                        help="folder of the database and the stimulus videos (default var/data)")
+    parser.add_argument("--public-url", default=None,
+                        help="the URL participants reach the server at (printed links)")
+    parser.add_argument("--no-demo", action="store_true", help="do not create the demo study")
+    parser.add_argument("--access-log", action="store_true",
+                        help="log every request (uvicorn's access log shows client addresses)")
+    parser.add_argument("--log-level", default="info",
+                        choices=["critical", "error", "warning", "info", "debug"])
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """``python -m server.serve [--host H] [--port P] [--data-dir D] [--no-demo] ...``.
+
+    :class:`Settings` come from the environment (``SOCNAV_*``, ``DATABASE_URL``) with the
+    options over them; then :func:`serve`. A user error (:class:`ServeError`, any
+    :class:`~planners.errors.SocnavError`) exits with status 2 and its message on stderr.
+    """
+    parser = argparse.ArgumentParser(prog="python -m server.serve",
+                                     description="Run the study server.")
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    overrides = {key: value for key, value in (
+        ("host", args.host), ("port", args.port), ("data_dir", args.data_dir),
+        ("public_url", args.public_url)) if value is not None}
+    try:
+        return serve(Settings(**overrides), demo=not args.no_demo, access_log=args.access_log,
+                     log_level=args.log_level)
+    except SocnavError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
