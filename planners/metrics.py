@@ -58,6 +58,7 @@ For the detour above: divergence variation 1.11 rad/m, excess turning
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -395,12 +396,25 @@ def collision_onsets(positions: np.ndarray, radii: np.ndarray) -> np.ndarray:
     samples, n = pos.shape[0], pos.shape[1]
     if n < 2 or samples < 2:
         return np.zeros((0, 3), dtype=np.int64)
-    radii = np.broadcast_to(np.asarray(radii, dtype=float), (n,))
-    iu, ju = np.triu_indices(n, 1)
+    radii = np.asarray(radii, dtype=float)
+    if radii.shape != (n,):
+        radii = np.broadcast_to(radii, (n,))
+    iu, ju = _pairs(n)
     diff = pos[:, iu] - pos[:, ju]  # (T, P, 2)
-    overlap = np.hypot(diff[..., 0], diff[..., 1]) < (radii[iu] + radii[ju])[None, :]
+    overlap = np.hypot(diff[..., 0], diff[..., 1]) < radii[iu] + radii[ju]
     k, pair = np.nonzero(overlap[1:] & ~overlap[:-1])
+    if k.size == 0:
+        return np.zeros((0, 3), dtype=np.int64)
     return np.column_stack([k + 1, iu[pair], ju[pair]]).astype(np.int64)
+
+
+@functools.lru_cache(maxsize=64)
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(iu, ju)``: the ``n (n - 1) / 2`` pairs ``i < j`` in row-major order (read-only)."""
+    iu, ju = np.triu_indices(n, 1)
+    iu.setflags(write=False)
+    ju.setflags(write=False)
+    return iu, ju
 
 
 def times_to_goal(arrival_times: np.ndarray) -> np.ndarray:
