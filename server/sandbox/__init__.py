@@ -1,7 +1,9 @@
 """The live sandbox: per-tab simulations streamed to the page, and 3D braid views via viser.
 
 - :mod:`.protocol` — the websocket messages (pydantic, unknown fields refused);
-- :mod:`.session` — :class:`SandboxSession`: a simulation, its stepping thread, its outbox;
+- :mod:`.translate` — messages to kernel objects (scenarios, workspaces) and back;
+- :mod:`.outbox` — :class:`Outbox`: a session's messages for its page, frames batched;
+- :mod:`.session` — :class:`SandboxSession`: a simulation and its stepping thread;
 - :mod:`.analysis` — the live braid word, complexity, windings and passing sides;
 - :mod:`.manager` — :class:`SessionManager`: the registry with its session limit;
 - :mod:`.viser_bridge` — :class:`ViserBridge` / :class:`BraidView`: per-client 3D scenes;
@@ -13,7 +15,8 @@ from server.sandbox.analysis import LiveAnalysis, crossing_agents
 from server.sandbox.manager import SessionLimitReached, SessionManager
 from server.sandbox.protocol import BadMessage, parse_client_message
 from server.sandbox.runtime import SandboxRuntime, start_sandbox
-from server.sandbox.session import LiveData, Outbox, SandboxSession
+from server.sandbox.outbox import Outbox
+from server.sandbox.session import LiveData, SandboxSession
 from server.sandbox.viser_bridge import BraidView, ViserBridge
 
 __all__ = [

@@ -10,7 +10,10 @@ Per step the cost is small and bounded:
   300 samples), so it is exactly the kernel's braid; its complexity index is recomputed only
   when the word changes.
 
-Projection: the kernel's default, angle 0 (the x axis), see :data:`planners.topology.PROJECTION`.
+Projection: the kernel's default, :data:`planners.topology.DEFAULT_PROJECTION_ANGLE` (the x
+axis), see :data:`planners.topology.PROJECTION`. Collisions are counted with the kernel's
+:func:`planners.metrics.collision_onsets`, step by step, as :class:`planners.sim.Simulation`
+records them.
 """
 
 from __future__ import annotations
@@ -22,10 +25,9 @@ from typing import Any, Optional
 import numpy as np
 
 from planners.errors import SocnavError
-from planners.topology import Braid, complexity
-
-#: The projection angle of the live braid, radians (the kernel's default: the x axis).
-PROJECTION_ANGLE = 0.0
+from planners.metrics import collision_onsets
+from planners.topology import DEFAULT_PROJECTION_ANGLE, Braid, complexity
+from server.sandbox.translate import rounded
 
 
 @dataclass
@@ -73,17 +75,16 @@ class LiveAnalysis:
         n: number of agents.
         start: ``(n, 2)`` positions at time 0, metres.
         radii: ``(n,)`` disc radii, metres (for counting collisions as the kernel does: a
-            collision is the onset of two discs overlapping).
+            collision is the onset of two discs overlapping); without them none is counted.
     """
 
     def __init__(self, n: int, start: np.ndarray, radii: Optional[np.ndarray] = None) -> None:
         self.n = int(n)
         self._iu, self._ju = np.triu_indices(self.n, 1)
         self._winding = np.zeros(self._iu.size)
-        self._last_d = self._pair_offsets(np.asarray(start, dtype=float))
-        r = np.zeros(self.n) if radii is None else np.asarray(radii, dtype=float)
-        self._reach = r[self._iu] + r[self._ju]
-        self._contact = self._touching(self._last_d)
+        self._last_positions = np.array(start, dtype=float)
+        self._last_d = self._pair_offsets(self._last_positions)
+        self._radii = None if radii is None else np.asarray(radii, dtype=float)
         #: collisions so far (onsets of overlap, as :class:`planners.sim.Simulation` counts them)
         self.collisions = 0
         self._cached_word: Optional[tuple[int, ...]] = ()
@@ -95,19 +96,18 @@ class LiveAnalysis:
 
     def advance(self, positions: np.ndarray) -> None:
         """Add the step to ``positions`` ``(n, 2)`` to the winding numbers (``O(n^2)``)."""
-        d = self._pair_offsets(np.asarray(positions, dtype=float))
+        positions = np.array(positions, dtype=float)
+        d = self._pair_offsets(positions)
         prev = self._last_d
         cross = prev[:, 0] * d[:, 1] - prev[:, 1] * d[:, 0]
         dot = np.einsum("pc,pc->p", prev, d)
         # a pair at the same point has no relative angle: skip the step (the kernel refuses it)
         self._winding += np.where((cross == 0) & (dot == 0), 0.0, np.arctan2(cross, dot))
         self._last_d = d
-        contact = self._touching(d)
-        self.collisions += int(np.count_nonzero(contact & ~self._contact))
-        self._contact = contact
-
-    def _touching(self, d: np.ndarray) -> np.ndarray:
-        return np.hypot(d[:, 0], d[:, 1]) < self._reach
+        if self._radii is not None:
+            step = np.stack([self._last_positions, positions])
+            self.collisions += int(collision_onsets(step, self._radii).shape[0])
+        self._last_positions = positions
 
     @property
     def winding(self) -> np.ndarray:
@@ -126,14 +126,14 @@ class LiveAnalysis:
         """
         w = self._winding / (2.0 * math.pi)
         sides = np.where(w > 0, "left", np.where(w < 0, "right", "none"))
-        return [{"i": int(i), "j": int(j), "w": round(float(x), 4), "side": str(s)}
+        return [{"i": int(i), "j": int(j), "w": rounded(x, 4), "side": str(s)}
                 for i, j, x, s in zip(self._iu.tolist(), self._ju.tolist(), w.tolist(),
                                       sides.tolist())]
 
     def update_braid(self, times: np.ndarray, positions: np.ndarray) -> BraidState:
         """Recompute the braid of ``positions`` ``(T, n, 2)`` sampled at ``times`` ``(T,)``."""
         try:
-            braid = Braid.from_trajectories(positions, times, PROJECTION_ANGLE,
+            braid = Braid.from_trajectories(positions, times, DEFAULT_PROJECTION_ANGLE,
                                             perturb_on_coincidence=True)
         except SocnavError as error:
             self.state = BraidState(braid=None, word=self.state.word, complexity=None,

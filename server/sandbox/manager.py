@@ -7,7 +7,8 @@ import threading
 from typing import Optional
 
 from planners.errors import SocnavError
-from server.sandbox.session import Outbox, SandboxSession
+from server.sandbox.outbox import Outbox
+from server.sandbox.session import SandboxSession
 
 
 class SessionLimitReached(SocnavError):

@@ -29,7 +29,12 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
+import dataclasses
+
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
+from pydantic_core import PydanticCustomError
+
+from planners.world import WORKSPACE_KINDS
 
 #: The most agents a sandbox scenario may have (CPU time is shared by every session).
 MAX_AGENTS = 40
@@ -47,14 +52,47 @@ class _In(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
 
 
-class WorkspaceIn(_In):
-    """A circle (``diameter``) or a rectangle (``width`` along x by ``height`` along y), metres."""
+def workspace_fields(kind: str) -> Optional[frozenset[str]]:
+    """The fields of workspace kind ``kind`` (its class's dataclass fields), or ``None`` when
+    its class does not declare them (then any field passes to the kernel)."""
+    cls = WORKSPACE_KINDS[kind]
+    if not dataclasses.is_dataclass(cls):
+        return None
+    return frozenset(f.name for f in dataclasses.fields(cls))
 
-    kind: Literal["circle", "rectangle"]
+
+class WorkspaceIn(_In):
+    """A workspace of any kind of :data:`planners.world.WORKSPACE_KINDS`, given by the fields of
+    that kind's ``to_dict()``, metres: a circle's ``diameter``, a rectangle's ``width`` (along x)
+    by ``height`` (along y), and a ``center``.
+
+    A kind's other size fields (a workspace class added to the kernel later) are accepted as
+    finite numbers or ``(x, y)`` points when its class declares them; any other field is
+    refused. Fields left out take the kind's defaults
+    (:func:`server.sandbox.translate.workspace_from_message`); the kernel validates the rest.
+    """
+
+    model_config = ConfigDict(extra="allow", strict=True, allow_inf_nan=False)
+    __pydantic_extra__: dict[str, Union[float, Point]] = Field(init=False)
+
+    kind: Literal[tuple(WORKSPACE_KINDS)]  # type: ignore[valid-type]
     diameter: Optional[float] = Field(None, gt=0, le=1000)
     width: Optional[float] = Field(None, gt=0, le=1000)
     height: Optional[float] = Field(None, gt=0, le=1000)
     center: Point = (0.0, 0.0)
+
+    @model_validator(mode="after")
+    def _fields_of_the_kind(self) -> "WorkspaceIn":
+        extra = set(self.model_extra or ())
+        known = workspace_fields(self.kind)
+        unknown = sorted(extra - known) if known is not None else []
+        if unknown:
+            raise PydanticCustomError(
+                "extra_forbidden", "unknown field(s) {unknown} of a {kind} workspace "
+                "(its fields: {known})",
+                {"unknown": ", ".join(unknown), "kind": self.kind,
+                 "known": ", ".join(sorted(known or ()))})
+        return self
 
 
 class AgentIn(_In):
@@ -233,7 +271,10 @@ class ScenarioOut(_Out):
 
     type: Literal["scenario"] = "scenario"
     name: str
-    workspace: dict[str, Any]
+    workspace: dict[str, Any] = Field(..., description="the workspace's to_dict() (with kind)")
+    outline: list[Point] = Field(
+        ..., description="the workspace's boundary as a closed polyline, first point repeated "
+                         "last, metres (Workspace.outline()): draw it without knowing the kind")
     agents: list[AgentOut]
     dt: float
     time_limit: float

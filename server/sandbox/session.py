@@ -1,54 +1,57 @@
-"""One browser tab's live simulation: :class:`SandboxSession`.
+"""One browser tab's live simulation: :class:`SandboxSession`, its stepping thread.
 
 A session owns a :class:`planners.sim.Simulation` and a thread that steps it. Nothing of the
 simulation runs on the server's event loop: the websocket route only parses messages and
 :meth:`SandboxSession.submit` s them; the session's thread applies them in order between
-steps, steps at the chosen rate and writes what the page should see into its :class:`Outbox`,
-which the route drains (batching consecutive steps, so a slow page gets fewer, larger
-messages instead of a growing backlog).
+steps (each message type has its handler, :attr:`SandboxSession.HANDLERS`), steps at the
+chosen rate and writes what the page should see into its :class:`~server.sandbox.outbox.Outbox`,
+which the route drains. Messages become kernel objects and back in
+:mod:`server.sandbox.translate`.
+
+The session drives the simulation only through its public operations (``step``,
+``override_velocity``, ``restart``) and reads it through ``trajectory``, ``episode`` and
+``snapshot``; it keeps no copy of the history.
 
 Teleoperation (the thesis' TE condition): the teleoperated agent's velocity is the keyboard's
-direction times its preferred speed, passed to :meth:`Simulation.step` as an override, so
-every planner sees it in the next snapshot (in the next step, as RVO2's two-phase step has it).
-The velocity is shortened so that the agent's centre stays inside the workspace, and an agent
-the human drives away from its goal is no longer counted as arrived.
+direction times its preferred speed, given to :meth:`Simulation.override_velocity` before
+each step, so every planner sees it in the next snapshot (in the next step, as RVO2's
+two-phase step has it). The velocity is shortened so that the agent's centre stays inside the
+workspace (:meth:`Workspace.clamp`), and an agent the human drives away from its goal is no
+longer counted as arrived (the kernel's rule for a non-zero override).
 """
 
 from __future__ import annotations
 
-import inspect
 import logging
-import math
 import queue
 import threading
 import time
-from collections import deque
 from dataclasses import dataclass
-from typing import Any, Callable, Optional
+from typing import Any, Optional
 
 import numpy as np
 
 from planners.episode import Episode
 from planners.errors import InvalidScenario, SocnavError
-from planners.scenarios import GENERATORS
 from planners.sim import Simulation
-from planners.world import (CircleWorkspace, PolicyAssignment, RectangleWorkspace, Scenario,
-                            workspace_from_dict)
+from planners.world import Scenario, Workspace
 from server.sandbox import protocol as p
-from server.sandbox.analysis import PROJECTION_ANGLE, LiveAnalysis
+from server.sandbox.analysis import LiveAnalysis
+from server.sandbox.outbox import Outbox
+from server.sandbox.translate import (error_message, frame_message, rounded, scenario_from_generate,
+                                      scenario_from_setup, scenario_message,
+                                      social_momentum_summary)
 
 log = logging.getLogger(__name__)
 
-#: At most this many steps go to the page in one ``frames`` message (older ones are dropped).
-MAX_FRAMES_PER_BATCH = 30
 #: The live analysis is recomputed at most this often while playing, seconds of wall time.
 ANALYSIS_INTERVAL_S = 0.05
 #: The 3D views are updated at most this often while playing, seconds of wall time.
 VIEW_INTERVAL_S = 0.1
 #: The stepping thread falls behind by at most this much before it stops catching up, seconds.
 MAX_CATCH_UP_S = 0.2
-#: Generator arguments the sandbox sets itself (not "options").
-_RESERVED_OPTIONS = {"n", "seed", "planner", "params", "policies", "dt", "time_limit", "rng"}
+#: How far inside the workspace's boundary a teleoperated agent's centre is kept, metres.
+TELEOP_MARGIN_M = 1e-6
 
 _STOP = object()
 
@@ -69,234 +72,11 @@ class LiveData:
     teleop: Optional[int]
 
 
-class Outbox:
-    """Messages for the page, in order; consecutive frames are merged into one batch.
-
-    Written by the session's thread, drained by the websocket route's sender task.
-
-    Args:
-        notify: called (from the writing thread) when the outbox goes from empty to non-empty,
-            e.g. ``lambda: loop.call_soon_threadsafe(event.set)``.
-    """
-
-    def __init__(self, notify: Optional[Callable[[], None]] = None) -> None:
-        self._items: deque[tuple[str, Any]] = deque()
-        self._lock = threading.Lock()
-        self._notify = notify
-        self._notified = False
-
-    def set_notify(self, notify: Optional[Callable[[], None]]) -> None:
-        with self._lock:
-            self._notify = notify
-            pending = bool(self._items)
-            self._notified = pending and notify is not None
-        if pending and notify is not None:
-            notify()
-
-    def put(self, message: dict[str, Any]) -> None:
-        """A control message (``scenario``, ``status``, ``error``...)."""
-        self._push(("msg", message))
-
-    def put_frame(self, frame: dict[str, Any], analysis: Optional[dict[str, Any]]) -> None:
-        """One step, and the analysis if it was recomputed with this step."""
-        self._push(("frame", (frame, analysis)))
-
-    def _push(self, item: tuple[str, Any]) -> None:
-        with self._lock:
-            self._items.append(item)
-            if len(self._items) > 20_000:  # nobody is draining: keep the newest
-                self._items.popleft()
-            wake = not self._notified and self._notify is not None
-            if wake:
-                self._notified = True
-            notify = self._notify
-        if wake and notify is not None:
-            notify()
-
-    def drain(self) -> list[dict[str, Any]]:
-        """Everything queued, as messages: runs of frames become ``frames`` batches of at most
-        :data:`MAX_FRAMES_PER_BATCH` steps (evenly subsampled, the newest kept) carrying the
-        newest analysis of the run."""
-        with self._lock:
-            items = list(self._items)
-            self._items.clear()
-            self._notified = False
-        out: list[dict[str, Any]] = []
-        run: list[tuple[dict[str, Any], Optional[dict[str, Any]]]] = []
-
-        def flush() -> None:
-            if not run:
-                return
-            frames = [f for f, _ in run]
-            analysis = next((a for _, a in reversed(run) if a is not None), None)
-            changes: list[Any] = []
-            for _, a in run:
-                if a is not None:
-                    changes.extend(a["complexity_changes"])
-            if analysis is not None:
-                analysis = {**analysis, "complexity_changes": changes}
-            dropped = 0
-            if len(frames) > MAX_FRAMES_PER_BATCH:
-                keep = np.unique(np.linspace(0, len(frames) - 1, MAX_FRAMES_PER_BATCH).round()
-                                 .astype(int))
-                dropped = len(frames) - keep.size
-                frames = [frames[i] for i in keep.tolist()]
-            out.append({"type": "frames", "frames": frames, "dropped": dropped,
-                        "analysis": analysis})
-            run.clear()
-
-        for kind, payload in items:
-            if kind == "frame":
-                run.append(payload)
-            else:
-                flush()
-                out.append(payload)
-        flush()
-        return out
-
-
-def _error(code: str, message: str, *, field: Optional[str] = None, value: Any = None) -> dict:
-    return p.ErrorOut(code=code, message=message, field=field,
-                      value=_jsonable(value)).model_dump()
-
-
-def _jsonable(value: Any) -> Any:
-    if value is None or isinstance(value, (bool, int, str)):
-        return value
-    if isinstance(value, float):
-        return value if math.isfinite(value) else str(value)
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value][:50]
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in list(value.items())[:50]}
-    return repr(value)[:200]
-
-
-def group_policies(agents: list[p.AgentIn]) -> tuple[PolicyAssignment, ...]:
-    """One :class:`PolicyAssignment` per distinct (planner, params), in order of first use."""
-    groups: dict[tuple[str, str], list[int]] = {}
-    params_of: dict[tuple[str, str], dict[str, Any]] = {}
-    for i, agent in enumerate(agents):
-        key = (agent.planner, repr(sorted(agent.params.items())))
-        groups.setdefault(key, []).append(i)
-        params_of[key] = dict(agent.params)
-    return tuple(PolicyAssignment(planner, tuple(members), params_of[(planner, pk)])
-                 for (planner, pk), members in groups.items())
-
-
-def scenario_from_setup(message: p.SetupIn) -> Scenario:
-    """The validated scenario of a ``setup`` message.
-
-    Raises:
-        InvalidScenario: the kernel's message (naming the field and value); for a planner or a
-            parameter, it also says which agents ``policies[k]`` is.
-    """
-    ws = message.workspace
-    if ws.kind == "circle":
-        data = {"kind": "circle", "diameter": ws.diameter if ws.diameter is not None else 5.0,
-                "center": list(ws.center)}
-    else:
-        data = {"kind": "rectangle", "width": ws.width if ws.width is not None else 8.0,
-                "height": ws.height if ws.height is not None else 3.0, "center": list(ws.center)}
-    workspace = workspace_from_dict(data)
-    policies = group_policies(message.agents)
-    try:
-        return Scenario(workspace=workspace,
-                        starts=np.array([a.start for a in message.agents], dtype=float),
-                        goals=np.array([a.goal for a in message.agents], dtype=float),
-                        radii=np.array([a.radius for a in message.agents], dtype=float),
-                        preferred_speeds=np.array([a.speed for a in message.agents], dtype=float),
-                        policies=policies, dt=message.dt, time_limit=message.time_limit,
-                        seed=message.seed, name=message.name)
-    except InvalidScenario as error:
-        raise _explain_policy(error, policies) from None
-
-
-def _explain_policy(error: InvalidScenario, policies: tuple[PolicyAssignment, ...]
-                    ) -> InvalidScenario:
-    """Add "policies[k] = planner X of agents [...]" to a message about ``policies[k]``."""
-    if error.field.startswith("policies["):
-        try:
-            k = int(error.field[len("policies["):error.field.index("]")])
-            assignment = policies[k]
-        except (ValueError, IndexError):
-            return error
-        agents = ", ".join(str(a) for a in assignment.agents)
-        out = type(error)(error.field, error.value,
-                          f"{error.reason} (policies[{k}] is planner {assignment.planner!r} of "
-                          f"agent{'s' if len(assignment.agents) > 1 else ''} {agents})")
-        return out
-    return error
-
-
-def generator_options(name: str) -> dict[str, Any]:
-    """The options of generator ``name`` the page may set: ``{option: default}``."""
-    generator = GENERATORS[name]
-    out = {}
-    for param in inspect.signature(generator).parameters.values():
-        if param.name in _RESERVED_OPTIONS or param.kind is not param.KEYWORD_ONLY:
-            continue
-        if isinstance(param.default, (int, float)) and not isinstance(param.default, bool):
-            out[param.name] = param.default
-    return out
-
-
-def scenario_from_generate(message: p.GenerateIn) -> Scenario:
-    """The validated scenario of a ``generate`` message.
-
-    Raises:
-        InvalidScenario: an unknown generator or option, or the kernel's own refusal.
-    """
-    if message.generator not in GENERATORS:
-        raise InvalidScenario("generator", message.generator,
-                              f"unknown generator (available: {', '.join(GENERATORS)})")
-    known = generator_options(message.generator)
-    for key, value in message.options.items():
-        if key not in known:
-            raise InvalidScenario(f"options.{key}", value,
-                                  f"unknown option of generator {message.generator!r} "
-                                  f"(known: {', '.join(known) or 'none'})")
-    policies = (PolicyAssignment(message.planner, tuple(range(message.n)), dict(message.params)),)
-    try:
-        return GENERATORS[message.generator](message.n, seed=message.seed, policies=policies,
-                                             dt=message.dt, time_limit=message.time_limit,
-                                             **message.options)
-    except InvalidScenario as error:
-        raise _explain_policy(error, policies) from None
-
-
-def scenario_message(scenario: Scenario) -> dict[str, Any]:
-    planners = scenario.planner_of()
-    params = [dict()] * scenario.n
-    for assignment in scenario.policies:
-        for i in assignment.agents:
-            params[i] = dict(assignment.params)
-    agents = [p.AgentOut(start=tuple(scenario.starts[i].tolist()),
-                         goal=tuple(scenario.goals[i].tolist()),
-                         radius=float(scenario.radii[i]),
-                         speed=float(scenario.preferred_speeds[i]), planner=planners[i],
-                         params=params[i]) for i in range(scenario.n)]
-    return p.ScenarioOut(name=scenario.name, workspace=scenario.workspace.to_dict(), agents=agents,
-                         dt=scenario.dt, time_limit=scenario.time_limit, seed=scenario.seed,
-                         projection="the x axis (angle 0): strands ordered by x, "
-                                    "time upward").model_dump()
-
-
-def clamp_into(workspace: Any, position: np.ndarray, velocity: np.ndarray, dt: float) -> np.ndarray:
-    """Shorten ``velocity`` (m/s) so that ``position + velocity * dt`` stays in the workspace."""
-    target = position + velocity * dt
-    center = np.asarray(workspace.center, dtype=float)
-    if isinstance(workspace, CircleWorkspace):
-        offset = target - center
-        distance = float(np.hypot(*offset))
-        limit = workspace.radius - 1e-6
-        if distance > limit:
-            target = center + offset * (limit / distance)
-    elif isinstance(workspace, RectangleWorkspace):
-        half = np.array([workspace.width, workspace.height]) / 2.0 - 1e-6
-        target = np.clip(target, center - half, center + half)
+def clamp_into(workspace: Workspace, position: np.ndarray, velocity: np.ndarray,
+               dt: float) -> np.ndarray:
+    """Shorten ``velocity`` (m/s, ``(2,)``) so that ``position + velocity * dt`` (metres) stays
+    :data:`TELEOP_MARGIN_M` inside the workspace; returns the velocity, m/s."""
+    target = workspace.clamp(position + velocity * dt, margin=TELEOP_MARGIN_M)
     return (target - position) / dt
 
 
@@ -311,18 +91,33 @@ class SandboxSession:
     :meth:`show_replay` and :meth:`close` may be called from any thread.
     """
 
+    #: The handler of each message type the page may send (:data:`protocol.CLIENT_TYPES`):
+    #: ``type -> method name``; each takes the parsed ``protocol.*In`` message.
+    HANDLERS: dict[str, str] = {
+        "generate": "_on_generate",
+        "setup": "_on_setup",
+        "reset": "_on_reset",
+        "play": "_on_play",
+        "pause": "_on_pause",
+        "step": "_on_step",
+        "speed": "_on_speed",
+        "teleop": "_on_teleop",
+        "drive": "_on_drive",
+        "replay": "_on_replay",
+        "live": "_on_live",
+        "ping": "_on_ping",
+    }
+
     def __init__(self, session_id: str, *, outbox: Optional[Outbox] = None) -> None:
         self.id = session_id
         self.outbox = outbox or Outbox()
         self.created_at = time.time()
         self._commands: queue.SimpleQueue[Any] = queue.SimpleQueue()
-        self._lock = threading.RLock()  # the simulation and its history
+        self._lock = threading.RLock()  # the simulation and its analysis
         self._views_lock = threading.Lock()
         self._views: list[Any] = []
         self.scenario: Optional[Scenario] = None
         self.sim: Optional[Simulation] = None
-        self._times = np.zeros(1)
-        self._positions = np.zeros((1, 1, 2))
         self.analysis: Optional[LiveAnalysis] = None
         self.playing = False
         self.speed = 1.0
@@ -381,9 +176,8 @@ class SandboxSession:
         with self._lock:
             if self.sim is None or self.analysis is None:
                 return None
-            k = self.sim.step_index
-            return LiveData(times=self._times[:k + 1].copy(),
-                            positions=self._positions[:k + 1].copy(),
+            times, positions = self.sim.trajectory()
+            return LiveData(times=times.copy(), positions=positions.copy(),
                             crossings=tuple(self.analysis.state.crossings), teleop=self.teleop)
 
     # ------------------------------------------------------------------ 3D views
@@ -450,13 +244,13 @@ class SandboxSession:
                     self._advance()
                 except SocnavError as error:  # a planner failure: stop, tell the page
                     self.playing = False
-                    self.outbox.put(_error("internal", f"the simulation stopped: {error}"))
+                    self.outbox.put(error_message("internal", f"the simulation stopped: {error}"))
                     self._status()
                 except Exception as error:  # noqa: BLE001
                     log.exception("sandbox session %s: step failed", self.id[:8])
                     self.playing = False
-                    self.outbox.put(_error("internal", f"the simulation stopped: "
-                                                       f"{type(error).__name__}: {error}"))
+                    self.outbox.put(error_message("internal", f"the simulation stopped: "
+                                                              f"{type(error).__name__}: {error}"))
                     self._status()
                 if self.speed == 0:
                     time.sleep(0)  # let the event loop and other sessions have the GIL
@@ -469,90 +263,121 @@ class SandboxSession:
         try:
             self._handle(command)
         except InvalidScenario as error:
-            self.outbox.put(_error("invalid_scenario", str(error), field=error.field,
-                                   value=error.value))
+            self.outbox.put(error_message("invalid_scenario", str(error), field=error.field,
+                                          value=error.value))
         except SocnavError as error:
-            self.outbox.put(_error("invalid_scenario", str(error)))
+            self.outbox.put(error_message("invalid_scenario", str(error)))
         except Exception as error:  # noqa: BLE001 - the session goes on
             log.exception("sandbox session %s: %s failed", self.id[:8], type(command).__name__)
-            self.outbox.put(_error("internal", f"{type(command).__name__}: "
-                                               f"{type(error).__name__}: {error}"))
+            self.outbox.put(error_message("internal", f"{type(command).__name__}: "
+                                                      f"{type(error).__name__}: {error}"))
 
     def _handle(self, command: Any) -> None:
-        if isinstance(command, p.GenerateIn):
-            self._load(scenario_from_generate(command))
-        elif isinstance(command, p.SetupIn):
-            self._load(scenario_from_setup(command))
-        elif isinstance(command, p.ResetIn):
-            if self._require_scenario():
-                self._load(self.scenario)
-        elif isinstance(command, p.PlayIn):
-            if self._require_scenario():
-                if self.sim.done:
-                    self.outbox.put(_error("not_ready", "the run is over (every agent arrived or "
-                                                        "the time limit passed): reset to run "
-                                                        "it again"))
-                else:
-                    self.playing = True
-                    self._next_due = time.monotonic()
-                self._status()
-        elif isinstance(command, p.PauseIn):
-            self.playing = False
-            self._emit_analysis_frame()
-            self._status()
-        elif isinstance(command, p.StepIn):
-            if self._require_scenario():
-                self.playing = False
-                for _ in range(command.count):
-                    if self.sim.done:
-                        break
-                    self._advance(force_analysis=True)
-                self._status()
-        elif isinstance(command, p.SpeedIn):
-            self.speed = float(command.value)
-            self._next_due = time.monotonic()
-            self._status()
-        elif isinstance(command, p.TeleopIn):
-            if command.agent is not None and (self.scenario is None
-                                              or command.agent >= self.scenario.n):
-                n = self.scenario.n if self.scenario else 0
-                raise InvalidScenario("teleop.agent", command.agent, f"no such agent (n={n})")
-            self.teleop = command.agent
-            self._drive = np.zeros(2)
-            self._status()
-        elif isinstance(command, p.DriveIn):
-            self._drive = np.array([command.x, command.y], dtype=float)
-        elif isinstance(command, p.ReplayIn):
-            episode = self.episode()
-            if episode is None:
-                self.outbox.put(_error("not_ready", "nothing to replay yet: set up a scenario"))
+        """Apply one page message with its handler (:attr:`HANDLERS`)."""
+        name = self.HANDLERS.get(getattr(command, "type", None))
+        if name is None:
+            log.warning("sandbox session %s: no handler for %r", self.id[:8], command)
+            return
+        getattr(self, name)(command)
+
+    # ------------------------------------------------------------------ message handlers
+
+    def _on_generate(self, command: p.GenerateIn) -> None:
+        self._load(scenario_from_generate(command))
+
+    def _on_setup(self, command: p.SetupIn) -> None:
+        self._load(scenario_from_setup(command))
+
+    def _on_reset(self, command: p.ResetIn) -> None:
+        if self._require_scenario():
+            with self._lock:
+                self.sim.restart()
+                self._at_time_zero()
+            self._announce()
+
+    def _on_play(self, command: p.PlayIn) -> None:
+        if self._require_scenario():
+            if self.sim.done:
+                self.outbox.put(error_message("not_ready", "the run is over (every agent arrived "
+                                                           "or the time limit passed): reset to "
+                                                           "run it again"))
             else:
-                self.show_replay(episode, f"this session: {episode.scenario.name}")
-        elif isinstance(command, p.LiveIn):
-            self.show_live()
-        elif isinstance(command, p.PingIn):
-            self.outbox.put(p.PongOut(t=command.t, ts=time.time()).model_dump())
+                self.playing = True
+                self._next_due = time.monotonic()
+            self._status()
+
+    def _on_pause(self, command: p.PauseIn) -> None:
+        self.playing = False
+        self._emit_analysis_frame()
+        self._status()
+
+    def _on_step(self, command: p.StepIn) -> None:
+        if self._require_scenario():
+            self.playing = False
+            for _ in range(command.count):
+                if self.sim.done:
+                    break
+                self._advance(force_analysis=True)
+            self._status()
+
+    def _on_speed(self, command: p.SpeedIn) -> None:
+        self.speed = float(command.value)
+        self._next_due = time.monotonic()
+        self._status()
+
+    def _on_teleop(self, command: p.TeleopIn) -> None:
+        if command.agent is not None and (self.scenario is None
+                                          or command.agent >= self.scenario.n):
+            n = self.scenario.n if self.scenario else 0
+            raise InvalidScenario("teleop.agent", command.agent, f"no such agent (n={n})")
+        self.teleop = command.agent
+        self._drive = np.zeros(2)
+        self._status()
+
+    def _on_drive(self, command: p.DriveIn) -> None:
+        self._drive = np.array([command.x, command.y], dtype=float)
+
+    def _on_replay(self, command: p.ReplayIn) -> None:
+        episode = self.episode()
+        if episode is None:
+            self.outbox.put(error_message("not_ready", "nothing to replay yet: set up a scenario"))
+        else:
+            self.show_replay(episode, f"this session: {episode.scenario.name}")
+
+    def _on_live(self, command: p.LiveIn) -> None:
+        self.show_live()
+
+    def _on_ping(self, command: p.PingIn) -> None:
+        self.outbox.put(p.PongOut(t=command.t, ts=time.time()).model_dump())
+
+    # ------------------------------------------------------------------ stepping
 
     def _require_scenario(self) -> bool:
         if self.sim is None or self.scenario is None:
-            self.outbox.put(_error("not_ready", "set up a scenario first (generate one or place "
-                                                "agents)"))
+            self.outbox.put(error_message("not_ready", "set up a scenario first (generate one or "
+                                                       "place agents)"))
             return False
         return True
 
     def _load(self, scenario: Scenario) -> None:
         sim = Simulation(scenario, rng=np.random.default_rng(scenario.seed))
-        capacity = int(math.ceil(scenario.time_limit / scenario.dt - 1e-9)) + 2
         with self._lock:
             self.scenario = scenario
             self.sim = sim
-            self._times = np.zeros(capacity)
-            self._positions = np.zeros((capacity, scenario.n, 2))
-            self._positions[0] = scenario.starts
-            self.analysis = LiveAnalysis(scenario.n, scenario.starts, scenario.radii)
-            if self.teleop is not None and self.teleop >= scenario.n:
-                self.teleop = None
-            self._drive = np.zeros(2)
+            self._at_time_zero()
+        self._announce()
+
+    def _at_time_zero(self) -> None:
+        """A fresh analysis for the simulation at time 0 (call with the lock held)."""
+        scenario = self.scenario
+        self.analysis = LiveAnalysis(scenario.n, scenario.starts, scenario.radii)
+        if self.teleop is not None and self.teleop >= scenario.n:
+            self.teleop = None
+        self._drive = np.zeros(2)
+
+    def _announce(self) -> None:
+        """Tell the page and the 3D views that the scenario starts (again) at time 0."""
+        scenario = self.scenario
         self.playing = False
         self._emitted_complexity = 0.0
         self.outbox.put(scenario_message(scenario))
@@ -569,30 +394,22 @@ class SandboxSession:
                                     t=sim.time if sim else 0.0).model_dump())
 
     def _teleop_velocity(self) -> np.ndarray:
-        sim, agent = self.sim, self.teleop
+        """The teleoperated agent's velocity for the next step, m/s ``(2,)``."""
+        agent = self.teleop
         direction = self._drive
         norm = float(np.hypot(*direction))
         if norm > 1.0:
             direction = direction / norm
         velocity = direction * float(self.scenario.preferred_speeds[agent])
-        position = self._positions[sim.step_index, agent]
+        position = self.sim.snapshot().positions[agent]
         return clamp_into(self.scenario.workspace, position, velocity, self.scenario.dt)
 
     def _advance(self, *, force_analysis: bool = False) -> None:
         with self._lock:
             sim = self.sim
-            overrides = None
             if self.teleop is not None:
-                velocity = self._teleop_velocity()
-                overrides = {self.teleop: velocity}
-                if np.any(velocity != 0) and sim.arrived[self.teleop]:
-                    sim.arrived[self.teleop] = False  # the human leaves the goal: not arrived
-            snap = sim.step(overrides)
-            k = sim.step_index
-            if k >= self._times.shape[0]:  # never expected: the capacity matches the sim's
-                raise SocnavError("sandbox history is full")
-            self._times[k] = snap.time
-            self._positions[k] = snap.positions
+                sim.override_velocity(self.teleop, self._teleop_velocity())
+            snap = sim.step()
             self.analysis.advance(snap.positions)
             self.steps_total += 1
         now = time.monotonic()
@@ -606,9 +423,8 @@ class SandboxSession:
             self._status()
 
     def _frame(self, snap: Any) -> dict[str, Any]:
-        return {"k": int(self.sim.step_index), "t": round(float(snap.time), 6), "ts": time.time(),
-                "p": np.round(snap.positions, 4).tolist(),
-                "v": np.round(snap.velocities, 3).tolist()}
+        return frame_message(self.sim.step_index, snap.time, snap.positions, snap.velocities,
+                             ts=time.time())
 
     def _emit_analysis_frame(self) -> None:
         """A frame of the current state with a fresh analysis (after load, pause)."""
@@ -618,25 +434,25 @@ class SandboxSession:
         self._push_views(force=True)
 
     def _analysis(self) -> dict[str, Any]:
+        """The ``analysis`` of a ``frames`` batch (:class:`protocol.AnalysisOut`)."""
         with self._lock:
             sim, analysis = self.sim, self.analysis
             k = sim.step_index
-            state = analysis.update_braid(self._times[:k + 1], self._positions[:k + 1])
+            state = analysis.update_braid(*sim.trajectory())
             pairs = analysis.pairs()
             arrived = sim.arrived.tolist()
             t = float(sim.time)
-            social = [_sm_summary(planner.diagnostics()) for planner in sim.planners
+            social = [social_momentum_summary(planner.diagnostics()) for planner in sim.planners
                       if planner.name == "sm"]
             collisions = analysis.collisions
         changes = []
         if state.complexity is not None and state.complexity != self._emitted_complexity:
             when = state.braid.crossing_times[-1] if state.braid and state.braid.crossing_times \
                 else t
-            changes.append((round(float(when), 4), round(float(state.complexity), 6)))
+            changes.append((rounded(when, 4), rounded(state.complexity, 6)))
             self._emitted_complexity = state.complexity
-        return {"k": int(k), "t": round(t, 6), "word": list(state.word),
-                "braid_error": state.error,
-                "complexity": None if state.complexity is None else round(state.complexity, 6),
+        return {"k": int(k), "t": rounded(t, 6), "word": list(state.word),
+                "braid_error": state.error, "complexity": rounded(state.complexity, 6),
                 "complexity_changes": changes, "pairs": pairs, "arrived": arrived,
                 "social_momentum": social, "collisions": collisions}
 
@@ -658,24 +474,4 @@ class SandboxSession:
                 log.exception("sandbox session %s: updating a 3D view failed", self.id[:8])
 
 
-def _sm_summary(diagnostics: dict[str, Any]) -> dict[str, Any]:
-    """Social Momentum's ``diagnostics()``, rounded for the page."""
-    agents = []
-    for entry in diagnostics.get("agents", []):
-        agents.append({
-            "agent": entry.get("agent"),
-            "action": entry.get("action"),
-            "velocity": [round(float(x), 3) for x in entry.get("velocity", [])],
-            "score": None if entry.get("score") is None else round(float(entry["score"]), 4),
-            "social": round(float(entry.get("social", 0.0)), 4),
-            "efficiency": round(float(entry.get("efficiency", 0.0)), 4),
-            "fallback": bool(entry.get("fallback", False)),
-            "collision_free_actions": entry.get("collision_free_actions"),
-            "momenta": {str(j): round(float(m), 4) for j, m in entry.get("momenta", {}).items()},
-        })
-    return {"time": diagnostics.get("time"), "n_actions": diagnostics.get("n_actions"),
-            "agents": agents}
-
-
-__all__ = ["SandboxSession", "Outbox", "LiveData", "scenario_from_setup", "scenario_from_generate",
-           "generator_options", "group_policies", "clamp_into", "PROJECTION_ANGLE"]
+__all__ = ["LiveData", "Outbox", "SandboxSession", "clamp_into"]

@@ -41,9 +41,10 @@ import numpy as np
 
 from planners.episode import Episode
 from planners.errors import SocnavError
-from planners.topology import Braid
-from planners.world import CircleWorkspace, Scenario
-from server.sandbox.analysis import PROJECTION_ANGLE, crossing_agents
+from planners.topology import DEFAULT_PROJECTION_ANGLE, Braid
+from planners.world import Scenario, Workspace
+from server.presentation import agent_colour, word_text
+from server.sandbox.analysis import crossing_agents
 
 log = logging.getLogger(__name__)
 
@@ -53,10 +54,8 @@ SESSION_PATH_PREFIX = "/sandbox/"
 MAX_STRAND_POINTS = 400
 #: At most this many crossings get a text label (every crossing gets its marks).
 MAX_CROSSING_LABELS = 60
-#: Colours of the agents (RGB); the sandbox page uses the same list.
-PALETTE = ((31, 119, 180), (214, 39, 40), (44, 160, 44), (255, 127, 14), (148, 103, 189),
-           (140, 86, 75), (227, 119, 194), (23, 190, 207), (188, 189, 34), (127, 127, 127),
-           (0, 0, 128), (128, 0, 0))
+#: Colours of the crossing marks: ``sigma_i`` and ``sigma_i^-1`` (RGB). The agents' colours are
+#: :data:`server.presentation.PALETTE`, the palette every page gets from the server.
 POSITIVE_COLOUR = (235, 130, 0)
 NEGATIVE_COLOUR = (120, 60, 210)
 #: Seconds of simulated time per workspace extent on the vertical axis.
@@ -94,30 +93,14 @@ def session_id_from_path(path: Optional[str]) -> Optional[str]:
         else None
 
 
-_SUBSCRIPTS = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
-
-
-def word_text(word: tuple[int, ...], limit: int = 40) -> str:
-    """A braid word as text, ``+i`` -> ``σᵢ``, ``-i`` -> ``σᵢ⁻¹`` (``e`` when empty)."""
-    if not word:
-        return "e"
-    parts = [f"σ{str(abs(g)).translate(_SUBSCRIPTS)}{'⁻¹' if g < 0 else ''}" for g in word]
-    return " ".join(parts if len(parts) <= limit else ["…", *parts[-limit:]])
-
-
-def agent_colour(i: int) -> tuple[int, int, int]:
-    return PALETTE[i % len(PALETTE)]
-
-
-def _extent(workspace: Any) -> tuple[float, float, float, float, float]:
+def _extent(workspace: Workspace) -> tuple[float, float, float, float, float]:
     """``(xmin, ymin, xmax, ymax, extent)`` of a workspace, metres."""
-    xmin, ymin, xmax, ymax = workspace.bounds()
-    return xmin, ymin, xmax, ymax, max(xmax - xmin, ymax - ymin)
+    return (*workspace.bounds(), workspace.extent)
 
 
-def z_per_second(workspace: Any) -> float:
+def z_per_second(workspace: Workspace) -> float:
     """Metres of the vertical (time) axis per simulated second."""
-    return _extent(workspace)[4] / SECONDS_PER_EXTENT
+    return workspace.extent / SECONDS_PER_EXTENT
 
 
 def downsample_indices(count: int, limit: int = MAX_STRAND_POINTS) -> np.ndarray:
@@ -192,14 +175,8 @@ class BraidView:
         self._zs = z_per_second(workspace)
         xmin, ymin, xmax, ymax, extent = _extent(workspace)
         self._wall_y = ymax + 0.25 * extent
-        if isinstance(workspace, CircleWorkspace):
-            angle = np.linspace(0, 2 * math.pi, 73)
-            cx, cy = workspace.center
-            ring = np.column_stack([cx + workspace.radius * np.cos(angle),
-                                    cy + workspace.radius * np.sin(angle), np.zeros_like(angle)])
-        else:
-            ring = np.array([[xmin, ymin, 0], [xmax, ymin, 0], [xmax, ymax, 0], [xmin, ymax, 0],
-                             [xmin, ymin, 0]], dtype=float)
+        outline = workspace.outline()  # (k, 2), closed
+        ring = np.column_stack([outline, np.zeros(outline.shape[0])])
         self._nodes["workspace"] = scene.add_line_segments(
             "/braid/workspace", polyline_segments(ring), (120, 120, 120), thickness=0.015)
         pad = 0.1 * extent
@@ -355,7 +332,8 @@ class BraidView:
     def replay(self, episode: Episode, title: str) -> None:
         """Show a recorded episode with a timeline slider (the live run waits)."""
         try:
-            braid = Braid.from_trajectories(episode.positions, episode.times, PROJECTION_ANGLE,
+            braid = Braid.from_trajectories(episode.positions, episode.times,
+                                            DEFAULT_PROJECTION_ANGLE,
                                             perturb_on_coincidence=True)
             crossings = crossing_agents(braid)
             word = word_text(braid.word)

@@ -328,7 +328,7 @@ def test_study_stimuli_replay_only_for_researchers(sandbox_server: Any, socket: 
 
 
 def test_outbox_batches_and_downsamples_frames() -> None:
-    from server.sandbox.session import MAX_FRAMES_PER_BATCH, Outbox
+    from server.sandbox.outbox import MAX_FRAMES_PER_BATCH, Outbox
 
     woken: list[int] = []
     box = Outbox(notify=lambda: woken.append(1))
@@ -376,3 +376,71 @@ def test_bench_sandbox_measures_steps_and_latency(sandbox_server: Any) -> None:
     assert "latency p50" in out.getvalue()
     with pytest.raises(SandboxBenchError, match="unknown planner"):
         bench_sandbox(url=sandbox_server.url, planners=("warp",))
+
+
+def test_every_page_message_type_has_a_handler() -> None:
+    from server.sandbox.session import SandboxSession
+
+    assert set(SandboxSession.HANDLERS) == set(p.CLIENT_TYPES)
+    for name in SandboxSession.HANDLERS.values():
+        assert callable(getattr(SandboxSession, name))
+
+
+def test_scenario_messages_carry_the_workspace_outline(socket: Socket) -> None:
+    from planners.world import workspace_from_dict
+
+    hello(socket)
+    for generator in ("antipodal", "hallway"):
+        scenario = generate(socket, generator=generator, n=3)
+        p.ScenarioOut.model_validate(scenario)
+        outline = workspace_from_dict(scenario["workspace"]).outline()
+        assert np.allclose(np.array(scenario["outline"]), outline, atol=1e-6)
+        assert scenario["outline"][0] == scenario["outline"][-1]  # closed (to 1 µm)
+
+
+def test_setup_workspaces_are_built_by_the_kernel_with_the_sandbox_defaults(socket: Socket
+                                                                            ) -> None:
+    from planners.world import WORKSPACE_KINDS
+
+    assert p.WorkspaceIn.model_fields["kind"].annotation.__args__ == tuple(WORKSPACE_KINDS)
+    hello(socket)
+    agents = [{"start": [-1, 0], "goal": [1, 0]}]
+    socket.send({"type": "setup", "workspace": {"kind": "rectangle"}, "agents": agents})
+    assert socket.until("scenario")["workspace"] == {"kind": "rectangle", "width": 8.0,
+                                                     "height": 3.0, "center": [0.0, 0.0]}
+    socket.send({"type": "setup", "workspace": {"kind": "circle", "center": [1, 1]},
+                 "agents": [{"start": [0, 1], "goal": [2, 1]}]})
+    assert socket.until("scenario")["workspace"] == {"kind": "circle", "diameter": 5.0,
+                                                     "center": [1.0, 1.0]}
+    for workspace, words in (({"kind": "hexagon"}, "'circle' or 'rectangle'"),
+                             ({"kind": "circle", "diamter": 4}, "unknown field(s) diamter"),
+                             ({"kind": "circle", "diameter": -1}, "greater than 0")):
+        socket.send({"type": "setup", "workspace": workspace, "agents": agents})
+        error = socket.until("error")
+        assert error["code"] == "bad_message" and words in error["message"], (workspace, error)
+
+
+def test_reset_restarts_the_same_run(socket: Socket) -> None:
+    hello(socket)
+    generate(socket, n=4, planner="sm")
+    socket.send({"type": "step", "count": 8})
+    socket.until("status", lambda m: m["step"] == 8)
+    first = [f["p"] for f in socket.frames()]
+    socket.log.clear()
+    socket.send({"type": "reset"})
+    assert socket.until("scenario")["type"] == "scenario"
+    socket.until("status", lambda m: m["step"] == 0)
+    socket.send({"type": "step", "count": 8})
+    socket.until("status", lambda m: m["step"] == 8)
+    assert [f["p"] for f in socket.frames()] == first
+
+
+def test_error_values_are_bounded_for_the_page() -> None:
+    from server.sandbox.translate import bounded_error_value, error_message
+
+    value = bounded_error_value([float("nan")] + [1.0] * 100)
+    assert len(value) == 50 and value[0] == "nan"
+    assert bounded_error_value(object()).startswith("<object")
+    message = error_message("invalid_scenario", "bad", field="x", value=np.array([np.inf, 2.0]))
+    assert p.ErrorOut.model_validate(message).value == ["inf", 2.0]
+    json.dumps(message, allow_nan=False)

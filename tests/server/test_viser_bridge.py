@@ -221,3 +221,24 @@ def test_a_client_without_a_session_is_told_so(bridge: Any) -> None:
         assert not client.names("LineSegmentsMessage")
     finally:
         client.close()
+
+
+def test_the_workspace_is_drawn_from_its_outline() -> None:
+    """The 3D view asks the workspace for its outline (no branching on its class)."""
+    from unittest.mock import MagicMock
+
+    from planners.scenarios import GENERATORS
+    from server.sandbox.viser_bridge import BraidView
+
+    for name in ("antipodal", "hallway"):
+        scenario = GENERATORS[name](3, seed=1, planner="orca")
+        client = MagicMock()
+        BraidView(client, "session").load(scenario)
+        (call,) = [c for c in client.scene.add_line_segments.call_args_list
+                   if c.args[0] == "/braid/workspace"]
+        segments = np.asarray(call.args[1])
+        outline = scenario.workspace.outline()
+        assert segments.shape == (outline.shape[0] - 1, 2, 3)
+        assert np.allclose(segments[:, 0, :2], outline[:-1], atol=1e-6)
+        assert np.allclose(segments[:, 1, :2], outline[1:], atol=1e-6)
+        assert np.all(segments[..., 2] == 0.0)

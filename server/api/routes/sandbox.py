@@ -41,11 +41,14 @@ from starlette.concurrency import run_in_threadpool
 
 from planners.episode import Episode, EpisodeFileError
 from planners.errors import SocnavError
+from planners.jsonsafe import json_ready
 from server.api.deps import ReadSessionDep, ResearcherDep
 from server.sandbox import protocol as p
 from server.sandbox.manager import SessionLimitReached
 from server.sandbox.runtime import SandboxRuntime
-from server.sandbox.session import Outbox, SandboxSession, _jsonable, generator_options
+from server.sandbox.outbox import Outbox
+from server.sandbox.session import SandboxSession
+from server.sandbox.translate import generator_options
 
 log = logging.getLogger(__name__)
 
@@ -153,8 +156,8 @@ def _same_origin(websocket: WebSocket) -> bool:
 def _dumps(message: dict[str, Any]) -> str:
     try:
         return json.dumps(message, separators=(",", ":"), allow_nan=False)
-    except ValueError:  # a NaN somewhere: send it as null/strings rather than invalid JSON
-        return json.dumps(_jsonable(message), separators=(",", ":"), allow_nan=False)
+    except ValueError:  # a NaN somewhere: send it as null rather than invalid JSON
+        return json.dumps(json_ready(message), separators=(",", ":"), allow_nan=False)
 
 
 async def _send_loop(websocket: WebSocket, outbox: Outbox, wake: asyncio.Event) -> None:
