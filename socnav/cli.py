@@ -19,8 +19,8 @@ from planners.errors import SocnavError
 COMMAND_MODULES = ("socnav.braid_cli", "socnav.sim_cli", "socnav.study_cli", "socnav.admin_cli",
                    "socnav.serve_cli")
 #: Modules that add ``socnav bench`` subcommands.
-BENCH_MODULES = ("socnav.bench_study_cli", "socnav.bench_speed_cli", "socnav.bench_server_cli",
-                 "socnav.bench_sandbox_cli")
+BENCH_MODULES = ("socnav.bench_study_cli", "socnav.bench_scn_cli", "socnav.bench_speed_cli",
+                 "socnav.bench_server_cli", "socnav.bench_sandbox_cli")
 
 
 def build_parser() -> argparse.ArgumentParser:

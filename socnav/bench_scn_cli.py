@@ -1,0 +1,66 @@
+"""``socnav bench scn-games`` and ``socnav bench scn-crowd``: the SCN studies of thesis chapters 3-4.
+
+``scn-games`` runs the section 3.4.2 study (SCN vs GREEDY in the 6 x 6 grid game), prints the
+table (entropy, progress, time to destination, time to get free, with paired t-tests) and the
+thesis' claims, and writes ``results.json`` and Figs. 3.11-3.13 (PNG, SVG) into ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from socnav.argtypes import int_at_least, integer
+from socnav.bench_study_cli import parse_agents
+
+#: Where the studies write by default (relative to the working directory).
+DEFAULT_GAMES_OUT = Path("var/study-scn-games")
+DEFAULT_CROWD_OUT = Path("var/study-scn-crowd")
+
+
+def _backend(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--workers", type=int_at_least(1), default=None, metavar="W",
+                        help="local worker processes (default: the CPU count)")
+    parser.add_argument("--ray", default=None, metavar="ADDRESS",
+                        help="run the tasks on a Ray cluster: 'auto' or an address such as "
+                             "ray://head:10001 (needs the ray package); same results as locally")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``scn-games`` (and ``scn-crowd`` when available) under ``socnav bench``."""
+    games = subparsers.add_parser(
+        "scn-games",
+        help="the thesis' section 3.4.2 study: SCN vs GREEDY in the 6x6 grid game (Figs 3.11-3.13)",
+        description="Play the same random 6x6 grid games with SCN (lambda 0.2, K 3) and GREEDY "
+                    "agents; print the table with paired t-tests and write results.json and "
+                    "Figs. 3.11-3.13 (PNG, SVG).")
+    games.add_argument("--games", type=int_at_least(2), default=200, metavar="N",
+                       help="games per number of agents (default 200, as the thesis)")
+    games.add_argument("--agents", type=parse_agents, default=[3, 4], metavar="LIST",
+                       help="numbers of agents, comma-separated (default 3,4)")
+    games.add_argument("--seed", type=integer, default=0, metavar="S", help="study seed (default 0)")
+    games.add_argument("--out", type=Path, default=DEFAULT_GAMES_OUT, metavar="DIR",
+                       help=f"output folder (default {DEFAULT_GAMES_OUT})")
+    games.add_argument("--quick", action="store_true", help="6 games per size: a smoke run")
+    _backend(games)
+    games.set_defaults(func=handle_games)
+
+
+def _print_files(files) -> None:
+    print()
+    print("Wrote:")
+    for path in files:
+        print(f"  {path}")
+
+
+def handle_games(args: argparse.Namespace) -> int:
+    """Run the games study; print the report and the files written."""
+    from studies.scn import format_games_report, run_games_study
+
+    results = run_games_study(games=args.games, agents=args.agents, seed=args.seed, out=args.out,
+                              quick=args.quick, workers=args.workers, ray=args.ray,
+                              progress=not args.no_progress)
+    print(format_games_report(results))
+    _print_files(results.files)
+    return 0

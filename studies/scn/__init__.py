@@ -1,0 +1,12 @@
+"""The SCN studies of thesis chapters 3 and 4.
+
+- :mod:`.games`: the section 3.4.2 grid-game study, SCN vs GREEDY (:func:`run_games_study`,
+  :func:`format_games_report`), Figs. 3.11-3.13;
+- :mod:`.records`: typed results (``to_dict`` gives ``results.json``, ``from_dict`` reads it);
+- :mod:`.statistics`: paired t-tests and spreads; :mod:`.figures`: the figures.
+"""
+
+from studies.scn.games import format_games_report, run_games_study
+from studies.scn.records import GamesResults
+
+__all__ = ["GamesResults", "format_games_report", "run_games_study"]
