@@ -2,7 +2,9 @@
 
 ``create_app(settings)`` builds the FastAPI app: the database (``app.state.db``), the settings
 (``app.state.settings``), the rate limiters, every router listed in
-:data:`server.api.main.ROUTERS`, the static files under ``/static`` and the two pages
+:data:`server.api.main.ROUTERS`, the one exception handler that answers domain refusals
+(:class:`server.errors.Refused`: ``{"detail": message}`` with the refusal's status), the static
+files under ``/static`` and the two pages
 (``/study/{slug}`` → ``static/participant/index.html``, ``/dashboard`` →
 ``static/dashboard/index.html``; a plain 404 page while a file is missing). At startup (the
 lifespan) the database is upgraded to the newest migration, so an existing database upgrades in
@@ -16,13 +18,14 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any, AsyncIterator, Optional
 
-from fastapi import FastAPI
+from fastapi import APIRouter, FastAPI
 from fastapi.responses import FileResponse, HTMLResponse, RedirectResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
 
 from server.api.main import ROUTERS, build_router
 from server.db import Database, upgrade
+from server.errors import Refused, refusal_response
 from server.models import utcnow
 from server.ratelimit import TokenBuckets
 from server.sandbox.runtime import start_sandbox
@@ -53,14 +56,15 @@ def _page(path: Path, what: str) -> FileResponse | HTMLResponse:
 
 
 def create_app(settings: Optional[Settings] = None, *, database: Optional[Database] = None,
-               upgrade_on_startup: bool = True, routers: tuple[str, ...] = ROUTERS) -> FastAPI:
+               upgrade_on_startup: bool = True,
+               routers: tuple[APIRouter, ...] = ROUTERS) -> FastAPI:
     """The study server application.
 
     Args:
         settings: configuration (default: :class:`Settings` from the environment).
         database: an existing :class:`Database` to use (default: one made from ``settings``).
         upgrade_on_startup: run the migrations in the lifespan.
-        routers: router modules to include (default: :data:`server.api.main.ROUTERS`).
+        routers: the routers to include (default: :data:`server.api.main.ROUTERS`).
     """
     settings = settings or Settings()
     settings.ensure_dirs()
@@ -88,6 +92,7 @@ def create_app(settings: Optional[Settings] = None, *, database: Optional[Databa
     app.state.presentation_limiter = TokenBuckets(settings.answer_rate_per_s, settings.answer_burst)
     app.state.enrol_limiter = TokenBuckets(settings.enrol_rate_per_s, settings.enrol_burst)
     app.add_middleware(ReceivedAtMiddleware)
+    app.add_exception_handler(Refused, refusal_response)
     app.include_router(build_router(routers))
 
     @app.get("/api/health", tags=["health"])

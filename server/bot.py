@@ -14,8 +14,9 @@ Fault injection for tests and benchmarks (:class:`Faults`):
   error after the response arrived): the bot must resend the same id and get the same result;
 - ``duplicate_rate`` — the same answer is posted twice at once; both must get the same body.
 
-The HTTP API never reveals the ground truth, so the bot is told the stimuli by the caller
-(``stimuli``: ``video file name -> stimulus``; see :func:`load_observer_stimuli`). Trials whose
+The participant API never reveals the ground truth, so the bot is told the stimuli by the
+caller (``stimuli``: ``video file name -> stimulus``), who reads them through the researcher API
+(:func:`fetch_observer_stimuli`, ``GET /api/admin/studies/{slug}/stimuli``). Trials whose
 stimulus it does not know are answered at random.
 """
 
@@ -27,7 +28,7 @@ import time
 import uuid
 from dataclasses import dataclass, field
 from types import SimpleNamespace
-from typing import Any, Mapping, Optional
+from typing import Any, Iterable, Mapping, Optional
 
 import httpx
 
@@ -101,28 +102,21 @@ class SimpleObserver:
         return answer, float(stimulus.passing_time_s) * self.rng.uniform(0.4, 1.1)
 
 
-def load_observer_stimuli(database: Any, slug: str, *, episodes: bool = True) -> dict[str, Any]:
-    """``video file name -> stimulus`` for the bot, read from the database.
+def observer_stimuli(items: Iterable[Mapping[str, Any]], *,
+                     episodes: bool = True) -> dict[str, Any]:
+    """``video file name -> stimulus`` for the bot, from the stimuli a researcher reads
+    (``GET /api/admin/studies/{slug}/stimuli``: :func:`fetch_observer_stimuli`).
 
-    Rows of designed stimuli become :class:`studies.legibility.stimuli.Stimulus` objects (with
-    their episode simulated once when ``episodes``, so the :class:`ModelObserver` can watch);
-    synthetic rows become plain namespaces with ``truth``, ``passing_time_s``, ``duration_s``.
+    Replayable items (designed stimuli) become :class:`studies.legibility.stimuli.Stimulus`
+    objects (with their episode simulated once when ``episodes``, so the
+    :class:`ModelObserver` can watch); the others (synthetic rows) become plain namespaces with
+    ``truth``, ``passing_time_s``, ``duration_s``.
     """
-    from sqlalchemy import select
-
-    from server.models import Stimulus as StimulusRow, Study
-
-    with database.read_session() as session:
-        rows = session.execute(select(StimulusRow).join(Study, Study.id == StimulusRow.study_id)
-                               .where(Study.slug == slug)).scalars().all()
     table: dict[str, Any] = {}
-    for row in rows:
-        fields = {"id": row.key, "seed": row.seed, "planner": row.planner,
-                  "complexity": row.complexity, "red": row.red, "blue": row.blue,
-                  "truth": row.truth, "passing_time_s": row.passing_time_s,
-                  "duration_s": row.duration_s, **(row.meta or {})}
+    for item in items:
+        fields = dict(item["description"])
         stimulus: Any = SimpleNamespace(**fields)
-        if row.planner != "synthetic" and "n" in fields and row.seed is not None:
+        if item.get("replayable"):
             try:
                 from studies.legibility.stimuli import Stimulus
 
@@ -131,8 +125,37 @@ def load_observer_stimuli(database: Any, slug: str, *, episodes: bool = True) ->
                     stimulus = stimulus.with_episode(stimulus.get_episode())
             except Exception:  # noqa: BLE001 - fall back to the simple observer's needs
                 stimulus = SimpleNamespace(**fields)
-        table[row.file_name] = stimulus
+        table[item["file_name"]] = stimulus
     return table
+
+
+async def researcher_login(client: httpx.AsyncClient, username: str, password: str) -> None:
+    """Log ``client`` in as a researcher (the session cookie, and the CSRF header set)."""
+    response = await client.post("/api/auth/login", json={"username": username, "password": password})
+    if response.status_code != 200:
+        raise BotError(f"researcher login refused: HTTP {response.status_code} {response.text}")
+    client.headers["X-CSRF-Token"] = response.json()["csrf_token"]
+
+
+async def fetch_observer_stimuli(client: httpx.AsyncClient, slug: str, *,
+                                 episodes: bool = True) -> dict[str, Any]:
+    """:func:`observer_stimuli` of study ``slug``, read through the researcher API with a
+    logged-in ``client`` (:func:`researcher_login`)."""
+    response = await client.get(f"/api/admin/studies/{slug}/stimuli")
+    if response.status_code != 200:
+        raise BotError(f"GET /api/admin/studies/{slug}/stimuli: HTTP {response.status_code} "
+                       f"{response.text}")
+    return observer_stimuli(response.json()["stimuli"], episodes=episodes)
+
+
+def load_observer_stimuli(database: Any, slug: str, *, episodes: bool = True) -> dict[str, Any]:
+    """Deprecated: the server-side reader
+    :func:`server.loadtest.observer_stimuli_from_database`, kept under this name for the tests
+    that still import it from here. The bot itself never reads the database: its caller passes
+    ``stimuli`` (:func:`fetch_observer_stimuli` reads them through the API)."""
+    from server.loadtest import observer_stimuli_from_database
+
+    return observer_stimuli_from_database(database, slug, episodes=episodes)
 
 
 def default_observer(stimuli: Mapping[str, Any], *, seed: int = 0, noise: float = 0.15,
@@ -201,7 +224,7 @@ class Bot:
     Args:
         client: an ``httpx.AsyncClient`` whose ``base_url`` is the server.
         slug: the study.
-        stimuli: ``video file name -> stimulus`` (see :func:`load_observer_stimuli`).
+        stimuli: ``video file name -> stimulus`` (see :func:`fetch_observer_stimuli`).
         observer: has ``decide(stimulus) -> (answer, response_s)`` (default:
             :func:`default_observer`).
         prolific_pid: a PROLIFIC_PID to enrol with (makes enrolment retry-safe: a retry resumes).

@@ -1,10 +1,10 @@
 """The demo study, and synthetic studies for tests and benchmarks.
 
 :func:`ensure_demo_study` creates the study ``demo`` on first run: it designs 15 stimuli (thesis
-§5.3.2: Complexity Index spread over 1.585-4.250, 6-16 s videos) and one practice trial with
-:mod:`studies.legibility.stimuli`, renders them with :mod:`studies.legibility.render` (with a
-progress bar), copies each video into ``Settings.stimuli_dir`` as ``<sha256>.mp4`` and inserts the
-rows. It is idempotent: an existing study is left as it is.
+§5.3.2: Complexity Index spread over 1.585-4.250, 6-16 s videos) and one practice trial and
+renders them (:func:`studies.legibility.pipeline.build_stimulus_videos`, with progress bars),
+copies each video into ``Settings.stimuli_dir`` as ``<sha256>.mp4`` and inserts the rows
+(:func:`server.stimulus_rows.build_rows`). It is idempotent: an existing study is left as it is.
 
 :func:`create_synthetic_study` makes a study whose "videos" are a few random bytes (not
 playable): enough for the HTTP flow, the bot, the tests and ``socnav bench server``.
@@ -13,12 +13,11 @@ playable): enough for the HTTP flow, the bot, the tests and ``socnav bench serve
 from __future__ import annotations
 
 import hashlib
-import os
-import shutil
 import sys
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Optional, Sequence
+from typing import Any, Optional
 
 import numpy as np
 from sqlalchemy import select
@@ -30,6 +29,8 @@ from server.db import Database, upgrade
 from server.models import Stimulus, Study
 from server.schemas import StimulusCreate
 from server.settings import Settings
+# Kept importable from here (the installer's home is server.stimulus_rows).
+from server.stimulus_rows import build_rows, file_sha256, install_video  # noqa: F401
 
 DEMO_TITLE = "Which way will they pass?"
 DEMO_INSTRUCTIONS = (
@@ -43,7 +44,7 @@ DEMO_COMPLETION_CODE = "DEMO-THANKS"
 
 
 class DemoStudyError(SocnavError):
-    """The demo study could not be made (stimulus design or rendering failed)."""
+    """The demo study could not be made (the stimulus design failed)."""
 
 
 @dataclass(frozen=True)
@@ -70,80 +71,34 @@ def _study_info(database: Database, settings_or_dir: Any, slug: str, created: bo
                      practice=any(p for _, p in rows), missing_files=missing)
 
 
-def file_sha256(path: Path) -> str:
-    """The SHA-256 hex digest of a file."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+def _demo_rows(settings: Settings, *, progress: bool) -> list[StimulusCreate]:
+    """Design and render the demo stimuli (:func:`studies.legibility.pipeline.build_stimulus_videos`,
+    best effort) and install them: the rows, practice first."""
+    from studies.legibility.pipeline import BuildProgress, build_stimulus_videos, console_progress
 
+    if progress:
+        print(f"designing the demo stimuli ({settings.demo_stimulus_count} + 1 practice, "
+              f"seed {settings.demo_stimulus_seed})...", file=sys.stderr, flush=True)
+    stage = "designing"  # a failure while designing is a DemoStudyError; one while rendering is not
+    with console_progress() if progress else nullcontext(None) as show:
+        def follow(event: BuildProgress) -> None:
+            nonlocal stage
+            stage = event.stage
+            if show is not None:
+                show(event)
 
-def install_video(source: Path, stimuli_dir: Path) -> tuple[str, str]:
-    """Copy (hard-link when possible) a video into ``stimuli_dir`` as ``<sha256>.mp4``.
-
-    Returns ``(sha256, file_name)``; an identical file already there is kept.
-    """
-    sha = file_sha256(source)
-    name = f"{sha}.mp4"
-    target = stimuli_dir / name
-    stimuli_dir.mkdir(parents=True, exist_ok=True)
-    if not target.is_file():
-        partial = target.with_suffix(".part")
         try:
-            os.link(source, partial)
-        except OSError:
-            shutil.copyfile(source, partial)
-        os.replace(partial, target)
-    return sha, name
-
-
-def _attr(obj: Any, *names: str, default: Any = None) -> Any:
-    for name in names:
-        if isinstance(obj, Mapping) and name in obj:
-            return obj[name]
-        if hasattr(obj, name):
-            return getattr(obj, name)
-    return default
-
-
-def _video_for(rendered: Any, stimulus: Any, index: int) -> Path:
-    """Find the rendered file of ``stimulus`` in whatever ``render_stimulus_set`` returned."""
-    key = _attr(stimulus, "id", "key")
-    item = None
-    if isinstance(rendered, Mapping):
-        item = rendered.get(key)
-    elif isinstance(rendered, Sequence):
-        for candidate in rendered:
-            if _attr(candidate, "id", "key", "stimulus_id") == key or \
-                    _attr(_attr(candidate, "stimulus"), "id", "key") == key:
-                item = candidate
-                break
-        if item is None and index < len(rendered):
-            item = rendered[index]
-    if item is None:
-        raise DemoStudyError(f"the renderer returned no video for stimulus {key!r}")
-    path = item if isinstance(item, (str, Path)) else _attr(item, "path", "file", "video_path")
-    if path is None or not Path(path).is_file():
-        raise DemoStudyError(f"the rendered video of {key!r} is missing ({path})")
-    return Path(path)
-
-
-def _stimulus_row(stimulus: Any, position: int, sha: str, name: str, *, practice: bool) -> StimulusCreate:
-    known = {"id", "key", "seed", "planner", "complexity", "red", "blue", "truth",
-             "passing_time_s", "duration_s", "practice", "episode"}
-    meta: dict[str, Any] = {}
-    to_dict = getattr(stimulus, "to_dict", None)
-    if callable(to_dict):
-        meta = {k: v for k, v in to_dict().items() if k not in known}
-    return StimulusCreate(
-        key=str(_attr(stimulus, "id", "key")), position=position, seed=_attr(stimulus, "seed"),
-        planner=str(_attr(stimulus, "planner", default="")),
-        complexity=float(_attr(stimulus, "complexity")), red=int(_attr(stimulus, "red")),
-        blue=int(_attr(stimulus, "blue")), truth=str(_attr(stimulus, "truth")),
-        passing_time_s=float(_attr(stimulus, "passing_time_s")),
-        duration_s=float(_attr(stimulus, "duration_s")), file_sha256=sha, file_name=name,
-        is_practice=practice, meta=meta or None)
+            build = build_stimulus_videos(
+                count=settings.demo_stimulus_count, seed=settings.demo_stimulus_seed,
+                strict=False, out_dir=settings.data_dir / "renders", progress=follow)
+        except SocnavError as error:
+            if stage != "designing":
+                raise
+            raise DemoStudyError(f"designing the demo stimuli failed: {error}") from error
+    if not build.design.covered and progress:
+        print("warning: the demo stimuli do not cover the thesis' complexity range "
+              f"(max error {build.design.max_error:.3f})", file=sys.stderr)
+    return build_rows(build, settings.stimuli_dir, with_video=False)
 
 
 def ensure_demo_study(settings: Settings, *, progress: bool = True,
@@ -158,7 +113,8 @@ def ensure_demo_study(settings: Settings, *, progress: bool = True,
         slug: the study's slug (default ``settings.demo_slug``).
 
     Raises:
-        DemoStudyError: the stimuli could not be designed or rendered.
+        DemoStudyError: the stimuli could not be designed (a rendering failure, e.g.
+            :class:`~studies.legibility.render.RenderError`, is raised as it is).
     """
     slug = slug or settings.demo_slug
     own = database is None
@@ -170,32 +126,7 @@ def ensure_demo_study(settings: Settings, *, progress: bool = True,
         existing = _study_info(database, settings, slug, created=False)
         if existing is not None:
             return existing
-        try:
-            from studies.legibility.render import render_stimulus_set
-            from studies.legibility.stimuli import design_stimulus_set, practice_stimulus
-        except ImportError as error:  # pragma: no cover - depends on the studies package
-            raise DemoStudyError(f"the legibility study modules are not available: {error}") from error
-        if progress:
-            print(f"designing the demo stimuli ({settings.demo_stimulus_count} + 1 practice, "
-                  f"seed {settings.demo_stimulus_seed})...", file=sys.stderr, flush=True)
-        try:
-            designed = design_stimulus_set(count=settings.demo_stimulus_count,
-                                           seed=settings.demo_stimulus_seed, strict=False)
-            practice = practice_stimulus(seed=settings.demo_stimulus_seed)
-        except SocnavError as error:
-            raise DemoStudyError(f"designing the demo stimuli failed: {error}") from error
-        stimuli = list(getattr(designed, "stimuli", designed))
-        if getattr(designed, "covered", True) is False and progress:
-            print("warning: the demo stimuli do not cover the thesis' complexity range "
-                  f"(max error {getattr(designed, 'max_error', float('nan')):.3f})",
-                  file=sys.stderr)
-        everything = [practice] + stimuli
-        render_dir = settings.data_dir / "renders"
-        rendered = render_stimulus_set(everything, render_dir, progress=progress)
-        rows = []
-        for index, stimulus in enumerate(everything):
-            sha, name = install_video(_video_for(rendered, stimulus, index), settings.stimuli_dir)
-            rows.append(_stimulus_row(stimulus, index, sha, name, practice=index == 0))
+        rows = _demo_rows(settings, progress=progress)
         with database.session() as session:
             try:
                 crud.create_study(session, slug=slug, title=DEMO_TITLE,
@@ -255,19 +186,3 @@ def create_synthetic_study(database: Database, stimuli_dir: Path, *, slug: str =
                           redirect_url=redirect_url, instructions="Synthetic stimuli.",
                           stimulus_seed=seed, stimuli=rows, status=status)
     return _study_info(database, stimuli_dir, slug, created=True)  # type: ignore[return-value]
-
-
-def stimulus_table(database: Database, slug: str) -> dict[str, dict[str, Any]]:
-    """``file_name -> {truth, passing_time_s, duration_s, complexity, key}`` of a study's stimuli.
-
-    What a synthetic participant needs to play the observer (the HTTP API never reveals truth).
-    """
-    with database.read_session() as session:
-        rows = session.execute(
-            select(Stimulus.file_name, Stimulus.truth, Stimulus.passing_time_s, Stimulus.duration_s,
-                   Stimulus.complexity, Stimulus.key)
-            .join(Study, Study.id == Stimulus.study_id).where(Study.slug == slug)).all()
-    return {row.file_name: {"truth": row.truth, "passing_time_s": row.passing_time_s,
-                            "duration_s": row.duration_s, "complexity": row.complexity,
-                            "key": row.key, "id": row.key} for row in rows}
-

@@ -113,6 +113,20 @@ def start_own_server(data_dir: Path, *, slug: str = "bench", synchronous: str = 
     return OwnServer(data_dir=data_dir, url=url, process=process, database_url=database_url)
 
 
+def observer_stimuli_from_database(database: Any, slug: str, *,
+                                   episodes: bool = False) -> dict[str, Any]:
+    """The bots' stimuli (:func:`server.bot.observer_stimuli`) of study ``slug``, read from the
+    database (a :class:`server.db.Database`) on the server's side — what
+    ``GET /api/admin/studies/{slug}/stimuli`` gives a logged-in researcher."""
+    from server import crud
+    from server.bot import observer_stimuli
+
+    with database.read_session() as session:
+        found = crud.study_stimuli_public(session, slug)
+    items = [] if found is None else [item.model_dump() for item in found.stimuli]
+    return observer_stimuli(items, episodes=episodes)
+
+
 def process_cpu_s(pid: int) -> float:
     """CPU seconds (user + system) a process has used so far; NaN where /proc is missing."""
     try:
@@ -223,12 +237,11 @@ def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants
             print(f"server: {url}", file=out)
         stimuli = {}
         if database_url:
-            from server.bot import load_observer_stimuli
             from server.db import Database
 
             database = Database(database_url)
             try:
-                stimuli = load_observer_stimuli(database, slug, episodes=False)
+                stimuli = observer_stimuli_from_database(database, slug)
             finally:
                 database.dispose()
         try:

@@ -1,33 +1,33 @@
-"""The list of routers the application includes.
+"""The routers the application includes, imported explicitly.
 
-Each entry names a module exposing ``router`` (a :class:`fastapi.APIRouter` carrying its own
-full prefix, e.g. ``/api/studies``). To add a resource, write ``server/api/routes/<name>.py`` and
-append its module name here.
+Each module of :mod:`server.api.routes` exposes ``router`` (a :class:`fastapi.APIRouter`
+carrying its own full prefix, e.g. ``/api/studies``). To add a resource, write
+``server/api/routes/<name>.py``, import it here and append its ``router`` to :data:`ROUTERS`.
 """
 
 from __future__ import annotations
 
-import importlib
-
 from fastapi import APIRouter
 
-#: Router modules, in the order their routes are matched.
-ROUTERS: tuple[str, ...] = (
-    "server.api.routes.studies",
-    "server.api.routes.session",
-    "server.api.routes.media",
-    "server.api.routes.constants",
-    # Researcher side (auth engineer):
-    "server.api.routes.auth",
-    "server.api.routes.admin",
+from server.api.routes import admin, auth, constants, media, sandbox, session, studies
+
+#: The routers, in the order their routes are matched.
+ROUTERS: tuple[APIRouter, ...] = (
+    studies.router,
+    session.router,
+    media.router,
+    constants.router,
+    # Researcher side:
+    auth.router,
+    admin.router,
     # Live sandbox (page, websocket, downloads, 3D replays):
-    "server.api.routes.sandbox",
+    sandbox.router,
 )
 
 
-def build_router(modules: tuple[str, ...] = ROUTERS) -> APIRouter:
-    """One router including every module's ``router``."""
+def build_router(routers: tuple[APIRouter, ...] = ROUTERS) -> APIRouter:
+    """One router including every router of ``routers``."""
     api_router = APIRouter()
-    for name in modules:
-        api_router.include_router(importlib.import_module(name).router)
+    for router in routers:
+        api_router.include_router(router)
     return api_router

@@ -8,14 +8,15 @@ from sqlalchemy import select
 
 from server import crud
 from server.aio import run_coroutine
-from server.bot import Faults, load_observer_stimuli, run_bots
+from server.bot import Faults, run_bots
+from server.loadtest import observer_stimuli_from_database
 from server.models import Response
 
 
 def run_faulty_bots(url: str, database: Any, bots: int, *, faults: Faults, seed: int,
                     pid_prefix: str) -> list:
     """``bots`` model-observer participants take study "test" at ``url`` with injected faults."""
-    stimuli = load_observer_stimuli(database, "test", episodes=False)
+    stimuli = observer_stimuli_from_database(database, "test")
     return run_coroutine(run_bots(url, "test", bots, stimuli=stimuli, faults=faults, seed=seed,
                                   pid_prefix=pid_prefix, replay_check=True))
 

@@ -319,8 +319,28 @@ def test_exports_and_analysis_flag_rewatched_videos(admin: Any, client: Any, fak
     assert not any("excluded" in m for m in kept["messages"])
 
 
+def test_stimuli_route_gives_researchers_the_truth(admin: Any, fake_study: Any) -> None:
+    reply = admin.get(f"/api/admin/studies/{fake_study.slug}/stimuli")
+    assert reply.status_code == 200
+    data = reply.json()
+    assert data["study"] == fake_study.slug
+    items = data["stimuli"]
+    assert [item["position"] for item in items] == list(range(fake_study.trial_count + 1))
+    assert items[0]["practice"] and not any(item["practice"] for item in items[1:])
+    by_file = fake_study.by_file()
+    for item in items:
+        row = by_file[item["file_name"]]
+        assert item["key"] == row.key and item["truth"] == row.truth
+        assert item["video_url"] == f"/media/stimuli/{row.file_name}"
+        assert item["description"]["id"] == row.key and item["description"]["truth"] == row.truth
+        assert item["replayable"] is False  # synthetic rows record no scenario
+    assert admin.get("/api/admin/studies/nope/stimuli").status_code == 404
+    admin.cookies.clear()
+    assert admin.get(f"/api/admin/studies/{fake_study.slug}/stimuli").status_code == 401
+
+
 def test_analysis_input_excludes_rewatched_rows() -> None:
-    from server.api.routes.admin import analysis_input
+    from server.export import analysis_input
 
     base = {"participant_id": 1, "stimulus_id": 2, "complexity": 0.5, "duration_s": 8.0,
             "passing_time_s": 4.0, "correct": True, "response_ms": 1500.0}
@@ -338,7 +358,8 @@ def cli_main() -> Any:
     """The real ``socnav.cli.main``, with ``socnav admin`` registered."""
     from socnav import cli
 
-    assert "socnav.admin_cli" in cli.COMMAND_MODULES
+    # Registered by module (or, before, by module name).
+    assert "socnav.admin_cli" in {getattr(m, "__name__", m) for m in cli.COMMAND_MODULES}
     return cli.main
 
 

@@ -15,16 +15,18 @@ import httpx
 import pytest
 from sqlalchemy import select
 
-from server import crud
+from server import auth, crud
 from server.bot import (Bot, Faults, FaultyTransport, SimpleObserver, default_observer,
-                        load_observer_stimuli, make_client, run_bot, run_coroutine)
+                        fetch_observer_stimuli, make_client, researcher_login, run_bot,
+                        run_coroutine)
+from server.loadtest import observer_stimuli_from_database
 from server.models import Participant, Response
 
 REPO = Path(__file__).resolve().parents[2]
 
 
 def test_bot_takes_the_study_and_is_flagged(live_server, fake_study, database) -> None:
-    stimuli = load_observer_stimuli(database, "test", episodes=False)
+    stimuli = observer_stimuli_from_database(database, "test")
     assert isinstance(default_observer(stimuli), SimpleObserver)
     result = run_bot(live_server.url, "test", stimuli=stimuli, seed=3)
     assert result.error is None and result.completed
@@ -80,7 +82,7 @@ def test_bot_gives_up_cleanly_when_the_server_is_gone(fake_study) -> None:
 
 
 def test_bot_with_the_model_observer_on_real_stimuli(live_server, database, settings) -> None:
-    from server.demo import _stimulus_row
+    from server.stimulus_rows import stimulus_row
     from studies.legibility.observer import ModelObserver
     from studies.legibility.stimuli import Stimulus, candidate_stimulus
 
@@ -96,10 +98,19 @@ def test_bot_with_the_model_observer_on_real_stimuli(live_server, database, sett
         data = f"fake video {stimulus.id}".encode()
         sha = hashlib.sha256(data).hexdigest()
         (settings.stimuli_dir / f"{sha}.mp4").write_bytes(data)
-        rows.append(_stimulus_row(stimulus, position, sha, f"{sha}.mp4", practice=False))
+        rows.append(stimulus_row(stimulus, position, sha, f"{sha}.mp4", practice=False))
     with database.session() as session:
         crud.create_study(session, slug="real", title="Real", completion_code="R", stimuli=rows)
-    stimuli = load_observer_stimuli(database, "real")
+    with database.transaction() as session:
+        auth.create_user(session, "botmaker", "a researcher password")
+
+    async def read_stimuli():  # what a bot's caller reads: the researcher API
+        async with make_client(live_server.url) as client:
+            await researcher_login(client, "botmaker", "a researcher password")
+            return await fetch_observer_stimuli(client, "real")
+
+    stimuli = run_coroutine(read_stimuli())
+    assert set(stimuli) == {row.file_name for row in rows}
     assert all(isinstance(s, Stimulus) and s.episode is not None for s in stimuli.values())
     observer = default_observer(stimuli, seed=1, noise=0.0)
     assert isinstance(observer.model, ModelObserver)

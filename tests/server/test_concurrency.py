@@ -18,7 +18,8 @@ from sqlalchemy import func, select
 
 from bot_checks import assert_every_answer_stored_once, run_faulty_bots, stored_counts
 from server import crud
-from server.bot import (Bot, Faults, load_observer_stimuli, make_client, run_coroutine)
+from server.bot import Bot, Faults, make_client, run_coroutine
+from server.loadtest import observer_stimuli_from_database
 from server.models import Participant
 
 
@@ -155,7 +156,7 @@ def test_restart_mid_study_resumes_without_loss_or_doubles(app, settings, fake_s
 
     first = BackgroundServer(app)
     url = first.start()
-    stimuli = load_observer_stimuli(database, "test", episodes=False)
+    stimuli = observer_stimuli_from_database(database, "test")
     bots = 12
     outcome: dict[str, list] = {}
 

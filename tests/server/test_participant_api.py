@@ -449,10 +449,11 @@ def test_tables_exist(database) -> None:
 
 
 def _fake_legibility(monkeypatch, calls: list) -> None:
-    """Stand-ins for studies.legibility.stimuli / render (design and render are slow)."""
-    import sys
+    """Stand-ins for the design and the rendering the pipeline calls (they are slow)."""
     import types
     from dataclasses import dataclass
+
+    from studies.legibility import pipeline
 
     @dataclass(frozen=True)
     class FakeStimulus:
@@ -471,7 +472,7 @@ def _fake_legibility(monkeypatch, calls: list) -> None:
         def to_dict(self):
             return {"id": self.id, "seed": self.seed, "n": self.n, "winding": 0.5}
 
-    def design_stimulus_set(count=15, seed=0, strict=True):
+    def design_stimulus_set(count=15, seed=0, *ranges, strict=True, **options):
         calls.append(("design", count, seed))
         return types.SimpleNamespace(stimuli=tuple(
             FakeStimulus(id=f"sm-n5-s{i}", seed=i, complexity=1.6 + i * 0.18,
@@ -480,7 +481,7 @@ def _fake_legibility(monkeypatch, calls: list) -> None:
     def practice_stimulus(seed=0):
         return FakeStimulus(id="practice-orca-n3-s0", seed=0, planner="orca", n=3, practice=True)
 
-    def render_stimulus_set(stimuli, out_dir, progress=True):
+    def render_stimulus_set(stimuli, out_dir, progress=True, **options):
         calls.append(("render", len(stimuli)))
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -491,13 +492,9 @@ def _fake_legibility(monkeypatch, calls: list) -> None:
             videos[stimulus.id] = types.SimpleNamespace(path=path)
         return videos
 
-    stimuli_module = types.ModuleType("studies.legibility.stimuli")
-    stimuli_module.design_stimulus_set = design_stimulus_set
-    stimuli_module.practice_stimulus = practice_stimulus
-    render_module = types.ModuleType("studies.legibility.render")
-    render_module.render_stimulus_set = render_stimulus_set
-    monkeypatch.setitem(sys.modules, "studies.legibility.stimuli", stimuli_module)
-    monkeypatch.setitem(sys.modules, "studies.legibility.render", render_module)
+    monkeypatch.setattr(pipeline, "design_stimulus_set", design_stimulus_set)
+    monkeypatch.setattr(pipeline, "practice_stimulus", practice_stimulus)
+    monkeypatch.setattr(pipeline, "render_stimulus_set", render_stimulus_set)
 
 
 def test_ensure_demo_study_designs_renders_inserts_once(settings, monkeypatch, client,

@@ -1,2 +1,2 @@
-"""One router per resource; each module exposes ``router`` and is listed in
+"""One router per resource; each module exposes ``router``, imported and listed in
 :data:`server.api.main.ROUTERS`."""

@@ -19,30 +19,14 @@ from __future__ import annotations
 import logging
 
 from fastapi import APIRouter, HTTPException, Request, Response, status
-from pydantic import BaseModel, ConfigDict, Field
 
 from server import auth
 from server.api.deps import DatabaseDep, ResearcherDep, SettingsDep
+from server.schemas import LoginCreate, LoginPublic
 
 log = logging.getLogger(__name__)
 
 router = APIRouter(prefix="/api/auth", tags=["auth"])
-
-
-class LoginCreate(BaseModel):
-    """``POST /api/auth/login``."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    username: str = Field(..., min_length=1, max_length=64)
-    password: str = Field(..., min_length=1, max_length=1024)
-
-
-class LoginPublic(BaseModel):
-    """The logged-in researcher and the CSRF token to send as ``X-CSRF-Token``."""
-
-    username: str
-    csrf_token: str
 
 
 def _is_https(request: Request) -> bool:

@@ -5,8 +5,10 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from fastapi import APIRouter, HTTPException, Request, status
+from fastapi import APIRouter, Request
 from fastapi.responses import FileResponse
+
+from server.errors import NotFound
 
 router = APIRouter(tags=["media"])
 
@@ -32,6 +34,6 @@ async def stimulus_video(name: str, request: Request) -> FileResponse:
     """A stimulus video; immutable (its name is its hash), so browsers may cache it for good."""
     path = stimulus_path(request.app.state.settings.stimuli_dir, name)
     if path is None:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, "no such stimulus video")
+        raise NotFound("no such stimulus video")
     return FileResponse(path, media_type="video/mp4",
                         headers={"Cache-Control": "public, max-age=31536000, immutable"})

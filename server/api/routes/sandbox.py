@@ -35,13 +35,13 @@ from fastapi import (APIRouter, Depends, File, HTTPException, Request, UploadFil
                      WebSocketDisconnect, status)
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from pydantic import BaseModel, ConfigDict, Field
-from sqlalchemy import select
 from starlette.background import BackgroundTask
 from starlette.concurrency import run_in_threadpool
 
 from planners.episode import Episode, EpisodeFileError
 from planners.errors import SocnavError
 from planners.jsonsafe import json_ready
+from server import crud
 from server.api.deps import ReadSessionDep, ResearcherDep
 from server.sandbox import protocol as p
 from server.sandbox.manager import SessionLimitReached
@@ -49,6 +49,7 @@ from server.sandbox.runtime import SandboxRuntime
 from server.sandbox.outbox import Outbox
 from server.sandbox.session import SandboxSession
 from server.sandbox.translate import generator_options
+from server.stimulus_rows import replayable, stimulus_description
 
 log = logging.getLogger(__name__)
 
@@ -325,29 +326,14 @@ class StimulusReplay(BaseModel):
 
 
 def _stimulus_rows(db: Any, study: Optional[str] = None, key: Optional[str] = None) -> list[Any]:
-    from server.models import Stimulus, Study
-
-    query = select(Study.slug, Stimulus).join(Stimulus, Stimulus.study_id == Study.id) \
-        .order_by(Study.slug, Stimulus.position)
-    if study is not None:
-        query = query.where(Study.slug == study)
-    if key is not None:
-        query = query.where(Stimulus.key == key)
-    return list(db.execute(query).all())
+    return crud.study_stimuli(db, study, key)
 
 
 def _stimulus_data(row: Any) -> Optional[dict[str, Any]]:
     """The :meth:`studies.legibility.stimuli.Stimulus.to_dict` of a database row, or ``None``
-    when the row does not record how to regenerate its episode."""
-    meta = dict(row.meta or {})
-    data = {**meta, "id": row.key, "seed": row.seed, "planner": row.planner,
-            "complexity": row.complexity, "red": row.red, "blue": row.blue, "truth": row.truth,
-            "passing_time_s": row.passing_time_s, "duration_s": row.duration_s,
-            "practice": row.is_practice}
-    if data.get("seed") is None or not isinstance(data.get("n"), int) \
-            or data.get("scenario", "antipodal") != "antipodal":
-        return None
-    return data
+    when the row does not record how to regenerate its episode (:mod:`server.stimulus_rows`)."""
+    data = stimulus_description(row)
+    return data if replayable(data) else None
 
 
 @router.get("/api/sandbox/stimuli")

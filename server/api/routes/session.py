@@ -6,6 +6,10 @@ The answer route is the hot path: an ``async`` route that hands one function to 
 writer (:meth:`server.db.Database.run_batched`), which looks the token up, applies the rate
 limit and adds the answer inside a write transaction shared with the answers that arrived at the
 same moment (group commit); the reply is sent after the commit. One thread hop per request.
+
+Refusals of :mod:`server.crud` (a trial out of range 422, an answer that contradicts the stored
+ones 409, a presentation of another trial than the next 409) pass through to the app's one
+exception handler (:mod:`server.errors`).
 """
 
 from __future__ import annotations
@@ -15,9 +19,10 @@ from typing import Annotated, Optional
 
 from fastapi import APIRouter, Header, HTTPException, Path, Request, status
 
+from sqlalchemy.orm import Session
+
 from server import crud
 from server.api.deps import ParticipantDep, ReadSessionDep, rate_limited
-from sqlalchemy.orm import Session
 from server.models import utcnow
 from server.ratelimit import TokenBuckets
 from server.schemas import (AnswerCreate, AnswerPublic, PresentationCreate, PresentationPublic,
@@ -50,12 +55,7 @@ def _rate_limited_participant(session: Session, limiter: TokenBuckets, token: st
 def _submit(session: Session, limiter: TokenBuckets, token: str, body: AnswerCreate,
             received_at: datetime) -> AnswerPublic:
     current = _rate_limited_participant(session, limiter, token)
-    try:
-        return crud.add_answer(session, current, body, received_at=received_at)
-    except crud.InvalidTrial as error:
-        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
-    except crud.AnswerConflict as error:
-        raise HTTPException(status.HTTP_409_CONFLICT, str(error)) from None
+    return crud.add_answer(session, current, body, received_at=received_at)
 
 
 @router.post("/answers", response_model=AnswerPublic,
@@ -81,10 +81,7 @@ async def submit_answer(body: AnswerCreate, request: Request,
 def _present(session: Session, limiter: TokenBuckets, token: str, trial_index: int,
              body: PresentationCreate, received_at: datetime) -> PresentationPublic:
     current = _rate_limited_participant(session, limiter, token)
-    try:
-        return crud.add_presentation(session, current, trial_index, body, received_at=received_at)
-    except crud.NotNextTrial as error:
-        raise HTTPException(status.HTTP_409_CONFLICT, str(error)) from None
+    return crud.add_presentation(session, current, trial_index, body, received_at=received_at)
 
 
 @router.post("/trials/{index}/presented", response_model=PresentationPublic,

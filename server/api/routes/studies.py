@@ -1,14 +1,20 @@
-"""Public study information, enrolment (consent given) and consent declines."""
+"""Public study information, enrolment (consent given) and consent declines.
+
+Refusals (no such study 404, a closed study 403, a completed PROLIFIC_PID 409) are
+:mod:`server.errors` classes raised by :mod:`server.crud` or here, answered by the app's one
+exception handler.
+"""
 
 from __future__ import annotations
 
 from typing import Annotated, Optional
 
-from fastapi import APIRouter, HTTPException, Path, Request, Response, status
+from fastapi import APIRouter, Path, Request, Response, status
 
 from server import crud
 from server.api.deps import ReadSessionDep, rate_limited
 from server.db import Database
+from server.errors import NotFound
 from server.schemas import DeclinePublic, EnrolmentCreate, EnrolmentPublic, StudyPublic
 
 router = APIRouter(prefix="/api/studies", tags=["studies"])
@@ -21,20 +27,13 @@ def read_study(slug: Slug, session: ReadSessionDep) -> StudyPublic:
     """The study's title, status, number of trials, instructions, scoring rule and practice video."""
     study = crud.study_public(session, slug)
     if study is None:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no study {slug!r}")
+        raise NotFound(f"no study {slug!r}")
     return study
 
 
 def _enrol(db: Database, slug: str, body: EnrolmentCreate, ttl_s: float) -> tuple[bool, EnrolmentPublic]:
     with db.session() as session:
-        try:
-            enrolment = crud.enrol(session, slug, body, ttl_s=ttl_s)
-        except crud.NotFound as error:
-            raise HTTPException(status.HTTP_404_NOT_FOUND, str(error)) from None
-        except crud.StudyClosed as error:
-            raise HTTPException(status.HTTP_403_FORBIDDEN, str(error)) from None
-        except crud.AlreadyCompleted as error:
-            raise HTTPException(status.HTTP_409_CONFLICT, str(error)) from None
+        enrolment = crud.enrol(session, slug, body, ttl_s=ttl_s)
     with db.read_session() as session:
         current = crud.participant_by_token(session, enrolment.session_token)
         assert current is not None
@@ -70,5 +69,5 @@ def _decline(db: Database, slug: str) -> Optional[bool]:
 async def decline(slug: Slug, request: Request) -> DeclinePublic:
     """Someone declined consent: only a count (and the hour) is stored, nothing about them."""
     if await request.app.state.db.run_write(_decline, request.app.state.db, slug) is None:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no study {slug!r}")
+        raise NotFound(f"no study {slug!r}")
     return DeclinePublic()

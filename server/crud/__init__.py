@@ -1,0 +1,49 @@
+"""Persistence functions, one module per resource (re-exported here: ``from server import crud``).
+
+- :mod:`server.crud.studies` — studies: get, create, open/close, what participants and
+  researchers see of them, progress, declines, a study's stimuli;
+- :mod:`server.crud.participants` — tokens, enrolment (or resuming), the participant of a
+  session token and their state;
+- :mod:`server.crud.answers` — answers and trial presentations (the hot path);
+- :mod:`server.crud.responses` — stored responses as researchers read them (export rows, counts).
+
+Functions take a :class:`~sqlalchemy.orm.Session` (from :meth:`server.db.Database.session` when
+they write — they commit, except the batched ``add_*`` — or
+:meth:`~server.db.Database.read_session` when they only read) and return plain values, schemas
+or ``None``; what the caller may not do raises a :class:`server.errors.Refused` subclass, which
+the app's one exception handler turns into an HTTP status. The refusals are re-exported here
+too (``crud.AnswerConflict``...).
+
+Researcher accounts and their sessions live in :mod:`server.auth`.
+"""
+
+from server.crud.answers import add_answer, add_presentation, get_answer, record_answer
+from server.crud.participants import (CurrentParticipant, Enrolment, enrol, hash_token,
+                                      new_token, participant_by_token, session_state,
+                                      trial_order)
+from server.crud.responses import response_counts, response_rows
+from server.crud.studies import (create_study, get_study, list_studies, record_decline,
+                                 set_study_status, study_admin_public, study_progress,
+                                 study_public, study_stimuli, study_stimuli_public)
+from server.errors import (AlreadyCompleted, AnswerConflict, InvalidTrial, NotFound,
+                           NotNextTrial, Refused, StudyClosed)
+from server.stimulus_rows import MEDIA_PREFIX, video_url
+
+__all__ = [
+    # studies
+    "get_study", "create_study", "set_study_status", "study_public", "record_decline",
+    "list_studies", "study_progress", "study_admin_public", "study_stimuli",
+    "study_stimuli_public",
+    # participants
+    "CurrentParticipant", "Enrolment", "new_token", "hash_token", "trial_order", "enrol",
+    "participant_by_token", "session_state",
+    # answers
+    "add_answer", "record_answer", "get_answer", "add_presentation",
+    # responses
+    "response_rows", "response_counts",
+    # refusals
+    "Refused", "NotFound", "StudyClosed", "AlreadyCompleted", "AnswerConflict", "NotNextTrial",
+    "InvalidTrial",
+    # media
+    "MEDIA_PREFIX", "video_url",
+]

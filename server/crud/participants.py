@@ -1,0 +1,184 @@
+"""Participants: tokens, enrolment (or resuming), the participant of a token and their state.
+
+Functions take a :class:`~sqlalchemy.orm.Session` and return plain values or schemas; what the
+caller may not do raises a :class:`server.errors.Refused` subclass.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import random
+import secrets
+from dataclasses import dataclass
+from datetime import datetime, timedelta
+from typing import Optional, Sequence
+
+from sqlalchemy import bindparam, insert, select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from server.crud.studies import get_study
+from server.errors import AlreadyCompleted, NotFound, StudyClosed
+from server.models import (Participant, ParticipantSession, Response, Stimulus, Study,
+                           TrialAssignment, utcnow)
+from server.schemas import CompletionPublic, EnrolmentCreate, SessionState, TrialPublic
+from server.stimulus_rows import video_url
+
+
+def new_token() -> str:
+    """A fresh bearer token (256 random bits, URL-safe text)."""
+    return secrets.token_urlsafe(32)
+
+
+def hash_token(token: str) -> str:
+    """The SHA-256 hex digest under which a token is stored."""
+    return hashlib.sha256(token.encode("utf-8")).hexdigest()
+
+
+def trial_order(stimulus_ids: Sequence[int], seed: int) -> list[int]:
+    """The order in which a participant sees the stimuli: a shuffle seeded by ``seed``.
+
+    Reproducible: ``trial_order(ids, participant.order_seed)`` gives back the stored assignment
+    (the ids are sorted first, so the input order does not matter).
+    """
+    order = sorted(stimulus_ids)
+    random.Random(seed).shuffle(order)
+    return order
+
+
+@dataclass(frozen=True)
+class CurrentParticipant:
+    """The participant a session token belongs to, with what the answer path needs of the study."""
+
+    participant_id: int
+    study_id: int
+    study_slug: str
+    completion_code: str
+    redirect_url: Optional[str]
+    is_bot: bool
+
+    def completion(self) -> CompletionPublic:
+        return CompletionPublic(code=self.completion_code, redirect_url=self.redirect_url)
+
+
+@dataclass(frozen=True)
+class Enrolment:
+    """The outcome of :func:`enrol`: whose token, and whether the participant is new."""
+
+    participant_id: int
+    session_token: str
+    created: bool
+
+
+def _issue_token(session: Session, participant_id: int, *, ttl_s: float, now: datetime) -> str:
+    token = new_token()
+    session.add(ParticipantSession(participant_id=participant_id, token_hash=hash_token(token),
+                                   created_at=now, expires_at=now + timedelta(seconds=ttl_s)))
+    return token
+
+
+def enrol(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: float,
+          now: Optional[datetime] = None, seed: Optional[int] = None) -> Enrolment:
+    """Enrol a consenting participant, or resume one (same PROLIFIC_PID, not completed).
+
+    A new participant gets a trial order seeded by ``seed`` (default: 63 random bits, stored as
+    ``order_seed``) and one :class:`TrialAssignment` row per trial. Every call issues a new
+    session token (only its hash is stored). Commits.
+
+    Raises:
+        NotFound: no such study. StudyClosed: the study is closed (to new participants; an
+        unfinished one may resume). AlreadyCompleted: this PROLIFIC_PID completed the study.
+    """
+    now = now or utcnow()
+    for attempt in range(2):
+        try:
+            return _enrol_once(session, slug, body, ttl_s=ttl_s, now=now, seed=seed)
+        except IntegrityError:
+            # Two enrolments of one PROLIFIC_PID raced (PostgreSQL); the second one resumes.
+            session.rollback()
+            if attempt:
+                raise
+    raise AssertionError("unreachable")
+
+
+def _enrol_once(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: float,
+                now: datetime, seed: Optional[int]) -> Enrolment:
+    study = get_study(session, slug)
+    if study is None:
+        raise NotFound(f"no study {slug!r}")
+    if body.prolific_pid is not None:
+        existing = session.execute(
+            select(Participant.id, Participant.completed_at)
+            .where(Participant.study_id == study.id, Participant.prolific_pid == body.prolific_pid)
+        ).one_or_none()
+        if existing is not None:
+            if existing.completed_at is not None:
+                raise AlreadyCompleted("this PROLIFIC_PID has already completed the study")
+            token = _issue_token(session, existing.id, ttl_s=ttl_s, now=now)
+            session.commit()
+            return Enrolment(existing.id, token, created=False)
+    if study.status != "open":
+        raise StudyClosed(f"study {slug!r} is closed")
+    stimulus_ids = session.execute(
+        select(Stimulus.id).where(Stimulus.study_id == study.id, Stimulus.is_practice.is_(False))
+    ).scalars().all()
+    if not stimulus_ids:
+        raise StudyClosed(f"study {slug!r} has no stimuli")
+    order_seed = secrets.randbits(63) if seed is None else seed
+    participant = Participant(
+        study_id=study.id, prolific_pid=body.prolific_pid, study_id_param=body.study_id,
+        session_id_param=body.session_id, is_bot=body.bot, order_seed=order_seed,
+        consented_at=now)
+    session.add(participant)
+    session.flush()
+    session.execute(insert(TrialAssignment), [
+        {"participant_id": participant.id, "order_index": index, "stimulus_id": stimulus_id}
+        for index, stimulus_id in enumerate(trial_order(stimulus_ids, order_seed))])
+    token = _issue_token(session, participant.id, ttl_s=ttl_s, now=now)
+    session.commit()
+    return Enrolment(participant.id, token, created=True)
+
+
+_SELECT_BY_TOKEN = (
+    select(Participant.id, Participant.study_id, Study.slug, Study.completion_code,
+           Study.redirect_url, Participant.is_bot)
+    .select_from(ParticipantSession)
+    .join(Participant, Participant.id == ParticipantSession.participant_id)
+    .join(Study, Study.id == Participant.study_id)
+    .where(ParticipantSession.token_hash == bindparam("token_hash"),
+           ParticipantSession.expires_at > bindparam("now")))
+
+
+def participant_by_token(session: Session, token: str, *,
+                         now: Optional[datetime] = None) -> Optional[CurrentParticipant]:
+    """The participant of an unexpired session token, or ``None`` (one query)."""
+    row = session.connection().execute(
+        _SELECT_BY_TOKEN, {"token_hash": hash_token(token), "now": now or utcnow()}).one_or_none()
+    if row is None:
+        return None
+    return CurrentParticipant(*row)
+
+
+def session_state(session: Session, current: CurrentParticipant) -> SessionState:
+    """The participant's trials, what is answered, the score and (when done) the debrief."""
+    trials = session.execute(
+        select(TrialAssignment.order_index, Stimulus.id, Stimulus.file_name, Stimulus.duration_s)
+        .join(Stimulus, Stimulus.id == TrialAssignment.stimulus_id)
+        .where(TrialAssignment.participant_id == current.participant_id)
+        .order_by(TrialAssignment.order_index)).all()
+    answered = session.execute(
+        select(Response.trial_index, Response.points)
+        .where(Response.participant_id == current.participant_id)
+        .order_by(Response.trial_index)).all()
+    done = {row.trial_index for row in answered}
+    next_index = next((t.order_index for t in trials if t.order_index not in done), None)
+    completed = bool(trials) and next_index is None
+    return SessionState(
+        study_slug=current.study_slug,
+        trials=[TrialPublic(index=t.order_index, stimulus_id=t.id, video_url=video_url(t.file_name),
+                            duration_s=t.duration_s) for t in trials],
+        answered=[row.trial_index for row in answered],
+        next_index=next_index,
+        score=sum(row.points for row in answered),
+        completed=completed,
+        completion=current.completion() if completed else None)

@@ -1,0 +1,76 @@
+"""Stored responses as researchers read them: the export rows and the counts (tests, bench)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from sqlalchemy import BigInteger, cast, func, select
+from sqlalchemy.orm import Session
+
+from server.models import Participant, Response, Stimulus, Study
+
+
+def response_rows(session: Session, study: Study, *, include_bots: bool) -> list[dict[str, Any]]:
+    """One dict per stored response of the study (the export rows, :data:`server.export.EXPORT_COLUMNS`),
+    in participant/trial order; synthetic participants left out unless ``include_bots``."""
+    query = (select(Response, Participant, Stimulus)
+             .join(Participant, Participant.id == Response.participant_id)
+             .join(Stimulus, Stimulus.id == Response.stimulus_id)
+             .where(Participant.study_id == study.id)
+             .order_by(Participant.id, Response.trial_index))
+    if not include_bots:
+        query = query.where(Participant.is_bot.is_(False))
+    rows = []
+    for response, participant, stimulus in session.execute(query).all():
+        rows.append({
+            "study": study.slug,
+            "participant_id": participant.id,
+            "prolific_pid": participant.prolific_pid,
+            "prolific_study_id": participant.study_id_param,
+            "prolific_session_id": participant.session_id_param,
+            "is_bot": participant.is_bot,
+            "trial_index": response.trial_index,
+            "stimulus_id": stimulus.id,
+            "stimulus_key": stimulus.key,
+            "planner": stimulus.planner,
+            "complexity": stimulus.complexity,
+            "duration_s": stimulus.duration_s,
+            "passing_time_s": stimulus.passing_time_s,
+            "truth": stimulus.truth,
+            "answer": response.answer,
+            "correct": response.correct,
+            "points": response.points,
+            "response_ms": response.response_ms,
+            "media_time_s": response.media_time_s,
+            "dropped_frames": response.dropped_frames,
+            "presented_frames": response.presented_frames,
+            "client_first_frame_at": response.client_first_frame_at,
+            "client_clicked_at": response.client_clicked_at,
+            "server_received_at": response.server_received_at.isoformat(),
+            "client_answer_id": response.client_answer_id,
+            "presentations": response.presentations,
+        })
+    return rows
+
+
+def response_counts(session: Session, study_slug: str, *, include_bots: bool = True) -> dict[str, int]:
+    """``{responses, distinct_client_ids, distinct_trials, participants, completed}`` of a study."""
+    study_id = session.execute(select(Study.id).where(Study.slug == study_slug)).scalar_one()
+    base = (select(Response).join(Participant, Participant.id == Response.participant_id)
+            .where(Participant.study_id == study_id))
+    people = select(Participant).where(Participant.study_id == study_id)
+    if not include_bots:
+        base = base.where(Participant.is_bot.is_(False))
+        people = people.where(Participant.is_bot.is_(False))
+    sub = base.subquery()
+    row = session.execute(select(
+        func.count(), func.count(func.distinct(sub.c.client_answer_id)),
+        # BIGINT: on PostgreSQL an INTEGER product overflows from participant id 21475 on.
+        func.count(func.distinct(cast(sub.c.participant_id, BigInteger) * 100_000
+                                 + sub.c.trial_index)))
+        .select_from(sub)).one()
+    psub = people.subquery()
+    participants, completed = session.execute(
+        select(func.count(), func.count(psub.c.completed_at)).select_from(psub)).one()
+    return {"responses": row[0], "distinct_client_ids": row[1], "distinct_trials": row[2],
+            "participants": participants, "completed": completed}

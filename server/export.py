@@ -1,0 +1,122 @@
+"""Export and analysis formatting of a study's responses (the researcher routes call these).
+
+The rows come from :func:`server.crud.response_rows` (one dict per stored response, the keys of
+:data:`EXPORT_COLUMNS`); this module turns them into the JSON and CSV exports and into the input
+and the answer of the Fig 5.8 analysis (:func:`studies.legibility.analysis.analyse`).
+
+Responses whose video was presented again after a reload (``presentations > 1``,
+:func:`rewatched`) are left out of the analysis unless ``include_rewatched``; the answer says
+how many.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from typing import Any, Iterable, Iterator
+
+__all__ = ["EXPORT_COLUMNS", "rewatched", "analysis_input", "json_safe", "csv_cell",
+           "csv_chunks", "export_body", "analysis_body"]
+
+#: The columns of the exports, in order.
+EXPORT_COLUMNS = ("study", "participant_id", "prolific_pid", "prolific_study_id",
+                  "prolific_session_id", "is_bot", "trial_index", "stimulus_id", "stimulus_key",
+                  "planner", "complexity", "duration_s", "passing_time_s", "truth", "answer",
+                  "correct", "points", "response_ms", "media_time_s", "dropped_frames",
+                  "presented_frames", "client_first_frame_at", "client_clicked_at",
+                  "server_received_at", "client_answer_id", "presentations")
+
+
+def rewatched(row: dict[str, Any]) -> bool:
+    """The response's video was presented again after a reload (``presentations > 1``): the
+    participant may have re-watched it, so its response time is not comparable."""
+    return (row.get("presentations") or 0) > 1
+
+
+def analysis_input(rows: list[dict[str, Any]], *,
+                   include_rewatched: bool = False) -> list[dict[str, Any]]:
+    """The rows :mod:`studies.legibility.analysis` takes (answered and timed-out trials).
+
+    Responses to re-watched videos (:func:`rewatched`) are left out unless ``include_rewatched``.
+    """
+    if not include_rewatched:
+        rows = [r for r in rows if not rewatched(r)]
+    return [{"participant_id": r["participant_id"], "stimulus_id": r["stimulus_id"],
+             "complexity": r["complexity"], "duration_s": r["duration_s"],
+             "passing_time_s": r["passing_time_s"], "correct": bool(r["correct"]),
+             "response_s": r["response_ms"] / 1000.0} for r in rows]
+
+
+def json_safe(value: Any) -> Any:
+    """NaN/inf → None, numpy scalars/arrays → Python (the analysis is JSON-ready, mostly)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if hasattr(value, "tolist"):
+        return json_safe(value.tolist())
+    if hasattr(value, "item"):
+        return json_safe(value.item())
+    return value
+
+
+def csv_cell(value: Any) -> Any:
+    """One CSV cell: ``None`` → empty, booleans → ``true``/``false``, and text that a
+    spreadsheet would run as a formula (``= + @``, tab, CR first) quoted with ``'``."""
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str) and value[:1] in ("=", "+", "@", "\t", "\r"):
+        return "'" + value  # no formula injection when opened in a spreadsheet
+    return value
+
+
+def csv_chunks(rows: Iterable[dict[str, Any]], *, chunk_chars: int = 1 << 16) -> Iterator[str]:
+    """The CSV export (a header row, then one row per response) in chunks of about
+    ``chunk_chars`` characters, for a streaming response."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(EXPORT_COLUMNS)
+    for row in rows:
+        writer.writerow([csv_cell(row[c]) for c in EXPORT_COLUMNS])
+        if buffer.tell() > chunk_chars:
+            yield buffer.getvalue()
+            buffer.seek(0)
+            buffer.truncate()
+    yield buffer.getvalue()
+
+
+def export_body(slug: str, rows: list[dict[str, Any]], *, include_bots: bool,
+                exported_at: str) -> dict[str, Any]:
+    """The JSON export: ``{study, exported_at, include_bots, columns, rows}``."""
+    return {"study": slug, "exported_at": exported_at, "include_bots": include_bots,
+            "columns": list(EXPORT_COLUMNS), "rows": json_safe(rows)}
+
+
+def analysis_body(slug: str, rows: list[dict[str, Any]], *, include_bots: bool,
+                  include_rewatched: bool) -> Any:
+    """The Fig 5.8 analysis of a study's response rows, JSON-ready.
+
+    Runs :func:`studies.legibility.analysis.analyse` on :func:`analysis_input`; the result
+    (a dict) gains ``study``, ``include_bots``, ``include_rewatched`` and
+    ``n_rewatched_excluded``, and — when re-watched responses were left out — a first message
+    saying how many.
+    """
+    from studies.legibility import analysis as legibility
+
+    kept = analysis_input(rows, include_rewatched=include_rewatched)
+    excluded = len(rows) - len(kept)
+    payload = json_safe(legibility.analyse(kept))
+    if isinstance(payload, dict):
+        messages = list(payload.get("messages") or [])
+        if not include_rewatched:
+            messages.insert(0, f"{excluded} responses excluded: their video was presented again "
+                               f"after a reload (presentations > 1; include_rewatched=true keeps them)")
+        payload = {"study": slug, "include_bots": include_bots,
+                   "include_rewatched": include_rewatched, "n_rewatched_excluded": excluded,
+                   **payload, "messages": messages}
+    return payload

@@ -1,0 +1,186 @@
+"""Building a study in the background (``POST /api/admin/studies``).
+
+Creating a study designs a stimulus set (``strict=False``: a best-effort set is accepted and its
+coverage reported) plus a practice trial and renders every video — one call of
+:func:`studies.legibility.pipeline.build_stimulus_videos` — then installs the videos and inserts
+the study (:func:`server.stimulus_rows.build_rows`, :func:`server.crud.create_study`). That takes
+from seconds to many minutes, so it always runs in a background thread:
+:func:`start_build` registers a :class:`CreationJob` and returns at once.
+
+While it runs, the study is listed (:func:`list_studies`, :func:`read_study`) with ``status``
+``"creating"`` and ``creation`` ``{stage: "queued"|"designing"|"rendering"|"saving", done,
+total, message}``; on success it is an ordinary study (status ``closed``); on failure its status
+is ``"failed"`` with ``error`` (the slug may then be reused). Builds run one at a time (a lock);
+the job table lives in memory (``app.state.study_jobs``): a server restart forgets unfinished
+builds (nothing is written to the database until the very end, in one transaction, so no
+half-made study is left).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Optional
+
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from server import crud
+from server.errors import Conflict, NotFound
+from server.schemas import CreationPublic, StimulusCreate, StudyAdminPublic, StudyCreate
+
+log = logging.getLogger(__name__)
+
+__all__ = ["CreationJob", "StimulusBuilder", "build_stimuli", "start_build", "list_studies",
+           "read_study"]
+
+
+@dataclass
+class CreationJob:
+    """A study being built in the background (kept in ``app.state.study_jobs``)."""
+
+    body: StudyCreate
+    stage: str = "queued"
+    done: int = 0
+    total: int = 0
+    message: str = ""
+    error: Optional[str] = None
+    design: Optional[dict[str, Any]] = None
+    finished: threading.Event = field(default_factory=threading.Event)
+
+    def public(self, base_url: str) -> StudyAdminPublic:
+        b = self.body
+        return StudyAdminPublic(
+            slug=b.slug, title=b.title, status="failed" if self.error else "creating",
+            stimulus_count=b.stimulus_count, stimulus_seed=b.stimulus_seed,
+            completion_code=b.completion_code, redirect_url=b.redirect_url,
+            participant_url=f"{base_url}/study/{b.slug}", error=self.error, design=self.design,
+            creation=CreationPublic(stage=self.stage, done=self.done, total=self.total,
+                                    message=self.message))
+
+    def report(self, event: Any) -> None:
+        """Follow a :class:`studies.legibility.pipeline.BuildProgress` (stage, done, total; the
+        design's report, and a message when it is only a best effort, once it is known)."""
+        self.stage, self.done, self.total = event.stage, event.done, event.total
+        if event.design is not None and self.design is None:
+            self.design = event.design.report()
+            if not event.design.covered:
+                self.message = (f"best effort: the set misses the complexity targets by up to "
+                                f"{event.design.max_error:.3f}")
+
+
+#: ``builder(body, settings, job) -> rows``: makes the stimulus rows of a new study.
+StimulusBuilder = Callable[[StudyCreate, Any, CreationJob], list[StimulusCreate]]
+
+_build_lock = threading.Lock()
+_jobs_lock = threading.Lock()
+
+
+def _jobs(app: Any) -> dict[str, CreationJob]:
+    jobs = getattr(app.state, "study_jobs", None)
+    if jobs is None:
+        jobs = app.state.study_jobs = {}
+    return jobs
+
+
+def build_stimuli(body: StudyCreate, settings: Any, job: CreationJob) -> list[StimulusCreate]:
+    """Design, render and install the stimuli of a new study (runs in the build thread).
+
+    Returns the rows to insert: the practice trial (position 0) then the designed stimuli in
+    order of complexity. Updates ``job`` (stage, done, total, design) as it goes.
+    """
+    from studies.legibility.pipeline import build_stimulus_videos
+    from server.stimulus_rows import build_rows
+
+    build = build_stimulus_videos(
+        count=body.stimulus_count, seed=body.stimulus_seed,
+        candidates=max(body.candidates, body.stimulus_count), strict=False,
+        out_dir=Path(settings.data_dir) / "renders", size=body.video_size_px, fps=body.fps,
+        progress=job.report)
+    return build_rows(build, Path(settings.stimuli_dir))
+
+
+def _run_build(app: Any, job: CreationJob, build: StimulusBuilder) -> None:
+    from server.demo import DEMO_INSTRUCTIONS
+
+    body = job.body
+    settings, database = app.state.settings, app.state.db
+    started = time.perf_counter()
+    try:
+        with _build_lock:
+            rows = build(body, settings, job)
+            job.stage = "saving"
+            with database.session() as session:
+                crud.create_study(session, slug=body.slug, title=body.title,
+                                  completion_code=body.completion_code,
+                                  redirect_url=body.redirect_url,
+                                  instructions=body.instructions if body.instructions is not None
+                                  else DEMO_INSTRUCTIONS,
+                                  stimulus_seed=body.stimulus_seed, stimuli=rows, status="closed")
+        log.info("study %s created in %.1f s", body.slug, time.perf_counter() - started)
+        with _jobs_lock:
+            _jobs(app).pop(body.slug, None)
+    except IntegrityError:
+        job.error = f"a study {body.slug!r} already exists"
+    except Exception as error:  # noqa: BLE001 - reported to the researcher
+        job.error = f"{type(error).__name__}: {error}"
+        log.error("building study %s failed:\n%s", body.slug, traceback.format_exc())
+    finally:
+        job.finished.set()
+
+
+def start_build(app: Any, body: StudyCreate, *,
+                build: StimulusBuilder = build_stimuli) -> CreationJob:
+    """Register a build of the study ``body`` and start it in a background thread.
+
+    Args:
+        app: the application (its database, settings and job table).
+        build: makes the stimulus rows (default :func:`build_stimuli`).
+
+    Raises:
+        Conflict: a study with this slug exists, or is being built.
+    """
+    with app.state.db.read_session() as session:
+        if crud.get_study(session, body.slug) is not None:
+            raise Conflict(f"a study {body.slug!r} already exists")
+    job = CreationJob(body=body)
+    with _jobs_lock:
+        jobs = _jobs(app)
+        running = jobs.get(body.slug)
+        if running is not None and running.error is None:
+            raise Conflict(f"study {body.slug!r} is being created")
+        jobs[body.slug] = job
+    thread = threading.Thread(target=_run_build, args=(app, job, build),
+                              name=f"build-study-{body.slug}", daemon=True)
+    thread.start()
+    return job
+
+
+def list_studies(app: Any, session: Session, base_url: str) -> list[StudyAdminPublic]:
+    """Every study with its progress (the newest first), after the studies being built."""
+    stored = [crud.study_admin_public(session, study, base_url)
+              for study in crud.list_studies(session)]
+    known = {study.slug for study in stored}
+    with _jobs_lock:
+        jobs = list(_jobs(app).values())
+    return [job.public(base_url) for job in jobs if job.body.slug not in known] + stored
+
+
+def read_study(app: Any, session: Session, slug: str, base_url: str) -> StudyAdminPublic:
+    """One study, or the state of its build.
+
+    Raises:
+        NotFound: no such study, and none being built.
+    """
+    study = crud.get_study(session, slug)
+    if study is not None:
+        return crud.study_admin_public(session, study, base_url)
+    with _jobs_lock:
+        job = _jobs(app).get(slug)
+    if job is None:
+        raise NotFound(f"no study {slug!r}")
+    return job.public(base_url)
