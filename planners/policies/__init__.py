@@ -13,13 +13,15 @@ from __future__ import annotations
 
 from planners.policies.base import Planner, param
 from planners.policies.orca import Orca
+from planners.policies.scn import SCN
 from planners.policies.social_force import SocialForce
 from planners.policies.social_momentum import SocialMomentum, SocialMomentumKeepRight
 from planners.policies.straight import StraightLine
+from planners.policies.tanp import Tanp
 from planners.registry import available, get_planner, register
 
 #: The planner classes this package provides (each registered under its ``name``).
 PLANNERS: tuple[type[Planner], ...] = (Orca, SocialForce, SocialMomentum,
-                                        SocialMomentumKeepRight, StraightLine)
+                                        SocialMomentumKeepRight, StraightLine, Tanp, SCN)
 
 __all__ = ["PLANNERS", "Planner", "param", "register", "get_planner", "available"]

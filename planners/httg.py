@@ -1,0 +1,255 @@
+"""HTTG: Hamiltonian Topological Trajectory Generation (thesis section 7.1.5), batched.
+
+A *specification* ``w`` gives every pair ``(i, j)``, ``i < j``, of ``n`` agents a passing side,
+the sign of their pairwise winding number (eq. 7.8): ``+1`` counter-clockwise rotation of the
+relative position (the thesis' "right hand side collision avoidance": two agents walking
+head-on both keep to their right), ``-1`` clockwise. Pairs are ordered as
+``np.triu_indices(n, 1)``; there are ``P = n (n - 1) / 2`` of them and ``2**P`` specifications
+(:func:`all_specifications`). The sign convention is the one of
+:func:`planners.topology.winding.winding_numbers` (``w > 0``: counter-clockwise).
+
+The policy (eqs. 7.11-7.13), for agent ``i`` at ``q_i`` with destination ``d_i`` and desired
+speed ``nu_i``::
+
+    u_i     = nu_i * k * (u_att_i + u_rep_i)                                   (7.11)
+    u_att_i = k_att * (d_i - q_i)                                              (7.12)
+    u_rep_i = k_rep * sum_{j != i} c_ij * w_ij * v_j^i                         (7.13)
+    v_j^i   = 1 / (2 pi) * (-(q_iy - q_jy), q_ix - q_jx) / r_ij^2              (7.9, 7.10)
+
+``v_j^i`` is the point-vortex velocity of eq. (7.9) (unit vorticity): perpendicular to
+``q_i - q_j``, turned counter-clockwise, of magnitude ``1 / (2 pi r_ij)``; with ``w_ij = +1``
+both agents of the pair turn about each other counter-clockwise. ``k`` is the normalisation
+constant: here ``k = 1 / |u_att_i + u_rep_i|``, so every agent moves at its desired speed
+``nu_i`` in the direction of the blend (the thesis names ``k`` "a normalization constant"
+without its value; this is the reading that makes ``nu_i`` the speed). The criticality is
+polynomial in the distance and active below a threshold (the thesis: "a polynomial function of
+the distance between two agents, activated when the distance becomes lower than a threshold")::
+
+    c_ij = max(0, (R_c - r_ij) / R_c) ** p        [dimensionless, in [0, 1]]
+
+The thesis gives no values for ``k_att``, ``k_rep``, ``R_c``, ``p``; the defaults of
+:class:`HTTGParams` were chosen on tuning seeds that no study evaluates (see the class).
+
+The policy is iterated in parallel for all agents in steps of ``dt`` (Euler integration of
+``q <- q + u dt``, the last step shortened so an agent lands on its destination) until every
+agent is within ``goal_tolerance`` of its destination (it then stops, still acting as a vortex
+on the others) or ``max_steps`` pass. Positions are complex numbers ``x + i y`` inside the
+kernel (metres, world frame); the public arrays are real ``(..., 2)``.
+
+**Batching.** :func:`rollout` advances ``B`` independent systems at once (``B`` scenes, or one
+scene under ``B`` specifications, or both): one Python loop over time steps, numpy over
+``(B, n, n)``; never a loop over specifications, pairs or agents. :func:`generate_all` rolls
+one scene out under all ``2**P`` specifications in one call.
+
+A rollout *realises* its specification when every pair's winding number (accumulated exactly
+step by step, as :func:`~planners.topology.winding.winding_numbers` does) has the specified
+sign and every agent reached its destination.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["HTTGParams", "HTTGRollout", "all_specifications", "pair_indices", "rollout",
+           "generate_all"]
+
+#: Below this centre distance (metres) a pair's vortex is capped (two coincident agents).
+MIN_DISTANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class HTTGParams:
+    """Parameters of the HTTG policy (eqs. 7.11-7.13).
+
+    The thesis keeps them constant across conditions and scenarios but does not publish them;
+    the defaults were chosen by a small grid search on Table 7.1-style scenes drawn from tuning
+    seeds (``studies.tanp.protocol.TUNING_SEED``, never an evaluation seed), maximising the
+    all-topologies success for 3 and 4 agents.
+
+    Attributes:
+        k_att: weight of the goal attraction (eq. 7.12), 1/s-like (multiplies metres).
+        k_rep: weight of the vortex repulsion (eq. 7.13), multiplies a vortex velocity of
+            ``1 / (2 pi r)`` 1/m.
+        critical_distance: ``R_c``, metres: pairs farther apart than this ignore each other.
+        criticality_power: ``p`` of the criticality polynomial (dimensionless).
+        dt: integration step, seconds.
+        goal_tolerance: an agent this close to its destination has arrived, metres.
+        max_steps: the rollout stops after this many steps even if agents have not arrived.
+    """
+
+    k_att: float = 1.0
+    k_rep: float = 1000.0
+    critical_distance: float = 2.0
+    criticality_power: float = 4.0
+    dt: float = 0.1
+    goal_tolerance: float = 0.05
+    max_steps: int = 600
+
+
+@dataclass(frozen=True)
+class HTTGRollout:
+    """The result of :func:`rollout` for ``B`` systems of ``n`` agents, ``P`` pairs.
+
+    Attributes:
+        specs: ``(B, P)`` int8 specified signs, pairs in :func:`pair_indices` order.
+        windings: ``(B, P)`` realised winding numbers, revolutions (counter-clockwise > 0).
+        steps: ``(B,)`` int, steps until every agent of that system arrived (``max_steps`` if
+            some never did): the thesis' "iterations" of HTTG (Table 7.2).
+        arrived: ``(B, n)`` bool, who reached the destination.
+        min_distance: ``(B,)`` smallest centre distance of any pair over the rollout, metres.
+        positions: ``(T + 1, B, n, 2)`` metres, sample 0 the starts, or ``None`` when not
+            recorded; ``T`` is the number of steps taken by the longest system.
+        dt: seconds between samples.
+    """
+
+    specs: np.ndarray
+    windings: np.ndarray
+    steps: np.ndarray
+    arrived: np.ndarray
+    min_distance: np.ndarray
+    positions: np.ndarray | None = field(default=None, repr=False)
+    dt: float = 0.1
+
+    @property
+    def realised(self) -> np.ndarray:
+        """``(B, P)`` bool: the pair's winding has the specified sign."""
+        return np.sign(self.windings) == self.specs
+
+    @property
+    def success(self) -> np.ndarray:
+        """``(B,)`` bool: every pair realised and every agent arrived."""
+        return self.realised.all(axis=1) & self.arrived.all(axis=1)
+
+
+def pair_indices(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs ``(i, j)``, ``i < j``, of ``n`` agents: two ``(P,)`` int arrays."""
+    return np.triu_indices(n, 1)
+
+
+def all_specifications(n: int) -> np.ndarray:
+    """Every specification of ``n`` agents: ``(2**P, P)`` int8 signs in ``{-1, +1}``.
+
+    Row ``b`` has sign ``+1`` at pair ``p`` when bit ``P - 1 - p`` of ``b`` is 1 (so the first
+    row is all ``-1`` and the last all ``+1``).
+    """
+    pairs = n * (n - 1) // 2
+    bits = (np.arange(2 ** pairs)[:, None] >> np.arange(pairs - 1, -1, -1)[None, :]) & 1
+    return (2 * bits - 1).astype(np.int8)
+
+
+def _complex(points: np.ndarray) -> np.ndarray:
+    points = np.asarray(points, dtype=float)
+    return points[..., 0] + 1j * points[..., 1]
+
+
+def rollout(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray, specs: np.ndarray,
+            params: HTTGParams = HTTGParams(), *, interacts: np.ndarray | None = None,
+            record: bool = True, max_steps: int | None = None) -> HTTGRollout:
+    """Iterate the HTTG policy on ``B`` systems at once until all agents arrive.
+
+    Args:
+        starts: ``(B, n, 2)`` start positions, metres (or ``(n, 2)``, shared by every system).
+        goals: ``(B, n, 2)`` destinations, metres (or ``(n, 2)``).
+        speeds: ``(B, n)`` desired speeds ``nu_i``, m/s, >= 0 (or ``(n,)``); an agent of speed
+            0 stays where it is (and counts as arrived).
+        specs: ``(B, P)`` signs ``+1`` / ``-1`` per pair (:func:`pair_indices` order).
+        params: the policy's parameters.
+        interacts: optional ``(B, n, n)`` bool, symmetric: which pairs act on each other
+            (padding agents of a batch of scenes of different sizes interact with no one);
+            default all pairs.
+        record: keep every sample (``positions`` of the result); off saves memory.
+        max_steps: overrides ``params.max_steps`` (a prediction horizon, in steps).
+
+    Returns:
+        The :class:`HTTGRollout`.
+    """
+    specs = np.asarray(specs)
+    if specs.ndim != 2:
+        raise ValueError(f"specs must be (B, P), got shape {specs.shape}")
+    batch = specs.shape[0]
+    z = _complex(starts)
+    goal = _complex(goals)
+    n = z.shape[-1]
+    z = np.broadcast_to(z, (batch, n)).copy()
+    goal = np.broadcast_to(goal, (batch, n))
+    nu = np.broadcast_to(np.asarray(speeds, dtype=float), (batch, n))
+    iu, ju = pair_indices(n)
+    if specs.shape[1] != iu.size:
+        raise ValueError(f"specs must have {iu.size} columns for n={n}, got {specs.shape[1]}")
+    # signed weights w_ij, symmetric (B, n, n), zero diagonal; times k_rep / (2 pi)
+    w = np.zeros((batch, n, n))
+    w[:, iu, ju] = specs
+    w[:, ju, iu] = specs
+    if interacts is not None:
+        w = w * np.asarray(interacts, dtype=bool)
+    w *= params.k_rep / (2.0 * math.pi)
+    steps_limit = params.max_steps if max_steps is None else int(max_steps)
+    dt = params.dt
+    tol = params.goal_tolerance
+    inv_rc = 1.0 / params.critical_distance
+    power = params.criticality_power
+
+    arrived = (np.abs(goal - z) <= tol) | (nu <= 0.0)
+    steps = np.full(batch, steps_limit, dtype=np.int64)
+    done = arrived.all(axis=1)
+    steps[done] = 0
+    rel = z[:, iu] - z[:, ju]  # (B, P) q_i - q_j
+    winding = np.zeros((batch, iu.size))
+    min_distance = np.full(batch, np.inf)
+    if iu.size:
+        min_distance = np.abs(rel).min(axis=1)
+    samples = [z.copy()] if record else None
+    eye = np.eye(n, dtype=bool)
+    for k in range(1, steps_limit + 1):
+        if done.all():
+            break
+        diff = z[:, :, None] - z[:, None, :]  # (B, n, n) q_i - q_j
+        r2 = diff.real ** 2 + diff.imag ** 2
+        r2[:, eye] = 1.0
+        r = np.sqrt(r2)
+        crit = np.maximum(1.0 - r * inv_rc, 0.0) ** power
+        # sum_j c_ij w_ij * i (q_i - q_j) / r_ij^2: the vortex velocities of eq. 7.9
+        rep = 1j * (crit * w * diff / np.maximum(r2, MIN_DISTANCE ** 2)).sum(axis=2)
+        to_goal = goal - z
+        u = params.k_att * to_goal + rep
+        norm = np.abs(u)
+        distance = np.abs(to_goal)
+        step_length = np.minimum(nu * dt, distance)
+        move = np.where(norm > 0, u / np.where(norm > 0, norm, 1.0), 0.0) * step_length
+        move[arrived] = 0.0
+        z = z + move
+        new_rel = z[:, iu] - z[:, ju]
+        winding += np.angle(new_rel * np.conj(rel))
+        rel = new_rel
+        if iu.size:
+            np.minimum(min_distance, np.abs(rel).min(axis=1), out=min_distance)
+        arrived |= np.abs(goal - z) <= tol
+        now_done = arrived.all(axis=1)
+        steps[now_done & ~done] = k
+        done = now_done
+        if record:
+            samples.append(z.copy())
+    positions = None
+    if record:
+        stacked = np.stack(samples)  # (T + 1, B, n)
+        positions = np.stack([stacked.real, stacked.imag], axis=-1)
+    return HTTGRollout(specs=specs.astype(np.int8), windings=winding / (2.0 * math.pi),
+                       steps=steps, arrived=arrived, min_distance=min_distance,
+                       positions=positions, dt=dt)
+
+
+def generate_all(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray,
+                 params: HTTGParams = HTTGParams(), *, record: bool = True) -> HTTGRollout:
+    """One scene rolled out under every one of its ``2**P`` specifications, in one batch.
+
+    Args:
+        starts, goals: ``(n, 2)`` metres. speeds: ``(n,)`` m/s.
+
+    Returns:
+        The :class:`HTTGRollout` with ``B = 2**P`` rows in :func:`all_specifications` order.
+    """
+    n = np.asarray(starts).shape[0]
+    return rollout(starts, goals, speeds, all_specifications(n), params, record=record)

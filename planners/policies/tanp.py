@@ -1,0 +1,409 @@
+"""TANP: Topologically Adaptive Navigation Planning (thesis section 7.1.6, Algorithm 6).
+
+Every replanning cycle (one :meth:`Tanp.compute` call, one simulation step) each agent this
+planner drives runs the body of Algorithm 6's loop; the functions below carry the names of
+Algorithm 6's, and every one of them works on the whole group at once (arrays with a leading
+axis ``k`` for the group's agents), so there is no per-agent Python loop:
+
+1. :func:`get_reactive_agents` (line 3): the other agents inside the sensing disk of radius
+   ``sensing_radius`` centred on the planning agent and in front of it (positive projection on
+   its heading: its velocity, or the direction to its goal when at rest), at most
+   ``max_reactive`` of them, nearest first.
+2. :func:`predict_destinations` (line 4, section 7.1.6.1): a line is fitted (principal axis)
+   to each reactive agent's last ``history`` observed positions, its current velocity is
+   projected on that line, and its current speed is propagated along that direction until it
+   meets the boundary of the planning agent's sensing disk; that point is its destination. An
+   agent at rest is predicted to stay where it is.
+3. :func:`get_outcomes` (line 5): every specification of the local system (the planning agent
+   and its ``m`` reactive agents): ``2**(m+1 choose 2)`` sign tuples.
+4. :func:`get_outcome_probability` (line 6, eqs. 7.14-7.15): ``P(w) ∝ prod_ij
+   1 / (1 + exp(-w_ij L_ij))`` with ``L_ij`` the z-component of pair ``ij``'s angular momentum
+   about its centre of mass (unit masses: ``L = (r x r_dot) / 2``, ``r = q_j - q_i``; positive:
+   counter-clockwise, the sign convention of the winding numbers).
+5. :func:`get_best_outcomes` (line 7): the ``K`` most likely (thesis: ``K = 5``).
+6. :func:`httg` (lines 9-11): the ``K`` outcomes rolled out with
+   :func:`planners.httg.rollout` in one batch for the whole group (``k K`` systems), over a
+   prediction horizon of ``horizon`` seconds.
+7. :func:`score_trajectories` (line 12, eq. 7.16): ``C = alpha_e E + alpha_a A + alpha_s S``
+   with the energy ``E`` (sum over agents and steps of squared speed times ``dt``, m^2/s), the
+   required immediate acceleration ``A`` (sum over the system's agents of
+   ``|u_i(0) - v_i| / dt``, m/s^2: the change from the observed velocity to the trajectory's
+   first action) and the safety ``S = exp(-d_min)`` with ``d_min`` the smallest gap between
+   two discs (centre distance minus both radii, metres) along the trajectory.
+8. :func:`get_best_next_action` (line 13, eq. 7.17): the planning agent's first velocity of
+   the cheapest trajectory; :func:`execute_action` (line 14) returns it as the command (the
+   simulation integrates it; the goal test of lines 15-16 is the simulation's arrival test).
+
+Agents that are not reactive are ignored (Algorithm 6 plans among reactive agents only). The
+workspace boundary is not part of HTTG's model (the thesis' HTTG has no wall term).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from planners.httg import HTTGParams, all_specifications, pair_indices, rollout
+from planners.policies.base import Planner, param
+from planners.registry import register
+from planners.snapshot import WorldSnapshot
+from planners.world import Scenario
+
+__all__ = ["TanpParams", "Tanp", "get_reactive_agents", "predict_destinations", "get_outcomes",
+           "get_outcome_probability", "get_best_outcomes", "httg", "score_trajectories",
+           "get_best_next_action", "execute_action"]
+
+#: Where padding slots of the local systems sit, metres from the planning agent (they
+#: interact with no one; the offset only keeps them apart).
+_GHOST_OFFSET = 1.0e3
+#: Log-probability of an impossible outcome (one that gives a padding pair a sign -1).
+_IMPOSSIBLE = -1.0e12
+
+
+@dataclass(frozen=True)
+class TanpParams:
+    """Parameters of TANP (Algorithm 6) and of the HTTG policy it rolls out.
+
+    The thesis gives ``K = 5``; it gives no values for the rest, chosen as stated in each doc.
+    """
+
+    outcomes: int = param(5, "K: how many of the most likely outcomes are rolled out "
+                             "(thesis: 5)", low=1, high=1024)
+    sensing_radius: float = param(3.0, "R, metres: radius of the sensing disk (destinations are "
+                                       "predicted on its boundary)", low=0.1)
+    max_reactive: int = param(3, "at most this many reactive agents, nearest first (3: the "
+                                 "thesis' 4-agent, 64-class cycle)", low=0, high=4)
+    reactive_within: float = param(0.0, "metres: agents closer than this are reactive even "
+                                         "when not in front (a variant of this project: the "
+                                         "thesis ignores every agent behind, 0)", low=0.0)
+    history: int = param(5, "observed positions the line of a destination prediction is "
+                            "fitted to", low=2, high=100)
+    horizon: float = param(3.0, "seconds of each HTTG prediction", low=0.1, high=60.0)
+    prediction_dt: float = param(0.1, "seconds, the HTTG step of the predictions", low=0.01,
+                                 high=1.0)
+    alpha_e: float = param(1.0, "alpha_e of eq. 7.16: weight of the energy (per m^2/s)",
+                           low=0.0)
+    alpha_a: float = param(0.1, "alpha_a of eq. 7.16: weight of the immediate acceleration "
+                                "(per m/s^2)", low=0.0)
+    alpha_s: float = param(10.0, "alpha_s of eq. 7.16: weight of the safety cost exp(-d_min)",
+                           low=0.0)
+    k_att: float = param(HTTGParams.k_att, "HTTG's goal attraction weight (eq. 7.12)", low=0.0)
+    k_rep: float = param(HTTGParams.k_rep, "HTTG's vortex repulsion weight (eq. 7.13)", low=0.0)
+    critical_distance: float = param(HTTGParams.critical_distance,
+                                     "HTTG's criticality threshold R_c, metres", low=0.01)
+    criticality_power: float = param(HTTGParams.criticality_power,
+                                     "HTTG's criticality polynomial degree", low=0.0, high=10.0)
+
+    def httg(self) -> HTTGParams:
+        """The :class:`~planners.httg.HTTGParams` of the predictions."""
+        return HTTGParams(k_att=self.k_att, k_rep=self.k_rep,
+                          critical_distance=self.critical_distance,
+                          criticality_power=self.criticality_power, dt=self.prediction_dt,
+                          goal_tolerance=HTTGParams.goal_tolerance,
+                          max_steps=max(1, int(math.ceil(self.horizon / self.prediction_dt))))
+
+
+def get_reactive_agents(positions: np.ndarray, velocities: np.ndarray, goals: np.ndarray,
+                        agents: np.ndarray, sensing_radius: float, max_reactive: int,
+                        reactive_within: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Algorithm 6, line 3: the reactive agents of each planning agent.
+
+    Args:
+        positions, velocities, goals: ``(n, 2)`` of every agent (m, m/s, m).
+        agents: ``(k,)`` the planning agents.
+        sensing_radius: metres. max_reactive: at most this many per planning agent.
+        reactive_within: metres; agents closer than this count even when behind (0: the
+            thesis' rule).
+
+    Returns:
+        ``(reactive, valid)``: ``(k, m)`` agent indices, nearest first, and ``(k, m)`` bool
+        (``False`` for padding), ``m = min(max_reactive, n - 1)``.
+    """
+    n = positions.shape[0]
+    me = positions[agents]  # (k, 2)
+    heading = velocities[agents].copy()
+    still = np.hypot(heading[:, 0], heading[:, 1]) < 1e-9
+    heading[still] = (goals[agents] - me)[still]
+    offset = positions[None, :, :] - me[:, None, :]  # (k, n, 2)
+    distance = np.hypot(offset[..., 0], offset[..., 1])
+    front = np.einsum("knc,kc->kn", offset, heading) > 0.0
+    ok = (front | (distance < reactive_within)) & (distance < sensing_radius)
+    ok[np.arange(agents.size), agents] = False
+    m = max(0, min(int(max_reactive), n - 1))
+    key = np.where(ok, distance, np.inf)
+    order = np.argsort(key, axis=1, kind="stable")[:, :m]
+    valid = np.take_along_axis(ok, order, axis=1)
+    return order, valid
+
+
+def predict_destinations(history: np.ndarray, velocities: np.ndarray, centres: np.ndarray,
+                         reactive: np.ndarray, valid: np.ndarray, sensing_radius: float
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """Algorithm 6, line 4 (section 7.1.6.1): predicted destinations and speeds.
+
+    Args:
+        history: ``(h, n, 2)`` the last ``h >= 1`` observed positions, oldest first, metres.
+        velocities: ``(n, 2)`` current velocities, m/s.
+        centres: ``(k, 2)`` the planning agents' positions (the sensing disks' centres), m.
+        reactive, valid: ``(k, m)`` from :func:`get_reactive_agents`.
+        sensing_radius: metres.
+
+    Returns:
+        ``(destinations, speeds)``: ``(k, m, 2)`` metres, where the line through the agent
+        along its fitted direction meets the sensing circle ahead of it (its own position if
+        it is at rest or outside the disk), and ``(k, m)`` m/s, its current speed (0 for
+        padding).
+    """
+    current = history[-1]  # (n, 2)
+    velocity = velocities
+    speed = np.hypot(velocity[:, 0], velocity[:, 1])
+    # principal axis of the recent positions (the fitted line), per agent
+    centred = history - history.mean(axis=0, keepdims=True)  # (h, n, 2)
+    cov = np.einsum("hni,hnj->nij", centred, centred)  # (n, 2, 2)
+    _, vectors = np.linalg.eigh(cov)
+    axis = vectors[:, :, 1]  # eigenvector of the largest eigenvalue, (n, 2)
+    spread = cov[:, 0, 0] + cov[:, 1, 1]
+    unit_v = velocity / np.maximum(speed, 1e-12)[:, None]
+    axis = np.where((spread > 1e-12)[:, None], axis, unit_v)
+    along = np.einsum("nc,nc->n", velocity, axis)
+    direction = axis * np.sign(along)[:, None]  # the velocity projected on the line
+    moving = (speed > 1e-6) & (np.abs(along) > 1e-9)
+    p = current[reactive]  # (k, m, 2)
+    d = direction[reactive]
+    rel = p - centres[:, None, :]
+    # |rel + t d| = R, t >= 0: t = -b + sqrt(b^2 - c)
+    b = np.einsum("kmc,kmc->km", rel, d)
+    c = np.einsum("kmc,kmc->km", rel, rel) - sensing_radius ** 2
+    t = -b + np.sqrt(np.maximum(b * b - c, 0.0))
+    t = np.where(moving[reactive] & (c <= 0.0), np.maximum(t, 0.0), 0.0)
+    destinations = p + t[..., None] * d
+    speeds = np.where(valid & moving[reactive], speed[reactive], 0.0)
+    return destinations, speeds
+
+
+def get_outcomes(size: int) -> np.ndarray:
+    """Algorithm 6, line 5: every specification of a local system of ``size`` agents,
+    ``(2**P, P)`` signs, ``P = size (size - 1) / 2`` (:func:`planners.httg.all_specifications`)."""
+    return all_specifications(size)
+
+
+def get_outcome_probability(outcomes: np.ndarray, positions: np.ndarray,
+                            velocities: np.ndarray, pair_valid: np.ndarray) -> np.ndarray:
+    """Algorithm 6, line 6 (eqs. 7.14-7.15): the log-probability of every outcome.
+
+    Args:
+        outcomes: ``(O, P)`` signs.
+        positions, velocities: ``(k, s, 2)`` of each local system (m, m/s).
+        pair_valid: ``(k, P)`` bool: pairs of real agents (a padding pair must be ``+1``).
+
+    Returns:
+        ``(k, O)`` natural-log probabilities, normalised over the possible outcomes (an
+        outcome that gives a padding pair ``-1`` gets ``-1e12``).
+    """
+    s = positions.shape[1]
+    iu, ju = pair_indices(s)
+    r = positions[:, ju] - positions[:, iu]  # (k, P, 2)
+    rd = velocities[:, ju] - velocities[:, iu]
+    momentum = 0.5 * (r[..., 0] * rd[..., 1] - r[..., 1] * rd[..., 0])  # (k, P)
+    # log sigmoid(+-L), stably
+    log_plus = -np.logaddexp(0.0, -momentum)
+    log_minus = -np.logaddexp(0.0, momentum)
+    log_plus = np.where(pair_valid, log_plus, 0.0)
+    log_minus = np.where(pair_valid, log_minus, _IMPOSSIBLE)
+    plus = (outcomes > 0).astype(float)  # (O, P)
+    logp = log_plus @ plus.T + log_minus @ (1.0 - plus).T  # (k, O)
+    top = logp.max(axis=1, keepdims=True)
+    return logp - (top + np.log(np.exp(logp - top).sum(axis=1, keepdims=True)))
+
+
+def get_best_outcomes(log_probability: np.ndarray, outcomes: np.ndarray, count: int
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Algorithm 6, line 7: the ``count`` most likely outcomes of each planning agent.
+
+    Returns:
+        ``(chosen, possible)``: ``(k, K)`` outcome indices, most likely first, and ``(k, K)``
+        bool (``False`` where fewer than ``K`` outcomes are possible),
+        ``K = min(count, O)``.
+    """
+    count = min(int(count), outcomes.shape[0])
+    chosen = np.argsort(-log_probability, axis=1, kind="stable")[:, :count]
+    possible = np.take_along_axis(log_probability, chosen, axis=1) > _IMPOSSIBLE / 2
+    return chosen, possible
+
+
+def httg(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray, specs: np.ndarray,
+         interacts: np.ndarray, params: HTTGParams):
+    """Algorithm 6, lines 9-11: every chosen outcome of every planning agent rolled out.
+
+    Args:
+        starts, goals: ``(k, K, s, 2)`` metres. speeds: ``(k, K, s)`` m/s.
+        specs: ``(k, K, P)`` signs. interacts: ``(k, K, s, s)`` bool.
+        params: the HTTG parameters (``max_steps`` is the horizon).
+
+    Returns:
+        The :class:`~planners.httg.HTTGRollout` of the ``k K`` systems (row-major).
+    """
+    k, K, s = speeds.shape
+    return rollout(starts.reshape(k * K, s, 2), goals.reshape(k * K, s, 2),
+                   speeds.reshape(k * K, s), specs.reshape(k * K, -1), params,
+                   interacts=interacts.reshape(k * K, s, s), record=True)
+
+
+def score_trajectories(positions: np.ndarray, velocities: np.ndarray, radii: np.ndarray,
+                       real: np.ndarray, dt: float, alpha_e: float, alpha_a: float,
+                       alpha_s: float) -> np.ndarray:
+    """Algorithm 6, line 12 (eq. 7.16): the cost of every predicted trajectory.
+
+    Args:
+        positions: ``(T + 1, B, s, 2)`` predicted samples, metres.
+        velocities: ``(B, s, 2)`` observed velocities at the start, m/s.
+        radii: ``(B, s)`` metres. real: ``(B, s)`` bool (padding agents excluded).
+        dt: seconds between samples. alpha_e, alpha_a, alpha_s: the weights.
+
+    Returns:
+        ``(B,)`` costs ``alpha_e E + alpha_a A + alpha_s exp(-d_min)``.
+    """
+    steps = np.diff(positions, axis=0) / dt  # (T, B, s, 2)
+    mask = real.astype(float)
+    energy = np.einsum("tbsc,tbsc,bs->b", steps, steps, mask) * dt
+    if steps.shape[0]:
+        first = steps[0]
+    else:
+        first = np.zeros_like(velocities)
+    change = first - velocities
+    acceleration = (np.hypot(change[..., 0], change[..., 1]) * mask).sum(axis=1) / dt
+    s = positions.shape[2]
+    iu, ju = pair_indices(s)
+    if iu.size:
+        diff = positions[:, :, iu] - positions[:, :, ju]  # (T + 1, B, P, 2)
+        gap = np.hypot(diff[..., 0], diff[..., 1]) - (radii[:, iu] + radii[:, ju])[None]
+        gap = np.where((real[:, iu] & real[:, ju])[None], gap, np.inf)
+        d_min = gap.min(axis=(0, 2))
+    else:
+        d_min = np.full(positions.shape[1], np.inf)
+    safety = np.exp(-np.minimum(d_min, 50.0))
+    return alpha_e * energy + alpha_a * acceleration + alpha_s * safety
+
+
+def get_best_next_action(positions: np.ndarray, costs: np.ndarray, possible: np.ndarray,
+                         dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Algorithm 6, line 13 (eq. 7.17): the planning agent's first velocity in the cheapest
+    trajectory of each planning agent.
+
+    Args:
+        positions: ``(T + 1, k, K, s, 2)`` metres (slot 0 of each system: the planning agent).
+        costs: ``(k, K)``. possible: ``(k, K)`` bool (impossible outcomes are never chosen).
+        dt: seconds between samples.
+
+    Returns:
+        ``(velocities, best)``: ``(k, 2)`` m/s and ``(k,)`` the index in ``0..K-1`` chosen.
+    """
+    costs = np.where(possible, costs, np.inf)
+    best = np.argmin(costs, axis=1)
+    rows = np.arange(costs.shape[0])
+    if positions.shape[0] < 2:
+        return np.zeros((costs.shape[0], 2)), best
+    return (positions[1, rows, best, 0] - positions[0, rows, best, 0]) / dt, best
+
+
+def execute_action(action: np.ndarray) -> np.ndarray:
+    """Algorithm 6, line 14: the command the simulation executes, ``(k, 2)`` m/s."""
+    return action
+
+
+@register
+class Tanp(Planner):
+    """Topologically Adaptive Navigation Planning (Mavrogiannis, thesis chapter 7)."""
+
+    name = "tanp"
+    summary = "TANP: predicts destinations, rolls out the K likeliest topologies with HTTG"
+    Params = TanpParams
+
+    def __init__(self, params: TanpParams, agents: np.ndarray, scenario: Scenario,
+                 rng: np.random.Generator) -> None:
+        super().__init__(params, agents, scenario, rng)
+        self._history = np.zeros((0, scenario.n, 2))
+        self._observed_at: float | None = None
+        self._httg = params.httg()
+        self._last: dict[str, Any] = {}
+
+    def _observe(self, snapshot: WorldSnapshot) -> np.ndarray:
+        """Ξ_past: the last ``history`` observed positions ``(h, n, 2)``, oldest first (one
+        sample per simulation time; a repeated call at the same time does not add one)."""
+        if snapshot.time != self._observed_at:
+            positions = np.asarray(snapshot.positions, dtype=float)[None]
+            self._history = np.concatenate([self._history, positions])[-self.params.history:]
+            self._observed_at = snapshot.time
+        return self._history
+
+    def compute(self, snapshot: WorldSnapshot) -> np.ndarray:
+        p = self.params
+        agents = self.agents
+        k = agents.size
+        positions = np.asarray(snapshot.positions, dtype=float)
+        velocities = np.asarray(snapshot.velocities, dtype=float)
+        history = self._observe(snapshot)
+        reactive, valid = get_reactive_agents(positions, velocities, snapshot.goals, agents,
+                                              p.sensing_radius, p.max_reactive,
+                                              p.reactive_within)
+        m = int(valid.sum(axis=1).max()) if valid.size else 0
+        reactive, valid = reactive[:, :m], valid[:, :m]
+        destinations, speeds = predict_destinations(history, velocities, positions[agents],
+                                                    reactive, valid, p.sensing_radius)
+        s = m + 1
+        # local systems: slot 0 the planning agent, slots 1..m its reactive agents (padded)
+        ghost = positions[agents][:, None, :] + _GHOST_OFFSET * np.arange(1, m + 1)[None, :, None]
+        local_pos = np.concatenate([positions[agents][:, None],
+                                    np.where(valid[..., None], positions[reactive], ghost)], 1)
+        local_vel = np.concatenate([velocities[agents][:, None],
+                                    np.where(valid[..., None], velocities[reactive], 0.0)], 1)
+        local_goal = np.concatenate([np.asarray(snapshot.goals)[agents][:, None],
+                                     np.where(valid[..., None], destinations, ghost)], 1)
+        local_speed = np.concatenate([np.where(snapshot.arrived[agents], 0.0,
+                                               snapshot.preferred_speeds[agents])[:, None],
+                                      speeds], 1)
+        local_radii = np.concatenate([snapshot.radii[agents][:, None],
+                                      np.where(valid, snapshot.radii[reactive], 0.0)], 1)
+        real = np.concatenate([np.ones((k, 1), dtype=bool), valid], 1)  # (k, s)
+        iu, ju = pair_indices(s)
+        pair_valid = real[:, iu] & real[:, ju]
+        outcomes = get_outcomes(s)
+        logp = get_outcome_probability(outcomes, local_pos, local_vel, pair_valid)
+        chosen, possible = get_best_outcomes(logp, outcomes, p.outcomes)
+        K = chosen.shape[1]
+        interacts = real[:, :, None] & real[:, None, :]
+        tile = lambda a: np.broadcast_to(a[:, None], (k, K) + a.shape[1:])  # noqa: E731
+        result = httg(tile(local_pos), tile(local_goal), tile(local_speed), outcomes[chosen],
+                      tile(interacts), self._httg)
+        costs = score_trajectories(result.positions, tile(local_vel).reshape(k * K, s, 2),
+                                   tile(local_radii).reshape(k * K, s),
+                                   tile(real).reshape(k * K, s), self._httg.dt, p.alpha_e,
+                                   p.alpha_a, p.alpha_s).reshape(k, K)
+        paths = result.positions.reshape((-1, k, K, s, 2))
+        action, best = get_best_next_action(paths, costs, possible, self._httg.dt)
+        self._last = {"reactive": reactive, "valid": valid, "chosen": chosen, "best": best,
+                      "log_probability": logp, "costs": costs, "outcomes": outcomes}
+        return execute_action(action)
+
+    def diagnostics(self) -> dict[str, Any]:
+        """Per planning agent: its reactive agents, the K outcomes (signs over its local pairs)
+        with their probabilities and costs, and the one it followed; JSON-ready."""
+        if not self._last:
+            return {"agents": []}
+        last = self._last
+        out = []
+        for row, agent in enumerate(self.agents.tolist()):
+            valid = last["valid"][row]
+            chosen = last["chosen"][row]
+            out.append({
+                "agent": int(agent),
+                "reactive": [int(j) for j in last["reactive"][row][valid]],
+                "outcomes": [[int(v) for v in last["outcomes"][c]] for c in chosen],
+                "probabilities": [float(np.exp(last["log_probability"][row, c])) for c in chosen],
+                "costs": [float(v) if np.isfinite(v) else None for v in last["costs"][row]],
+                "best": int(last["best"][row]),
+            })
+        return {"agents": out}

@@ -1,0 +1,70 @@
+"""TANP (thesis Algorithm 6) as a registered planner."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planners.policies import PLANNERS, get_planner
+from planners.policies.tanp import (Tanp, get_best_outcomes, get_outcome_probability,
+                                    get_outcomes, get_reactive_agents, predict_destinations)
+from planners.sim import simulate
+from planners.world import CircleWorkspace, Scenario, homogeneous
+
+
+def test_tanp_is_registered():
+    assert get_planner("tanp") is Tanp and Tanp in PLANNERS
+    assert any(p["name"] == "outcomes" and p["default"] == 5 for p in Tanp.describe()["params"])
+
+
+def _scene(starts, goals, planner="tanp"):
+    starts = np.asarray(starts, dtype=float)
+    return Scenario(workspace=CircleWorkspace(diameter=6.0), starts=starts,
+                    goals=np.asarray(goals, dtype=float), radii=np.full(len(starts), 0.3),
+                    preferred_speeds=np.full(len(starts), 1.0),
+                    policies=homogeneous(planner, len(starts)), time_limit=20.0)
+
+
+def test_tanp_agents_reach_their_goals_without_collision_in_an_easy_scene():
+    # two agents on parallel lanes, 1.6 m apart, walking past each other
+    episode = simulate(_scene([[-2.5, 0.8], [2.5, -0.8]], [[2.5, 0.8], [-2.5, -0.8]]))
+    assert np.isfinite(episode.arrival_times).all()
+    assert episode.collisions.shape[0] == 0
+
+
+def test_reactive_agents_are_in_front_and_within_the_sensing_disk():
+    positions = np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0], [5.0, 0.0]])
+    velocities = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    reactive, valid = get_reactive_agents(positions, velocities, positions, np.array([0]),
+                                          3.0, 3)
+    assert reactive[0][valid[0]].tolist() == [1]
+
+
+def test_destinations_lie_on_the_sensing_circle_along_the_fitted_line():
+    history = np.stack([np.array([[0.0, 0.0], [1.0 + 0.1 * k, 0.5]]) for k in range(5)])
+    velocities = np.array([[0.0, 0.0], [1.0, 0.0]])
+    dest, speed = predict_destinations(history, velocities, np.array([[0.0, 0.0]]),
+                                       np.array([[1]]), np.array([[True]]), 3.0)
+    assert np.hypot(*dest[0, 0]) == pytest.approx(3.0)
+    assert dest[0, 0, 1] == pytest.approx(0.5) and dest[0, 0, 0] > 1.4
+    assert speed[0, 0] == pytest.approx(1.0)
+
+
+def test_outcome_probabilities_follow_the_angular_momentum():
+    outcomes = get_outcomes(2)  # [[-1], [+1]]
+    positions = np.array([[[0.0, 0.0], [2.0, 0.0]]])
+    velocities = np.array([[[0.0, 0.0], [0.0, 1.0]]])  # counter-clockwise: L > 0
+    logp = get_outcome_probability(outcomes, positions, velocities, np.array([[True]]))
+    assert np.exp(logp).sum() == pytest.approx(1.0)
+    assert logp[0, 1] > logp[0, 0]
+    chosen, possible = get_best_outcomes(logp, outcomes, 5)
+    assert chosen[0, 0] == 1 and possible.all() and chosen.shape == (1, 2)
+
+
+def test_padding_pairs_make_outcomes_impossible():
+    outcomes = get_outcomes(3)
+    positions = np.zeros((1, 3, 2)) + np.arange(3)[None, :, None]
+    pair_valid = np.array([[True, False, False]])  # only agents 0 and 1 are real
+    logp = get_outcome_probability(outcomes, positions, np.zeros((1, 3, 2)), pair_valid)
+    chosen, possible = get_best_outcomes(logp, outcomes, 5)
+    assert possible.sum() == 2
