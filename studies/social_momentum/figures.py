@@ -1,7 +1,8 @@
 """Figures of the section 5.3.1 study (thesis Figures 5.5 and 5.6), matplotlib with Agg.
 
 Each figure is written as PNG and SVG. Points are planner means per number of agents with 95%
-confidence intervals of the mean (t distribution, ``N - 1`` dof); the reference planner's
+confidence intervals of the mean (t distribution, ``N - 1`` dof) over the scenes every planner
+completed; the reference planner's
 points (SM) are marked black where it is significantly better (complexity: lower; path
 irregularity: different, as in the thesis' caption) than every other planner, green where it is
 significantly better than some of them only (paired t-tests, ``alpha``).
@@ -43,8 +44,9 @@ def _significance(results: StudyResults, metric: str, n: int, alpha: float,
     """Which other planners the reference differs from significantly for ``metric`` at ``n``
     (``direction`` -1: lower only; ``None``: either way), and which were tested."""
     significant, tested = [], []
+    reference = results.labels[0]
     for row in results.ttests:
-        if row.metric != metric or row.n != n:
+        if row.metric != metric or row.n != n or row.reference != reference:
             continue
         tested.append(row.other)
         if row.t is None or row.p is None:
@@ -72,7 +74,7 @@ def _plot_metric(results: StudyResults, metric: str, stem: Path, *, title: str,
                 continue
             xs.append(n + offsets[label])
             means.append(cell.mean)
-            errs.append(_ci95(cell.sd, count))
+            errs.append(_ci95(cell.sd, cell.episodes))
         ax.errorbar(xs, means, yerr=errs, color=colour, marker="o", markersize=5, capsize=3,
                     linewidth=1.5, label=label)
     reference = labels[0]
@@ -106,7 +108,8 @@ def _plot_metric(results: StudyResults, metric: str, stem: Path, *, title: str,
     ax.set_xticks(sizes)
     ax.set_xlabel("number of agents")
     ax.set_ylabel(ylabel)
-    ax.set_title(f"{title}\n{count} scenarios per size, mean with 95% CI", fontsize=10)
+    ax.set_title(f"{title}\nscenes every planner completed (of {count} per size), mean with "
+                 f"95% CI", fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()

@@ -6,18 +6,74 @@ every other module of the study reads them from here.
 
 from __future__ import annotations
 
-from typing import Any
+import json
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from planners.errors import SocnavError
 
-__all__ = ["PLANNERS", "QUICK_SCENARIOS", "ALPHA", "THESIS_LOWER_BOUND", "THESIS_TABLE_5_1",
+__all__ = ["PLANNERS", "DEFAULT_PLANNERS", "PlannerSpec", "parse_planner_spec", "TESTED_METRICS",
+           "PATH_IRREGULARITY_READINGS", "THESIS_COLUMN", "POPULATION",
+           "SENSITIVITY_HORIZONS", "SENSITIVITY_NOISE", "SENSITIVITY_SCENARIOS",
+           "QUICK_SCENARIOS", "ALPHA", "THESIS_LOWER_BOUND", "THESIS_TABLE_5_1",
            "THESIS_SCENARIOS", "THESIS_AGENTS", "SCENARIO", "METRICS", "FIELDS", "EXTRA_METRICS",
            "DESCRIPTIONS", "StudyError", "scenario_seed"]
 
-#: Study labels of the planners and their registry names.
-PLANNERS: dict[str, str] = {"SM": "sm", "SF": "sf", "ORCA": "orca"}
+#: Study labels of the planners and their registry names (a bare label maps through this).
+PLANNERS: dict[str, str] = {"SM": "sm", "SM-KR": "sm-kr", "SF": "sf", "ORCA": "orca"}
+#: The thesis' three planners, as ``--planner`` specs: the study's default.
+DEFAULT_PLANNERS = ("SM=sm", "SF=sf", "ORCA=orca")
+
+
+class PlannerSpec(NamedTuple):
+    """A planner of the study: its ``label``, registry ``name`` and parameters (as given)."""
+
+    label: str
+    name: str
+    params: dict[str, Any]
+
+
+def _value(text: str) -> Any:
+    """``"0.6"`` -> 0.6, ``"31"`` -> 31, ``"true"`` -> True, anything else stays a string."""
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
+def parse_planner_spec(text: str) -> PlannerSpec:
+    """``"LABEL=NAME[:key=value,...]"`` (or a bare label such as ``"SM"``) -> a spec.
+
+    Values are JSON scalars where they parse as one (``0.6``, ``31``, ``true``), else strings.
+
+        >>> parse_planner_spec("SMT=sm:n_headings=31,lam=0.6")
+        PlannerSpec(label='SMT', name='sm', params={'n_headings': 31, 'lam': 0.6})
+
+    Raises:
+        StudyError: for an empty label or name, or a parameter without ``=``.
+    """
+    text = str(text).strip()
+    if "=" not in text.split(":", 1)[0]:
+        label, rest = text, ""
+        name = PLANNERS.get(label, label.lower())
+        if ":" in label:
+            raise StudyError(f"planner {text!r}: parameters need LABEL=NAME:key=value")
+    else:
+        label, rest = text.split("=", 1)
+        name, _, rest = rest.partition(":")
+    label, name = label.strip(), name.strip()
+    if not label or not name:
+        raise StudyError(f"planner {text!r}: expected LABEL=NAME[:key=value,...]")
+    params: dict[str, Any] = {}
+    for item in filter(None, (part.strip() for part in rest.split(","))):
+        key, eq, value = item.partition("=")
+        if not eq or not key.strip():
+            raise StudyError(f"planner {text!r}: parameter {item!r} is not key=value")
+        params[key.strip()] = _value(value.strip())
+    return PlannerSpec(label, name, params)
+
+
 #: Scenarios per size in quick mode.
 QUICK_SCENARIOS = 10
 #: Significance level of the figures' markers.
@@ -49,19 +105,42 @@ SCENARIO = {"generator": "antipodal", "diameter": 5.0, "agent_diameter": 0.6,
             "preferred_speed": 1.0, "dt": 0.1, "time_limit": 30.0}
 #: The thesis' two measures (Table 5.1): complexity index and path irregularity (rad/m).
 METRICS = ("complexity", "path_irregularity")
+#: The three readings of path irregularity (:data:`planners.metrics.PATH_IRREGULARITY_READINGS`)
+#: by the study's field: ``path_irregularity`` is the divergence variation.
+PATH_IRREGULARITY_READINGS = {"path_irregularity": "divergence_variation",
+                              "turning_rate": "excess_turning",
+                              "mean_divergence": "mean_divergence"}
+#: The measures every pair of planners is tested on: complexity and the three readings.
+TESTED_METRICS = ("complexity", "path_irregularity", "turning_rate", "mean_divergence")
+#: The Table 5.1 column each tested measure is compared with.
+THESIS_COLUMN = {"complexity": "complexity", "path_irregularity": "path_irregularity",
+                 "turning_rate": "path_irregularity", "mean_divergence": "path_irregularity"}
 #: Per-episode numbers sent back by the workers, in this order (columns of the sample arrays).
 FIELDS = ("complexity", "path_irregularity", "turning_rate", "collisions", "arrivals", "success",
           "experiment_time", "path_efficiency", "average_acceleration", "energy",
-          "minimum_clearance", "mean_time_to_goal")
+          "minimum_clearance", "mean_time_to_goal", "mean_divergence")
 #: Means reported under ``"metrics"`` (besides the two measures of the thesis).
-EXTRA_METRICS = ("turning_rate", "path_efficiency", "average_acceleration", "energy",
-                 "minimum_clearance", "mean_time_to_goal", "experiment_time")
+EXTRA_METRICS = ("turning_rate", "mean_divergence", "path_efficiency", "average_acceleration",
+                 "energy", "minimum_clearance", "mean_time_to_goal", "experiment_time")
+#: The population every mean and test is computed over, per ``n``.
+POPULATION = ("the scenes in which every planner of the study completed (all agents arrived "
+              "before the time limit)")
+#: The ORCA sensitivity sweep: time horizons (s) x preferred-velocity noise (m/s).
+SENSITIVITY_HORIZONS = (0.5, 1.0, 2.0, 5.0)
+SENSITIVITY_NOISE = (0.0, 0.2, 0.5)
+#: Scenes per ``n`` of the sensitivity sweep (fewer than the study's: 12 ORCA runs per scene).
+SENSITIVITY_SCENARIOS = 25
 #: How the study computes what it reports, written into ``results.json`` under ``"config"``.
 DESCRIPTIONS = {
     "scenario_seed": "numpy.random.SeedSequence([seed, n, s]).generate_state(1)[0]",
     "braid_projection": "global x-t plane (angle 0)",
-    "ttest": "scipy.stats.ttest_rel, paired over scenarios, dof = N - 1 (t = 0, p = 1 "
-             "when every paired difference is exactly 0, where scipy gives NaN)",
+    "ttest": "scipy.stats.ttest_rel, paired over the scenes every planner completed, "
+             "dof = N - 1 (t = 0, p = 1 when every paired difference is exactly 0, where "
+             "scipy gives NaN)",
+    "wilcoxon": "scipy.stats.wilcoxon (two-sided, zero differences dropped; p = 1 when "
+                "every difference is 0) over the same scenes",
+    "effect_size": "Cohen's d_z: mean paired difference / its sample sd (ddof = 1)",
+    "population": POPULATION,
     "figure_error_bars": "95% confidence interval of the mean (t distribution)",
 }
 

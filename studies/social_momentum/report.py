@@ -3,17 +3,32 @@
 from __future__ import annotations
 
 from studies.social_momentum.formatting import fmt, fmt_p
-from studies.social_momentum.protocol import METRICS, THESIS_LOWER_BOUND, THESIS_TABLE_5_1
+from studies.social_momentum.protocol import (PATH_IRREGULARITY_READINGS, SENSITIVITY_HORIZONS,
+                                              SENSITIVITY_NOISE, TESTED_METRICS,
+                                              THESIS_COLUMN, THESIS_LOWER_BOUND,
+                                              THESIS_TABLE_5_1)
 from studies.social_momentum.records import StudyResults
 
 __all__ = ["format_report"]
 
 #: Further measures in the report's "Other measures" lines, in order.
-_OTHER_MEASURES = ("turning_rate", "path_efficiency", "minimum_clearance", "mean_time_to_goal")
+_OTHER_MEASURES = ("path_efficiency", "minimum_clearance", "mean_time_to_goal")
+#: How each tested measure is named in the report.
+_TITLES = {"complexity": "complexity",
+           **{m: f"PI:{r}" for m, r in PATH_IRREGULARITY_READINGS.items()}}
+
+
+def _thesis_pair(results: StudyResults, reference: str, other: str) -> str | None:
+    """The Table 5.1 pair (``"SM-SF"``/``"SM-ORCA"``) a study pair stands for, if any."""
+    planners = results.config.planners
+    if not planners[reference].planner.startswith("sm"):
+        return None
+    return {"sf": "SM-SF", "orca": "SM-ORCA"}.get(planners[other].planner)
 
 
 def format_report(results: StudyResults) -> str:
-    """A plain-text report: means and sds, t-tests beside Table 5.1, bounds, claims, time.
+    """A plain-text report: completion, means and sds over the common scenes, paired tests
+    beside Table 5.1, bounds, collisions, the ORCA sensitivity sweep, claims, time.
 
     Sizes are listed in increasing ``n``; planners in study order. A saved ``results.json``
     can be reported with ``format_report(StudyResults.from_dict(json.load(handle)))``.
@@ -22,15 +37,40 @@ def format_report(results: StudyResults) -> str:
     labels = results.labels
     sizes = sorted(results.sizes)
     cells = results.cells
+    planners = config.planners
     lines = []
     lines.append(f"Social Momentum simulation study (thesis section 5.3.1): {config.scenarios} "
                  f"antipodal scenarios per size, n = {', '.join(map(str, sizes))}, planners "
                  f"{', '.join(labels)}, seed {config.seed}"
                  + (" [quick mode]" if config.quick else ""))
+    for label in labels:
+        p = planners[label]
+        note = {"sm": "the thesis' SM (eq. 5.6 as written: an unestablished pair scores 0)",
+                "sm-kr": "SM + keep-right for unestablished pairs: an ADDITION to the thesis",
+                }.get(p.planner, "")
+        lines.append(f"  {label} = {p.planner}" + (f": {note}" if note else ""))
     lines.append("")
-    for metric, title in (("complexity", "Complexity index (braid, x-t projection)"),
-                          ("path_irregularity", "Path irregularity, rad/m")):
-        lines.append(f"{title}: mean (sd)")
+    lines.append("Completion (all agents arrived before the time limit) and collisions, "
+                 "fraction of all scenes")
+    width = max(8, *map(len, labels)) + 2
+    lines.append(f"  {'n':>3}" + "".join(f"{label:>{width + 10}}" for label in labels)
+                 + f"{'common scenes':>16}")
+    for n in sizes:
+        row = f"  {n:>3}"
+        for label in labels:
+            c = cells[label][n]
+            row += f"{c.completion:>{width}.3f} / {c.collision_rate:.3f}  "
+        row += f"{results.common_scenes[n]:>10} / {config.scenarios}"
+        lines.append(row)
+    lines.append("  (completion / collision rate; the common scenes are those every planner "
+                 "completed: every mean, sd and test below is over them)")
+    lines.append("")
+    for metric in TESTED_METRICS:
+        title = ("Complexity index (braid, x-t projection)" if metric == "complexity" else
+                 f"Path irregularity, reading '{PATH_IRREGULARITY_READINGS[metric]}'"
+                 + (" (the thesis' measure here)" if metric == "path_irregularity" else "")
+                 + (", rad" if metric == "mean_divergence" else ", rad/m"))
+        lines.append(f"{title}: mean (sd) over the common scenes")
         header = f"  {'n':>3}" + "".join(f"{label:>18}" for label in labels)
         if metric == "complexity":
             header += f"{'Lower Bound':>14}"
@@ -44,8 +84,15 @@ def format_report(results: StudyResults) -> str:
                 row += f"{fmt(results.lower_bounds[n].mean, 4):>14}"
             lines.append(row)
         lines.append("")
-    lines.append("Other measures, means per planner: turning rate (rad/m) / path efficiency / "
-                 "minimum clearance (m) / time to goal (s)")
+    lines.append("Complexity over every episode, truncated braids of time-outs included "
+                 "(for comparison only; not the study's population)")
+    lines.append(f"  {'n':>3}" + "".join(f"{label:>18}" for label in labels))
+    for n in sizes:
+        lines.append(f"  {n:>3}" + "".join(
+            f"{fmt(cells[label][n].summaries_all['complexity'].mean):>18}" for label in labels))
+    lines.append("")
+    lines.append("Other measures over the common scenes, means: path efficiency / minimum "
+                 "clearance (m) / time to goal (s)")
     for n in sizes:
         parts = []
         for label in labels:
@@ -53,34 +100,29 @@ def format_report(results: StudyResults) -> str:
             parts.append(f"{label} " + " / ".join(fmt(v, 2) for v in values))
         lines.append(f"  {n:>3}   " + ";  ".join(parts))
     lines.append("")
-    lines.append("Complexity index over the episodes in which every agent arrived: "
-                 "mean (episodes)")
-    lines.append(f"  {'n':>3}" + "".join(f"{label:>18}" for label in labels))
-    for n in sizes:
-        arrived = [cells[label][n].complexity_all_arrived for label in labels]
-        lines.append(f"  {n:>3}" + "".join(f"{fmt(a.mean):>10} ({a.episodes:>5})"
-                                           for a in arrived))
-    lines.append("")
-    lines.append("Paired t-tests (dof = N - 1), measured vs thesis Table 5.1 (N = 200)")
-    width = max([9] + [len(r.pair) for r in results.ttests])
-    lines.append(f"  {'n':>3} {'pair':<{width}} {'metric':<18} {'t':>9} {'p':>8}   "
-                 f"{'thesis t':>9} {'thesis p':>9}")
+    lines.append("Paired tests over the common scenes: Student's t (dof = scenes - 1), "
+                 "Wilcoxon signed-rank p, Cohen's d_z; beside thesis Table 5.1 (N = 200)")
+    pw = max([9] + [len(r.pair) for r in results.ttests])
+    lines.append(f"  {'n':>3} {'pair':<{pw}} {'measure':<26} {'t':>8} {'p':>8} "
+                 f"{'Wilcoxon p':>10} {'d':>6} {'scenes':>6}   {'thesis t':>9} {'thesis p':>8}")
     thesis = {(r["metric"], r["n"], r["pair"]): r for r in THESIS_TABLE_5_1}
-    for metric in METRICS:
-        for row in (r for r in results.ttests if r.metric == metric):
-            ref = thesis.get((metric, row.n, row.pair))
-            ref_t = f"{ref['t']:.3f}" if ref else "-"
-            ref_p = ("< 0.001" if ref["p_below"] else f"{ref['p']:.3f}") if ref else "-"
-            lines.append(f"  {row.n:>3} {row.pair:<{width}} {metric:<18} {fmt(row.t):>9} "
-                         f"{fmt_p(row.p):>8}   {ref_t:>9} {ref_p:>9}")
+    for row in results.ttests:
+        ref_pair = _thesis_pair(results, row.reference, row.other)
+        ref = thesis.get((THESIS_COLUMN[row.metric], row.n, ref_pair)) if ref_pair else None
+        ref_t = f"{ref['t']:.3f}" if ref else "-"
+        ref_p = ("< 0.001" if ref["p_below"] else f"{ref['p']:.3f}") if ref else "-"
+        lines.append(f"  {row.n:>3} {row.pair:<{pw}} {_TITLES[row.metric]:<26} "
+                     f"{fmt(row.t):>8} {fmt_p(row.p):>8} {fmt_p(row.wilcoxon_p):>10} "
+                     f"{fmt(row.effect_size, 2):>6} {row.scenes:>6}   {ref_t:>9} {ref_p:>8}")
     lines.append("")
     lines.append(f"Lower Bound (thesis: {THESIS_LOWER_BOUND:.4f} for every n): " + ", ".join(
         f"n={n}: {fmt(results.lower_bounds[n].mean, 4)}" for n in sizes))
     lines.append("")
     lines.append("Collisions (contact onsets) / episodes with a collision / agents arrived "
-                 "/ successful episodes")
+                 "/ completed episodes / successful episodes")
     for label in labels:
-        parts = [f"n={n}: {c.collisions} / {c.collision_episodes} / {c.arrivals} / {c.success}"
+        parts = [f"n={n}: {c.collisions} / {c.collision_episodes} / {c.arrivals} / "
+                 f"{c.completed} / {c.success}"
                  for n, c in ((n, cells[label][n]) for n in sizes)]
         lines.append(f"  {label:<{max(5, *map(len, labels))}} " + "; ".join(parts))
     failed = sum(cell.failed_episodes for per_size in cells.values() for cell in per_size.values())
@@ -88,7 +130,29 @@ def format_report(results: StudyResults) -> str:
         lines.append(f"  {failed} episodes failed (NaN), e.g.: "
                      + " | ".join(results.errors[:3]))
     lines.append("")
-    lines.append("Claims of section 5.3.1.3:")
+    table = results.sensitivity
+    if table is not None:
+        lines.append(f"ORCA sensitivity: time horizon x preferred-velocity noise, on the first "
+                     f"{table.scenarios} scenes of each n (fewer than the study's "
+                     f"{config.scenarios}: 12 ORCA runs per scene); per n: completion, and the "
+                     f"complexity and path irregularity (divergence variation, rad/m) means "
+                     f"over that configuration's own completed episodes")
+        lines.append(f"  {'horizon s':>9} {'noise m/s':>9}" + "".join(
+            f"{f'n={n}: done  cplx    PI':>24}" for n in sizes))
+        by_key = {(c.time_horizon, c.noise, c.n): c for c in table.cells}
+        for h in SENSITIVITY_HORIZONS:
+            for s in SENSITIVITY_NOISE:
+                row = f"  {h:>9g} {s:>9g}"
+                for n in sizes:
+                    c = by_key.get((h, s, n))
+                    row += (f"{c.completion:>10.2f} {fmt(c.complexity.mean):>6} "
+                            f"{fmt(c.path_irregularity.mean, 2):>6}" if c else f"{'-':>24}")
+                lines.append(row)
+        lines.append(f"  (the study's ORCA: time horizon {table.params.get('time_horizon')} s, "
+                     f"noise {table.params.get('pref_noise')} m/s)")
+        lines.append("")
+    lines.append("Claims of section 5.3.1.3 (population: " +
+                 (results.claims[0].population if results.claims else "-") + "):")
     for claim in results.claims:
         verdict = {True: "REPRODUCED", False: "NOT REPRODUCED", None: "NOT TESTED"}[
             claim.reproduced]

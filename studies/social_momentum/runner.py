@@ -20,36 +20,52 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 from studies.social_momentum.claims import evaluate_claims
-from studies.social_momentum.protocol import (ALPHA, FIELDS, PLANNERS, QUICK_SCENARIOS,
-                                              SCENARIO, StudyError)
+from studies.social_momentum.protocol import (ALPHA, DEFAULT_PLANNERS, FIELDS, QUICK_SCENARIOS,
+                                              SCENARIO, PlannerSpec,
+                                              StudyError, parse_planner_spec)
 from studies.social_momentum.records import PlannerConfig, StudyConfig, StudyResults
-from studies.social_momentum.statistics import cell_results, lower_bound, paired_tests
+from studies.social_momentum.statistics import (cell_results, common_scenes, lower_bound,
+                                                paired_tests)
 from studies.social_momentum.worker import ChunkResult, ChunkTask, ResolvedPlanner, run_chunk
+
+#: Keys of the ``"config"`` block a planner label may not take (``config[label]`` holds it).
+RESERVED_LABELS = frozenset({"scenarios", "agents", "seed", "quick", "workers", "planners",
+                             "reference", "scenario", "scenario_seed", "scenario_seeds",
+                             "braid_projection", "ttest", "wilcoxon", "effect_size",
+                             "population", "figure_error_bars", "alpha"})
 
 __all__ = ["run_study"]
 
 
-def _resolve_planners(planners: Sequence[str],
+def _resolve_planners(planners: Sequence[str | PlannerSpec],
                       planner_params: Mapping[str, Mapping[str, Any]] | None
                       ) -> list[ResolvedPlanner]:
-    """Study labels to registered planners with validated parameters; raises StudyError."""
+    """Planner specs (``"LABEL=NAME[:key=value,...]"``, a bare label, or a
+    :class:`~.protocol.PlannerSpec`) to registered planners with validated parameters;
+    ``planner_params[label]`` adds to (and overrides) a spec's parameters. Raises StudyError."""
+    from planners.errors import SocnavError
     from planners.policies import available, get_planner
 
     if not planners:
         raise StudyError("no planners to compare")
-    labels = [str(p) for p in planners]
+    specs = [p if isinstance(p, tuple) else parse_planner_spec(p) for p in planners]
+    labels = [spec[0] for spec in specs]
     if len(set(labels)) != len(labels):
-        raise StudyError(f"planners {labels} name a planner twice")
+        raise StudyError(f"planners {labels} name a label twice")
     registered = available()
     out = []
-    for label in labels:
-        name = PLANNERS.get(label, label.lower())
+    for label, name, params in specs:
+        if label in RESERVED_LABELS or "_vs_" in label:
+            raise StudyError(f"planner label {label!r} is reserved (or contains '_vs_')")
         if name not in registered:
             raise StudyError(
                 f"planner {label!r} (registry name {name!r}) is not registered; available: "
                 f"{', '.join(sorted(registered))}")
-        params = dict((planner_params or {}).get(label, {}))
-        get_planner(name).validate_params(params, field_prefix=f"planner_params.{label}")
+        params = {**dict(params), **dict((planner_params or {}).get(label, {}))}
+        try:
+            get_planner(name).validate_params(params, field_prefix=f"planner {label}")
+        except SocnavError as error:
+            raise StudyError(str(error)) from None
         out.append(ResolvedPlanner(label, name, params))
     return out
 
@@ -87,14 +103,15 @@ def _params(name: str, params: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _run_tasks(payload: list[ChunkTask], workers: int, progress: bool,
-               collect: Callable[[ChunkResult], int], episodes: int) -> None:
+               collect: Callable[[ChunkResult], int], episodes: int,
+               desc: str = "social-momentum") -> None:
     """Run ``payload`` (in this process if ``workers == 1``), calling ``collect`` on each
     :class:`~.worker.ChunkResult` as it arrives; ``collect`` returns the episodes it holds,
     which advance a tqdm bar over ``episodes`` on stderr."""
     from tqdm import tqdm
 
     bar = tqdm(total=episodes, unit="episode", file=sys.stderr, disable=not progress,
-               desc="social-momentum", dynamic_ncols=True)
+               desc=desc, dynamic_ncols=True)
     try:
         if workers == 1:
             for task in payload:
@@ -108,11 +125,37 @@ def _run_tasks(payload: list[ChunkTask], workers: int, progress: bool,
         bar.close()
 
 
+def _execute(payload: list[ChunkTask], workers: int, progress: bool, scenarios: int,
+             desc: str = "social-momentum"
+             ) -> tuple[dict[str, dict[int, np.ndarray]], dict[int, np.ndarray], list[str]]:
+    """Run ``payload``; returns ``data[label][n]`` ``(scenarios, len(FIELDS))``, the Lower
+    Bounds ``lower[n]`` ``(scenarios,)`` (NaN until filled) and the errors."""
+    labels = [p.label for p in payload[0].planners]
+    sizes = sorted({task.n for task in payload})
+    data = {label: {n: np.full((scenarios, len(FIELDS)), np.nan) for n in sizes}
+            for label in labels}
+    lower = {n: np.full(scenarios, np.nan) for n in sizes}
+    errors: list[str] = []
+
+    def collect(result: ChunkResult) -> int:
+        lower[result.n][result.indices] = result.lower_bounds
+        for label in labels:
+            data[label][result.n][result.indices] = np.asarray(result.rows[label], dtype=float)
+        errors.extend(result.errors)
+        return len(result.indices) * len(labels)
+
+    episodes = sum(len(task.indices) for task in payload) * len(labels)
+    _run_tasks(payload, min(int(workers), len(payload)), progress, collect, episodes, desc)
+    return data, lower, errors
+
+
 def run_study(*, scenarios: int = 200, agents: Sequence[int] = (3, 4, 5, 6), seed: int = 0,
               out: Path | None = None, quick: bool = False, workers: int | None = None,
-              progress: bool = True, planners: Sequence[str] = ("SM", "SF", "ORCA"),
+              progress: bool = True,
+              planners: Sequence[str | PlannerSpec] = DEFAULT_PLANNERS,
               planner_params: Mapping[str, Mapping[str, Any]] | None = None,
-              save_episodes: bool = False) -> StudyResults:
+              save_episodes: bool = False,
+              sensitivity_scenarios: int = 0) -> StudyResults:
     """Run the section 5.3.1 study and return its results.
 
     Args:
@@ -124,11 +167,16 @@ def run_study(*, scenarios: int = 200, agents: Sequence[int] = (3, 4, 5, 6), see
         quick: at most :data:`~.protocol.QUICK_SCENARIOS` scenarios per size (a few seconds).
         workers: processes (default: the machine's CPU count; 1 runs in this process).
         progress: a tqdm progress bar on stderr.
-        planners: study labels; ``SM``, ``SF``, ``ORCA`` map to the registry names ``sm``,
-            ``sf``, ``orca``, any other label to its lower-case registry name. The first is the
-            reference of the t-tests (pairs ``"SM-SF"``, ``"SM-ORCA"``).
-        planner_params: parameters per label (default: each planner's registry defaults).
+        planners: ``"LABEL=NAME[:key=value,...]"`` specs (default the thesis' three,
+            ``SM=sm``, ``SF=sf``, ``ORCA=orca``); a bare label maps through
+            :data:`~.protocol.PLANNERS` (``SM``, ``SM-KR``, ``SF``, ``ORCA``) or to its
+            lower-case registry name. Every pair is tested (``"SM_vs_SF"``, ...).
+        planner_params: more parameters per label (default: each planner's registry defaults).
         save_episodes: also save every episode to ``out/episodes/n{N}/{LABEL}_{s}.npz``.
+        sensitivity_scenarios: scenes per ``n`` of the ORCA sensitivity sweep, run with the
+            first label whose planner is ``orca`` on the study's first scenes (0, the default
+            here, skips it; ``socnav bench social-momentum`` runs
+            :data:`~.protocol.SENSITIVITY_SCENARIOS`, 2 in quick mode).
 
     Returns:
         The :class:`~.records.StudyResults`, claims, wall time and files included.
@@ -158,32 +206,31 @@ def run_study(*, scenarios: int = 200, agents: Sequence[int] = (3, 4, 5, 6), see
 
     payload = [ChunkTask(n, indices, int(seed), resolved, episodes_dir)
                for n, indices in _chunks(sizes, scenarios, int(workers))]
-    # data[label][n]: (scenarios, len(FIELDS)); lower[n]: (scenarios,); NaN until filled.
-    data = {label: {n: np.full((scenarios, len(FIELDS)), np.nan) for n in sizes}
-            for label in labels}
-    lower = {n: np.full(scenarios, np.nan) for n in sizes}
-    errors: list[str] = []
-
-    def collect(result: ChunkResult) -> int:
-        lower[result.n][result.indices] = result.lower_bounds
-        for label in labels:
-            data[label][result.n][result.indices] = np.asarray(result.rows[label], dtype=float)
-        errors.extend(result.errors)
-        return len(result.indices) * len(labels)
-
+    data, lower, errors = _execute(payload, int(workers), progress, scenarios)
     workers = min(int(workers), len(payload))
-    _run_tasks(payload, workers, progress, collect, scenarios * len(sizes) * len(labels))
 
     config = StudyConfig(
         scenarios=scenarios, agents=tuple(sizes), seed=int(seed), quick=bool(quick),
         workers=workers, planners={p.label: PlannerConfig(p.name, _params(p.name, p.params))
                                    for p in resolved},
         scenario=dict(SCENARIO), alpha=ALPHA)
+    common = {n: common_scenes(data, n) for n in sizes}
+    sensitivity = None
+    orca = next((p for p in resolved if p.name == "orca"), None)
+    if orca is not None and sensitivity_scenarios > 0:
+        from studies.social_momentum.sensitivity import sensitivity_table
+
+        count = min(int(sensitivity_scenarios), scenarios)
+        sensitivity = sensitivity_table(
+            config.planners[orca.label].params, sizes, count, int(seed),
+            lambda tasks: _execute(tasks, int(workers), progress, count, "orca-sensitivity")[0])
     results = StudyResults(
-        cells={label: {n: cell_results(data[label][n], n) for n in sizes} for label in labels},
+        cells={label: {n: cell_results(data[label][n], n, common[n]) for n in sizes}
+               for label in labels},
         ttests=paired_tests(data, labels, sizes),
         lower_bounds={n: lower_bound(lower[n]) for n in sizes},
-        errors=tuple(errors[:50]), config=config)
+        errors=tuple(errors[:50]), config=config,
+        common_scenes={n: int(common[n].sum()) for n in sizes}, sensitivity=sensitivity)
     results = replace(results, claims=tuple(evaluate_claims(results)),
                       wall_seconds=time.perf_counter() - started)
     if out_dir is None:

@@ -1,0 +1,151 @@
+"""What separates this Social Momentum from the thesis': a sweep on tuning seeds only.
+
+The chapter-5 study draws its scenarios from study seed 0 (and 1 for confirmation); this
+module draws them from study seed :data:`TUNING_SEED` (10000) through the same
+:func:`~.protocol.scenario_seed`, so nothing measured here is tuned on the study's scenarios.
+
+Each *configuration* is a planner (registry name and parameters) and scenario overrides (the
+time step, the preferred speed). :func:`sweep` runs every configuration on the same antipodal
+scenarios and returns, per configuration and ``n``, the per-scene complexity and whether the
+episode completed (every agent arrived). :func:`distance_to_table_5_1` compares an SM
+configuration with the baselines run on the same scenes: paired t over the scenes every one of
+them completed, rescaled to the thesis' 200 scenes (``t * sqrt(200 / N)``), against the
+complexity column of Table 5.1.
+
+    >>> rows = sweep(literal_grid(), scenarios=40)  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import multiprocessing
+from typing import Any, Mapping, NamedTuple, Sequence
+
+import numpy as np
+
+from studies.social_momentum.protocol import SCENARIO, THESIS_TABLE_5_1, scenario_seed
+
+__all__ = ["TUNING_SEED", "Configuration", "literal_grid", "sweep", "distance_to_table_5_1"]
+
+#: The study seed of the tuning scenarios (the chapter-5 study uses 0 and 1).
+TUNING_SEED = 10000
+#: Chapter 4's action set (section 4.5: 31 straight segments over pi, 3 waypoints at dt 0.2 s).
+CHAPTER_4_ACTIONS = {"n_headings": 31, "heading_span": 90.0, "n_speeds": 1, "horizon": 0.4}
+#: The thesis' speeds and step: dt 0.2 s, SM 1.2 m/s (chapter 4), SF v0 1.6 m/s, v_max 1.7.
+THESIS_DT = 0.2
+THESIS_SM_SPEED = 1.2
+THESIS_SF = {"desired_speed": 1.6, "v_max": 1.7}
+
+
+class Configuration(NamedTuple):
+    """A planner as swept: ``label``, registry ``planner``, ``params``, scenario ``overrides``."""
+
+    label: str
+    planner: str
+    params: Mapping[str, Any]
+    overrides: Mapping[str, Any]
+
+
+def literal_grid() -> list[Configuration]:
+    """Every literal SM (``unestablished="zero"``) over the choices the thesis leaves open:
+    action set (defaults / chapter 4's), lambda (0.3 / the thesis' 0.6), normalisation
+    (max / none), sign filter (R / all agents), speeds (1 m/s at dt 0.1 s / the thesis' 1.2 m/s
+    at 0.2 s): 32 configurations."""
+    out = []
+    for actions, lam, normalise, agents, speeds in itertools.product(
+            ("default", "ch4"), (0.3, 0.6), ("max", "none"), ("reactive", "all"),
+            ("default", "thesis")):
+        params: dict[str, Any] = {"lam": lam, "normalise": normalise, "momentum_agents": agents}
+        if actions == "ch4":
+            params.update(CHAPTER_4_ACTIONS)
+        overrides: dict[str, Any] = {}
+        if speeds == "thesis":
+            params["speed"] = THESIS_SM_SPEED
+            overrides["dt"] = THESIS_DT
+        label = f"{actions}/lam{lam}/{normalise}/{agents}/{speeds}"
+        out.append(Configuration(label, "sm", params, overrides))
+    return out
+
+
+def baselines(speeds: str = "default") -> list[Configuration]:
+    """SF and ORCA with their defaults; ``speeds="thesis"``: dt 0.2 s and SF at 1.6 m/s."""
+    if speeds == "thesis":
+        return [Configuration("SF/thesis", "sf", dict(THESIS_SF), {"dt": THESIS_DT}),
+                Configuration("ORCA/thesis", "orca", {}, {"dt": THESIS_DT})]
+    return [Configuration("SF/default", "sf", {}, {}),
+            Configuration("ORCA/default", "orca", {}, {})]
+
+
+def _run_one(task: tuple[Configuration, int, list[int]]) -> tuple[str, int, list[float],
+                                                                   list[bool]]:
+    from planners.metrics import topological_complexity
+    from planners.scenarios import antipodal
+    from planners.sim import simulate
+
+    config, n, indices = task
+    options = {k: v for k, v in SCENARIO.items() if k != "generator"}
+    options.update(config.overrides)
+    complexity, completed = [], []
+    for s in indices:
+        scenario = antipodal(n, seed=scenario_seed(TUNING_SEED, n, s), planner=config.planner,
+                             params=dict(config.params), **options)
+        episode = simulate(scenario)
+        complexity.append(topological_complexity(episode.positions, episode.times))
+        completed.append(bool(np.isfinite(episode.arrival_times).all()))
+    return config.label, n, complexity, completed
+
+
+def sweep(configs: Sequence[Configuration], *, scenarios: int = 40,
+          agents: Sequence[int] = (3, 4, 5, 6), workers: int = 1
+          ) -> dict[str, dict[int, dict[str, list]]]:
+    """Run every configuration on the tuning scenes ``s < scenarios`` for every ``n``.
+
+    Returns:
+        ``{label: {n: {"complexity": [S floats], "completed": [S bools]}}}``.
+    """
+    tasks = [(c, n, list(range(scenarios))) for c in configs for n in agents]
+    if workers > 1:
+        with multiprocessing.get_context().Pool(workers) as pool:
+            results = pool.map(_run_one, tasks)
+    else:
+        results = [_run_one(t) for t in tasks]
+    out: dict[str, dict[int, dict[str, list]]] = {}
+    for label, n, complexity, completed in results:
+        out.setdefault(label, {})[n] = {"complexity": complexity, "completed": completed}
+    return out
+
+
+def distance_to_table_5_1(runs: Mapping[str, Mapping[int, Mapping[str, list]]], sm: str,
+                          sf: str, orca: str) -> dict[str, Any]:
+    """How close SM configuration ``sm`` comes to Table 5.1's complexity column.
+
+    For each ``n`` and pair (SM-SF, SM-ORCA): the paired t over the scenes all three completed,
+    rescaled to 200 scenes, and the thesis' t. ``rms`` is the root-mean-square difference of
+    the rescaled t from the thesis' over the 8 cells; ``signs`` counts the cells whose sign
+    agrees; ``means`` gives SM's, SF's and ORCA's mean complexity over those scenes.
+    """
+    from scipy import stats
+
+    thesis = {(r["n"], r["pair"]): r["t"] for r in THESIS_TABLE_5_1 if r["metric"] == "complexity"}
+    cells, diffs, signs = {}, [], 0
+    for n in sorted(runs[sm]):
+        c = {k: np.asarray(runs[k][n]["complexity"]) for k in (sm, sf, orca)}
+        done = np.all([np.asarray(runs[k][n]["completed"]) for k in (sm, sf, orca)], axis=0)
+        for other, pair in ((sf, "SM-SF"), (orca, "SM-ORCA")):
+            a, b = c[sm][done], c[other][done]
+            if done.sum() < 2 or np.all(a == b):
+                t = 0.0
+            else:
+                t = float(stats.ttest_rel(a, b).statistic)
+            scaled = t * math.sqrt(200.0 / max(done.sum(), 1))
+            ref = thesis.get((n, pair), math.nan)
+            cells[f"{pair} n={n}"] = {"t": t, "t_200": scaled, "thesis_t": ref,
+                                      "scenes": int(done.sum())}
+            diffs.append(scaled - ref)
+            signs += int(np.sign(scaled) == np.sign(ref))
+        cells[f"means n={n}"] = {k: float(c[k][done].mean()) if done.any() else math.nan
+                                 for k in (sm, sf, orca)}
+        cells[f"completion n={n}"] = {k: float(np.mean(runs[k][n]["completed"]))
+                                      for k in (sm, sf, orca)}
+    return {"rms": float(np.sqrt(np.mean(np.square(diffs)))), "signs": signs, "cells": cells}
