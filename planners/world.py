@@ -153,7 +153,9 @@ class CircleWorkspace(Workspace):
     def outline(self, samples: int = 72) -> np.ndarray:
         angle = np.linspace(0.0, 2.0 * math.pi, samples + 1)
         cx, cy = self.center
-        return np.column_stack([cx + self.radius * np.cos(angle), cy + self.radius * np.sin(angle)])
+        ring = np.column_stack([cx + self.radius * np.cos(angle), cy + self.radius * np.sin(angle)])
+        ring[-1] = ring[0]  # closed exactly (sin 2 pi is not 0 in floating point)
+        return ring
 
     def bounds(self) -> tuple[float, float, float, float]:
         cx, cy = self.center

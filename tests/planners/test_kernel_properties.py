@@ -171,7 +171,7 @@ def test_workspace_geometry_is_consistent(workspace, raw, margin):
 @pytest.mark.parametrize("workspace", WORKSPACES, ids=repr)
 def test_outline_is_a_closed_boundary_inside_the_bounds(workspace):
     outline = workspace.outline()
-    assert outline.ndim == 2 and outline.shape[1] == 2 and np.allclose(outline[0], outline[-1])
+    assert outline.ndim == 2 and outline.shape[1] == 2 and np.array_equal(outline[0], outline[-1])
     assert np.allclose(workspace.signed_distance(outline), 0.0, atol=1e-9)
     xmin, ymin, xmax, ymax = workspace.bounds()
     assert outline[:, 0].min() == pytest.approx(xmin) and outline[:, 1].max() == pytest.approx(ymax)
