@@ -14,7 +14,9 @@ For each agent ``i`` driven by this planner, every step (frequent replanning):
    (a stopped pair has no momentum to read, and two stopped SM agents tend to stay stopped).
    An action is held for ``horizon`` seconds (default 1 s = 10 simulation steps), or until
    the agent has covered its distance to the goal, whichever is shorter, so the action
-   straight at the goal lands on it instead of overshooting. The agent replans every step.
+   straight at the goal lands on it instead of overshooting; within one step of its goal
+   the agent's speeds are capped at ``d_goal / dt`` (the simulation holds a command for a
+   whole step). The agent replans every step.
 2. **Collision checking** (``A_cf``): each action is checked against *every* other agent
    (whatever its planner; agents waiting at their goals included) moving at its current
    velocity, continuously over the action's duration ``[0, h_a]``: the minimum distance of
@@ -313,6 +315,10 @@ class SocialMomentum(Planner):
 
         # 1. actions: rotate the goal direction by each offset, scale by each speed level
         full = (np.full(k, p.speed) if p.speed > 0 else snapshot.preferred_speeds[ag])
+        # within one step of the goal, slow down to land on it (as preferred velocities do):
+        # the simulation holds a command for a whole step, so a full-speed action would
+        # overshoot a goal on the circumference and the agent would hover around it
+        full = np.minimum(full, d_goal / snapshot.dt)
         speed = full[:, None] * self._levels[None, :]  # (k, A)
         ux = e[:, 0:1] * self._cos - e[:, 1:2] * self._sin
         uy = e[:, 0:1] * self._sin + e[:, 1:2] * self._cos

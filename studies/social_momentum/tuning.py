@@ -77,8 +77,8 @@ def baselines(speeds: str = "default") -> list[Configuration]:
             Configuration("ORCA/default", "orca", {}, {})]
 
 
-def _run_one(task: tuple[Configuration, int, list[int]]) -> tuple[str, int, list[float],
-                                                                   list[bool]]:
+def _run_one(task: tuple[Configuration, int, list[int]]
+             ) -> tuple[str, int, list[float], list[bool], list[int]]:
     from planners.metrics import topological_complexity
     from planners.scenarios import antipodal
     from planners.sim import simulate
@@ -86,14 +86,15 @@ def _run_one(task: tuple[Configuration, int, list[int]]) -> tuple[str, int, list
     config, n, indices = task
     options = {k: v for k, v in SCENARIO.items() if k != "generator"}
     options.update(config.overrides)
-    complexity, completed = [], []
+    complexity, completed, collisions = [], [], []
     for s in indices:
         scenario = antipodal(n, seed=scenario_seed(TUNING_SEED, n, s), planner=config.planner,
                              params=dict(config.params), **options)
         episode = simulate(scenario)
         complexity.append(topological_complexity(episode.positions, episode.times))
         completed.append(bool(np.isfinite(episode.arrival_times).all()))
-    return config.label, n, complexity, completed
+        collisions.append(int(episode.collisions.shape[0]))
+    return config.label, n, complexity, completed, collisions
 
 
 def sweep(configs: Sequence[Configuration], *, scenarios: int = 40,
@@ -102,7 +103,8 @@ def sweep(configs: Sequence[Configuration], *, scenarios: int = 40,
     """Run every configuration on the tuning scenes ``s < scenarios`` for every ``n``.
 
     Returns:
-        ``{label: {n: {"complexity": [S floats], "completed": [S bools]}}}``.
+        ``{label: {n: {"complexity": [S floats], "completed": [S bools], "collisions": [S
+        ints]}}}`` (collisions: contact onsets per episode).
     """
     tasks = [(c, n, list(range(scenarios))) for c in configs for n in agents]
     if workers > 1:
@@ -111,8 +113,9 @@ def sweep(configs: Sequence[Configuration], *, scenarios: int = 40,
     else:
         results = [_run_one(t) for t in tasks]
     out: dict[str, dict[int, dict[str, list]]] = {}
-    for label, n, complexity, completed in results:
-        out.setdefault(label, {})[n] = {"complexity": complexity, "completed": completed}
+    for label, n, complexity, completed, collisions in results:
+        out.setdefault(label, {})[n] = {"complexity": complexity, "completed": completed,
+                                        "collisions": collisions}
     return out
 
 
