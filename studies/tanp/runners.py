@@ -1,0 +1,388 @@
+"""The three chapter-7 studies: :func:`run_httg_study` (Table 7.1),
+:func:`run_httg_chomp_study` (Table 7.2) and :func:`run_tanp_study` (Fig. 7.6).
+
+Each checks its arguments, runs with a tqdm progress bar on stderr, returns its typed record
+(:mod:`.records`) and, given ``out``, writes ``results.json`` and its figures (PNG) there.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing
+import os
+import sys
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
+from typing import Any, Callable, NamedTuple, Sequence
+
+import numpy as np
+
+from studies.tanp import protocol as P
+from studies.tanp.records import (ChompRow, ChompStudyResults, HttgRow, HttgStudyResults,
+                                  PairedTest, Summary, TanpCell, TanpStudyResults)
+
+__all__ = ["run_httg_study", "run_httg_chomp_study", "run_tanp_study"]
+
+
+def _bar(total: int, desc: str, progress: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="scene", file=sys.stderr, disable=not progress,
+                dynamic_ncols=True)
+
+
+def _count(name: str, value: Any, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise P.StudyError(f"{name} must be an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+def _sizes(agents: Sequence[int], low: int) -> list[int]:
+    sizes = [_count("agents", n, low) for n in agents]
+    if not sizes or len(set(sizes)) != len(sizes):
+        raise P.StudyError(f"agents must be distinct integers >= {low}, got {list(agents)}")
+    return sizes
+
+
+def _write(out: Path | None, results: Any, plot: Callable[[Any, Path], list[Path]]) -> Any:
+    if out is None:
+        return results
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    figures = plot(results, out)
+    results = replace(results, files=(str(out / "results.json"),) + tuple(map(str, figures)))
+    with (out / "results.json").open("w") as handle:
+        json.dump(results.to_dict(), handle, indent=1)
+    return results
+
+
+def _pct(values: np.ndarray) -> float:
+    return float(100.0 * np.mean(values)) if np.size(values) else math.nan
+
+
+# --------------------------------------------------------------------------- Table 7.1
+
+def run_httg_study(*, scenarios: int = P.HTTG_SCENARIOS, agents: Sequence[int] = P.HTTG_AGENTS,
+                   seed: int = P.EVAL_SEED, out: Path | None = None, quick: bool = False,
+                   progress: bool = True, params: Any = None) -> HttgStudyResults:
+    """Table 7.1: HTTG's success in producing every topology of random challenging scenes.
+
+    Args:
+        scenarios: scenes per number of agents (thesis: 100); ``quick`` caps it at
+            :data:`~.protocol.HTTG_QUICK_SCENARIOS`.
+        agents: numbers of agents (thesis: 2, 3, 4, 5).
+        seed: the study seed (scenes from :func:`~.protocol.scenario_seed`).
+        out: folder for ``results.json`` and ``table_7_1.png``; ``None`` writes nothing.
+        params: :class:`planners.httg.HTTGParams` (default: its defaults).
+    """
+    from planners.httg import HTTGParams, generate_all
+
+    started = time.perf_counter()
+    scenarios = _count("scenarios", scenarios, 1)
+    scenarios = min(scenarios, P.HTTG_QUICK_SCENARIOS) if quick else scenarios
+    sizes = _sizes(agents, 2)
+    params = params or HTTGParams()
+    rows = []
+    bar = _bar(scenarios * len(sizes), "httg (Table 7.1)", progress)
+    try:
+        for n in sizes:
+            every, realised, arrived, clear, steps, seconds = [], [], [], [], [], []
+            for index in range(scenarios):
+                starts, goals, speeds = P.httg_scene(n, P.scenario_seed(seed, "httg", n, index))
+                tic = time.perf_counter()
+                result = generate_all(starts, goals, speeds, params, record=False)
+                seconds.append(time.perf_counter() - tic)
+                every.append(bool(result.success.all()))
+                realised.append(result.success)
+                arrived.append(result.arrived.all(axis=1))
+                clear.append(result.min_distance >= 2 * P.AGENT_RADIUS)
+                steps.append(result.steps)
+                bar.update(1)
+            thesis = P.THESIS_TABLE_7_1.get(n, {"outcomes": 2 ** (n * (n - 1) // 2),
+                                                "success": math.nan})
+            rows.append(HttgRow(
+                n=n, outcomes=2 ** (n * (n - 1) // 2), scenarios=scenarios, success=_pct(every),
+                classes_realised=_pct(np.concatenate(realised)),
+                arrived=_pct(np.concatenate(arrived)), collision_free=_pct(np.concatenate(clear)),
+                mean_steps=float(np.mean(np.concatenate(steps))),
+                seconds_per_scene=float(np.mean(seconds)), thesis_outcomes=thesis["outcomes"],
+                thesis_success=thesis["success"]))
+    finally:
+        bar.close()
+    results = HttgStudyResults(rows=tuple(rows), params=asdict(params), seed=int(seed),
+                               quick=bool(quick), generator=P.httg_scene.__doc__.split(":")[0])
+    from studies.tanp.report import httg_findings
+
+    results = replace(results, findings=httg_findings(results),
+                      wall_seconds=time.perf_counter() - started)
+    from studies.tanp.figures import plot_httg
+
+    return _write(out, replace(results, wall_seconds=time.perf_counter() - started), plot_httg)
+
+
+# --------------------------------------------------------------------------- Table 7.2
+
+def run_httg_chomp_study(*, problems: int = P.CHOMP_PROBLEMS, seed: int = P.EVAL_SEED,
+                         out: Path | None = None, quick: bool = False, progress: bool = True,
+                         httg_params: Any = None, chomp_params: Any = None
+                         ) -> ChompStudyResults:
+    """Table 7.2: HTTG against CHOMP on the same random 2-agent passing-side problems.
+
+    Each problem is solved by CHOMP (:func:`planners.chomp.chomp`) and by HTTG alone (one
+    problem per call, both timed the same way, interleaved); HTTG is also timed once over all
+    problems in one batched call.
+    """
+    from planners.chomp import ChompParams, chomp
+    from planners.httg import HTTGParams, rollout
+
+    started = time.perf_counter()
+    problems = _count("problems", problems, 1)
+    problems = min(problems, P.CHOMP_QUICK_PROBLEMS) if quick else problems
+    httg_params = httg_params or HTTGParams()
+    chomp_params = chomp_params or ChompParams()
+    reach = 2 * P.AGENT_RADIUS
+    radii = np.full(2, P.AGENT_RADIUS)
+    cases = [P.chomp_problem(P.scenario_seed(seed, "chomp", 2, i)) for i in range(problems)]
+    c_ok, c_topo, c_it, c_topo_it, c_s = [], [], [], [], []
+    h_ok, h_clear, h_it, h_s = [], [], [], []
+    rollout(cases[0][0], cases[0][1], cases[0][2], np.array([[cases[0][3]]]), httg_params,
+            record=False)  # warm-up
+    bar = _bar(problems, "httg-chomp (Table 7.2)", progress)
+    try:
+        for starts, goals, speeds, side in cases:
+            result = chomp(starts, goals, speeds, side, radii, chomp_params)
+            c_ok.append(result.success)
+            c_topo.append(result.topology_success)
+            c_it.append(result.iterations)
+            c_topo_it.append(result.topology_iterations)
+            c_s.append(result.seconds)
+            tic = time.perf_counter()
+            h = rollout(starts, goals, speeds, np.array([[side]]), httg_params, record=False)
+            h_s.append(time.perf_counter() - tic)
+            h_ok.append(bool(h.success[0]))
+            h_clear.append(bool(h.success[0] and h.min_distance[0] >= reach))
+            h_it.append(int(h.steps[0]))
+            bar.update(1)
+    finally:
+        bar.close()
+    tic = time.perf_counter()
+    batch = rollout(np.stack([c[0] for c in cases]), np.stack([c[1] for c in cases]),
+                    np.stack([c[2] for c in cases]), np.array([[c[3]] for c in cases]),
+                    httg_params, record=False)
+    batched = (time.perf_counter() - tic) / problems
+    if not np.array_equal(batch.success, np.array(h_ok)):
+        raise P.StudyError("HTTG's batched rollout disagrees with its one-problem rollouts")
+    c_ok, c_topo, h_ok = np.array(c_ok), np.array(c_topo), np.array(h_ok)
+    c_topo_it, h_it = np.array(c_topo_it), np.array(h_it)
+    t = P.THESIS_TABLE_7_2
+    rows = (
+        ChompRow(planner="CHOMP", problems=problems, success=_pct(c_topo),
+                 success_collision_free=_pct(c_ok),
+                 iterations=float(np.mean(c_topo_it[c_topo])) if c_topo.any() else math.nan,
+                 iterations_all=float(np.mean(c_topo_it)), seconds=float(np.mean(c_s)),
+                 seconds_batched=None, thesis_success=t["CHOMP"]["success"],
+                 thesis_iterations=t["CHOMP"]["iterations"], thesis_seconds=t["CHOMP"]["seconds"]),
+        ChompRow(planner="HTTG", problems=problems, success=_pct(h_ok),
+                 success_collision_free=_pct(np.array(h_clear)),
+                 iterations=float(np.mean(h_it[h_ok])) if h_ok.any() else math.nan,
+                 iterations_all=float(np.mean(h_it)), seconds=float(np.mean(h_s)),
+                 seconds_batched=batched, thesis_success=t["HTTG"]["success"],
+                 thesis_iterations=t["HTTG"]["iterations"], thesis_seconds=t["HTTG"]["seconds"]),
+    )
+    results = ChompStudyResults(rows=rows, httg_params=asdict(httg_params),
+                                chomp_params=asdict(chomp_params), seed=int(seed),
+                                quick=bool(quick), speedup=float(np.mean(c_s) / np.mean(h_s)),
+                                speedup_batched=float(np.mean(c_s) / batched))
+    from studies.tanp.figures import plot_chomp
+    from studies.tanp.report import chomp_findings
+
+    results = replace(results, findings=chomp_findings(results),
+                      wall_seconds=time.perf_counter() - started)
+    return _write(out, results, plot_chomp)
+
+
+# --------------------------------------------------------------------------- Fig. 7.6
+
+class _Task(NamedTuple):
+    n: int
+    condition: str
+    indices: list[int]
+    seed: int
+    planners: dict[str, tuple[str, dict[str, Any]]]
+
+
+class _TaskResult(NamedTuple):
+    n: int
+    condition: str
+    indices: list[int]
+    rows: dict[str, list[tuple[float, ...]]]  # per planner: metrics..., collided, arrived
+    errors: list[str]
+
+
+def episode_measures(episode: Any, measured: np.ndarray, homogeneous: bool) -> tuple[float, ...]:
+    """The Fig. 7.6 measures of one episode (section 7.2.3).
+
+    Returns:
+        ``(experiment_time s, safety m, path_efficiency, acceleration m/s^2, collided,
+        arrived)``: the time of the last sample (when everyone arrived, or the time limit);
+        the smallest gap between two discs (centre distance minus both radii) between any two
+        agents (homogeneous) or between a measured agent and any other (heterogeneous); the
+        mean over measured agents of straight-line over travelled distance (NaN if one did not
+        arrive); the mean over measured agents of their mean acceleration per step; whether a
+        collision involved a measured agent; whether every measured agent arrived.
+    """
+    from planners.metrics import (average_acceleration, counted_segments, experiment_time,
+                                  path_efficiency)
+
+    positions = episode.positions
+    radii = episode.scenario.radii
+    n = positions.shape[1]
+    others = np.setdiff1d(np.arange(n), measured) if not homogeneous else np.arange(n)
+    diff = positions[:, measured, None, :] - positions[:, None, others, :]
+    gap = np.hypot(diff[..., 0], diff[..., 1]) - (radii[measured][:, None] + radii[others][None])
+    same = measured[:, None] == others[None, :]
+    gap = np.where(same[None], np.inf, gap)
+    safety = float(gap.min()) if np.isfinite(gap).any() else math.nan
+    counted = counted_segments(episode.times, episode.arrival_times)
+    arrived = np.isfinite(episode.arrival_times[measured])
+    efficiency = path_efficiency(positions, counted)[measured]
+    efficiency = float(np.mean(efficiency)) if arrived.all() else math.nan
+    acceleration = float(np.nanmean(average_acceleration(positions, episode.times,
+                                                         counted)[measured]))
+    hits = episode.collisions
+    collided = bool(np.isin(hits[:, 1], measured).any() or np.isin(hits[:, 2], measured).any()) \
+        if hits.size else False
+    return (experiment_time(episode.times), safety, efficiency, acceleration, float(collided),
+            float(arrived.all()))
+
+
+def _run_task(task: _Task) -> _TaskResult:
+    from planners.errors import SocnavError
+    from planners.sim import simulate
+
+    rows: dict[str, list[tuple[float, ...]]] = {label: [] for label in task.planners}
+    errors: list[str] = []
+    homogeneous = task.condition == "homogeneous"
+    measured = np.arange(task.n) if homogeneous else np.array([0])
+    for index in task.indices:
+        s_seed = P.scenario_seed(task.seed, "tanp", task.n, index)
+        for label, (name, params) in task.planners.items():
+            try:
+                scenario = P.tanp_scenario(task.n, s_seed, task.condition, name, params)
+                rows[label].append(episode_measures(simulate(scenario), measured, homogeneous))
+            except SocnavError as error:  # recorded, never hidden
+                errors.append(f"n={task.n} {task.condition} scene={index} {label}: {error}")
+                rows[label].append((math.nan,) * 6)
+    return _TaskResult(task.n, task.condition, task.indices, rows, errors)
+
+
+def _summary(values: np.ndarray) -> Summary:
+    finite = values[np.isfinite(values)]
+    return Summary(mean=float(finite.mean()) if finite.size else math.nan,
+                   sd=float(finite.std(ddof=1)) if finite.size > 1 else math.nan,
+                   count=int(finite.size))
+
+
+def _paired(a: np.ndarray, b: np.ndarray, higher_is_better: bool) -> PairedTest:
+    from scipy import stats
+
+    keep = np.isfinite(a) & np.isfinite(b)
+    if keep.sum() < 2:
+        return PairedTest(t=math.nan, p=math.nan, pairs=int(keep.sum()), better="")
+    if np.all(a[keep] == b[keep]):
+        return PairedTest(t=0.0, p=1.0, pairs=int(keep.sum()), better="")
+    result = stats.ttest_rel(a[keep], b[keep])
+    t, p = float(result.statistic), float(result.pvalue)
+    better = ""
+    if p < 0.05:
+        better = "TANP" if (t > 0) == higher_is_better else "ORCA"
+    return PairedTest(t=t, p=p, pairs=int(keep.sum()), better=better)
+
+
+#: Whether a larger value of each Fig. 7.6 measure is better.
+HIGHER_IS_BETTER = {"experiment_time": False, "safety": True, "path_efficiency": True,
+                    "acceleration": False}
+
+
+def run_tanp_study(*, scenarios: int = P.TANP_SCENARIOS, agents: Sequence[int] = P.TANP_AGENTS,
+                   conditions: Sequence[str] = P.CONDITIONS, seed: int = P.EVAL_SEED,
+                   out: Path | None = None, quick: bool = False, workers: int | None = None,
+                   progress: bool = True) -> TanpStudyResults:
+    """Fig. 7.6: TANP against ORCA on the same random scenes, three conditions.
+
+    Args:
+        scenarios: scenes per number of agents (thesis: 200), the same for every condition
+            and planner; ``quick`` caps it at :data:`~.protocol.TANP_QUICK_SCENARIOS`.
+        agents: numbers of agents (thesis: 2, 3, 4). conditions: of :data:`~.protocol.CONDITIONS`.
+        workers: processes (default: the CPU count; 1 runs here).
+    """
+    from planners.policies import get_planner
+
+    started = time.perf_counter()
+    scenarios = _count("scenarios", scenarios, 2)
+    scenarios = min(scenarios, P.TANP_QUICK_SCENARIOS) if quick else scenarios
+    sizes = _sizes(agents, 2)
+    for condition in conditions:
+        if condition not in P.CONDITIONS:
+            raise P.StudyError(f"unknown condition {condition!r} (expected {P.CONDITIONS})")
+    workers = _count("workers", workers if workers is not None else (os.cpu_count() or 1), 1)
+    planners = {"TANP": ("tanp", dict(P.TANP_PARAMS)), "ORCA": ("orca", dict(P.ORCA_PARAMS))}
+    resolved = {label: asdict(get_planner(name).validate_params(params))
+                for label, (name, params) in planners.items()}
+    per_task = max(1, min(10, math.ceil(scenarios / 2)))
+    tasks = [_Task(n, c, list(range(s, min(scenarios, s + per_task))), int(seed), planners)
+             for n in sorted(sizes, reverse=True) for c in conditions
+             for s in range(0, scenarios, per_task)]
+    data = {(n, c): {label: np.full((scenarios, 6), np.nan) for label in planners}
+            for n in sizes for c in conditions}
+    errors: list[str] = []
+    bar = _bar(scenarios * len(sizes) * len(conditions), "tanp (Fig. 7.6)", progress)
+
+    def collect(result: _TaskResult) -> None:
+        for label, rows in result.rows.items():
+            data[(result.n, result.condition)][label][result.indices] = np.array(rows)
+        errors.extend(result.errors)
+        bar.update(len(result.indices))
+
+    workers = min(workers, len(tasks))
+    try:
+        if workers == 1:
+            for task in tasks:
+                collect(_run_task(task))
+        else:
+            with multiprocessing.get_context().Pool(workers) as pool:
+                for result in pool.imap_unordered(_run_task, tasks):
+                    collect(result)
+    finally:
+        bar.close()
+    cells = []
+    for n in sizes:
+        for c in conditions:
+            cell = data[(n, c)]
+            summaries = {label: {m: _summary(cell[label][:, k])
+                                 for k, m in enumerate(P.TANP_METRICS)} for label in planners}
+            tests = {m: _paired(cell["TANP"][:, k], cell["ORCA"][:, k], HIGHER_IS_BETTER[m])
+                     for k, m in enumerate(P.TANP_METRICS)}
+            cells.append(TanpCell(
+                n=n, condition=c, scenarios=scenarios, summaries=summaries, tests=tests,
+                collisions={label: int(np.nansum(cell[label][:, 4])) for label in planners},
+                arrivals={label: int(np.nansum(cell[label][:, 5])) for label in planners},
+                samples={label: {m: tuple(float(v) for v in cell[label][:, k])
+                                 for k, m in enumerate(P.TANP_METRICS)} for label in planners}))
+    results = TanpStudyResults(
+        cells=tuple(cells), planners={label: {"planner": planners[label][0],
+                                              "params": resolved[label]} for label in planners},
+        tuning=("ORCA tuned like TANP: speed capped at the preferred speed "
+                "(max_speed_factor=1.0; TANP moves at exactly its preferred speed), clearance "
+                "from the true radii alone (radius_margin=0; TANP plans with the true radii), "
+                "time horizon 3 s (= TANP's prediction horizon)"),
+        seed=int(seed), quick=bool(quick), scenarios=scenarios, workers=workers,
+        errors=tuple(errors[:50]))
+    from studies.tanp.figures import plot_tanp
+    from studies.tanp.report import tanp_findings
+
+    results = replace(results, findings=tanp_findings(results),
+                      wall_seconds=time.perf_counter() - started)
+    return _write(out, results, plot_tanp)
