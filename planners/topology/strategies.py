@@ -34,7 +34,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import networkx as nx
 import numpy as np
@@ -150,28 +150,61 @@ class StrategySet:
         start_order: ``p_t``, the current order (agent labels by position).
         final_orders: ``M`` final orders ``p^d_m``.
         paths: per final order, its ``<= K`` move paths (Yen).
-        words: ``W`` signed words (tuples of generators), all strategies of all ``T^m``.
-        final_of_word: ``(W,)`` int, the ``m`` each word belongs to.
-        first_of_word: ``(W,)`` int, the generator class of each word's first generator
-            (:func:`generator_index`; ``2 (n - 1)`` for the trivial word).
-        counts: ``(M, G)`` int, how many words of ``T^m`` start with each generator class;
-            the inference only needs these (all words with the same ``m`` and first
-            generator have the same probability, eq. 3.16).
+        counts: ``(M, G)`` int, how many words of ``T^m`` start with each generator class
+            (a path of ``l >= 1`` moves starting with move ``s`` gives ``2^(l-1)`` words starting
+            with ``+s`` and as many with ``-s``); the inference only needs these (all words
+            with the same ``m`` and first generator have the same probability, eq. 3.16).
+
+    The words themselves (:attr:`words`, :attr:`final_of_word`, :attr:`first_of_word`) are
+    enumerated on first access only: there are up to ``K (n-1)! 2^(n(n-1)/2)`` of them.
     """
 
     n: int
     start_order: tuple[int, ...]
     final_orders: tuple[tuple[int, ...], ...]
     paths: tuple[tuple[tuple[int, ...], ...], ...]
-    words: tuple[tuple[int, ...], ...]
-    final_of_word: np.ndarray
-    first_of_word: np.ndarray
     counts: np.ndarray
 
     @property
     def size(self) -> int:
         """``|T|``, the number of candidate strategies."""
-        return len(self.words)
+        return int(self.counts.sum())
+
+    @cached_property
+    def _enumerated(self) -> tuple[tuple[tuple[int, ...], ...], np.ndarray, np.ndarray]:
+        n_classes = 2 * (self.n - 1) + 1
+        words: list[tuple[int, ...]] = []
+        final_of: list[np.ndarray] = []
+        first_of: list[np.ndarray] = []
+        for m, paths in enumerate(self.paths):
+            for path in paths:
+                block = signed_words(path)
+                words.extend(tuple(int(g) for g in row) for row in block)
+                if block.shape[1] == 0:
+                    first = np.full(1, n_classes - 1)
+                else:
+                    g = block[:, 0]
+                    first = 2 * (np.abs(g) - 1) + (g < 0)
+                final_of.append(np.full(block.shape[0], m))
+                first_of.append(first)
+        empty = np.zeros(0, dtype=int)
+        return (tuple(words), np.concatenate(final_of) if final_of else empty,
+                np.concatenate(first_of) if first_of else empty)
+
+    @property
+    def words(self) -> tuple[tuple[int, ...], ...]:
+        """The ``W`` signed words (tuples of generators) of all ``T^m``, path by path."""
+        return self._enumerated[0]
+
+    @property
+    def final_of_word(self) -> np.ndarray:
+        """``(W,)`` int, the ``m`` each word belongs to."""
+        return self._enumerated[1]
+
+    @property
+    def first_of_word(self) -> np.ndarray:
+        """``(W,)`` int, each word's first generator class (:func:`generator_index`)."""
+        return self._enumerated[2]
 
 
 def plan_strategies(start_order: Sequence[int], final_orders: Sequence[Sequence[int]],
@@ -185,7 +218,7 @@ def plan_strategies(start_order: Sequence[int], final_orders: Sequence[Sequence[
         k: paths per final order (thesis: 3).
 
     Returns:
-        The :class:`StrategySet`.
+        The :class:`StrategySet` (its words are enumerated lazily).
     """
     s = tuple(int(a) for a in start_order)
     n = len(s)
@@ -194,27 +227,16 @@ def plan_strategies(start_order: Sequence[int], final_orders: Sequence[Sequence[
         raise InvalidBraid("final_orders must be distinct")
     n_classes = 2 * (n - 1) + 1
     paths_all = []
-    words: list[tuple[int, ...]] = []
-    final_of: list[np.ndarray] = []
-    first_of: list[np.ndarray] = []
     counts = np.zeros((len(finals), n_classes), dtype=np.int64)
     for m, final in enumerate(finals):
         paths = tuple(k_shortest_transposition_paths(s, final, k))
         paths_all.append(paths)
         for path in paths:
-            block = signed_words(path)
-            words.extend(tuple(int(g) for g in row) for row in block)
-            if block.shape[1] == 0:
-                first = np.full(1, n_classes - 1)
+            if not path:
+                counts[m, n_classes - 1] += 1
             else:
-                g = block[:, 0]
-                first = 2 * (np.abs(g) - 1) + (g < 0)
-            final_of.append(np.full(block.shape[0], m))
-            first_of.append(first)
-            np.add.at(counts[m], first, 1)
-    return StrategySet(
-        n=n, start_order=s, final_orders=finals, paths=tuple(paths_all), words=tuple(words),
-        final_of_word=np.concatenate(final_of) if final_of else np.zeros(0, dtype=int),
-        first_of_word=np.concatenate(first_of) if first_of else np.zeros(0, dtype=int),
-        counts=counts,
-    )
+                half = 2 ** (len(path) - 1)
+                counts[m, 2 * (path[0] - 1)] += half
+                counts[m, 2 * (path[0] - 1) + 1] += half
+    return StrategySet(n=n, start_order=s, final_orders=finals, paths=tuple(paths_all),
+                       counts=counts)

@@ -1,0 +1,279 @@
+"""Socially Competent Navigation, continuous (thesis chapter 4, Algorithm 4), with the topology
+model of chapter 3 (the analytic inference of section 3.2).
+
+For each agent ``i`` driven by this planner, every simulation step (frequent replanning):
+
+1. **Action set** (section 4.5.1): ``n_headings`` (31) straight segments at ``speed`` (1.2 m/s),
+   headings spread evenly over ``heading_span`` (pi rad: +-90 deg around the direction to the
+   goal), time-parametrised with ``waypoints`` (3) waypoints ``step`` (0.2 s) apart: an action
+   lasts ``h = waypoints x step = 0.6 s`` (the ``T_f = 3`` steps of section 4.3.2), or until the
+   goal is reached, whichever is shorter.
+2. **CollisionChecking** (the thesis leaves it open): an action is collision-free if, with every
+   other agent moving at its current velocity (``collision_model="constant"``; or the
+   reciprocal relative velocity ``2 u_a - v_i - v_j`` of RVO), the two discs keep
+   ``r_i + r_j + margin`` apart over ``check_horizon`` seconds (closed-form minimum distance of
+   two linear motions; an agent already closer may move away, never closer) and its end point
+   lies in the workspace (or within the goal tolerance of the goal). ``check_horizon = 2 s`` and
+   ``margin = 0.3 m`` were chosen on antipodal scenes with seeds 100-119 (n = 2..5), which no
+   study uses: with the action's own 0.6 s and 0.1 m, 30-90 % of the episodes had a collision.
+3. **Reactive agents** (section 3.3.4.1 (a), (c)): other agents still travelling, within
+   ``sensing_radius`` and ahead of ``i`` (positive projection of their relative position on
+   ``i``'s heading: its velocity, or its goal direction when nearly stopped). With none,
+   Efficiency_Optim: the collision-free action ending closest to the goal.
+4. **GetTopologies / ScoreTopologies**: the analytic belief of
+   :mod:`planners.topology.inference` over ``i`` and its reactive agents (``K`` Yen paths per
+   final order, landmarks = every agent's current goal: the scene's public destinations),
+   projected on the x axis of ``i``'s frame ``F_i`` (origin at its start, y axis towards its
+   goal; section 4.3.2), evaluated for each action on the state at the action's end: ``i`` at
+   ``q_i + u_a h`` with velocity ``u_a``, every other agent extrapolated at its velocity.
+5. **MinimizeUtilityCost**: ``a* = argmin lam E(a) + (1 - lam) H(a)`` (eqs. 4.3-4.5) over the
+   collision-free actions, ``E`` the Euclidean distance (metres) from the action's end point to
+   the goal and ``H`` the entropy (bits) of ``P(tau | M_t, a)``, as written (no normalisation;
+   ``lam = 0.6``). Exact ties go to the heading closest to the goal direction. With no
+   collision-free action the agent takes, among the actions and "stop", the one with the
+   largest minimum clearance.
+
+Known limitation (measured on the same tuning seeds): eq. 4.3 is mirror-symmetric, so two SCN
+agents in a mirror-symmetric scene (two agents with antipodal goals always are) choose mirrored
+actions, i.e. the same physical side, and 5 of 20 such pairs collided or stalled; the separately
+named convention ``keep_right`` (e.g. 0.3 per radian) resolves them (0 of 20). It is off by
+default, as the thesis has no such term.
+
+``warmup_steps`` (default 0): for the first steps the agent runs Social Force instead (the
+thesis' SCN agents did so for 5 steps to collect context for the learned model, section 4.5.1).
+Diagnostics report, per agent, the reactive agents, ``|T|``, the entropy of the chosen action
+and the size of ``A_cf``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from planners.policies.base import Planner, param
+from planners.registry import get_planner, register
+from planners.snapshot import WorldSnapshot
+from planners.topology.inference import analytic_belief
+from planners.world import Scenario
+
+_EPS = 1e-12
+#: Below this speed (m/s) an agent's heading is its goal direction.
+HEADING_MIN_SPEED = 0.05
+#: Tie-break weight per radian of heading offset (prefers the goal direction).
+TIE_BREAK = 1e-9
+
+
+@dataclass(frozen=True)
+class SCNParams:
+    """Parameters of continuous SCN; defaults from thesis sections 4.4-4.5 where it gives them."""
+
+    lam: float = param(0.6, "lambda of eq. 4.3: weight of efficiency (metres) against consensus "
+                            "(entropy, bits)", low=0.0, high=1.0)
+    k: int = param(3, "Yen paths per final permutation (K)", low=1, high=10)
+    n_headings: int = param(31, "number of straight-segment actions", low=1, high=361)
+    heading_span: float = param(180.0, "the actions' headings cover this many degrees, centred on "
+                                       "the goal direction", low=0.0, high=360.0)
+    speed: float = param(1.2, "speed of every action, m/s", low=0.01, high=10.0)
+    step: float = param(0.2, "time between an action's waypoints, s", low=1e-3, high=10.0)
+    waypoints: int = param(3, "waypoints per action after the start (horizon = waypoints x step)",
+                           low=1, high=50)
+    sensing_radius: float = param(5.0, "metres within which agents ahead are reactive",
+                                  low=0.0, high=1000.0)
+    swap_eps: float = param(1.0, "epsilon of eq. 3.19, metres (not given by the thesis)",
+                            low=1e-6, high=100.0)
+    check_horizon: float = param(
+        2.0, "seconds over which the collision check extrapolates the action and the other "
+             "agents (at least the action's duration; not given by the thesis)",
+        low=0.0, high=60.0)
+    keep_right: float = param(
+        0.0, "a social convention added to eq. 4.3 (0 = the thesis): cost per radian a heading "
+             "turns left of the goal direction, applied when agents are reactive. Eq. 4.3 is "
+             "mirror-symmetric, so in a mirror-symmetric scene (any two agents with antipodal "
+             "goals) both agents pick mirrored actions, which is the same physical side",
+        low=0.0, high=100.0)
+    collision_model: str = param(
+        "constant", "how the collision check extrapolates the others: 'constant' (at their "
+                    "current velocities) or 'reciprocal' (relative velocity 2 u_a - v_i - v_j, "
+                    "as in reciprocal velocity obstacles)", choices=("constant", "reciprocal"))
+    margin: float = param(0.3, "clearance added to r_i + r_j in the collision check, metres",
+                          low=0.0, high=10.0)
+    context_window: float = param(
+        0.8, "seconds of past path the momentum heuristic of eq. 3.20 reads: velocities are the "
+             "mean velocities over the window and the action (0: the action's and the others' "
+             "current velocities only). Default: the T_p = 4 steps of 0.2 s of section 4.3.2's "
+             "context M_t", low=0.0, high=60.0)
+    model: str = param("analytic", "topology model: 'analytic' (chapter 3's inference)",
+                       choices=("analytic",))
+    warmup_steps: int = param(0, "run Social Force for this many first steps (thesis 4.5.1: 5)",
+                              low=0, high=10_000)
+
+
+@register
+class SCN(Planner):
+    """SCN: efficient actions that reduce the entropy of the inferred joint strategy."""
+
+    name = "scn"
+    summary = ("Socially Competent Navigation (thesis ch. 3-4): trade progress against the entropy "
+               "of the inferred braid")
+    Params = SCNParams
+
+    def __init__(self, params: SCNParams, agents: np.ndarray, scenario: Scenario,
+                 rng: np.random.Generator) -> None:
+        super().__init__(params, agents, scenario, rng)
+        p = params
+        half = math.radians(p.heading_span) / 2.0
+        self._offsets = (np.linspace(-half, half, p.n_headings) if p.n_headings > 1
+                         else np.zeros(1))
+        self._cos = np.cos(self._offsets)
+        self._sin = np.sin(self._offsets)
+        self._tie = TIE_BREAK * np.abs(self._offsets)
+        starts = np.asarray(scenario.starts, float)[self.agents]
+        goals = np.asarray(scenario.goals, float)[self.agents]
+        d = goals - starts
+        # frame F_i: y towards the goal; the projection line is its x axis
+        self._angles = np.arctan2(d[:, 1], d[:, 0]) - math.pi / 2
+        self._steps = 0
+        self._history: list[tuple[float, np.ndarray]] = []  # (time, positions (n, 2))
+        self._warmup = None
+        if p.warmup_steps > 0:
+            sf = get_planner("sf")
+            self._warmup = sf(sf.validate_params({}), self.agents, scenario, rng)
+        self._last: dict[str, Any] = {}
+
+    @property
+    def horizon(self) -> float:
+        """Duration of an action, seconds."""
+        return self.params.waypoints * self.params.step
+
+    def compute(self, snapshot: WorldSnapshot) -> np.ndarray:
+        """Commanded velocities ``(k, 2)`` m/s, global frame."""
+        self._steps += 1
+        self._remember(snapshot)
+        if self._warmup is not None and self._steps <= self.params.warmup_steps:
+            return self._warmup.compute(snapshot)
+        velocities, diag = self.decide(snapshot)
+        self._last = diag
+        return velocities
+
+    def _remember(self, snapshot: WorldSnapshot) -> None:
+        """Keep the positions of the last ``context_window`` seconds (and one sample before)."""
+        self._history.append((float(snapshot.time), np.array(snapshot.positions, float)))
+        keep = snapshot.time - self.params.context_window - 1e-9
+        while len(self._history) > 1 and self._history[1][0] <= keep:
+            self._history.pop(0)
+
+    def _past(self, snapshot: WorldSnapshot) -> tuple[float, np.ndarray]:
+        """The time and ``(n, 2)`` positions ``context_window`` seconds ago (or the oldest kept)."""
+        if not self._history or self.params.context_window <= 0:
+            return float(snapshot.time), np.asarray(snapshot.positions, float)
+        t, past = self._history[0]
+        return t, past
+
+    def decide(self, snapshot: WorldSnapshot) -> tuple[np.ndarray, dict[str, Any]]:
+        """One SCN decision for every agent of the group: velocities ``(k, 2)`` and diagnostics."""
+        p = self.params
+        ag = self.agents
+        k, n = ag.size, snapshot.n
+        rows = np.arange(k)
+        pos, vel = snapshot.positions, snapshot.velocities
+        q, v = pos[ag], vel[ag]
+        goals = snapshot.goals
+        to_goal = goals[ag] - q
+        d_goal = np.sqrt(np.einsum("kc,kc->k", to_goal, to_goal))
+        e = to_goal / np.maximum(d_goal, _EPS)[:, None]
+
+        # 1. actions (k, A, 2)
+        ux = (e[:, 0:1] * self._cos - e[:, 1:2] * self._sin) * p.speed
+        uy = (e[:, 0:1] * self._sin + e[:, 1:2] * self._cos) * p.speed
+        actions = np.stack((ux, uy), axis=-1)
+        dur = np.minimum(self.horizon, d_goal / p.speed)[:, None] * np.ones_like(ux)  # (k, A)
+
+        # 2. collision check against every other agent at its current velocity
+        rel_p = q[:, None, :] - pos[None, :, :]  # (k, n, 2)
+        if p.collision_model == "reciprocal":  # RVO: each agent takes half of the avoidance
+            wx = 2.0 * ux[:, :, None] - v[:, None, None, 0] - vel[None, None, :, 0]
+            wy = 2.0 * uy[:, :, None] - v[:, None, None, 1] - vel[None, None, :, 1]
+        else:
+            wx = ux[:, :, None] - vel[None, None, :, 0]
+            wy = uy[:, :, None] - vel[None, None, :, 1]
+        px, py = rel_p[:, None, :, 0], rel_p[:, None, :, 1]
+        ww = np.maximum(wx * wx + wy * wy, _EPS)
+        check = np.maximum(dur, min(p.check_horizon, 1e9))
+        check = np.where(d_goal[:, None] / p.speed < check, d_goal[:, None] / p.speed, check)
+        t_star = np.clip(-(px * wx + py * wy) / ww, 0.0, check[:, :, None])
+        gap = np.hypot(px + wx * t_star, py + wy * t_star)  # (k, A, n)
+        dist = np.sqrt(np.einsum("knc,knc->kn", rel_p, rel_p))
+        reach = snapshot.radii[ag][:, None] + snapshot.radii[None, :]
+        others = np.ones((k, n), dtype=bool)
+        others[rows, ag] = False
+        margin = np.where(snapshot.arrived, 0.0, p.margin)[None, :]
+        required = np.minimum(reach + margin, dist - 1e-9)
+        hits = ((gap < required[:, None, :]) & others[:, None, :]).any(axis=2)
+        ends = q[:, None, :] + actions * dur[..., None]
+        left = goals[ag][:, None, :] - ends
+        efficiency = np.sqrt(np.einsum("kac,kac->ka", left, left))  # E(a), metres
+        tol = self.scenario.goal_tolerance if self.scenario is not None else 1e-3
+        inside = snapshot.workspace.contains(ends, 1e-6) | (efficiency <= tol)
+        free = inside & ~hits
+        clearance = np.where(others[:, None, :], gap - reach[:, None, :], np.inf).min(axis=2) \
+            if n > 1 else np.full(ux.shape, np.inf)
+        clearance = np.where(inside, clearance, -np.inf)
+
+        # 3. reactive agents: ahead, within the sensing radius, still travelling
+        speed_now = np.sqrt(np.einsum("kc,kc->k", v, v))
+        heading = np.where((speed_now > HEADING_MIN_SPEED)[:, None],
+                           v / np.maximum(speed_now, _EPS)[:, None], e)
+        ahead = np.einsum("kc,knc->kn", heading, -rel_p) > 0
+        reactive = ahead & (dist <= p.sensing_radius) & others & ~snapshot.arrived[None, :]
+
+        # 4-5. entropy of each action's belief, and the cost of eq. 4.3
+        entropy = np.zeros(ux.shape)
+        sizes = np.zeros(k, dtype=int)
+        starts = np.asarray(self.scenario.starts, float)
+        past_time, past_pos = self._past(snapshot)
+        window = float(snapshot.time) - past_time
+        for row in np.flatnonzero(reactive.any(axis=1) & ~snapshot.arrived[ag]):
+            i = int(ag[row])
+            parts = np.concatenate(([i], np.flatnonzero(reactive[row])))
+            belief = analytic_belief(starts[parts], pos[parts], goals, i,
+                                     angle=float(self._angles[row]), k=p.k,
+                                     metric="euclidean", eps=p.swap_eps)
+            h = dur[row][:, None, None]
+            hyp_pos = pos[parts][None] + vel[parts][None] * h  # (A, m, 2)
+            hyp_vel = np.repeat(vel[parts][None], ux.shape[1], axis=0)
+            hyp_pos[:, 0] = ends[row]
+            hyp_vel[:, 0] = actions[row]
+            if window > 0:  # mean velocities over the context window and the action
+                hyp_vel = (hyp_pos - past_pos[parts][None]) / (window + h)
+            entropy[row] = belief.entropy(hyp_pos, hyp_vel)
+            sizes[row] = belief.strategies.size
+        any_reactive = reactive.any(axis=1, keepdims=True)
+        cost = np.where(any_reactive, p.lam * efficiency + (1.0 - p.lam) * entropy
+                        + p.keep_right * np.maximum(self._offsets, 0.0), efficiency)
+        cost = np.where(free, cost + self._tie, np.inf)
+        fallback = ~free.any(axis=1)
+        choice = np.where(fallback, np.argmax(clearance, axis=1), np.argmin(cost, axis=1))
+        out = actions[rows, choice].copy()
+        # stop when stopping is clearer than every action
+        stop_better = fallback & (clearance[rows, choice] < np.min(
+            np.where(others, dist - reach, np.inf), axis=1))
+        out[stop_better] = 0.0
+        # land on the goal instead of overshooting it within this simulation step
+        step_speed = np.minimum(p.speed, d_goal / snapshot.dt)
+        scale = np.where(p.speed > 0, step_speed / p.speed, 0.0)
+        out *= scale[:, None]
+        out[snapshot.arrived[ag]] = 0.0
+        diag = {"time": float(snapshot.time), "agents": [
+            {"agent": int(ag[r]), "reactive": np.flatnonzero(reactive[r]).tolist(),
+             "strategies": int(sizes[r]), "entropy": float(entropy[r, choice[r]]),
+             "efficiency": float(efficiency[r, choice[r]]), "action": int(choice[r]),
+             "collision_free_actions": int(free[r].sum()), "fallback": bool(fallback[r])}
+            for r in range(k)]}
+        return out, diag
+
+    def diagnostics(self) -> dict[str, Any]:
+        """The last decision, JSON-ready (see the module docstring)."""
+        return dict(self._last)

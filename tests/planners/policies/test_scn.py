@@ -1,0 +1,79 @@
+"""Continuous SCN (thesis chapter 4 with chapter 3's analytic topology model)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from planners.errors import InvalidScenario
+from planners.policies import available, get_planner
+from planners.scenarios import antipodal
+from planners.sim import Simulation
+from planners.world import PolicyAssignment
+from socnav.cli import main
+
+
+def _run(scenario):
+    sim = Simulation(scenario)
+    planners = sim.planners
+    return sim.run(), planners
+
+
+@pytest.mark.parametrize("n, params", [(3, {}), (4, {}), (2, {"keep_right": 0.3})])
+def test_scn_agents_reach_their_goals_without_collisions(n, params):
+    episode, _ = _run(antipodal(n, seed=101, planner="scn", params=params, dt=0.2,
+                                time_limit=30.0))
+    assert np.all(np.isfinite(episode.arrival_times))
+    assert episode.collisions.shape[0] == 0
+
+
+def test_one_scn_among_social_force_agents():
+    base = antipodal(4, seed=5, planner="scn", dt=0.2, time_limit=30.0)
+    scenario = base.with_policies((PolicyAssignment("scn", (0,), {"warmup_steps": 5}),
+                                   PolicyAssignment("sf", (1, 2, 3), {})))
+    episode, planners = _run(scenario)
+    assert np.all(np.isfinite(episode.arrival_times))
+    diag = planners[0].diagnostics()
+    assert diag["agents"][0]["agent"] == 0
+
+
+def test_alone_scn_walks_straight_at_its_speed():
+    scenario = antipodal(1, seed=0, planner="scn", dt=0.2, time_limit=30.0)
+    episode, _ = _run(scenario)
+    path = np.linalg.norm(np.diff(episode.positions[:, 0], axis=0), axis=1).sum()
+    straight = np.linalg.norm(scenario.goals[0] - scenario.starts[0])
+    assert path == pytest.approx(straight, rel=1e-6)
+    assert episode.arrival_times[0] == pytest.approx(np.ceil(straight / 1.2 / 0.2) * 0.2, abs=0.21)
+
+
+def test_decision_reports_reactive_agents_and_entropy():
+    scenario = antipodal(3, seed=2, planner="scn", dt=0.2)
+    sim = Simulation(scenario)
+    for _ in range(3):
+        sim.step()
+    planner = sim.planners[0]
+    _, diag = planner.decide(sim.snapshot())
+    for row in diag["agents"]:
+        if row["reactive"]:
+            assert row["strategies"] > 1
+            assert 0.0 <= row["entropy"] <= np.log2(row["strategies"]) + 1e-9
+    json.dumps(diag)
+
+
+def test_scn_is_registered_with_documented_params():
+    assert "scn" in available()
+    cls = get_planner("scn")
+    names = {p["name"]: p["default"] for p in cls.describe()["params"]}
+    assert names["lam"] == 0.6 and names["k"] == 3 and names["n_headings"] == 31
+    assert names["speed"] == 1.2 and names["step"] == 0.2
+    with pytest.raises(InvalidScenario):
+        cls.validate_params({"lam": 2.0})
+    with pytest.raises(InvalidScenario):
+        cls.validate_params({"model": "nonsense"})
+
+
+def test_socnav_sim_runs_scn(capsys):
+    assert main(["sim", "--planner", "scn", "--agents", "3", "--json"]) == 0
+    assert capsys.readouterr().out.strip()
