@@ -10,13 +10,27 @@ export function colour(palette, i, alpha = 1) {
   return alpha === 1 ? `rgb(${r},${g},${b})` : `rgba(${r},${g},${b},${alpha})`;
 }
 
-export function bounds(workspace) {
+/**
+ * The workspace's boundary as a closed polyline [[x, y], ...] in metres: the server's
+ * `outline` (every scenario message carries it, computed by the kernel's Workspace), or, for a
+ * draft the form describes before the server has answered, the form's circle or rectangle.
+ */
+export function outlineOf(workspace) {
+  if (Array.isArray(workspace.outline) && workspace.outline.length > 1) return workspace.outline;
   const [cx, cy] = workspace.center || [0, 0];
   if (workspace.kind === "circle") {
     const r = workspace.diameter / 2;
-    return [cx - r, cy - r, cx + r, cy + r];
+    return Array.from({ length: 73 }, (_, k) => [cx + r * Math.cos((k * Math.PI) / 36), cy + r * Math.sin((k * Math.PI) / 36)]);
   }
-  return [cx - workspace.width / 2, cy - workspace.height / 2, cx + workspace.width / 2, cy + workspace.height / 2];
+  const [hx, hy] = [workspace.width / 2, workspace.height / 2];
+  return [[cx - hx, cy - hy], [cx + hx, cy - hy], [cx + hx, cy + hy], [cx - hx, cy + hy], [cx - hx, cy - hy]];
+}
+
+/** [xmin, ymin, xmax, ymax] of the workspace's outline, metres. */
+export function bounds(workspace) {
+  const outline = outlineOf(workspace);
+  const xs = outline.map((p) => p[0]), ys = outline.map((p) => p[1]);
+  return [Math.min(...xs), Math.min(...ys), Math.max(...xs), Math.max(...ys)];
 }
 
 export class TopView {
@@ -162,14 +176,8 @@ export class TopView {
     // floor
     ctx.fillStyle = "#eeeeee"; ctx.strokeStyle = this.invalid ? "#b3261e" : "#5a5a5a"; ctx.lineWidth = 2;
     ctx.beginPath();
-    if (this.workspace.kind === "circle") {
-      const [px, py] = toPx(this.workspace.center || [0, 0]);
-      ctx.arc(px, py, (this.workspace.diameter / 2) * scale, 0, 2 * Math.PI);
-    } else {
-      const [x0, y0, x1, y1] = bounds(this.workspace);
-      const [ax, ay] = toPx([x0, y1]);
-      ctx.rect(ax, ay, (x1 - x0) * scale, (y1 - y0) * scale);
-    }
+    outlineOf(this.workspace).forEach((p, k) => (k ? ctx.lineTo(...toPx(p)) : ctx.moveTo(...toPx(p))));
+    ctx.closePath();
     ctx.fill(); ctx.stroke();
     // projection line (the braid's x axis)
     const [x0, , x1] = bounds(this.workspace);
