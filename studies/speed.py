@@ -10,6 +10,10 @@
   strands (no target; reported).
 * **Lower Bound**: :func:`planners.topology.lower_bound_braid` of the antipodal scenes with
   n = 3..6 (no target; reported).
+* **SCN replanning**: one continuous SCN decision (:meth:`planners.policies.scn.SCN.decide`,
+  analytic topology model, K = 3) for an agent with 4 reactive agents (5 agents in the braid;
+  31 actions), antipodal scene; median with the Yen path cache warm, and the first, cold call
+  (target <= 10 ms median; the thesis' MATLAB: 185 ms mean, 402 ms worst).
 * **full study**: the wall time of the chapter-5 study,
   :func:`studies.social_momentum.run_study` with its defaults (200 scenarios x n = 3..6 x 3
   planners; target <= 60 s). Skipped with ``quick``.
@@ -53,6 +57,7 @@ TARGETS: dict[str, float] = {
     "sm_decision_ms": 0.5,  # at most
     "sf_speedup": 5.0,  # at least (PySocialForce time / ours)
     "study_seconds": 60.0,  # at most
+    "scn_replan_ms": 10.0,  # at most
 }
 
 
@@ -105,6 +110,31 @@ def bench_sm_decision(repeats: int) -> dict[str, Any]:
             "actions": planner.n_actions, "reactive_pairs": reactive, "repeats": repeats,
             "target_ms": TARGETS["sm_decision_ms"],
             "pass": median <= TARGETS["sm_decision_ms"]}
+
+
+def bench_scn_replan(repeats: int) -> dict[str, Any]:
+    """Median ms of one SCN replanning with 5 agents in the braid (K = 3), and the cold call."""
+    from planners.scenarios import antipodal
+    from planners.sim import Simulation
+    from planners.topology import strategies
+    from planners.world import PolicyAssignment
+
+    scenario = antipodal(5, seed=3, planner="scn", dt=0.2).with_policies(
+        (PolicyAssignment("scn", (0,), {}), PolicyAssignment("straight", (1, 2, 3, 4), {})))
+    sim = Simulation(scenario)
+    sim.step()  # every other agent is ahead of agent 0 and moving
+    snapshot = sim.snapshot()
+    planner = sim.planners[0]
+    strategies._paths_from_identity.cache_clear()
+    started = time.perf_counter()
+    _, diag = planner.decide(snapshot)
+    cold = (time.perf_counter() - started) * 1e3
+    median = _median_ms(lambda: planner.decide(snapshot), repeats)
+    row = diag["agents"][0]
+    return {"median_ms": median, "cold_ms": cold, "reactive": len(row["reactive"]),
+            "strategies": row["strategies"], "k": planner.params.k,
+            "actions": planner.params.n_headings, "repeats": repeats,
+            "target_ms": TARGETS["scn_replan_ms"], "pass": median <= TARGETS["scn_replan_ms"]}
 
 
 def _crowd(n: int = 100):
@@ -289,6 +319,7 @@ def run_speed_benchmark(*, repeats: int = 200, quick: bool = False) -> dict[str,
         "sf_step": bench_sf_step(repeats),
         "complexity": bench_complexity(max(3, repeats // 20)),
         "lower_bound": bench_lower_bound(max(3, repeats // 20)),
+        "scn_replan": bench_scn_replan(repeats),
         "study": bench_study(quick),
         "repeats": repeats,
         "quick": quick,
@@ -316,6 +347,9 @@ def flat_figures(result: dict[str, Any]) -> dict[str, float | None]:
         **{f"lower_bound_n{n}_ms": ms for n, ms in lb["median_ms"].items()},
         "study_seconds": st.get("wall_seconds"),
     }
+    if "scn_replan" in result:
+        figures["scn_replan_ms"] = result["scn_replan"]["median_ms"]
+        figures["scn_replan_cold_ms"] = result["scn_replan"]["cold_ms"]
     return figures
 
 
@@ -352,6 +386,12 @@ def format_speed_report(result: dict[str, Any]) -> str:
     lb = result["lower_bound"]
     lines.append("  Lower Bound braid, antipodal n = " + ", ".join(
         f"{n}: {ms:.2f} ms" for n, ms in lb["median_ms"].items()) + "   no target")
+    scn = result.get("scn_replan")
+    if scn is not None:
+        lines.append(f"  SCN replanning, {scn['reactive'] + 1} agents in the braid, K = {scn['k']}, "
+                     f"{scn['strategies']} strategies x {scn['actions']} actions: "
+                     f"{scn['median_ms']:.2f} ms (cold {scn['cold_ms']:.1f} ms)   target <= "
+                     f"{scn['target_ms']:g} ms   {_verdict(scn['pass'])}")
     st = result["study"]
     if "skipped" in st:
         lines.append(f"  full chapter-5 study: skipped ({st['skipped']})   "

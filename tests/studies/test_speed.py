@@ -93,3 +93,12 @@ def test_cli_speed_json_prints_the_figures(capsys, monkeypatch, quick_result):
     assert main(["bench", "speed", "--quick", "--json"]) == 0
     printed = json.loads(capsys.readouterr().out)
     assert printed["figures"] == quick_result["figures"]
+
+
+def test_scn_replan_figure(quick_result):
+    scn = quick_result["scn_replan"]
+    assert scn["reactive"] == 4 and scn["k"] == 3 and scn["actions"] == 31
+    assert scn["strategies"] > 1000
+    assert _positive(scn["median_ms"]) and _positive(scn["cold_ms"])
+    assert quick_result["figures"]["scn_replan_ms"] == scn["median_ms"]
+    assert "SCN replanning" in format_speed_report(quick_result)
