@@ -16,7 +16,11 @@ says only that the planners had "similar tunings with respect to sensitivity to 
 * **Preferred-velocity noise** (``pref_noise``, m/s): RVO2's own examples perturb every
   preferred velocity a little "to avoid deadlocks due to perfect symmetry"; here a vector of
   uniform direction and uniform magnitude in ``[0, pref_noise)`` is added each step, drawn
-  from the run's generator. Without it ORCA deadlocks in symmetric antipodal encounters.
+  from the run's generator. Without it ORCA deadlocks in symmetric antipodal encounters:
+  on tuning scenes (study seed 10000, 20 per n; the study uses seeds 0 and 1) with the 2 s
+  horizon, noise 0 completed 100/100/95/60 % of the scenes for n = 3..6, 1e-4 m/s (RVO2's
+  Blocks example) the same, 0.05 m/s 100/100/90/65 %, 0.2 m/s (the default) 100/100/100/95 %
+  with complexity 1.65/1.59/1.69/1.85 over the completed ones, 0.5 m/s 100 % but 1.71-2.39.
 * **The workspace boundary as RVO2 obstacles** (``boundary="obstacle"``): RVO2 obstacles are
   solid on the *outside* of a polygon listed counter-clockwise; listed clockwise, a polygon
   is a wall around a free space inside it. The wall is :meth:`Workspace.outline` offset
