@@ -1,5 +1,9 @@
 """``socnav bench scn-games`` and ``socnav bench scn-crowd``: the SCN studies of thesis chapters 3-4.
 
+``scn-crowd`` runs the section 4.5 study (one SCN agent among Social Force agents), prints the
+times (Fig. 4.5) and entropy comparisons (Fig. 4.6) with paired t-tests and writes
+``results.json`` and the two figures.
+
 ``scn-games`` runs the section 3.4.2 study (SCN vs GREEDY in the 6 x 6 grid game), prints the
 table (entropy, progress, time to destination, time to get free, with paired t-tests) and the
 thesis' claims, and writes ``results.json`` and Figs. 3.11-3.13 (PNG, SVG) into ``--out``.
@@ -46,6 +50,21 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     _backend(games)
     games.set_defaults(func=handle_games)
 
+    crowd = subparsers.add_parser(
+        "scn-crowd",
+        help="the thesis' section 4.5 study: 1 SCN agent among Social Force agents (Figs 4.5-4.6)",
+        description="Run 4SF, 1SCNv3SF, 3SF and the 1SCNv3SF-1SCN playback on the same random "
+                    "4-agent circle scenes; print times and entropy comparisons with paired "
+                    "t-tests and write results.json and Figs. 4.5-4.6 (PNG, SVG).")
+    crowd.add_argument("--scenarios", type=int_at_least(2), default=50, metavar="N",
+                       help="scenes (default 50, as the thesis)")
+    crowd.add_argument("--seed", type=integer, default=0, metavar="S", help="study seed (default 0)")
+    crowd.add_argument("--out", type=Path, default=DEFAULT_CROWD_OUT, metavar="DIR",
+                       help=f"output folder (default {DEFAULT_CROWD_OUT})")
+    crowd.add_argument("--quick", action="store_true", help="4 scenes: a smoke run")
+    _backend(crowd)
+    crowd.set_defaults(func=handle_crowd)
+
 
 def _print_files(files) -> None:
     print()
@@ -62,5 +81,17 @@ def handle_games(args: argparse.Namespace) -> int:
                               quick=args.quick, workers=args.workers, ray=args.ray,
                               progress=not args.no_progress)
     print(format_games_report(results))
+    _print_files(results.files)
+    return 0
+
+
+def handle_crowd(args: argparse.Namespace) -> int:
+    """Run the crowd study; print the report and the files written."""
+    from studies.scn.crowd import format_crowd_report, run_crowd_study
+
+    results = run_crowd_study(scenarios=args.scenarios, seed=args.seed, out=args.out,
+                              quick=args.quick, workers=args.workers, ray=args.ray,
+                              progress=not args.no_progress)
+    print(format_crowd_report(results))
     _print_files(results.files)
     return 0

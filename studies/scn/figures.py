@@ -92,3 +92,44 @@ def plot_games(results: GamesResults, out: Path) -> list[Path]:
     paths += _save(fig, Path(out) / "scn_games_times")
     plt.close(fig)
     return paths
+
+
+CROWD_COLOURS = {"4SF": "#1f77b4", "1SCNv3SF": "#d62728", "3SF": "#2ca02c",
+                 "1SCNv3SF-1SCN": "#ff7f0e"}
+
+
+def plot_crowd(results, out: Path) -> list[Path]:
+    """Figs. 4.5 (times, 25-75 percentile bars) and 4.6 (entropy profiles, black circles where
+    1SCNv3SF is significantly below 3SF, p <= 0.022) of the crowd study."""
+    plt = _pyplot()
+    paths: list[Path] = []
+    fig, ax = plt.subplots(figsize=(5, 3.8))
+    for x, e in enumerate(("4SF", "1SCNv3SF", "3SF")):
+        s = results.times[e]
+        if s.mean is None:
+            continue
+        ax.bar(x, s.mean, color=CROWD_COLOURS[e])
+        ax.errorbar(x, s.mean, yerr=[[max(0.0, s.mean - s.p25)], [max(0.0, s.p75 - s.mean)]],
+                    color="k", capsize=3)
+    ax.set_xticks([0, 1, 2], ["4SF", "1SCNv3SF", "3SF"])
+    ax.set_ylabel("time to destination, s (agents 1-3)")
+    t4, t3 = results.time_tests["1SCNv3SF-4SF"], results.time_tests["1SCNv3SF-3SF"]
+    ax.set_title(f"p vs 4SF = {t4.p if t4.p is None else f'{t4.p:.2g}'}, "
+                 f"vs 3SF = {t3.p if t3.p is None else f'{t3.p:.2g}'}", fontsize=9)
+    paths += _save(fig, Path(out) / "scn_crowd_time")
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(7, 3.8))
+    for e, prof in results.entropy_profile.items():
+        t = np.arange(len(prof))
+        ax.plot(t, prof, "-", color=CROWD_COLOURS[e], label=e)
+    prof = np.asarray(results.entropy_profile["1SCNv3SF"])
+    for r in results.entropy_tests["1SCNv3SF-3SF"]:
+        if r.p is not None and r.p <= 0.022 and r.mean_a < r.mean_b:
+            ax.plot(r.round, prof[r.round], "o", mfc="none", mec="k")
+    ax.axvspan(0, 5, color="0.85", zorder=0)
+    ax.set_xlabel("time step (0.2 s)")
+    ax.set_ylabel("mean entropy, bits (agents 1-3)")
+    ax.legend(fontsize=8)
+    paths += _save(fig, Path(out) / "scn_crowd_entropy")
+    plt.close(fig)
+    return paths

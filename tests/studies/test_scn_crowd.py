@@ -1,0 +1,29 @@
+"""``socnav bench scn-crowd --quick`` writes results.json with the documented keys and the figures."""
+
+from __future__ import annotations
+
+import json
+
+from socnav.cli import main
+from studies.scn.crowd import EXPERIMENTS
+
+
+def test_quick_crowd_study_writes_results_and_figures(tmp_path, capsys):
+    out = tmp_path / "crowd"
+    assert main(["bench", "scn-crowd", "--quick", "--scenarios", "2", "--out", str(out),
+                 "--workers", "1", "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "1SCNv3SF" in text and "paired t-test" in text
+    data = json.loads((out / "results.json").read_text())
+    assert data["study"] == "scn-crowd" and data["scenarios"] == 2
+    assert set(data["times"]) == {"4SF", "1SCNv3SF", "3SF"}
+    assert set(data["entropy_profile"]) == set(EXPERIMENTS)
+    assert set(data["time_tests"]) == {"1SCNv3SF-4SF", "1SCNv3SF-3SF"}
+    assert data["scn_params"]["warmup_steps"] == 5
+    for profile in data["entropy_profile"].values():
+        assert all(h >= 0 for h in profile)
+    # 3 strands hold fewer strategies than 4: the B_3 experiments start lower
+    assert data["entropy_profile"]["3SF"][0] < data["entropy_profile"]["4SF"][0]
+    assert data["entropy_profile"]["1SCNv3SF-1SCN"][0] == data["entropy_profile"]["3SF"][0]
+    for name in ("scn_crowd_time.png", "scn_crowd_entropy.svg"):
+        assert (out / name).stat().st_size > 0
