@@ -190,48 +190,53 @@ def rollout(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray, specs: np
     dt = params.dt
     tol = params.goal_tolerance
     inv_rc = 1.0 / params.critical_distance
-    power = params.criticality_power
+    power = float(params.criticality_power)
+    whole_power = int(power) if power.is_integer() and 1 <= power <= 6 else 0
+    nu_dt = nu * dt
+    # the diagonal is moved far away: no self-interaction, no zero distance
+    far = np.eye(n) * 1e12
+    pair_flat = iu * n + ju
 
-    arrived = (np.abs(goal - z) <= tol) | (nu <= 0.0)
-    steps = np.full(batch, steps_limit, dtype=np.int64)
-    done = arrived.all(axis=1)
-    steps[done] = 0
-    rel = z[:, iu] - z[:, ju]  # (B, P) q_i - q_j
+    to_goal = goal - z
+    distance = np.abs(to_goal)
+    arrived = (distance <= tol) | (nu <= 0.0)
+    notdone = ~arrived.all(axis=1)
+    steps = np.zeros(batch, dtype=np.int64)
     winding = np.zeros((batch, iu.size))
-    min_distance = np.full(batch, np.inf)
-    if iu.size:
-        min_distance = np.abs(rel).min(axis=1)
-    samples = [z.copy()] if record else None
-    eye = np.eye(n, dtype=bool)
-    for k in range(1, steps_limit + 1):
-        if done.all():
-            break
+    min_r2 = np.full(batch, np.inf)
+    rel = None
+    samples = [z] if record else None
+    for k in range(steps_limit + 1):
         diff = z[:, :, None] - z[:, None, :]  # (B, n, n) q_i - q_j
-        r2 = diff.real ** 2 + diff.imag ** 2
-        r2[:, eye] = 1.0
-        r = np.sqrt(r2)
-        crit = np.maximum(1.0 - r * inv_rc, 0.0) ** power
+        r2 = diff.real * diff.real + diff.imag * diff.imag + far
+        np.minimum(min_r2, r2.min(axis=(1, 2)), out=min_r2)
+        now = diff.reshape(batch, n * n)[:, pair_flat]  # (B, P) q_i - q_j
+        if rel is not None:
+            winding += np.angle(now * rel.conj())
+        rel = now
+        if k == steps_limit or not notdone.any():
+            break
+        x = np.maximum(1.0 - np.sqrt(r2) * inv_rc, 0.0)
+        if whole_power:
+            crit = x
+            for _ in range(whole_power - 1):
+                crit = crit * x
+        else:
+            crit = x ** power
         # sum_j c_ij w_ij * i (q_i - q_j) / r_ij^2: the vortex velocities of eq. 7.9
-        rep = 1j * (crit * w * diff / np.maximum(r2, MIN_DISTANCE ** 2)).sum(axis=2)
-        to_goal = goal - z
+        rep = 1j * ((crit * w / np.maximum(r2, MIN_DISTANCE ** 2)) * diff).sum(axis=2)
         u = params.k_att * to_goal + rep
-        norm = np.abs(u)
+        step_length = np.where(arrived, 0.0, np.minimum(nu_dt, distance))
+        z = z + u * (step_length / np.maximum(np.abs(u), 1e-300))
+        steps += notdone
+        to_goal = goal - z
         distance = np.abs(to_goal)
-        step_length = np.minimum(nu * dt, distance)
-        move = np.where(norm > 0, u / np.where(norm > 0, norm, 1.0), 0.0) * step_length
-        move[arrived] = 0.0
-        z = z + move
-        new_rel = z[:, iu] - z[:, ju]
-        winding += np.angle(new_rel * np.conj(rel))
-        rel = new_rel
-        if iu.size:
-            np.minimum(min_distance, np.abs(rel).min(axis=1), out=min_distance)
-        arrived |= np.abs(goal - z) <= tol
-        now_done = arrived.all(axis=1)
-        steps[now_done & ~done] = k
-        done = now_done
+        arrived |= distance <= tol
+        notdone = ~arrived.all(axis=1)
         if record:
-            samples.append(z.copy())
+            samples.append(z)
+    steps = np.where(notdone, steps_limit, steps)
+    min_distance = np.sqrt(min_r2) if iu.size else np.full(batch, np.inf)
     positions = None
     if record:
         stacked = np.stack(samples)  # (T + 1, B, n)

@@ -7,8 +7,16 @@ axis ``k`` for the group's agents), so there is no per-agent Python loop:
 
 1. :func:`get_reactive_agents` (line 3): the other agents inside the sensing disk of radius
    ``sensing_radius`` centred on the planning agent and in front of it (positive projection on
-   its heading: its velocity, or the direction to its goal when at rest), at most
-   ``max_reactive`` of them, nearest first.
+   its heading), at most ``max_reactive`` of them, nearest first. Our agents are discs with no
+   body orientation, so "heading" needs a reading: by default (``heading="goal"``) it is the
+   direction to the agent's destination; ``heading="velocity"`` uses the direction of motion
+   (the goal direction when at rest). With the velocity the vortex manoeuvre turns the agent
+   until its neighbours fall behind it, it drops them, turns back to its goal, sees them again:
+   the reactive set flickered every step and agents collided, so the default is the goal.
+   Agents already waiting at their goals are not reactive by default (``ignore_arrived``, a
+   variant of this project): they no longer navigate, and with them HTTG's vortex kept agents
+   circling a parked neighbour near their own goals, where eq. 7.12's attraction vanishes and
+   the vortex does not.
 2. :func:`predict_destinations` (line 4, section 7.1.6.1): a line is fitted (principal axis)
    to each reactive agent's last ``history`` observed positions, its current velocity is
    projected on that line, and its current speed is propagated along that direction until it
@@ -76,14 +84,19 @@ class TanpParams:
                                        "predicted on its boundary)", low=0.1)
     max_reactive: int = param(3, "at most this many reactive agents, nearest first (3: the "
                                  "thesis' 4-agent, 64-class cycle)", low=0, high=4)
+    heading: str = param("goal", "what 'in front' is measured against: the direction to the "
+                                 "goal, or the velocity", choices=("goal", "velocity"))
+    ignore_arrived: bool = param(True, "agents waiting at their goals are not reactive (a "
+                                       "variant of this project; false: the thesis' rule)")
     reactive_within: float = param(0.0, "metres: agents closer than this are reactive even "
                                          "when not in front (a variant of this project: the "
                                          "thesis ignores every agent behind, 0)", low=0.0)
     history: int = param(5, "observed positions the line of a destination prediction is "
                             "fitted to", low=2, high=100)
     horizon: float = param(3.0, "seconds of each HTTG prediction", low=0.1, high=60.0)
-    prediction_dt: float = param(0.1, "seconds, the HTTG step of the predictions", low=0.01,
-                                 high=1.0)
+    prediction_dt: float = param(0.2, "seconds, the HTTG step of the predictions (coarser than "
+                                      "the simulation's 0.1 s: half the cost, the same "
+                                      "outcomes on the tuning scenes)", low=0.01, high=1.0)
     alpha_e: float = param(1.0, "alpha_e of eq. 7.16: weight of the energy (per m^2/s)",
                            low=0.0)
     alpha_a: float = param(0.1, "alpha_a of eq. 7.16: weight of the immediate acceleration "
@@ -108,7 +121,8 @@ class TanpParams:
 
 def get_reactive_agents(positions: np.ndarray, velocities: np.ndarray, goals: np.ndarray,
                         agents: np.ndarray, sensing_radius: float, max_reactive: int,
-                        reactive_within: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                        reactive_within: float = 0.0, heading: str = "goal",
+                        eligible: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Algorithm 6, line 3: the reactive agents of each planning agent.
 
     Args:
@@ -117,6 +131,9 @@ def get_reactive_agents(positions: np.ndarray, velocities: np.ndarray, goals: np
         sensing_radius: metres. max_reactive: at most this many per planning agent.
         reactive_within: metres; agents closer than this count even when behind (0: the
             thesis' rule).
+        heading: ``"goal"`` (the direction to the goal) or ``"velocity"`` (the direction of
+            motion, the goal direction when at rest) defines "in front".
+        eligible: optional ``(n,)`` bool: agents that may be reactive at all.
 
     Returns:
         ``(reactive, valid)``: ``(k, m)`` agent indices, nearest first, and ``(k, m)`` bool
@@ -124,13 +141,19 @@ def get_reactive_agents(positions: np.ndarray, velocities: np.ndarray, goals: np
     """
     n = positions.shape[0]
     me = positions[agents]  # (k, 2)
-    heading = velocities[agents].copy()
-    still = np.hypot(heading[:, 0], heading[:, 1]) < 1e-9
-    heading[still] = (goals[agents] - me)[still]
+    to_goal = goals[agents] - me
+    if heading == "velocity":
+        forward = velocities[agents].copy()
+        still = np.hypot(forward[:, 0], forward[:, 1]) < 1e-9
+        forward[still] = to_goal[still]
+    else:
+        forward = to_goal
     offset = positions[None, :, :] - me[:, None, :]  # (k, n, 2)
     distance = np.hypot(offset[..., 0], offset[..., 1])
-    front = np.einsum("knc,kc->kn", offset, heading) > 0.0
+    front = np.einsum("knc,kc->kn", offset, forward) > 0.0
     ok = (front | (distance < reactive_within)) & (distance < sensing_radius)
+    if eligible is not None:
+        ok &= np.asarray(eligible, dtype=bool)[None, :]
     ok[np.arange(agents.size), agents] = False
     m = max(0, min(int(max_reactive), n - 1))
     key = np.where(ok, distance, np.inf)
@@ -348,7 +371,8 @@ class Tanp(Planner):
         history = self._observe(snapshot)
         reactive, valid = get_reactive_agents(positions, velocities, snapshot.goals, agents,
                                               p.sensing_radius, p.max_reactive,
-                                              p.reactive_within)
+                                              p.reactive_within, p.heading,
+                                              ~snapshot.arrived if p.ignore_arrived else None)
         m = int(valid.sum(axis=1).max()) if valid.size else 0
         reactive, valid = reactive[:, :m], valid[:, :m]
         destinations, speeds = predict_destinations(history, velocities, positions[agents],

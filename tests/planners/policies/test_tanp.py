@@ -34,10 +34,19 @@ def test_tanp_agents_reach_their_goals_without_collision_in_an_easy_scene():
 
 def test_reactive_agents_are_in_front_and_within_the_sensing_disk():
     positions = np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0], [5.0, 0.0]])
-    velocities = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
-    reactive, valid = get_reactive_agents(positions, velocities, positions, np.array([0]),
-                                          3.0, 3)
+    velocities = np.array([[0.0, 1.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    goals = positions.copy()
+    goals[0] = (4.0, 0.0)  # heading along +x, to the goal
+    reactive, valid = get_reactive_agents(positions, velocities, goals, np.array([0]), 3.0, 3)
     assert reactive[0][valid[0]].tolist() == [1]
+    # agents waiting at their goals are not eligible
+    reactive, valid = get_reactive_agents(positions, velocities, goals, np.array([0]), 3.0, 3,
+                                          eligible=np.array([True, False, True, True]))
+    assert valid.sum() == 0
+    # with the velocity as the heading (+y) nobody is in front
+    reactive, valid = get_reactive_agents(positions, velocities, goals, np.array([0]), 3.0, 3,
+                                          heading="velocity")
+    assert valid.sum() == 0
 
 
 def test_destinations_lie_on_the_sensing_circle_along_the_fitted_line():
