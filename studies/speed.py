@@ -14,6 +14,13 @@
   analytic topology model, K = 3) for an agent with 4 reactive agents (5 agents in the braid;
   31 actions), antipodal scene; median with the Yen path cache warm, and the first, cold call
   (target <= 10 ms median; the thesis' MATLAB: 185 ms mean, 402 ms worst).
+* **TANP cycle**: one :class:`~planners.policies.tanp.Tanp` replanning cycle of one agent among
+  4 (3 reactive agents: 64 topological classes, K = 5 HTTG rollouts), mid-encounter (target
+  <= 2 ms; the thesis' MATLAB: 42 ms mean, 203 ms worst).
+* **HTTG vs CHOMP**: the same 2-agent passing-side problems of Table 7.2
+  (:func:`studies.tanp.protocol.chomp_problem`) solved by :func:`planners.chomp.chomp` and by
+  :func:`planners.httg.rollout`, one problem per call (medians over problems, interleaved), and
+  by HTTG in one batched call over all of them (per problem); target HTTG >= 30x faster.
 * **full study**: the wall time of the chapter-5 study,
   :func:`studies.social_momentum.run_study` with its defaults (200 scenarios x n = 3..6 x 3
   planners; target <= 60 s). Skipped with ``quick``.
@@ -58,6 +65,8 @@ TARGETS: dict[str, float] = {
     "sf_speedup": 5.0,  # at least (PySocialForce time / ours)
     "study_seconds": 60.0,  # at most
     "scn_replan_ms": 10.0,  # at most
+    "tanp_cycle_ms": 2.0,  # at most
+    "httg_vs_chomp_speedup": 30.0,  # at least (CHOMP time / HTTG time, same problems)
 }
 
 
@@ -279,6 +288,75 @@ def bench_lower_bound(repeats: int, sizes: tuple[int, ...] = (3, 4, 5, 6)) -> di
     return {"median_ms": medians, "complexity": values, "repeats": repeats}
 
 
+def bench_tanp_cycle(repeats: int) -> dict[str, Any]:
+    """Median ms of one TANP cycle: agent 0 of an antipodal 4-agent scene (the others walk
+    straight), once it has 3 reactive agents (64 classes, K = 5)."""
+    from planners.scenarios import antipodal as antipodal_scene
+    from planners.sim import Simulation
+    from planners.world import PolicyAssignment
+
+    policies = (PolicyAssignment("tanp", (0,), {}), PolicyAssignment("straight", (1, 2, 3), {}))
+    sim = Simulation(antipodal_scene(4, seed=3, policies=policies))
+    planner = sim.planners[0]
+    for _ in range(40):  # walk into the encounter until all three others are reactive
+        sim.step()
+        if len(planner.diagnostics()["agents"][0]["reactive"]) == 3:
+            break
+    snapshot = sim.snapshot()
+    planner.compute(snapshot)
+    reactive = len(planner.diagnostics()["agents"][0]["reactive"])
+    classes = 2 ** ((reactive + 1) * reactive // 2)
+    median = _median_ms(lambda: planner.compute(snapshot), repeats)
+    return {"median_ms": median, "reactive": reactive, "classes": classes,
+            "outcomes": planner.params.outcomes, "repeats": repeats,
+            "target_ms": TARGETS["tanp_cycle_ms"], "pass": median <= TARGETS["tanp_cycle_ms"]}
+
+
+def bench_httg_chomp(problems: int) -> dict[str, Any]:
+    """HTTG and CHOMP on the same ``problems`` 2-agent problems of Table 7.2.
+
+    Returns ``chomp_ms`` and ``httg_ms`` (medians over the problems of one call each, timed
+    alternately), ``httg_batched_ms`` (one batched call over every problem, per problem), the
+    speed-ups ``chomp_ms / httg_ms`` and ``chomp_ms / httg_batched_ms`` and each planner's
+    success rate (%) on these problems.
+    """
+    from planners.chomp import chomp
+    from planners.httg import rollout
+    from studies.tanp.protocol import AGENT_RADIUS, chomp_problem, scenario_seed
+
+    cases = [chomp_problem(scenario_seed(1, "chomp", 2, i)) for i in range(problems)]
+    radii = np.full(2, AGENT_RADIUS)
+    chomp_s, httg_s, chomp_ok, httg_ok = [], [], [], []
+    rollout(cases[0][0], cases[0][1], cases[0][2], np.array([[cases[0][3]]]), record=False)
+    for starts, goals, speeds, side in cases:
+        started = time.perf_counter()
+        result = chomp(starts, goals, speeds, side, radii)
+        chomp_s.append(time.perf_counter() - started)
+        chomp_ok.append(result.topology_success)
+        started = time.perf_counter()
+        single = rollout(starts, goals, speeds, np.array([[side]]), record=False)
+        httg_s.append(time.perf_counter() - started)
+        httg_ok.append(bool(single.success[0]))
+    stacked = [np.stack([c[k] for c in cases]) for k in range(3)]
+    sides = np.array([[c[3]] for c in cases])
+    batched = []
+    for _ in range(3):
+        started = time.perf_counter()
+        rollout(*stacked, sides, record=False)
+        batched.append((time.perf_counter() - started) / problems)
+    chomp_ms = float(np.median(chomp_s) * 1e3)
+    httg_ms = float(np.median(httg_s) * 1e3)
+    batched_ms = float(np.median(batched) * 1e3)
+    speedup = chomp_ms / httg_ms
+    batched_speedup = chomp_ms / batched_ms
+    target = TARGETS["httg_vs_chomp_speedup"]
+    return {"problems": problems, "chomp_ms": chomp_ms, "httg_ms": httg_ms,
+            "httg_batched_ms": batched_ms, "speedup": speedup,
+            "batched_speedup": batched_speedup, "chomp_success": 100.0 * np.mean(chomp_ok),
+            "httg_success": 100.0 * np.mean(httg_ok), "target_ratio": target,
+            "pass": speedup >= target, "batched_pass": batched_speedup >= target}
+
+
 def bench_study(quick: bool) -> dict[str, Any]:
     """Wall seconds of the full chapter-5 study (skipped in quick mode)."""
     if quick:
@@ -305,6 +383,8 @@ def run_speed_benchmark(*, repeats: int = 200, quick: bool = False) -> dict[str,
         ``{"sm_decision": {...median_ms, target_ms, pass}, "sf_step": {ours_ms,
         pysocialforce_ms, ratio, target_ratio, pass}, "complexity": {median_ms, ...},
         "lower_bound": {median_ms: {n: ms}, complexity: {n: value}, repeats},
+        "tanp_cycle": {median_ms, reactive, classes, target_ms, pass}, "httg_chomp": {chomp_ms,
+        httg_ms, httg_batched_ms, speedup, batched_speedup, ...},
         "study": {wall_seconds, target_seconds, pass} or {"skipped": why}, "machine": {...},
         "repeats", "quick", "seconds", "figures": :func:`flat_figures`}``. ``sf_step`` has ``error`` (and ``None`` figures) when
         PySocialForce is not installed.
@@ -320,6 +400,8 @@ def run_speed_benchmark(*, repeats: int = 200, quick: bool = False) -> dict[str,
         "complexity": bench_complexity(max(3, repeats // 20)),
         "lower_bound": bench_lower_bound(max(3, repeats // 20)),
         "scn_replan": bench_scn_replan(repeats),
+        "tanp_cycle": bench_tanp_cycle(repeats),
+        "httg_chomp": bench_httg_chomp(10 if quick else 50),
         "study": bench_study(quick),
         "repeats": repeats,
         "quick": quick,
@@ -350,6 +432,15 @@ def flat_figures(result: dict[str, Any]) -> dict[str, float | None]:
     if "scn_replan" in result:
         figures["scn_replan_ms"] = result["scn_replan"]["median_ms"]
         figures["scn_replan_cold_ms"] = result["scn_replan"]["cold_ms"]
+    tanp, hc = result.get("tanp_cycle"), result.get("httg_chomp")
+    figures.update({
+        "tanp_cycle_ms": tanp["median_ms"] if tanp else None,
+        "httg_ms": hc["httg_ms"] if hc else None,
+        "httg_batched_ms": hc["httg_batched_ms"] if hc else None,
+        "chomp_ms": hc["chomp_ms"] if hc else None,
+        "httg_vs_chomp_speedup": hc["speedup"] if hc else None,
+        "httg_batched_vs_chomp_speedup": hc["batched_speedup"] if hc else None,
+    })
     return figures
 
 
@@ -392,6 +483,22 @@ def format_speed_report(result: dict[str, Any]) -> str:
                      f"{scn['strategies']} strategies x {scn['actions']} actions: "
                      f"{scn['median_ms']:.2f} ms (cold {scn['cold_ms']:.1f} ms)   target <= "
                      f"{scn['target_ms']:g} ms   {_verdict(scn['pass'])}")
+    tanp = result.get("tanp_cycle")
+    if tanp:
+        lines.append(f"  TANP cycle, 1 agent among 4 ({tanp['reactive']} reactive: "
+                     f"{tanp['classes']} classes, K = {tanp['outcomes']}): "
+                     f"{tanp['median_ms']:.3f} ms   target <= {tanp['target_ms']:g} ms "
+                     f"(thesis MATLAB 42 ms)   {_verdict(tanp['pass'])}")
+    hc = result.get("httg_chomp")
+    if hc:
+        lines.append(f"  HTTG vs CHOMP, {hc['problems']} 2-agent problems: CHOMP "
+                     f"{hc['chomp_ms']:.3f} ms ({hc['chomp_success']:.0f} % success), HTTG "
+                     f"{hc['httg_ms']:.3f} ms one problem per call ({hc['httg_success']:.0f} %): "
+                     f"{hc['speedup']:.1f}x   target >= {hc['target_ratio']:g}x   "
+                     f"{_verdict(hc['pass'])}")
+        lines.append(f"  HTTG batched over the {hc['problems']} problems: "
+                     f"{hc['httg_batched_ms']:.4f} ms per problem: {hc['batched_speedup']:.1f}x "
+                     f"CHOMP   target >= {hc['target_ratio']:g}x   {_verdict(hc['batched_pass'])}")
     st = result["study"]
     if "skipped" in st:
         lines.append(f"  full chapter-5 study: skipped ({st['skipped']})   "

@@ -44,6 +44,7 @@ def test_report_names_every_figure_with_its_target(quick_result):
     assert "SM decision" in text and "<= 0.5 ms" in text
     assert "PySocialForce" in text and ">= 5x" in text
     assert "complexity" in text and "study: skipped" in text and "<= 60 s" in text
+    assert "TANP cycle" in text and "<= 2 ms" in text and "HTTG vs CHOMP" in text
     assert text.count("PASS") + text.count("MISS") >= 2
 
 
@@ -82,6 +83,13 @@ def test_flat_figures_have_stable_keys(quick_result):
                 "lower_bound_n3_ms", "lower_bound_n6_ms"):
         assert _positive(figures[key]), key
     assert figures["study_seconds"] is None  # quick mode
+    for key in ("tanp_cycle_ms", "httg_ms", "httg_batched_ms", "chomp_ms",
+                "httg_vs_chomp_speedup", "httg_batched_vs_chomp_speedup"):
+        assert _positive(figures[key]), key
+    assert figures["httg_vs_chomp_speedup"] == pytest.approx(
+        figures["chomp_ms"] / figures["httg_ms"])
+    tanp = quick_result["tanp_cycle"]
+    assert tanp["reactive"] == 3 and tanp["classes"] == 64 and tanp["outcomes"] == 5
     lb = quick_result["lower_bound"]
     assert lb["complexity"] == {str(n): pytest.approx(math.log2(3)) for n in (3, 4, 5, 6)}
 
