@@ -148,16 +148,6 @@ async def fetch_observer_stimuli(client: httpx.AsyncClient, slug: str, *,
     return observer_stimuli(response.json()["stimuli"], episodes=episodes)
 
 
-def load_observer_stimuli(database: Any, slug: str, *, episodes: bool = True) -> dict[str, Any]:
-    """Deprecated: the server-side reader
-    :func:`server.loadtest.observer_stimuli_from_database`, kept under this name for the tests
-    that still import it from here. The bot itself never reads the database: its caller passes
-    ``stimuli`` (:func:`fetch_observer_stimuli` reads them through the API)."""
-    from server.loadtest import observer_stimuli_from_database
-
-    return observer_stimuli_from_database(database, slug, episodes=episodes)
-
-
 def default_observer(stimuli: Mapping[str, Any], *, seed: int = 0, noise: float = 0.15,
                      threshold: float = 0.9) -> Any:
     """A :class:`ModelObserver` when the stimuli carry episodes, else a :class:`SimpleObserver`."""

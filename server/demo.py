@@ -29,8 +29,7 @@ from server.db import Database, upgrade
 from server.models import Stimulus, Study
 from server.schemas import StimulusCreate
 from server.settings import Settings
-# Kept importable from here (the installer's home is server.stimulus_rows).
-from server.stimulus_rows import build_rows, file_sha256, install_video  # noqa: F401
+from server.stimulus_rows import build_rows
 
 DEMO_TITLE = "Which way will they pass?"
 DEMO_INSTRUCTIONS = (

@@ -16,12 +16,12 @@ import socket
 import sys
 import threading
 import time
-from pathlib import Path
 from typing import Any, Optional, Sequence
 
 import uvicorn
 
 from planners.errors import SocnavError
+from server.serve_options import add_arguments, settings_overrides
 from server.settings import Settings
 
 log = logging.getLogger(__name__)
@@ -151,21 +151,6 @@ def serve(settings: Settings, *, demo: bool = True, access_log: bool = False,
     return 0
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of :func:`main` (where to listen, the data folder, the demo, logging)."""
-    parser.add_argument("--host", default=None, help="address to listen on (default 127.0.0.1)")
-    parser.add_argument("--port", type=int, default=None, help="port (default 8000; 0 picks one)")
-    parser.add_argument("--data-dir", type=Path, default=None,
-                        help="folder of the database and the stimulus videos (default var/data)")
-    parser.add_argument("--public-url", default=None,
-                        help="the URL participants reach the server at (printed links)")
-    parser.add_argument("--no-demo", action="store_true", help="do not create the demo study")
-    parser.add_argument("--access-log", action="store_true",
-                        help="log every request (uvicorn's access log shows client addresses)")
-    parser.add_argument("--log-level", default="info",
-                        choices=["critical", "error", "warning", "info", "debug"])
-
-
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """``python -m server.serve [--host H] [--port P] [--data-dir D] [--no-demo] ...``.
 
@@ -177,12 +162,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                                      description="Run the study server.")
     add_arguments(parser)
     args = parser.parse_args(argv)
-    overrides = {key: value for key, value in (
-        ("host", args.host), ("port", args.port), ("data_dir", args.data_dir),
-        ("public_url", args.public_url)) if value is not None}
     try:
-        return serve(Settings(**overrides), demo=not args.no_demo, access_log=args.access_log,
-                     log_level=args.log_level)
+        return serve(Settings(**settings_overrides(args)), demo=not args.no_demo,
+                     access_log=args.access_log, log_level=args.log_level)
     except SocnavError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -9,18 +9,19 @@ as do argument errors.
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from typing import Sequence
 
 from planners.errors import SocnavError
+from socnav import (admin_cli, bench_sandbox_cli, bench_scn_cli, bench_server_cli,
+                    bench_speed_cli, bench_study_cli, bench_tanp_cli, braid_cli, serve_cli, sim_cli,
+                    study_cli)
 
 #: Modules that add top-level commands, in the order ``--help`` lists them.
-COMMAND_MODULES = ("socnav.braid_cli", "socnav.sim_cli", "socnav.study_cli", "socnav.admin_cli",
-                   "socnav.serve_cli")
+COMMAND_MODULES = (braid_cli, sim_cli, study_cli, admin_cli, serve_cli)
 #: Modules that add ``socnav bench`` subcommands.
-BENCH_MODULES = ("socnav.bench_study_cli", "socnav.bench_scn_cli", "socnav.bench_speed_cli",
-                 "socnav.bench_server_cli", "socnav.bench_sandbox_cli", "socnav.bench_tanp_cli")
+BENCH_MODULES = (bench_study_cli, bench_scn_cli, bench_speed_cli, bench_server_cli,
+                 bench_sandbox_cli, bench_tanp_cli)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,13 +30,13 @@ def build_parser() -> argparse.ArgumentParser:
         prog="socnav",
         description="Socially competent robot navigation: braids, planners and the thesis' studies.")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name in COMMAND_MODULES:
-        importlib.import_module(name).add_parser(commands)
+    for module in COMMAND_MODULES:
+        module.add_parser(commands)
     bench = commands.add_parser("bench", help="benchmarks and the thesis' simulation studies",
                                 description="Benchmarks and simulation studies that print figures.")
     bench_commands = bench.add_subparsers(dest="bench_command", metavar="BENCHMARK", required=True)
-    for name in BENCH_MODULES:
-        importlib.import_module(name).add_parser(bench_commands)
+    for module in BENCH_MODULES:
+        module.add_parser(bench_commands)
     return parser
 
 

@@ -61,8 +61,7 @@ class LiveServer:
 
 def tiny_stimuli(stimuli_dir: Path, render_dir: Path, count: int) -> list[Any]:
     """``count`` trials + 1 practice: real episodes rendered to tiny H.264 MP4s."""
-    from server.api.routes.admin import stimulus_row
-    from server.demo import install_video
+    from server.stimulus_rows import install_video, stimulus_row
     from studies.legibility.render import render_stimulus
     from studies.legibility.stimuli import candidate_stimulus
 

@@ -35,13 +35,14 @@ class TrendObserver:
 
 @pytest.fixture(scope="module")
 def bot_study(live_server: Any) -> str:
-    from server.bot import load_observer_stimuli, run_bots
+    from server.bot import run_bots
+    from server.loadtest import observer_stimuli_from_database
 
     rows = synthetic_stimuli(live_server.settings.stimuli_dir, count=10, seed=11)
     with live_server.database.session() as session:
         crud.create_study(session, slug=BOT_SLUG, title="Bot-answered study",
                           completion_code="BOTS-DONE", stimuli=rows)
-    stimuli = load_observer_stimuli(live_server.database, BOT_SLUG, episodes=False)
+    stimuli = observer_stimuli_from_database(live_server.database, BOT_SLUG, episodes=False)
     # Playwright's sync API keeps an event loop in this thread: the bots get their own thread.
     with concurrent.futures.ThreadPoolExecutor(1) as pool:
         results = pool.submit(asyncio.run, run_bots(
@@ -65,10 +66,10 @@ def _login(page: Any, server: Any) -> None:
 
 def test_login_create_and_open_a_study(page: Any, live_server: Any, monkeypatch: pytest.MonkeyPatch,
                                        screenshots_dir: Any) -> None:
-    from server.api.routes import admin as admin_routes
+    from server import study_build
 
     # The build runs in the server's thread of this process: a fast synthetic builder.
-    monkeypatch.setattr(admin_routes, "build_stimuli", lambda body, settings, job: synthetic_stimuli(
+    monkeypatch.setattr(study_build, "build_stimuli", lambda body, settings, job: synthetic_stimuli(
         settings.stimuli_dir, count=body.stimulus_count, seed=body.stimulus_seed))
     _login(page, live_server)
     page.locator("tr[data-slug=demo]").wait_for()

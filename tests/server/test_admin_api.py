@@ -96,7 +96,7 @@ def test_create_study_runs_in_the_background(admin: Any, monkeypatch: pytest.Mon
     'creating' with progress, then appears closed with its stimuli."""
     import threading
 
-    from server.api.routes import admin as admin_routes
+    from server import study_build
     from server.demo import synthetic_stimuli
 
     release = threading.Event()
@@ -106,7 +106,7 @@ def test_create_study_runs_in_the_background(admin: Any, monkeypatch: pytest.Mon
         assert release.wait(10)
         return synthetic_stimuli(settings_.stimuli_dir, count=body.stimulus_count, seed=body.stimulus_seed)
 
-    monkeypatch.setattr(admin_routes, "build_stimuli", fake_build)
+    monkeypatch.setattr(study_build, "build_stimuli", fake_build)
     body = {"slug": "pilot-1", "title": "Pilot", "stimulus_count": 4, "stimulus_seed": 3,
             "completion_code": "PILOT-OK", "redirect_url": "https://example.org/cc=PILOT-OK"}
     response = admin.post("/api/admin/studies", json=body)
@@ -137,12 +137,12 @@ def wait_for(read: Any, ready: Any, timeout_s: float = 10.0) -> Any:
 
 def test_a_failed_build_is_reported_and_the_slug_reusable(admin: Any,
                                                          monkeypatch: pytest.MonkeyPatch) -> None:
-    from server.api.routes import admin as admin_routes
+    from server import study_build
 
     def broken(body: Any, settings: Any, job: Any) -> list[Any]:
         raise RuntimeError("renderer exploded")
 
-    monkeypatch.setattr(admin_routes, "build_stimuli", broken)
+    monkeypatch.setattr(study_build, "build_stimuli", broken)
     body = {"slug": "broken", "title": "B", "stimulus_count": 2, "stimulus_seed": 0,
             "completion_code": "X"}
     assert admin.post("/api/admin/studies", json=body).status_code == 202
@@ -356,10 +356,9 @@ def test_analysis_input_excludes_rewatched_rows() -> None:
 @pytest.fixture
 def cli_main() -> Any:
     """The real ``socnav.cli.main``, with ``socnav admin`` registered."""
-    from socnav import cli
+    from socnav import admin_cli, cli
 
-    # Registered by module (or, before, by module name).
-    assert "socnav.admin_cli" in {getattr(m, "__name__", m) for m in cli.COMMAND_MODULES}
+    assert admin_cli in cli.COMMAND_MODULES
     return cli.main
 
 

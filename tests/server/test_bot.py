@@ -128,7 +128,7 @@ def test_serve_command_prints_the_urls_and_serves(tmp_path) -> None:
     env = {k: v for k, v in os.environ.items() if not k.startswith("SOCNAV_") and k != "DATABASE_URL"}
     env["SOCNAV_VISER_ENABLED"] = "false"
     process = subprocess.Popen(
-        [sys.executable, "-m", "socnav.serve_cli", "--host", "127.0.0.1", "--port", "0",
+        [sys.executable, "-m", "socnav", "serve", "--host", "127.0.0.1", "--port", "0",
          "--data-dir", str(tmp_path / "data"), "--no-demo", "--log-level", "warning"],
         cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:

@@ -293,7 +293,7 @@ def test_video_download_and_episode_replay_upload(socket: Socket, sandbox_server
 
 def test_study_stimuli_replay_only_for_researchers(sandbox_server: Any, socket: Socket) -> None:
     from server import auth, crud
-    from server.api.routes.admin import stimulus_row
+    from server.stimulus_rows import stimulus_row
     from studies.legibility.stimuli import candidate_stimulus
 
     database = sandbox_server.app.state.db

@@ -29,10 +29,6 @@ from server.api.deps import ReadSessionDep, ResearcherDep, SessionDep, SettingsD
 from server.errors import NotFound
 from server.models import Study, utcnow
 from server.schemas import ProgressPublic, StudyAdminPublic, StudyCreate, StudyStimuliPublic
-# Kept importable from here: tests swap ``build_stimuli`` for a fast synthetic builder (the
-# create route looks it up at request time), and import ``stimulus_row``.
-from server.stimulus_rows import stimulus_row  # noqa: F401
-from server.study_build import build_stimuli
 
 log = logging.getLogger(__name__)
 
@@ -63,7 +59,8 @@ def list_studies(researcher: ResearcherDep, request: Request, session: ReadSessi
 def create_study(body: StudyCreate, researcher: ResearcherDep, request: Request,
                  settings: SettingsDep) -> StudyAdminPublic:
     """Start building a study in the background: 202 with ``status: "creating"`` (poll the list)."""
-    job = study_build.start_build(request.app, body, build=build_stimuli)
+    # looked up at request time, so a test can swap study_build.build_stimuli for a fast one
+    job = study_build.start_build(request.app, body, build=study_build.build_stimuli)
     log.info("researcher %s started building study %s", researcher.username, body.slug)
     return job.public(settings.base_url)
 
