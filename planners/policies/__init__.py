@@ -15,7 +15,8 @@ from planners.policies.base import Planner, param
 from planners.policies.orca import Orca
 from planners.policies.scn import SCN
 from planners.policies.social_force import SocialForce
-from planners.policies.social_momentum import SocialMomentum, SocialMomentumKeepRight
+from planners.policies.social_momentum import (SocialMomentum, SocialMomentumKeepRight,
+                                               SocialMomentumThesis)
 from planners.policies.straight import StraightLine
 from planners.policies.tanp import Tanp
 from planners.registry import available, get_planner, register

@@ -471,3 +471,41 @@ class SocialMomentumKeepRight(SocialMomentum):
     summary = ("Social Momentum + keep-right for unestablished pairs (an addition to the "
                "thesis: a shared traffic rule)")
     Params = SocialMomentumKeepRightParams
+
+
+@dataclass(frozen=True)
+class SocialMomentumThesisParams(SocialMomentumParams):
+    """:class:`SocialMomentumParams` with the thesis preset's defaults (see
+    :class:`SocialMomentumThesis`)."""
+
+    lam: float = param(0.6, "lambda of eq. 5.7 (the thesis' 0.6, chapter 4)", low=0.0, high=1.0)
+    horizon: float = param(0.4, "duration h of each action, seconds (chapter 4: segments of 3 "
+                                "waypoints at dt 0.2 s)", low=1e-3, high=60.0)
+    n_headings: int = param(31, "number of candidate headings (chapter 4: 31 over pi)",
+                            low=1, high=361)
+    n_speeds: int = param(1, "number of speed levels per heading (chapter 4: one)",
+                          low=1, high=20)
+    momentum_agents: str = param(
+        "all", "whose momenta eq. 5.6 sums and sign-checks: 'all' every other agent not at its "
+               "goal (N_i, as eq. 5.6 writes it; this preset), 'reactive' the set R",
+        choices=("reactive", "all"))
+
+
+@register
+class SocialMomentumThesis(SocialMomentum):
+    """Social Momentum as literal as the thesis allows: the configuration closest to Table 5.1.
+
+    Eq. 5.6 as written (an unestablished pair scores 0), over every other agent ``N_i``;
+    chapter 4's action set (31 straight segments over pi, one speed, 0.4 s); the thesis'
+    lambda 0.6; E and L normalised to [0, 1] (the thesis gives no scaling but lambda). Chosen
+    on tuning scenes only (study seed 10000, 40 per n; :mod:`studies.social_momentum.tuning`)
+    among 40 literal configurations, as the one whose complexity t-values against SF and ORCA,
+    rescaled to 200 scenes, lie closest to Table 5.1 (RMS 6.0 against 17.2 for the default
+    ``sm``; keep-right ``sm-kr``, not literal, 5.0). The thesis' speeds and step (SM 1.2 m/s,
+    dt 0.2 s) were tried and moved it further away, with more collisions.
+    """
+
+    name = "sm-thesis"
+    summary = ("Social Momentum, thesis preset: eq. 5.6 over all agents, chapter 4's 31 "
+               "headings, lambda 0.6 (literal; closest to Table 5.1 on tuning seeds)")
+    Params = SocialMomentumThesisParams

@@ -21,7 +21,8 @@ __all__ = ["PLANNERS", "DEFAULT_PLANNERS", "PlannerSpec", "parse_planner_spec", 
            "DESCRIPTIONS", "StudyError", "scenario_seed"]
 
 #: Study labels of the planners and their registry names (a bare label maps through this).
-PLANNERS: dict[str, str] = {"SM": "sm", "SM-KR": "sm-kr", "SF": "sf", "ORCA": "orca"}
+PLANNERS: dict[str, str] = {"SM": "sm", "SM-KR": "sm-kr", "SM-THESIS": "sm-thesis", "SF": "sf",
+                            "ORCA": "orca"}
 #: The thesis' three planners, as ``--planner`` specs: the study's default.
 DEFAULT_PLANNERS = ("SM=sm", "SF=sf", "ORCA=orca")
 

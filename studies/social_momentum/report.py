@@ -47,6 +47,8 @@ def format_report(results: StudyResults) -> str:
         p = planners[label]
         note = {"sm": "the thesis' SM (eq. 5.6 as written: an unestablished pair scores 0)",
                 "sm-kr": "SM + keep-right for unestablished pairs: an ADDITION to the thesis",
+                "sm-thesis": "the thesis preset: literal SM, chapter 4's actions, lambda 0.6, "
+                             "eq. 5.6 over all agents",
                 }.get(p.planner, "")
         lines.append(f"  {label} = {p.planner}" + (f": {note}" if note else ""))
     lines.append("")

@@ -138,6 +138,20 @@ def test_thesis_rule_is_the_default_and_keep_right_a_named_variant():
                                  SocialMomentum.describe()["params"])["unestablished"]["choices"]
 
 
+def test_thesis_preset_is_literal_with_chapter_4_actions():
+    from planners.policies.social_momentum import SocialMomentumThesis
+
+    preset = get_planner("sm-thesis")
+    assert preset is SocialMomentumThesis
+    params = preset.validate_params({})
+    assert (params.unestablished, params.momentum_agents, params.lam) == ("zero", "all", 0.6)
+    scenario = antipodal(3, seed=1, planner="sm-thesis")
+    planner = preset(params, np.arange(3), scenario, np.random.default_rng(0))
+    assert int(planner.selectable.sum()) == 31  # 31 headings at one speed, stop excluded
+    headings = planner._offsets[planner.selectable]
+    assert np.allclose(np.ptp(headings), np.pi)
+
+
 def test_without_an_established_side_the_decision_is_the_efficient_one():
     # head-on, both at rest: L = 0 for the pair, so eq. 5.6 scores every action 0 and SM
     # takes the action that gets closest to its goal; keep-right instead veers right
