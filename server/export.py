@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from typing import Any, Iterable, Iterator
 
-__all__ = ["EXPORT_COLUMNS", "rewatched", "analysis_input", "json_safe", "csv_cell",
+from planners.jsonsafe import json_ready
+
+__all__ = ["EXPORT_COLUMNS", "rewatched", "analysis_input", "csv_cell",
            "csv_chunks", "export_body", "analysis_body"]
 
 #: The columns of the exports, in order.
@@ -46,21 +47,6 @@ def analysis_input(rows: list[dict[str, Any]], *,
              "complexity": r["complexity"], "duration_s": r["duration_s"],
              "passing_time_s": r["passing_time_s"], "correct": bool(r["correct"]),
              "response_s": r["response_ms"] / 1000.0} for r in rows]
-
-
-def json_safe(value: Any) -> Any:
-    """NaN/inf → None, numpy scalars/arrays → Python (the analysis is JSON-ready, mostly)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {str(k): json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    if hasattr(value, "tolist"):
-        return json_safe(value.tolist())
-    if hasattr(value, "item"):
-        return json_safe(value.item())
-    return value
 
 
 def csv_cell(value: Any) -> Any:
@@ -94,7 +80,7 @@ def export_body(slug: str, rows: list[dict[str, Any]], *, include_bots: bool,
                 exported_at: str) -> dict[str, Any]:
     """The JSON export: ``{study, exported_at, include_bots, columns, rows}``."""
     return {"study": slug, "exported_at": exported_at, "include_bots": include_bots,
-            "columns": list(EXPORT_COLUMNS), "rows": json_safe(rows)}
+            "columns": list(EXPORT_COLUMNS), "rows": json_ready(rows)}
 
 
 def analysis_body(slug: str, rows: list[dict[str, Any]], *, include_bots: bool,
@@ -110,7 +96,7 @@ def analysis_body(slug: str, rows: list[dict[str, Any]], *, include_bots: bool,
 
     kept = analysis_input(rows, include_rewatched=include_rewatched)
     excluded = len(rows) - len(kept)
-    payload = json_safe(legibility.analyse(kept))
+    payload = json_ready(legibility.analyse(kept))
     if isinstance(payload, dict):
         messages = list(payload.get("messages") or [])
         if not include_rewatched:

@@ -49,6 +49,8 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from planners.jsonsafe import finite_or_none, json_ready
+
 __all__ = ["THESIS_REFERENCE", "REQUIRED_KEYS", "per_stimulus", "robust_fit", "error_rate_correlation",
            "mixed_model", "analyse", "plot_fig_5_8"]
 
@@ -80,11 +82,11 @@ BAND_POINTS = 50
 
 
 def _finite(value: Any) -> float | None:
+    """A row's number as a float, or ``None`` when it is missing, not a number or not finite."""
     try:
-        x = float(value)
+        return finite_or_none(value)
     except (TypeError, ValueError):
         return None
-    return x if math.isfinite(x) else None
 
 
 def _as_bool(value: Any) -> bool | None:
@@ -306,21 +308,6 @@ def _cluster_ols(y: np.ndarray, X: np.ndarray, groups: np.ndarray) -> dict[str, 
         return {"status": "failed", "message": str(error)}
 
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (np.floating, float)):
-        x = float(value)
-        return x if math.isfinite(x) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
-
-
 def analyse(rows: Iterable[Mapping[str, Any]], *, min_stimuli: int = 3,
             min_groups: int = 3) -> dict[str, Any]:
     """The Figure 5.8 analysis of response rows (see the module docstring for the output).
@@ -348,7 +335,7 @@ def analyse(rows: Iterable[Mapping[str, Any]], *, min_stimuli: int = 3,
     status = "ok" if len(stimuli) >= min_stimuli and a["status"] == "ok" else "insufficient_data"
     if len(stimuli) < min_stimuli:
         messages.insert(0, f"{len(stimuli)} stimuli with responses (need >= {min_stimuli})")
-    return _jsonable({
+    return json_ready({
         "status": status, "messages": messages, "n_rows": len(clean), "n_rows_skipped": skipped,
         "n_participants": len({r["participant_id"] for r in clean}), "n_stimuli": len(stimuli),
         "stimuli": stimuli, "correct_time_fit": a, "passing_time_fit": b, "error_rate": c,

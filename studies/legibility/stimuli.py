@@ -42,6 +42,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from planners.episode import Episode
+from planners.jsonsafe import finite_or_none
 from planners.errors import SocnavError
 
 __all__ = [
@@ -307,8 +308,8 @@ class Stimulus:
             "scenario": "antipodal", "complexity": self.complexity, "red": self.red,
             "blue": self.blue, "truth": self.truth, "passing_time_s": self.passing_time_s,
             "duration_s": self.duration_s,
-            "min_distance_m": None if math.isnan(self.min_distance_m) else self.min_distance_m,
-            "winding": None if math.isnan(self.winding) else self.winding,
+            "min_distance_m": finite_or_none(self.min_distance_m),
+            "winding": finite_or_none(self.winding),
             "params": dict(self.params), "practice": self.practice,
         }
 
