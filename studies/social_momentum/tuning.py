@@ -13,6 +13,19 @@ them completed, rescaled to the thesis' 200 scenes (``t * sqrt(200 / N)``), agai
 complexity column of Table 5.1.
 
     >>> rows = sweep(literal_grid(), scenarios=40)  # doctest: +SKIP
+
+``python -m studies.social_momentum.tuning [SCENES]`` runs the whole sweep (the 32 + 8 literal
+configurations, ``sm-kr`` and the baselines; about 10 minutes on one core at 40 scenes) and
+prints the ranking. Measured on 2026-12-16 with 40 scenes per n (t rescaled to 200 scenes,
+SM-SF and SM-ORCA for n = 3..6; thesis -2.5 -0.6 / -8.0 -5.7 / -9.4 -5.4 / -11.6 -5.2):
+
+- ``ch4/lam0.6/max/all`` (now ``sm-thesis``): RMS 6.0, signs 5 of 8; t -3.5 +0.8 / -0.3 +4.7 /
+  -6.0 -0.1 / -15.2 +3.1; SM complexity 1.67 / 1.66 / 1.68 / 1.95; collisions in 0-17 % of the
+  episodes; every literal configuration is at or above ORCA's complexity for n >= 4;
+- the default ``sm`` (``default/lam0.3/max/reactive``): RMS 17.2, SM 1.89 / 2.40 / 2.47 / 2.72;
+- the thesis' speeds and step (SM 1.2 m/s, SF 1.6 m/s, dt 0.2 s): RMS 8.0 at best, collisions
+  in 17-60 % of the episodes; raw (unnormalised) E and L: RMS 10.5 at best;
+- ``sm-kr`` (keep-right, not literal): RMS 5.0, signs 8 of 8, SM 1.58 / 1.58 / 1.60 / 1.61.
 """
 
 from __future__ import annotations
@@ -26,7 +39,8 @@ import numpy as np
 
 from studies.social_momentum.protocol import SCENARIO, THESIS_TABLE_5_1, scenario_seed
 
-__all__ = ["TUNING_SEED", "Configuration", "literal_grid", "sweep", "distance_to_table_5_1"]
+__all__ = ["TUNING_SEED", "Configuration", "literal_grid", "lambda_grid", "baselines", "sweep",
+           "distance_to_table_5_1", "rank", "main"]
 
 #: The study seed of the tuning scenarios (the chapter-5 study uses 0 and 1).
 TUNING_SEED = 10000
@@ -65,6 +79,19 @@ def literal_grid() -> list[Configuration]:
             overrides["dt"] = THESIS_DT
         label = f"{actions}/lam{lam}/{normalise}/{agents}/{speeds}"
         out.append(Configuration(label, "sm", params, overrides))
+    return out
+
+
+def lambda_grid() -> list[Configuration]:
+    """Around the best of :func:`literal_grid`: lambda 0.5-0.9, both action sets, max
+    normalisation, sign filter over all agents, default speeds: 8 configurations."""
+    out = []
+    for lam in (0.5, 0.7, 0.8, 0.9):
+        for actions in ("default", "ch4"):
+            params: dict[str, Any] = {"lam": lam, "normalise": "max", "momentum_agents": "all"}
+            if actions == "ch4":
+                params.update(CHAPTER_4_ACTIONS)
+            out.append(Configuration(f"{actions}/lam{lam}/max/all/default", "sm", params, {}))
     return out
 
 
@@ -152,3 +179,36 @@ def distance_to_table_5_1(runs: Mapping[str, Mapping[int, Mapping[str, list]]], 
         cells[f"completion n={n}"] = {k: float(np.mean(runs[k][n]["completed"]))
                                       for k in (sm, sf, orca)}
     return {"rms": float(np.sqrt(np.mean(np.square(diffs)))), "signs": signs, "cells": cells}
+
+
+def rank(runs: Mapping[str, Mapping[int, Mapping[str, list]]],
+         configs: Sequence[Configuration]) -> list[tuple[str, dict[str, Any]]]:
+    """Every SM configuration with its :func:`distance_to_table_5_1` against the baselines of
+    its speeds (``SF/default``, ``ORCA/default`` or ``SF/thesis``, ``ORCA/thesis``), closest
+    first."""
+    out = []
+    for config in configs:
+        speeds = "thesis" if config.overrides.get("dt") == THESIS_DT else "default"
+        out.append((config.label, distance_to_table_5_1(runs, config.label, f"SF/{speeds}",
+                                                        f"ORCA/{speeds}")))
+    return sorted(out, key=lambda item: item[1]["rms"])
+
+
+def main(scenarios: int = 40) -> None:
+    """Run the whole sweep on the tuning scenes and print the ranking."""
+    configs = (literal_grid() + lambda_grid()
+               + [Configuration("sm-kr/default", "sm-kr", {}, {})])
+    runs = sweep(configs + baselines("default") + baselines("thesis"), scenarios=scenarios)
+    for label, result in rank(runs, configs):
+        cells = result["cells"]
+        t = " ".join(f"{cells[f'{p} n={n}']['t_200']:+6.1f}" for n in (3, 4, 5, 6)
+                     for p in ("SM-SF", "SM-ORCA"))
+        means = " ".join(f"{cells[f'means n={n}'][label]:.2f}" for n in (3, 4, 5, 6))
+        print(f"{label:36s} rms {result['rms']:5.2f} signs {result['signs']} t200 {t} | "
+              f"SM {means}")
+
+
+if __name__ == "__main__":
+    import sys
+
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 40)
