@@ -13,6 +13,7 @@ Nothing here branches on a workspace's class: a workspace is built by
 from __future__ import annotations
 
 import dataclasses
+import functools
 import inspect
 from typing import Any, Optional
 
@@ -123,6 +124,20 @@ def generator_options(name: str) -> dict[str, Any]:
         if isinstance(param.default, (int, float)) and not isinstance(param.default, bool):
             out[param.name] = param.default
     return out
+
+
+@functools.lru_cache(maxsize=None)
+def generator_catalog() -> tuple[dict[str, Any], ...]:
+    """Every generator of :data:`planners.scenarios.GENERATORS` for the page: ``name``,
+    ``summary`` (its docstring's first line), ``options`` (:func:`generator_options`) and the
+    ``workspace`` kind its scenes are in (asked of a one-agent scene it generates)."""
+    out = []
+    for name, generator in GENERATORS.items():
+        doc = (generator.__doc__ or "").strip().splitlines()
+        kind = generator(1, seed=0, planner="straight").workspace.kind
+        out.append({"name": name, "summary": doc[0] if doc else "",
+                    "options": generator_options(name), "workspace": kind})
+    return tuple(out)
 
 
 def scenario_from_generate(message: p.GenerateIn) -> Scenario:

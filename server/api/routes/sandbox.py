@@ -48,7 +48,7 @@ from server.sandbox.manager import SessionLimitReached
 from server.sandbox.runtime import SandboxRuntime
 from server.sandbox.outbox import Outbox
 from server.sandbox.session import SandboxSession
-from server.sandbox.translate import generator_options
+from server.sandbox.translate import generator_catalog
 from server.stimulus_rows import replayable, stimulus_description
 
 log = logging.getLogger(__name__)
@@ -123,15 +123,7 @@ def list_planners() -> dict[str, Any]:
 @router.get("/api/sandbox/generators")
 def list_generators() -> dict[str, Any]:
     """Scenario generators (:data:`planners.scenarios.GENERATORS`) and their numeric options."""
-    from planners.scenarios import GENERATORS
-
-    out = []
-    for name, generator in GENERATORS.items():
-        doc = (generator.__doc__ or "").strip().splitlines()
-        out.append({"name": name, "summary": doc[0] if doc else "",
-                    "options": generator_options(name),
-                    "workspace": "rectangle" if name == "hallway" else "circle"})
-    return {"generators": out}
+    return {"generators": list(generator_catalog())}
 
 
 @router.get("/api/sandbox/status")
