@@ -104,7 +104,10 @@ class TanpParams:
     alpha_s: float = param(10.0, "alpha_s of eq. 7.16: weight of the safety cost exp(-d_min)",
                            low=0.0)
     k_att: float = param(HTTGParams.k_att, "HTTG's goal attraction weight (eq. 7.12)", low=0.0)
-    k_rep: float = param(HTTGParams.k_rep, "HTTG's vortex repulsion weight (eq. 7.13)", low=0.0)
+    k_rep: float = param(10000.0, "HTTG's vortex repulsion weight (eq. 7.13) in the predictions; "
+                                  "10x the offline HTTG's: on the tuning scenes (study seed "
+                                  "10000, 12 scenes x n = 3, 4 x 3 conditions) it cut the TANP "
+                                  "agent's collision episodes from 27 to 18 of 72", low=0.0)
     critical_distance: float = param(HTTGParams.critical_distance,
                                      "HTTG's criticality threshold R_c, metres", low=0.01)
     criticality_power: float = param(HTTGParams.criticality_power,
