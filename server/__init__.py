@@ -5,12 +5,20 @@ Layout (after full-stack-fastapi-template's ``backend/app``):
 - :mod:`server.settings` — the one pydantic-settings :class:`~server.settings.Settings`;
 - :mod:`server.db` — engine, session factories, SQLite locking discipline, migrations;
 - :mod:`server.models` — SQLAlchemy 2 typed tables; :mod:`server.schemas` — request/response
-  models (Create / Public families); :mod:`server.crud` — persistence functions;
+  models (Create / Public families); :mod:`server.crud` — persistence functions, one module per
+  resource; :mod:`server.errors` — the refusals persistence and services raise, which one
+  handler in :mod:`server.app` answers;
+- :mod:`server.study_build` — building a study's stimuli in the background;
+  :mod:`server.stimulus_rows` — stimuli to and from database rows, video install;
+  :mod:`server.export` — CSV/JSON exports and the analysis' input;
+  :mod:`server.presentation` — the palette and braid-word text the pages share;
 - :mod:`server.scoring` — the scoring rule, computed on the server;
 - :mod:`server.app` — :func:`~server.app.create_app`, the application factory;
   :mod:`server.api` — routers (one per resource) and dependencies;
-- :mod:`server.demo`, :mod:`server.bot`, :mod:`server.serve`, :mod:`server.loadtest` — the demo
-  study, the synthetic participant, ``socnav serve`` and ``socnav bench server``.
+- :mod:`server.sandbox` — the live sandbox (sessions, protocol, viser bridge);
+- :mod:`server.demo`, :mod:`server.bot`, :mod:`server.serve` (with
+  :mod:`server.serve_options`), :mod:`server.loadtest` — the demo study, the synthetic
+  participant, the server's entry point and ``socnav bench server``.
 
 The server stores no IP addresses and no user agents.
 """
