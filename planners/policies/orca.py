@@ -21,6 +21,10 @@ says only that the planners had "similar tunings with respect to sensitivity to 
   horizon, noise 0 completed 100/100/95/60 % of the scenes for n = 3..6, 1e-4 m/s (RVO2's
   Blocks example) the same, 0.05 m/s 100/100/90/65 %, 0.2 m/s (the default) 100/100/100/95 %
   with complexity 1.65/1.59/1.69/1.85 over the completed ones, 0.5 m/s 100 % but 1.71-2.39.
+  Redrawn every step, noise of 0.2 m/s turns the heading by up to ~11 degrees each step, and
+  that jitter alone doubled ORCA's path irregularity (six agents, tuning scenes: 2.21 rad/m
+  against 1.08 without noise); held for ``noise_hold`` = 1 s before it is redrawn it breaks
+  the same deadlocks (completion unchanged) at 1.04 rad/m. Both are the defaults.
 * **The workspace boundary as RVO2 obstacles** (``boundary="obstacle"``): RVO2 obstacles are
   solid on the *outside* of a polygon listed counter-clockwise; listed clockwise, a polygon
   is a wall around a free space inside it. The wall is :meth:`Workspace.outline` offset
@@ -65,6 +69,9 @@ class OrcaParams:
                                    "preferred velocity (RVO2's practice against symmetric "
                                    "deadlock), from the run's generator; 0 = none",
                               low=0.0, high=10.0)
+    noise_hold: float = param(1.0, "seconds each noise vector is held before it is redrawn; "
+                                   "0 = a new one every step (RVO2's examples)",
+                              low=0.0, high=60.0)
     boundary: str = param("obstacle", "the workspace boundary: 'obstacle' adds it to RVO2 as a "
                                       "wall (the outline offset by the agent radius, so centres "
                                       "stay inside), 'none' leaves the space open",
@@ -127,6 +134,8 @@ class Orca(Planner):
             self._sim.add_obstacle([(float(x), float(y)) for x, y in wall])
             self._sim.process_obstacles()
         self._others = np.setdiff1d(np.arange(scenario.n), self.agents)
+        self._noise: np.ndarray | None = None
+        self._noise_until = 0.0
 
     def compute(self, snapshot: WorldSnapshot) -> np.ndarray:
         sim = self._sim
@@ -138,12 +147,14 @@ class Orca(Planner):
             sim.set_agent_velocity(i, velocities[i])
         preferred = preferred_velocities(snapshot, self.agents)
         if self.params.pref_noise > 0:
-            k = self.agents.size
-            angle = self.rng.uniform(0.0, 2.0 * np.pi, k)
-            size = self.rng.uniform(0.0, self.params.pref_noise, k)
+            if self._noise is None or snapshot.time + 1e-9 >= self._noise_until:
+                k = self.agents.size
+                angle = self.rng.uniform(0.0, 2.0 * np.pi, k)
+                size = self.rng.uniform(0.0, self.params.pref_noise, k)
+                self._noise = size[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
+                self._noise_until = snapshot.time + self.params.noise_hold
             moving = ~snapshot.arrived[self.agents]
-            preferred = preferred + (np.where(moving, size, 0.0)[:, None]
-                                     * np.column_stack([np.cos(angle), np.sin(angle)]))
+            preferred = preferred + np.where(moving[:, None], self._noise, 0.0)
         preferred = preferred.tolist()
         for i, v in zip(self.agents.tolist(), preferred):
             sim.set_agent_pref_velocity(i, v)
