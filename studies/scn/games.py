@@ -255,10 +255,11 @@ def format_games_report(results: GamesResults) -> str:
         lines.append(f"   deadlocks (discarded): SCN {cell.deadlocks['scn']}, GREEDY "
                      f"{cell.deadlocks['greedy']} of {cell.games}; collisions: SCN "
                      f"{cell.collisions['scn']}, GREEDY {cell.collisions['greedy']}")
-        marks = " ".join(f"{r.round}{r.stars}" for r in cell.entropy_tests if r.stars)
-        lines.append(f"   entropy rounds with p < 0.05: {marks or 'none'}")
-        marks = " ".join(f"{r.round}{r.stars}" for r in cell.progress_tests if r.stars)
-        lines.append(f"   progress rounds with p < 0.05: {marks or 'none'}")
+        for name, tests in (("entropy", cell.entropy_tests), ("progress", cell.progress_tests)):
+            marks = " ".join(f"{r.round}{r.stars}{'+' if r.mean_a > r.mean_b else '-'}"
+                             for r in tests if r.stars)
+            lines.append(f"   {name} rounds with p < 0.05 (+: SCN higher, -: SCN lower): "
+                         f"{marks or 'none'}")
     lines.append("")
     lines.append("Thesis claims (section 3.4.2):")
     for claim in results.claims:
