@@ -64,7 +64,8 @@ class OwnServer:
 
 
 def start_own_server(data_dir: Path, *, slug: str = "bench", synchronous: str = "FULL",
-                     timeout_s: float = 60.0) -> OwnServer:
+                     timeout_s: float = 60.0,
+                     extra_env: Optional[dict[str, str]] = None) -> OwnServer:
     """Make ``data_dir`` with a synthetic study and start a server process on it."""
     from server.db import Database, upgrade
     from server.demo import create_synthetic_study
@@ -89,6 +90,7 @@ def start_own_server(data_dir: Path, *, slug: str = "bench", synchronous: str = 
         "SOCNAV_ANSWER_RATE_PER_S": "1000", "SOCNAV_ANSWER_BURST": "1000",
         "SOCNAV_ENROL_RATE_PER_S": "100000", "SOCNAV_ENROL_BURST": "100000",
         "SOCNAV_VISER_ENABLED": "false",  # the live sandbox's 3D server is not under test
+        **(extra_env or {}),
     })
     command = [sys.executable, "-m", "server.serve", "--host", "127.0.0.1", "--port", str(port),
                "--data-dir", str(data_dir), "--no-demo", "--log-level", "warning"]
@@ -318,6 +320,97 @@ def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants
             shutil.rmtree(temp, ignore_errors=True)
         elif temp is not None:
             print(f"kept {temp}", file=out)
+
+
+def _latency_summary(results: list[BotResult]) -> dict[str, Any]:
+    latencies = [x for r in results for x in r.post_latencies_s]
+    return {"p50_ms": round(1000 * percentile(latencies, 50), 2),
+            "p99_ms": round(1000 * percentile(latencies, 99), 2),
+            "max_ms": round(1000 * max(latencies), 2) if latencies else float("nan"),
+            "requests": len(latencies), "answers": sum(len(r.answers) for r in results),
+            "errors": sum(1 for r in results if r.error)}
+
+
+def bench_server_with_sandbox(*, participants: int = 50, concurrency: int = 50,
+                              sandbox_sessions: int = 8, sandbox_agents: int = 40,
+                              sandbox_planner: str = "sm", time_scale: float = 0.1,
+                              faults: Faults = Faults(), seed: int = 0, ramp_s: float = 2.0,
+                              synchronous: str = "FULL", warmup_s: float = 3.0,
+                              keep: bool = False, out: Optional[TextIO] = None) -> dict[str, Any]:
+    """Participants' answer latency without and with a live-sandbox load, in one run.
+
+    One own server (:func:`start_own_server`, the sandbox on); phase 1: ``participants`` bots
+    take the study (the baseline); phase 2: ``sandbox_sessions`` websocket tabs, each with
+    ``sandbox_agents`` agents of ``sandbox_planner`` playing at full speed (a child process,
+    :class:`server.sandbox.bench.LoadProcess`), and after ``warmup_s`` another
+    ``participants`` bots. Both phases' answers are checked against the database.
+
+    Returns ``{"baseline": {p50_ms, p99_ms, ...}, "with_sandbox": {...}, "lost",
+    "duplicated", "sandbox": {...}}``.
+    """
+    from server.db import Database
+    from server.sandbox.bench import LoadProcess
+
+    out = out or sys.stdout
+    _skip_missing_sniffio()
+    temp = Path(tempfile.mkdtemp(prefix="socnav-bench-"))
+    own = start_own_server(temp, synchronous=synchronous,
+                           extra_env={"SOCNAV_SANDBOX_MAX_SESSIONS": str(max(8, sandbox_sessions))})
+    slug = "bench"
+    try:
+        database = Database(own.database_url)
+        try:
+            stimuli = observer_stimuli_from_database(database, slug)
+        finally:
+            database.dispose()
+        print(f"server: own process on {own.url} (SQLite, synchronous={synchronous}), "
+              f"{os.cpu_count()} cores", file=out)
+
+        def phase(tag: str) -> list[BotResult]:
+            return run_coroutine(run_bots(own.url, slug, participants, concurrency=concurrency,
+                                          stimuli=stimuli, faults=faults, time_scale=time_scale,
+                                          seed=seed, ramp_s=ramp_s,
+                                          pid_prefix=f"BENCH{int(time.time())}x{seed}x{tag}"))
+
+        baseline = phase("base")
+        ws_url = "ws" + own.url[len("http"):] + "/api/sandbox/ws"
+        started = time.monotonic()
+        load = LoadProcess(ws_url, sessions=sandbox_sessions, agents=sandbox_agents,
+                           planner=sandbox_planner, seconds=600.0)
+        try:
+            time.sleep(warmup_s)
+            loaded = phase("sandbox")
+        finally:
+            load_counts = load.stop()
+            load_s = time.monotonic() - started
+        check = verify_database(own.database_url, slug, baseline + loaded)
+        figures = {
+            "baseline": _latency_summary(baseline),
+            "with_sandbox": _latency_summary(loaded),
+            "lost": check["lost"], "duplicated": check["duplicated"],
+            "stored": check["stored"], "expected": check["expected"],
+            "participants_per_phase": participants, "time_scale": time_scale,
+            "sandbox": {"sessions": sandbox_sessions, "agents": sandbox_agents,
+                        "planner": sandbox_planner, "seconds": round(load_s, 1),
+                        "frames_messages_per_s": round(load_counts.get("messages", 0)
+                                                       / max(load_s, 1e-9), 1),
+                        **{k: v for k, v in load_counts.items() if k != "messages"}},
+        }
+        for name in ("baseline", "with_sandbox"):
+            f = figures[name]
+            print(f"  {name:<13} answer POST p50 {f['p50_ms']:.1f} ms  p99 {f['p99_ms']:.1f} ms  "
+                  f"max {f['max_ms']:.1f} ms  ({f['requests']} requests, {f['errors']} bot errors)",
+                  file=out)
+        print(f"  sandbox load  {sandbox_sessions} sessions x {sandbox_agents} {sandbox_planner} "
+              f"agents at full speed: {figures['sandbox']['frames_messages_per_s']} frames "
+              f"messages/s received", file=out)
+        print(f"  stored / expected {check['stored']}/{check['expected']}   lost {check['lost']}   "
+              f"duplicated {check['duplicated']}", file=out)
+        return figures
+    finally:
+        own.stop()
+        if not keep:
+            shutil.rmtree(temp, ignore_errors=True)
 
 
 def main_json(figures: dict[str, Any]) -> str:

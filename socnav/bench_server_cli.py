@@ -6,6 +6,10 @@
 Without ``--url`` it starts its own server process on a free 127.0.0.1 port with a temporary
 data folder. Prints answers per second, p50/p99 latency of answer submissions, and the lost and
 duplicated answers found by checking the database.
+
+With ``--sandbox-sessions S --sandbox-agents A`` it measures, in one run, the answer latency
+without (``baseline``) and with S live-sandbox tabs of A agents playing at full speed
+(``with_sandbox``): :func:`server.loadtest.bench_server_with_sandbox`.
 """
 
 from __future__ import annotations
@@ -41,6 +45,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="own server: SQLite PRAGMA synchronous (default FULL)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--keep", action="store_true", help="keep the temporary data folder")
+    parser.add_argument("--sandbox-sessions", type=int, default=0,
+                        help="also measure with this many live-sandbox tabs playing at full speed "
+                             "(own server only): prints baseline and with_sandbox latencies")
+    parser.add_argument("--sandbox-agents", type=positive_int, default=40,
+                        help="agents per sandbox tab (default 40, the sandbox's limit)")
+    parser.add_argument("--sandbox-planner", default="sm", help="the tabs' planner (default sm)")
     parser.add_argument("--json", action="store_true", help="also print the figures as JSON")
     parser.set_defaults(func=run_bench_server)
 
@@ -52,6 +62,26 @@ def run_bench_server(args: argparse.Namespace) -> int:
 
     if args.time_scale < 0:
         raise SystemExit("socnav bench server: --time-scale must be >= 0")
+    if args.sandbox_sessions < 0 or args.sandbox_sessions > 64:
+        raise SystemExit("socnav bench server: --sandbox-sessions must lie in 0..64")
+    if args.sandbox_sessions:
+        if args.url is not None:
+            raise SystemExit("socnav bench server: --sandbox-sessions needs the own server "
+                             "(leave out --url)")
+        from server.loadtest import bench_server_with_sandbox
+
+        figures = bench_server_with_sandbox(
+            participants=args.participants, concurrency=args.concurrency,
+            sandbox_sessions=args.sandbox_sessions, sandbox_agents=args.sandbox_agents,
+            sandbox_planner=args.sandbox_planner, time_scale=args.time_scale,
+            faults=Faults(duplicate_rate=args.duplicate_rate,
+                          drop_response_rate=args.drop_response_rate),
+            seed=args.seed, ramp_s=max(0.0, args.ramp_s), synchronous=args.synchronous,
+            keep=args.keep)
+        if args.json:
+            print(main_json(figures))
+        bad = figures["baseline"]["errors"] + figures["with_sandbox"]["errors"]
+        return 0 if figures["lost"] == 0 and figures["duplicated"] == 0 and bad == 0 else 1
     figures = bench_server(
         url=args.url, slug=args.study, participants=args.participants,
         concurrency=args.concurrency, time_scale=args.time_scale,

@@ -210,3 +210,108 @@ def bench_sandbox(*, url: Optional[str] = None, sessions: int = 4, agents: int =
               f"{r['latency_ms_p99']:>6.1f} ms{r['latency_ms_median_at_max_speed']:>7.1f} ms",
               file=out)
     return results
+
+
+# ------------------------------------------------------------------------------ background load
+
+#: The scene of the background load: antipodal arcs in a circle wide enough for 40 discs.
+LOAD_GENERATOR = "antipodal"
+LOAD_OPTIONS = {"diameter": 20.0}
+
+
+async def _load_session(ws_url: str, *, agents: int, planner: str, seed: int,
+                        stop_at: float, counts: dict[str, int]) -> None:
+    """One sandbox tab playing at full speed ("max") until ``stop_at`` (monotonic seconds),
+    resetting and playing again whenever its run ends; frames are counted, not decoded."""
+    from websockets.asyncio.client import connect
+
+    async with connect(ws_url, max_size=None, open_timeout=20) as ws:
+        hello = json.loads(await ws.recv())
+        if hello.get("type") != "hello":
+            raise SandboxBenchError(f"the server refused a session: {hello.get('message', hello)}")
+        await ws.send(json.dumps({"type": "generate", "generator": LOAD_GENERATOR, "n": agents,
+                                  "seed": seed, "planner": planner, "options": LOAD_OPTIONS,
+                                  "time_limit": 300.0}))
+        await ws.send(json.dumps({"type": "speed", "value": 0}))
+        await ws.send(json.dumps({"type": "play"}))
+        while (remaining := stop_at - time.monotonic()) > 0:
+            try:
+                raw = await asyncio.wait_for(ws.recv(), timeout=remaining)
+            except asyncio.TimeoutError:
+                break
+            if '"type":"frames"' in raw[:40]:
+                counts["messages"] += 1
+                continue
+            message = json.loads(raw)
+            if message.get("type") == "status" and message.get("done"):
+                counts["runs"] += 1
+                await ws.send(json.dumps({"type": "reset"}))
+                await ws.send(json.dumps({"type": "play"}))
+            elif message.get("type") == "error":
+                counts["errors"] += 1
+
+
+async def sandbox_load(ws_url: str, *, sessions: int, agents: int, planner: str = "sm",
+                       seconds: float, counts: Optional[dict[str, int]] = None) -> dict[str, int]:
+    """``sessions`` sandbox tabs of ``agents`` agents at full speed for ``seconds`` (bounded);
+    returns ``counts`` (frames messages received, runs ended, errors), updated as it goes."""
+    counts = counts if counts is not None else {}
+    for key in ("messages", "runs", "errors"):
+        counts.setdefault(key, 0)
+    stop_at = time.monotonic() + seconds
+    await asyncio.gather(*[_load_session(ws_url, agents=agents, planner=planner, seed=s,
+                                         stop_at=stop_at, counts=counts)
+                           for s in range(sessions)])
+    return counts
+
+
+class LoadProcess:
+    """:func:`sandbox_load` in a child process (``python -m server.sandbox.bench``), so the
+    load's websocket clients share no interpreter with the measuring bots. It stops after
+    ``seconds`` at the latest, or when :meth:`stop` is called."""
+
+    def __init__(self, ws_url: str, *, sessions: int, agents: int, planner: str = "sm",
+                 seconds: float = 120.0) -> None:
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "server.sandbox.bench", ws_url, str(sessions), str(agents),
+             planner, str(seconds)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def stop(self) -> dict[str, Any]:
+        """End the load; its counts (``messages``, ``runs``, ``errors``) or ``{"error": ...}``."""
+        if self.process.poll() is None:
+            self.process.terminate()
+        try:
+            out, err = self.process.communicate(timeout=15)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            out, err = self.process.communicate()
+        for line in reversed(out.splitlines()):
+            if line.startswith("{"):
+                return json.loads(line)
+        return {"error": (err or "").strip()[-500:] or f"exit {self.process.returncode}"}
+
+
+def _load_main(argv: Sequence[str]) -> None:
+    import signal
+
+    ws_url, sessions, agents, planner, seconds = argv
+    counts: dict[str, Any] = {"messages": 0, "runs": 0, "errors": 0}
+
+    def report(*_: Any) -> None:
+        print(json.dumps(counts), flush=True)
+        os._exit(0)
+
+    async def main() -> None:
+        try:
+            await sandbox_load(ws_url, sessions=int(sessions), agents=int(agents),
+                               planner=planner, seconds=float(seconds), counts=counts)
+        except Exception as error:  # noqa: BLE001 - reported to the parent
+            counts["error"] = f"{type(error).__name__}: {error}"
+
+    signal.signal(signal.SIGTERM, report)
+    asyncio.run(main())
+    report()
+
+
+if __name__ == "__main__":
+    _load_main(sys.argv[1:])
