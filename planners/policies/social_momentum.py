@@ -500,8 +500,9 @@ class SocialMomentumThesis(SocialMomentum):
     lambda 0.6; E and L normalised to [0, 1] (the thesis gives no scaling but lambda). Chosen
     on tuning scenes only (study seed 10000, 40 per n; :mod:`studies.social_momentum.tuning`)
     among 40 literal configurations, as the one whose complexity t-values against SF and ORCA,
-    rescaled to 200 scenes, lie closest to Table 5.1 (RMS 6.0 against 17.2 for the default
-    ``sm``; keep-right ``sm-kr``, not literal, 5.0). The thesis' speeds and step (SM 1.2 m/s,
+    rescaled to 200 scenes, lie closest to Table 5.1 (RMS 6.1 against 17.2 for the default
+    ``sm``; keep-right ``sm-kr``, not literal, 5.2). It is below SF at every n but not below
+    ORCA at any, and collides in up to 17 % of six-agent episodes. The thesis' speeds and step (SM 1.2 m/s,
     dt 0.2 s) were tried and moved it further away, with more collisions.
     """
 

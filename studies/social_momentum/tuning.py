@@ -17,15 +17,17 @@ complexity column of Table 5.1.
 ``python -m studies.social_momentum.tuning [SCENES]`` runs the whole sweep (the 32 + 8 literal
 configurations, ``sm-kr`` and the baselines; about 10 minutes on one core at 40 scenes) and
 prints the ranking. Measured on 2026-12-16 with 40 scenes per n (t rescaled to 200 scenes,
-SM-SF and SM-ORCA for n = 3..6; thesis -2.5 -0.6 / -8.0 -5.7 / -9.4 -5.4 / -11.6 -5.2):
+SM-SF and SM-ORCA for n = 3..6; thesis -2.5 -0.6 / -8.0 -5.7 / -9.4 -5.4 / -11.6 -5.2; ORCA
+with its noise held 1 s):
 
-- ``ch4/lam0.6/max/all`` (now ``sm-thesis``): RMS 6.0, signs 5 of 8; t -3.5 +0.8 / -0.3 +4.7 /
-  -6.0 -0.1 / -15.2 +3.1; SM complexity 1.67 / 1.66 / 1.68 / 1.95; collisions in 0-17 % of the
-  episodes; every literal configuration is at or above ORCA's complexity for n >= 4;
-- the default ``sm`` (``default/lam0.3/max/reactive``): RMS 17.2, SM 1.89 / 2.40 / 2.47 / 2.72;
-- the thesis' speeds and step (SM 1.2 m/s, SF 1.6 m/s, dt 0.2 s): RMS 8.0 at best, collisions
+- ``ch4/lam0.6/max/all`` (now ``sm-thesis``): RMS 6.1, signs 4 of 8; t -3.5 +3.7 / -0.3 +1.1 /
+  -6.0 +4.0 / -15.5 +2.3; SM complexity 1.67 / 1.66 / 1.68 / 1.94 (ORCA 1.60-1.85); collisions
+  in 0-17 % of the episodes. ``default/lam0.8/max/all`` is as close (RMS 6.1, signs 6 of 8).
+  No literal configuration is significantly below ORCA's complexity for n >= 4;
+- the default ``sm`` (``default/lam0.3/max/reactive``): RMS 17.2, SM 1.89 / 2.40 / 2.47 / 2.74;
+- the thesis' speeds and step (SM 1.2 m/s, SF 1.6 m/s, dt 0.2 s): RMS 8 at best, collisions
   in 17-60 % of the episodes; raw (unnormalised) E and L: RMS 10.5 at best;
-- ``sm-kr`` (keep-right, not literal): RMS 5.0, signs 8 of 8, SM 1.58 / 1.58 / 1.60 / 1.61.
+- ``sm-kr`` (keep-right, not literal): RMS 5.2, signs 8 of 8, SM 1.58 / 1.58 / 1.60 / 1.61.
 """
 
 from __future__ import annotations
