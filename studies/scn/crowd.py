@@ -190,6 +190,21 @@ class CrowdResults:
             "claims": [c.to_dict() for c in self.claims], "wall_seconds": self.wall_seconds,
             "files": list(self.files)}
 
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "CrowdResults":
+        """The inverse of :meth:`to_dict`."""
+        return cls(
+            scenarios=d["scenarios"], seed=d["seed"], quick=d["quick"],
+            scn_params=dict(d["scn_params"]),
+            times={k: Spread.from_dict(v) for k, v in d["times"].items()},
+            time_tests={k: PairedTest.from_dict(v) for k, v in d["time_tests"].items()},
+            entropy_profile={k: tuple(v) for k, v in d["entropy_profile"].items()},
+            entropy_tests={k: tuple(RoundTest.from_dict(t) for t in v)
+                           for k, v in d["entropy_tests"].items()},
+            collisions=dict(d["collisions"]), arrivals=dict(d["arrivals"]),
+            claims=tuple(Claim.from_dict(c) for c in d["claims"]),
+            wall_seconds=d["wall_seconds"], files=tuple(d["files"]))
+
 
 def _r(x: float | None) -> float | None:
     return None if x is None else round(x, 2)

@@ -99,8 +99,9 @@ CROWD_COLOURS = {"4SF": "#1f77b4", "1SCNv3SF": "#d62728", "3SF": "#2ca02c",
 
 
 def plot_crowd(results, out: Path) -> list[Path]:
-    """Figs. 4.5 (times, 25-75 percentile bars) and 4.6 (entropy profiles, black circles where
-    1SCNv3SF is significantly below 3SF, p <= 0.022) of the crowd study."""
+    """Figs. 4.5 (times, 25-75 percentile bars) and 4.6 (entropy profiles; black circles where
+    1SCNv3SF, squares where the 1SCNv3SF-1SCN playback, is significantly below 3SF,
+    p <= 0.022) of the crowd study."""
     plt = _pyplot()
     paths: list[Path] = []
     fig, ax = plt.subplots(figsize=(5, 3.8))
@@ -122,11 +123,16 @@ def plot_crowd(results, out: Path) -> list[Path]:
     for e, prof in results.entropy_profile.items():
         t = np.arange(len(prof))
         ax.plot(t, prof, "-", color=CROWD_COLOURS[e], label=e)
-    prof = np.asarray(results.entropy_profile["1SCNv3SF"])
-    for r in results.entropy_tests["1SCNv3SF-3SF"]:
-        if r.p is not None and r.p <= 0.022 and r.mean_a < r.mean_b:
-            ax.plot(r.round, prof[r.round], "o", mfc="none", mec="k")
+    for name, key, marker in (("1SCNv3SF", "1SCNv3SF-3SF", "o"),
+                              ("1SCNv3SF-1SCN", "1SCNv3SF-1SCN-3SF", "s")):
+        prof = np.asarray(results.entropy_profile[name])
+        for r in results.entropy_tests[key]:
+            if r.p is not None and r.p <= 0.022 and r.mean_a < r.mean_b:
+                ax.plot(r.round, prof[r.round], marker, mfc="none", mec="k")
     ax.axvspan(0, 5, color="0.85", zorder=0)
+    live = [i for prof in results.entropy_profile.values() for i, h in enumerate(prof) if h > 0.01]
+    if live:
+        ax.set_xlim(0, max(live) + 5)
     ax.set_xlabel("time step (0.2 s)")
     ax.set_ylabel("mean entropy, bits (agents 1-3)")
     ax.legend(fontsize=8)

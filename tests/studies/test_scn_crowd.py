@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from socnav.cli import main
-from studies.scn.crowd import EXPERIMENTS
+from studies.scn.crowd import EXPERIMENTS, CrowdResults
 
 
 def test_quick_crowd_study_writes_results_and_figures(tmp_path, capsys):
@@ -25,5 +25,6 @@ def test_quick_crowd_study_writes_results_and_figures(tmp_path, capsys):
     # 3 strands hold fewer strategies than 4: the B_3 experiments start lower
     assert data["entropy_profile"]["3SF"][0] < data["entropy_profile"]["4SF"][0]
     assert data["entropy_profile"]["1SCNv3SF-1SCN"][0] == data["entropy_profile"]["3SF"][0]
+    assert CrowdResults.from_dict(data).to_dict() == data
     for name in ("scn_crowd_time.png", "scn_crowd_entropy.svg"):
         assert (out / name).stat().st_size > 0
