@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
 
@@ -46,3 +47,17 @@ def test_sweep_same_results_with_any_worker_count():
     assert run_tasks(_square, tasks, workers=1, progress=False) == [t * t for t in tasks]
     assert run_tasks(_square, tasks, workers=2, progress=False) == [t * t for t in tasks]
     assert task_seed(0, 3, 1) == task_seed(0, 3, 1) != task_seed(0, 3, 2)
+
+
+@pytest.mark.skipif(not os.environ.get("SOCNAV_TEST_RAY"),
+                    reason="starts a local Ray instance (~20 s); set SOCNAV_TEST_RAY=1")
+def test_ray_backend_gives_the_local_results():
+    pytest.importorskip("ray")
+    from studies.scn import run_games_study
+
+    local = run_games_study(games=4, agents=(3,), workers=2, progress=False).to_dict()
+    remote = run_games_study(games=4, agents=(3,), ray="local", progress=False).to_dict()
+    for d in (local, remote):
+        d.pop("wall_seconds")
+        d["config"].pop("backend")
+    assert local == remote
