@@ -176,3 +176,13 @@ def test_all_orders_of_three_have_yen_paths():
     for end in itertools.permutations(range(3)):
         paths = k_shortest_transposition_paths((0, 1, 2), end, 3)
         assert paths
+
+
+@settings(max_examples=20, deadline=None)
+@given(orders4, st.lists(orders4, min_size=1, max_size=4, unique=True), st.integers(1, 3))
+def test_closed_form_counts_match_the_enumerated_words(start, finals, k):
+    s = plan_strategies(start, finals, k)
+    counts = np.zeros_like(s.counts)
+    np.add.at(counts, (s.final_of_word, s.first_of_word), 1)
+    np.testing.assert_array_equal(counts, s.counts)
+    assert len(set(s.words)) == s.size  # distinct words
