@@ -78,6 +78,11 @@ class HTTGParams:
         dt: integration step, seconds.
         goal_tolerance: an agent this close to its destination has arrived, metres.
         max_steps: the rollout stops after this many steps even if agents have not arrived.
+        settle_distance: metres; an agent closer than this to its destination ignores the
+            vortices and walks straight to it (a variant of this project, 0: the thesis'
+            policy). Near a destination eq. 7.12's attraction vanishes while a neighbour's
+            vortex does not, so with the thesis' policy two agents with nearby destinations
+            can circle each other for ever.
     """
 
     k_att: float = 1.0
@@ -87,6 +92,7 @@ class HTTGParams:
     dt: float = 0.1
     goal_tolerance: float = 0.05
     max_steps: int = 600
+    settle_distance: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -225,6 +231,8 @@ def rollout(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray, specs: np
             crit = x ** power
         # sum_j c_ij w_ij * i (q_i - q_j) / r_ij^2: the vortex velocities of eq. 7.9
         rep = 1j * ((crit * w / np.maximum(r2, MIN_DISTANCE ** 2)) * diff).sum(axis=2)
+        if params.settle_distance > 0.0:
+            rep = np.where(distance < params.settle_distance, 0.0, rep)
         u = params.k_att * to_goal + rep
         step_length = np.where(arrived, 0.0, np.minimum(nu_dt, distance))
         z = z + u * (step_length / np.maximum(np.abs(u), 1e-300))

@@ -22,15 +22,21 @@ def _pyplot():
 
 
 def plot_httg(results: HttgStudyResults, out: Path) -> list[Path]:
-    """``table_7_1.png``: success per n, ours beside the thesis'."""
+    """``table_7_1.png``: realised rollouts per n, each policy beside the thesis'."""
     plt = _pyplot()
-    rows = results.rows
-    x = np.arange(len(rows))
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    ax.bar(x - 0.3, [r.success for r in rows], 0.3, label="ours: every topology")
-    ax.bar(x, [r.classes_realised for r in rows], 0.3, label="ours: classes realised")
-    ax.bar(x + 0.3, [r.thesis_success for r in rows], 0.3, label="thesis Table 7.1")
-    ax.set_xticks(x, [f"n={r.n}\n({r.outcomes})" for r in rows])
+    labels = list(dict.fromkeys(r.planner for r in results.rows))
+    sizes = list(dict.fromkeys(r.n for r in results.rows))
+    x = np.arange(len(sizes))
+    width = 0.8 / (len(labels) + 1)
+    fig, ax = plt.subplots(figsize=(6.5, 3.5))
+    for k, label in enumerate(labels):
+        rows = {r.n: r for r in results.rows if r.planner == label}
+        ax.bar(x + (k - len(labels) / 2) * width, [rows[n].classes_realised for n in sizes],
+               width, label=f"{label}: rollouts realised")
+    thesis = {r.n: r.thesis_success for r in results.rows}
+    ax.bar(x + (len(labels) / 2) * width, [thesis[n] for n in sizes], width,
+           label="thesis Table 7.1")
+    ax.set_xticks(x, [f"n={n}" for n in sizes])
     ax.set_ylabel("success (%)")
     ax.set_ylim(0, 105)
     ax.legend(fontsize=8)

@@ -89,6 +89,21 @@ ORCA_PARAMS: dict[str, Any] = {"max_speed_factor": 1.0, "radius_margin": 0.0,
                                "time_horizon": 3.0}
 
 
+#: The HTTG variant each HTTG table also reports: ``settle_distance`` (m) of
+#: :class:`planners.httg.HTTGParams` (agents this close to their destination ignore the
+#: vortices). Chosen on the tuning scenes among 0.5, 1.0 and 1.5 m (1.0 m: the most realised
+#: classes for n = 4, 5 and the most Table 7.2 successes).
+SETTLE_VARIANT = 1.0
+
+
+def httg_variants() -> dict[str, "object"]:
+    """The HTTG policies the tables report: ``"HTTG"`` (the thesis' policy, the kernel's
+    defaults) and ``"HTTG-settle"`` (the named variant, :data:`SETTLE_VARIANT`)."""
+    from planners.httg import HTTGParams
+
+    return {"HTTG": HTTGParams(), "HTTG-settle": HTTGParams(settle_distance=SETTLE_VARIANT)}
+
+
 class StudyError(SocnavError):
     """Bad arguments of a chapter-7 study."""
 

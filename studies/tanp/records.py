@@ -36,11 +36,15 @@ class HttgRow:
     """Table 7.1, one number of agents.
 
     Attributes:
+        planner: ``"HTTG"`` (the thesis' policy) or a named variant.
         n: agents. outcomes: specifications per scene, ``2**(n choose 2)``.
         scenarios: scenes run.
-        success: % of scenes where every specification was realised (the thesis' measure).
+        success: % of scenes where every specification was realised (the thesis' text's
+            definition of a successful trial).
         classes_realised: % of all (scene, specification) rollouts that realised their
-            specification (windings of the specified signs, everyone arrived).
+            specification (windings of the specified signs, everyone arrived). The thesis'
+            percentages are consistent with this rate and not with a per-scene one (99.75 % of
+            100 scenes is no whole number of scenes; 798 of 800 rollouts is).
         arrived: % of rollouts where every agent reached its destination.
         collision_free: % of rollouts with no two discs overlapping (centre distance >= 0.6 m).
         mean_steps: mean HTTG steps per rollout (dt 0.1 s).
@@ -48,6 +52,7 @@ class HttgRow:
         thesis_outcomes, thesis_success: the thesis' Table 7.1.
     """
 
+    planner: str
     n: int
     outcomes: int
     scenarios: int
@@ -66,7 +71,7 @@ class HttgStudyResults:
     """``socnav bench httg``: Table 7.1."""
 
     rows: tuple[HttgRow, ...]
-    params: dict[str, Any]
+    params: dict[str, dict[str, Any]]
     seed: int
     quick: bool
     generator: str
@@ -83,7 +88,7 @@ class ChompRow:
     """Table 7.2, one planner.
 
     Attributes:
-        planner: ``"CHOMP"`` or ``"HTTG"``.
+        planner: ``"CHOMP"``, ``"HTTG"`` or an HTTG variant.
         problems: problems run.
         success: % with the desired passing side (the thesis' criterion: CHOMP within 500
             iterations, HTTG once everyone arrived).
@@ -115,12 +120,13 @@ class ChompStudyResults:
     """``socnav bench httg-chomp``: Table 7.2."""
 
     rows: tuple[ChompRow, ...]
-    httg_params: dict[str, Any]
+    httg_params: dict[str, dict[str, Any]]
     chomp_params: dict[str, Any]
     seed: int
     quick: bool
     speedup: float
     speedup_batched: float
+    chomp_first_iteration: float = float("nan")  # % of problems on the desired side at step 1
     wall_seconds: float = 0.0
     files: tuple[str, ...] = ()
     findings: tuple[str, ...] = ()

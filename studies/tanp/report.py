@@ -19,17 +19,23 @@ def _f(value: float | None, spec: str = ".2f") -> str:
 
 
 def httg_findings(results: HttgStudyResults) -> tuple[str, ...]:
-    """Per number of agents: reproduced (within 5 points of the thesis) or not."""
+    """Per policy and number of agents: reproduced (within 5 points of the thesis) or not.
+
+    The thesis' percentages are compared with our per-rollout rate (``classes_realised``):
+    its 99.75 % for 100 scenes cannot be a per-scene rate, 798 of 800 rollouts is. Its text's
+    per-scene definition ("every topology of the scene") is reported beside it.
+    """
     out = []
     for row in results.rows:
         if not math.isfinite(row.thesis_success):
             continue
-        gap = row.success - row.thesis_success
+        gap = row.classes_realised - row.thesis_success
         verdict = "reproduces" if abs(gap) <= 5.0 else (
             "does NOT reproduce (ours lower)" if gap < 0 else "does NOT reproduce (ours higher)")
-        out.append(f"n={row.n}: all-topologies success {row.success:.2f} % vs thesis "
-                   f"{row.thesis_success:.2f} %: {verdict}; {row.classes_realised:.2f} % of the "
-                   f"{row.outcomes} classes per scene realised on average")
+        out.append(f"{row.planner} n={row.n}: {row.classes_realised:.2f} % of the "
+                   f"{row.scenarios} x {row.outcomes} rollouts realised vs thesis "
+                   f"{row.thesis_success:.2f} %: {verdict}; scenes with every topology: "
+                   f"{row.success:.2f} %")
     return tuple(out)
 
 
@@ -37,17 +43,21 @@ def format_httg_report(results: HttgStudyResults) -> str:
     """Table 7.1 beside the thesis'."""
     lines = [f"Table 7.1: HTTG generating every topology ({results.rows[0].scenarios} scenes per "
              f"n{', QUICK run' if results.quick else ''}; seed {results.seed})",
-             f"  {'n':>2} {'outcomes':>8} {'success %':>10} {'thesis %':>9} {'classes %':>10} "
-             f"{'arrived %':>10} {'no-overlap %':>12} {'steps':>6} {'s/scene':>8}"]
+             f"  {'policy':<12} {'n':>2} {'outcomes':>8} {'realised %':>10} {'thesis %':>9} "
+             f"{'every-topology scenes %':>23} {'arrived %':>10} {'no-overlap %':>12} "
+             f"{'steps':>6} {'s/scene':>8}"]
     for r in results.rows:
-        lines.append(f"  {r.n:>2} {r.outcomes:>8} {_f(r.success):>10} {_f(r.thesis_success):>9} "
-                     f"{_f(r.classes_realised):>10} {_f(r.arrived):>10} "
+        lines.append(f"  {r.planner:<12} {r.n:>2} {r.outcomes:>8} {_f(r.classes_realised):>10} "
+                     f"{_f(r.thesis_success):>9} {_f(r.success):>23} {_f(r.arrived):>10} "
                      f"{_f(r.collision_free):>12} {_f(r.mean_steps, '.1f'):>6} "
                      f"{_f(r.seconds_per_scene, '.4f'):>8}")
-    lines.append("  (thesis' outcomes column: " + ", ".join(
-        f"n={r.n}: {r.thesis_outcomes}" for r in results.rows)
-        + "; its 6 for n=3 contradicts its own 2^(n choose 2) = 8, we run all 8)")
-    lines.append("  params: " + ", ".join(f"{k}={v}" for k, v in results.params.items()))
+    lines.append("  realised: rollouts whose every pair has the specified winding sign and whose "
+                 "agents all arrived (the rate the thesis' percentages match: 99.75 % of 100 "
+                 "scenes is no whole number of scenes); every-topology scenes: the thesis' "
+                 "text's per-scene definition")
+    lines.append("  thesis' outcomes column: n=3 lists 6, its text 2^(n choose 2) = 8; we run 8")
+    for label, params in results.params.items():
+        lines.append(f"  {label}: " + ", ".join(f"{k}={v}" for k, v in params.items()))
     lines.append("Findings:")
     lines.extend(f"  - {f}" for f in results.findings)
     return "\n".join(lines)
@@ -55,17 +65,23 @@ def format_httg_report(results: HttgStudyResults) -> str:
 
 def chomp_findings(results: ChompStudyResults) -> tuple[str, ...]:
     """Which of Table 7.2's comparisons reproduce."""
-    chomp, httg = results.rows
+    chomp, *httgs = results.rows
     out = []
-    higher = httg.success > chomp.success
-    out.append(f"success: HTTG {httg.success:.2f} % vs CHOMP {chomp.success:.2f} % (thesis 98.40 "
-               f"vs 78.80): HTTG higher {'reproduces' if higher else 'does NOT reproduce'}")
-    out.append(f"collision-free success: HTTG {httg.success_collision_free:.2f} % vs CHOMP "
-               f"{chomp.success_collision_free:.2f} %")
+    for httg in httgs:
+        higher = httg.success > chomp.success
+        out.append(f"success: {httg.planner} {httg.success:.2f} % vs CHOMP {chomp.success:.2f} % "
+                   f"(thesis HTTG 98.40 vs CHOMP 78.80): HTTG higher "
+                   f"{'reproduces' if higher else 'does NOT reproduce'}; without overlap "
+                   f"{httg.success_collision_free:.2f} % vs {chomp.success_collision_free:.2f} %")
+    httg = httgs[0]
     out.append(f"time per problem, one problem per call: CHOMP {chomp.seconds * 1e3:.3f} ms, "
-               f"HTTG {httg.seconds * 1e3:.3f} ms ({results.speedup:.1f}x; thesis 26.9x); HTTG "
+               f"{httg.planner} {httg.seconds * 1e3:.3f} ms ({results.speedup:.1f}x; thesis "
+               f"26.9x): {'reproduces' if results.speedup >= 10 else 'does NOT reproduce'}; "
                f"batched over all problems {httg.seconds_batched * 1e3:.4f} ms per problem "
-               f"({results.speedup_batched:.0f}x)")
+               f"({results.speedup_batched:.1f}x)")
+    out.append(f"CHOMP needs {chomp.iterations:.1f} iterations on its successes (thesis 80.3); "
+               f"{results.chomp_first_iteration:.1f} % of the problems have the desired side "
+               f"after the first step (the straight-line initialisation is on one side already)")
     return tuple(out)
 
 
@@ -73,18 +89,20 @@ def format_chomp_report(results: ChompStudyResults) -> str:
     """Table 7.2 beside the thesis'."""
     lines = [f"Table 7.2: HTTG vs CHOMP on {results.rows[0].problems} random 2-agent problems"
              f"{' (QUICK run)' if results.quick else ''}; seed {results.seed}",
-             f"  {'planner':<7} {'success %':>9} {'thesis':>7} {'no-overlap %':>12} "
+             f"  {'planner':<12} {'success %':>9} {'thesis':>7} {'no-overlap %':>12} "
              f"{'iterations':>10} {'thesis':>7} {'(all)':>7} {'seconds':>9} {'thesis':>7} "
              f"{'batched s':>10}"]
     for r in results.rows:
-        lines.append(f"  {r.planner:<7} {_f(r.success):>9} {_f(r.thesis_success):>7} "
+        lines.append(f"  {r.planner:<12} {_f(r.success):>9} {_f(r.thesis_success):>7} "
                      f"{_f(r.success_collision_free):>12} {_f(r.iterations, '.1f'):>10} "
                      f"{_f(r.thesis_iterations, '.1f'):>7} {_f(r.iterations_all, '.1f'):>7} "
                      f"{_f(r.seconds, '.5f'):>9} {_f(r.thesis_seconds, '.4f'):>7} "
                      f"{_f(r.seconds_batched, '.6f') if r.seconds_batched else '-':>10}")
     lines.append("  success: the thesis' criteria (CHOMP: desired side within 500 iterations; "
                  "HTTG: desired side once everyone arrived); no-overlap: also no two discs "
-                 "overlapping; iterations over successful problems; thesis timings: MATLAB, 2015")
+                 "overlapping; iterations over successful problems, (all) over every problem; "
+                 "thesis timings: MATLAB, 2015 MacBook Pro; HTTG-settle: the named variant "
+                 "(agents within 1 m of their destination ignore the vortices)")
     lines.append("  CHOMP params: " + ", ".join(f"{k}={v}" for k, v in results.chomp_params.items()))
     lines.append("Findings:")
     lines.extend(f"  - {f}" for f in results.findings)

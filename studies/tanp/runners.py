@@ -66,7 +66,7 @@ def _pct(values: np.ndarray) -> float:
 
 def run_httg_study(*, scenarios: int = P.HTTG_SCENARIOS, agents: Sequence[int] = P.HTTG_AGENTS,
                    seed: int = P.EVAL_SEED, out: Path | None = None, quick: bool = False,
-                   progress: bool = True, params: Any = None) -> HttgStudyResults:
+                   progress: bool = True, variants: Any = None) -> HttgStudyResults:
     """Table 7.1: HTTG's success in producing every topology of random challenging scenes.
 
     Args:
@@ -75,19 +75,20 @@ def run_httg_study(*, scenarios: int = P.HTTG_SCENARIOS, agents: Sequence[int] =
         agents: numbers of agents (thesis: 2, 3, 4, 5).
         seed: the study seed (scenes from :func:`~.protocol.scenario_seed`).
         out: folder for ``results.json`` and ``table_7_1.png``; ``None`` writes nothing.
-        params: :class:`planners.httg.HTTGParams` (default: its defaults).
+        variants: ``{label: planners.httg.HTTGParams}`` (default
+            :func:`~.protocol.httg_variants`: the thesis' policy and the settle variant).
     """
-    from planners.httg import HTTGParams, generate_all
+    from planners.httg import generate_all
 
     started = time.perf_counter()
     scenarios = _count("scenarios", scenarios, 1)
     scenarios = min(scenarios, P.HTTG_QUICK_SCENARIOS) if quick else scenarios
     sizes = _sizes(agents, 2)
-    params = params or HTTGParams()
+    variants = dict(variants or P.httg_variants())
     rows = []
-    bar = _bar(scenarios * len(sizes), "httg (Table 7.1)", progress)
+    bar = _bar(scenarios * len(sizes) * len(variants), "httg (Table 7.1)", progress)
     try:
-        for n in sizes:
+        for (label, params), n in ((v, n) for v in variants.items() for n in sizes):
             every, realised, arrived, clear, steps, seconds = [], [], [], [], [], []
             for index in range(scenarios):
                 starts, goals, speeds = P.httg_scene(n, P.scenario_seed(seed, "httg", n, index))
@@ -103,7 +104,7 @@ def run_httg_study(*, scenarios: int = P.HTTG_SCENARIOS, agents: Sequence[int] =
             thesis = P.THESIS_TABLE_7_1.get(n, {"outcomes": 2 ** (n * (n - 1) // 2),
                                                 "success": math.nan})
             rows.append(HttgRow(
-                n=n, outcomes=2 ** (n * (n - 1) // 2), scenarios=scenarios, success=_pct(every),
+                planner=label, n=n, outcomes=2 ** (n * (n - 1) // 2), scenarios=scenarios, success=_pct(every),
                 classes_realised=_pct(np.concatenate(realised)),
                 arrived=_pct(np.concatenate(arrived)), collision_free=_pct(np.concatenate(clear)),
                 mean_steps=float(np.mean(np.concatenate(steps))),
@@ -111,7 +112,9 @@ def run_httg_study(*, scenarios: int = P.HTTG_SCENARIOS, agents: Sequence[int] =
                 thesis_success=thesis["success"]))
     finally:
         bar.close()
-    results = HttgStudyResults(rows=tuple(rows), params=asdict(params), seed=int(seed),
+    results = HttgStudyResults(rows=tuple(rows),
+                               params={label: asdict(v) for label, v in variants.items()},
+                               seed=int(seed),
                                quick=bool(quick), generator=P.httg_scene.__doc__.split(":")[0])
     from studies.tanp.report import httg_findings
 
@@ -126,75 +129,88 @@ def run_httg_study(*, scenarios: int = P.HTTG_SCENARIOS, agents: Sequence[int] =
 
 def run_httg_chomp_study(*, problems: int = P.CHOMP_PROBLEMS, seed: int = P.EVAL_SEED,
                          out: Path | None = None, quick: bool = False, progress: bool = True,
-                         httg_params: Any = None, chomp_params: Any = None
+                         variants: Any = None, chomp_params: Any = None
                          ) -> ChompStudyResults:
     """Table 7.2: HTTG against CHOMP on the same random 2-agent passing-side problems.
 
-    Each problem is solved by CHOMP (:func:`planners.chomp.chomp`) and by HTTG alone (one
-    problem per call, both timed the same way, interleaved); HTTG is also timed once over all
-    problems in one batched call.
+    Each problem is solved by CHOMP (:func:`planners.chomp.chomp`) and by every HTTG policy
+    alone (one problem per call, all timed the same way, interleaved); each HTTG policy is also
+    timed once over all problems in one batched call.
+
+    Args:
+        variants: ``{label: planners.httg.HTTGParams}`` (default
+            :func:`~.protocol.httg_variants`); the first is the thesis' HTTG the speed-ups
+            refer to.
     """
     from planners.chomp import ChompParams, chomp
-    from planners.httg import HTTGParams, rollout
+    from planners.httg import rollout
 
     started = time.perf_counter()
     problems = _count("problems", problems, 1)
     problems = min(problems, P.CHOMP_QUICK_PROBLEMS) if quick else problems
-    httg_params = httg_params or HTTGParams()
+    variants = dict(variants or P.httg_variants())
     chomp_params = chomp_params or ChompParams()
     reach = 2 * P.AGENT_RADIUS
     radii = np.full(2, P.AGENT_RADIUS)
     cases = [P.chomp_problem(P.scenario_seed(seed, "chomp", 2, i)) for i in range(problems)]
-    c_ok, c_topo, c_it, c_topo_it, c_s = [], [], [], [], []
-    h_ok, h_clear, h_it, h_s = [], [], [], []
-    rollout(cases[0][0], cases[0][1], cases[0][2], np.array([[cases[0][3]]]), httg_params,
-            record=False)  # warm-up
+    c_ok, c_topo, c_topo_it, c_s = [], [], [], []
+    h = {label: {"ok": [], "clear": [], "steps": [], "s": []} for label in variants}
+    for params in variants.values():  # warm-up
+        rollout(cases[0][0], cases[0][1], cases[0][2], np.array([[cases[0][3]]]), params,
+                record=False)
     bar = _bar(problems, "httg-chomp (Table 7.2)", progress)
     try:
         for starts, goals, speeds, side in cases:
             result = chomp(starts, goals, speeds, side, radii, chomp_params)
             c_ok.append(result.success)
             c_topo.append(result.topology_success)
-            c_it.append(result.iterations)
             c_topo_it.append(result.topology_iterations)
             c_s.append(result.seconds)
-            tic = time.perf_counter()
-            h = rollout(starts, goals, speeds, np.array([[side]]), httg_params, record=False)
-            h_s.append(time.perf_counter() - tic)
-            h_ok.append(bool(h.success[0]))
-            h_clear.append(bool(h.success[0] and h.min_distance[0] >= reach))
-            h_it.append(int(h.steps[0]))
+            for label, params in variants.items():
+                tic = time.perf_counter()
+                one = rollout(starts, goals, speeds, np.array([[side]]), params, record=False)
+                h[label]["s"].append(time.perf_counter() - tic)
+                h[label]["ok"].append(bool(one.success[0]))
+                h[label]["clear"].append(bool(one.success[0] and one.min_distance[0] >= reach))
+                h[label]["steps"].append(int(one.steps[0]))
             bar.update(1)
     finally:
         bar.close()
-    tic = time.perf_counter()
-    batch = rollout(np.stack([c[0] for c in cases]), np.stack([c[1] for c in cases]),
-                    np.stack([c[2] for c in cases]), np.array([[c[3]] for c in cases]),
-                    httg_params, record=False)
-    batched = (time.perf_counter() - tic) / problems
-    if not np.array_equal(batch.success, np.array(h_ok)):
-        raise P.StudyError("HTTG's batched rollout disagrees with its one-problem rollouts")
-    c_ok, c_topo, h_ok = np.array(c_ok), np.array(c_topo), np.array(h_ok)
-    c_topo_it, h_it = np.array(c_topo_it), np.array(h_it)
+    stacked = [np.stack([c[k] for c in cases]) for k in range(3)]
+    sides = np.array([[c[3]] for c in cases])
+    batched = {}
+    for label, params in variants.items():
+        tic = time.perf_counter()
+        batch = rollout(*stacked, sides, params, record=False)
+        batched[label] = (time.perf_counter() - tic) / problems
+        if not np.array_equal(batch.success, np.array(h[label]["ok"])):
+            raise P.StudyError(f"{label}'s batched rollout disagrees with its one-problem ones")
+    c_topo, c_topo_it = np.array(c_topo), np.array(c_topo_it)
     t = P.THESIS_TABLE_7_2
-    rows = (
-        ChompRow(planner="CHOMP", problems=problems, success=_pct(c_topo),
-                 success_collision_free=_pct(c_ok),
-                 iterations=float(np.mean(c_topo_it[c_topo])) if c_topo.any() else math.nan,
-                 iterations_all=float(np.mean(c_topo_it)), seconds=float(np.mean(c_s)),
-                 seconds_batched=None, thesis_success=t["CHOMP"]["success"],
-                 thesis_iterations=t["CHOMP"]["iterations"], thesis_seconds=t["CHOMP"]["seconds"]),
-        ChompRow(planner="HTTG", problems=problems, success=_pct(h_ok),
-                 success_collision_free=_pct(np.array(h_clear)),
-                 iterations=float(np.mean(h_it[h_ok])) if h_ok.any() else math.nan,
-                 iterations_all=float(np.mean(h_it)), seconds=float(np.mean(h_s)),
-                 seconds_batched=batched, thesis_success=t["HTTG"]["success"],
-                 thesis_iterations=t["HTTG"]["iterations"], thesis_seconds=t["HTTG"]["seconds"]),
-    )
-    results = ChompStudyResults(rows=rows, httg_params=asdict(httg_params),
+    rows = [ChompRow(planner="CHOMP", problems=problems, success=_pct(c_topo),
+                     success_collision_free=_pct(np.array(c_ok)),
+                     iterations=float(np.mean(c_topo_it[c_topo])) if c_topo.any() else math.nan,
+                     iterations_all=float(np.mean(c_topo_it)), seconds=float(np.mean(c_s)),
+                     seconds_batched=None, thesis_success=t["CHOMP"]["success"],
+                     thesis_iterations=t["CHOMP"]["iterations"],
+                     thesis_seconds=t["CHOMP"]["seconds"])]
+    for label in variants:
+        ok, steps = np.array(h[label]["ok"]), np.array(h[label]["steps"])
+        rows.append(ChompRow(
+            planner=label, problems=problems, success=_pct(ok),
+            success_collision_free=_pct(np.array(h[label]["clear"])),
+            iterations=float(np.mean(steps[ok])) if ok.any() else math.nan,
+            iterations_all=float(np.mean(steps)), seconds=float(np.mean(h[label]["s"])),
+            seconds_batched=batched[label], thesis_success=t["HTTG"]["success"],
+            thesis_iterations=t["HTTG"]["iterations"], thesis_seconds=t["HTTG"]["seconds"]))
+    first = next(iter(variants))
+    results = ChompStudyResults(rows=tuple(rows),
+                                httg_params={label: asdict(v) for label, v in variants.items()},
                                 chomp_params=asdict(chomp_params), seed=int(seed),
-                                quick=bool(quick), speedup=float(np.mean(c_s) / np.mean(h_s)),
-                                speedup_batched=float(np.mean(c_s) / batched))
+                                quick=bool(quick),
+                                speedup=float(np.mean(c_s) / np.mean(h[first]["s"])),
+                                speedup_batched=float(np.mean(c_s) / batched[first]),
+                                chomp_first_iteration=_pct(c_topo_it == 1))
     from studies.tanp.figures import plot_chomp
     from studies.tanp.report import chomp_findings
 

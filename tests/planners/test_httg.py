@@ -78,3 +78,16 @@ def test_agents_move_at_most_their_speed_and_stop_at_their_goals():
     assert np.all(steps <= np.array([1.0, 0.5]) * params.dt + 1e-9)
     np.testing.assert_allclose(result.positions[-1, 0], HEAD_ON_GOALS,
                                atol=params.goal_tolerance)
+
+
+def test_the_settle_variant_frees_agents_circling_near_their_destinations():
+    # neighbours at the start, so neighbours at their (antipodal) destinations too: with the
+    # thesis' policy the vortex keeps them circling there; the named variant lets them land
+    starts = np.array([[-2.497, -0.117], [-2.116, -1.331]])
+    speeds = np.array([1.213, 0.779])
+    spec = np.array([[1]])
+    thesis = rollout(starts, -starts, speeds, spec, record=False)
+    settle = rollout(starts, -starts, speeds, spec, HTTGParams(settle_distance=1.0),
+                     record=False)
+    assert not thesis.arrived.all() and thesis.steps[0] == HTTGParams().max_steps
+    assert settle.success.all()

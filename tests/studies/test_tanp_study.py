@@ -21,7 +21,8 @@ def test_bench_httg_quick_writes_table_7_1(tmp_path, capsys):
     assert "Table 7.1" in text and "thesis" in text and "Findings" in text
     data = _results(out)
     assert data["study"] == "httg" and data["quick"] is True
-    rows = {row["n"]: row for row in data["rows"]}
+    rows = {row["n"]: row for row in data["rows"] if row["planner"] == "HTTG"}
+    assert {row["planner"] for row in data["rows"]} == {"HTTG", "HTTG-settle"}
     assert rows[2]["outcomes"] == 2 and rows[3]["outcomes"] == 8
     assert rows[3]["thesis_success"] == 99.75
     for key in ("success", "classes_realised", "arrived", "collision_free", "mean_steps",
@@ -37,7 +38,7 @@ def test_bench_httg_chomp_quick_writes_table_7_2(tmp_path, capsys):
     assert "Table 7.2" in capsys.readouterr().out
     data = _results(out)
     planners = {row["planner"]: row for row in data["rows"]}
-    assert set(planners) == {"CHOMP", "HTTG"}
+    assert set(planners) == {"CHOMP", "HTTG", "HTTG-settle"}
     for row in planners.values():
         assert row["problems"] == 12 and 0 <= row["success"] <= 100 and row["seconds"] > 0
     assert planners["CHOMP"]["thesis_success"] == 78.80
