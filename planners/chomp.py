@@ -122,7 +122,8 @@ class ChompResult:
 
 
 def winding_of(relative: np.ndarray) -> float:
-    """Exact winding, revolutions, of a sampled relative curve ``(T, 2)`` (counter-clockwise > 0)."""
+    """Exact winding, revolutions, of a sampled relative curve ``(T, 2)`` (counter-clockwise
+    positive)."""
     a, b = relative[:-1], relative[1:]
     cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
     dot = np.einsum("kc,kc->k", a, b)

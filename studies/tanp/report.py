@@ -103,7 +103,8 @@ def format_chomp_report(results: ChompStudyResults) -> str:
                  "overlapping; iterations over successful problems, (all) over every problem; "
                  "thesis timings: MATLAB, 2015 MacBook Pro; HTTG-settle: the named variant "
                  "(agents within 1 m of their destination ignore the vortices)")
-    lines.append("  CHOMP params: " + ", ".join(f"{k}={v}" for k, v in results.chomp_params.items()))
+    lines.append("  CHOMP params: "
+                 + ", ".join(f"{k}={v}" for k, v in results.chomp_params.items()))
     lines.append("Findings:")
     lines.extend(f"  - {f}" for f in results.findings)
     return "\n".join(lines)

@@ -104,7 +104,8 @@ def run_httg_study(*, scenarios: int = P.HTTG_SCENARIOS, agents: Sequence[int] =
             thesis = P.THESIS_TABLE_7_1.get(n, {"outcomes": 2 ** (n * (n - 1) // 2),
                                                 "success": math.nan})
             rows.append(HttgRow(
-                planner=label, n=n, outcomes=2 ** (n * (n - 1) // 2), scenarios=scenarios, success=_pct(every),
+                planner=label, n=n, outcomes=2 ** (n * (n - 1) // 2), scenarios=scenarios,
+                success=_pct(every),
                 classes_realised=_pct(np.concatenate(realised)),
                 arrived=_pct(np.concatenate(arrived)), collision_free=_pct(np.concatenate(clear)),
                 mean_steps=float(np.mean(np.concatenate(steps))),
