@@ -13,9 +13,11 @@ that does not depend on the browser.
 or expired cookie is refused with 401, a missing or wrong CSRF header on a state-changing
 request with 403.
 
-Failed logins are rate-limited in memory (:class:`LoginRateLimiter`): per username and per
-client address, a sliding window; over the limit the login answers 429 with ``Retry-After``
-whether or not the password is right, so guessing cannot continue through the limit.
+Failed logins back off in memory (:class:`LoginRateLimiter`): per username AND client address
+(:func:`server.ratelimit.client_address`; forwarded headers only from trusted proxies), the wait
+doubling with each failure past a few; while it lasts the login answers 429 with
+``Retry-After`` whether or not the password is right, so guessing cannot continue through it.
+No one can lock a researcher out from another client.
 """
 
 from __future__ import annotations
@@ -25,7 +27,6 @@ import hmac
 import secrets
 import threading
 import time
-from collections import deque
 from dataclasses import dataclass
 from datetime import datetime, timedelta, timezone
 from typing import TYPE_CHECKING, Any
@@ -248,61 +249,79 @@ def researcher_from_request(request: Request, db: Session) -> Researcher:
 # --------------------------------------------------------------------------- rate limiting
 
 class LoginRateLimiter:
-    """Sliding-window limit on FAILED logins, per username and per client address.
+    """Back-off on FAILED logins, keyed by username AND client, growing with the failures.
 
-    ``max_per_user`` failures for one username, or ``max_per_client`` failures from one client,
-    within ``window_s`` seconds lock further attempts until the oldest failure leaves the
-    window. Kept in memory only (addresses are never stored on disk).
+    After ``free_failures`` failures of one username from one client, each further attempt of
+    that pair must wait ``base_s * 2 ** (failures - free_failures)`` seconds (at most
+    ``max_s``) after the last failure. A client that fails across many usernames backs off the
+    same way after ``client_free_failures`` failures in all. Failures older than ``forget_s``
+    are forgotten; a successful login clears its pair. Nothing is keyed by the username alone,
+    so no one can lock a researcher out from another client. Kept in memory only (addresses
+    are never stored on disk).
     """
 
-    def __init__(self, *, max_per_user: int = 5, max_per_client: int = 20, window_s: float = 300.0,
-                 clock=time.monotonic) -> None:
-        self.max_per_user = max_per_user
-        self.max_per_client = max_per_client
-        self.window_s = window_s
+    def __init__(self, *, free_failures: int = 3, base_s: float = 1.0, max_s: float = 300.0,
+                 client_free_failures: int = 20, forget_s: float = 3600.0,
+                 max_keys: int = 100_000, clock=time.monotonic) -> None:
+        if free_failures < 1 or client_free_failures < 1 or base_s <= 0 or max_s < base_s:
+            raise ValueError("free failures >= 1, 0 < base_s <= max_s")
+        self.free_failures = free_failures
+        self.client_free_failures = client_free_failures
+        self.base_s = base_s
+        self.max_s = max_s
+        self.forget_s = forget_s
+        self.max_keys = max_keys
         self._clock = clock
-        self._failures: dict[str, deque[float]] = {}
+        self._failures: dict[tuple, tuple[int, float]] = {}  # key -> (failures, last failure)
         self._lock = threading.Lock()
 
-    def _keys(self, username: str, client: str | None) -> list[tuple[str, int]]:
-        keys = [("u:" + normalise_username(username)[:64], self.max_per_user)]
-        if client:
-            keys.append(("c:" + client, self.max_per_client))
-        return keys
+    @classmethod
+    def from_settings(cls, settings: Any) -> "LoginRateLimiter":
+        return cls(free_failures=settings.login_free_failures, base_s=settings.login_backoff_base_s,
+                   max_s=settings.login_backoff_max_s)
 
-    def _prune(self, key: str, now: float) -> deque[float]:
-        window = self._failures.get(key)
-        if window is None:
-            return deque()
-        while window and window[0] <= now - self.window_s:
-            window.popleft()
-        if not window:
+    def _keys(self, username: str, client: str | None) -> list[tuple[tuple, int]]:
+        client = client or "?"
+        return [(("pair", normalise_username(username)[:64], client), self.free_failures),
+                (("client", client), self.client_free_failures)]
+
+    def _count(self, key: tuple, now: float) -> tuple[int, float]:
+        failures, last = self._failures.get(key, (0, now))
+        if failures and now - last > self.forget_s:
             del self._failures[key]
-        return window
+            return 0, now
+        return failures, last
+
+    def delay_for(self, failures: int, free: int) -> float:
+        """The wait after ``failures`` failures when ``free`` are allowed without one."""
+        if failures < free:
+            return 0.0
+        return min(self.max_s, self.base_s * 2.0 ** min(failures - free, 60))
 
     def retry_after(self, username: str, client: str | None) -> float:
-        """Seconds until an attempt is allowed again; 0 when allowed now."""
+        """Seconds until this username may be tried again from this client; 0 when now."""
         now = self._clock()
         wait = 0.0
         with self._lock:
-            for key, limit in self._keys(username, client):
-                window = self._prune(key, now)
-                if len(window) >= limit:
-                    wait = max(wait, window[0] + self.window_s - now)
-        return wait
+            for key, free in self._keys(username, client):
+                failures, last = self._count(key, now)
+                wait = max(wait, last + self.delay_for(failures, free) - now)
+        return max(0.0, wait)
 
     def record_failure(self, username: str, client: str | None) -> None:
         now = self._clock()
         with self._lock:
             for key, _ in self._keys(username, client):
-                self._failures.setdefault(key, deque()).append(now)
-            if len(self._failures) > 100_000:  # bound memory under a spray of usernames
-                for key in list(self._failures)[:50_000]:
+                failures, _last = self._count(key, now)
+                self._failures[key] = (failures + 1, now)
+            if len(self._failures) > self.max_keys:  # bound memory under a spray
+                stale = sorted(self._failures, key=lambda k: self._failures[k][1])
+                for key in stale[: len(stale) // 2]:
                     del self._failures[key]
 
-    def record_success(self, username: str) -> None:
+    def record_success(self, username: str, client: str | None = None) -> None:
         with self._lock:
-            self._failures.pop("u:" + normalise_username(username)[:64], None)
+            self._failures.pop(self._keys(username, client)[0][0], None)
 
 
 def login_limiter(request: Request) -> LoginRateLimiter:
@@ -310,5 +329,5 @@ def login_limiter(request: Request) -> LoginRateLimiter:
     state = request.app.state
     limiter = getattr(state, "login_limiter", None)
     if limiter is None:
-        limiter = state.login_limiter = LoginRateLimiter()
+        limiter = state.login_limiter = LoginRateLimiter.from_settings(state.settings)
     return limiter

@@ -152,6 +152,14 @@ class Participant(Base):
     order_seed: Mapped[int] = mapped_column(BigInteger)
     consented_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     completed_at: Mapped[Optional[datetime]] = mapped_column(UTCDateTime)
+    #: SHA-256 of the resume secret handed to the page at enrolment (proof of holding the session).
+    resume_secret_hash: Mapped[Optional[str]] = mapped_column(String(64))
+    #: Enrolments with this PROLIFIC_PID refused for lacking that proof, and the last one's time.
+    identity_conflicts: Mapped[int] = mapped_column(Integer, server_default="0", default=0)
+    last_conflict_at: Mapped[Optional[datetime]] = mapped_column(UTCDateTime)
+    #: Set by a researcher (dashboard): until then the next enrolment with this PROLIFIC_PID
+    #: takes the participant over without proof (their older tokens are revoked).
+    released_until: Mapped[Optional[datetime]] = mapped_column(UTCDateTime)
 
     study: Mapped[Study] = relationship()
 
@@ -228,6 +236,25 @@ class Response(Base):
     client_clicked_at: Mapped[float] = mapped_column(Float)
     server_received_at: Mapped[datetime] = mapped_column(UTCDateTime)
     presentations: Mapped[int] = mapped_column(Integer, server_default="0")
+
+
+class QuarantinedAnswer(Base):
+    """An answer the server refused (409/422) that the participant's page reported instead of
+    dropping it: kept as sent (``body``, JSON) with the refusal, for the researcher to review.
+    One row per participant and ``client_answer_id`` (a retried report stores nothing new)."""
+
+    __tablename__ = "quarantined_answer"
+    __table_args__ = (UniqueConstraint("participant_id", "client_answer_id"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    participant_id: Mapped[int] = mapped_column(
+        ForeignKey("participant.id", ondelete="CASCADE"), index=True)
+    client_answer_id: Mapped[str] = mapped_column(String(64))
+    trial_index: Mapped[Optional[int]] = mapped_column(Integer)
+    status_code: Mapped[int] = mapped_column(Integer)
+    detail: Mapped[str] = mapped_column(Text, default="")
+    body: Mapped[dict[str, Any]] = mapped_column(JSON)
+    reported_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
 
 
 class Decline(Base):

@@ -71,8 +71,10 @@ class BackgroundServer:
         """Start serving; returns the base URL once the app's startup has finished."""
         self._socket = bind_socket(self.host, self.port)
         self.port = self._socket.getsockname()[1]
+        # proxy_headers off: forwarded headers are read by the app, from trusted proxies only
+        # (server.ratelimit.client_address, Settings.trusted_proxies).
         config = uvicorn.Config(self.app, log_level=self.log_level, access_log=False,
-                                lifespan="on", timeout_graceful_shutdown=5)
+                                lifespan="on", timeout_graceful_shutdown=5, proxy_headers=False)
         self._server = uvicorn.Server(config)
         self._thread = threading.Thread(target=self._server.run, kwargs={"sockets": [self._socket]},
                                         name=f"uvicorn-{self.port}", daemon=True)
@@ -142,7 +144,7 @@ def serve(settings: Settings, *, demo: bool = True, access_log: bool = False,
     out.flush()
     app = create_app(settings, database=database)
     config = uvicorn.Config(app, log_level=log_level, access_log=access_log, lifespan="on",
-                            timeout_graceful_shutdown=10)
+                            timeout_graceful_shutdown=10, proxy_headers=False)
     try:
         uvicorn.Server(config).run(sockets=[sock])
     finally:

@@ -55,6 +55,24 @@ class Settings(BaseSettings):
     #: Enrolments per second the whole server accepts, and the burst above it.
     enrol_rate_per_s: float = Field(50.0, gt=0)
     enrol_burst: int = Field(500, ge=1)
+    #: Enrolments per second one client (address, see ``trusted_proxies``) may sustain, and its
+    #: burst: a flood from one client is refused (429) before it can queue ahead of others.
+    enrol_client_rate_per_s: float = Field(0.5, gt=0)
+    enrol_client_burst: int = Field(30, ge=1)
+    #: Over the server-wide rate an enrolment waits its turn in a queue rather than being
+    #: refused; only one that would wait longer than this is answered 429 (``Retry-After``).
+    enrol_queue_max_wait_s: float = Field(20.0, ge=0, le=300)
+    #: Proxies whose ``X-Forwarded-For`` / ``X-Forwarded-Proto`` are believed (addresses or
+    #: CIDR networks, e.g. ``["127.0.0.1", "10.0.0.0/8"]``); from anyone else they are ignored.
+    trusted_proxies: list[str] = Field(default_factory=list, max_length=64)
+    #: Failed researcher logins for one username from one client before the back-off starts;
+    #: then each failure doubles the wait, from ``login_backoff_base_s`` up to ``login_backoff_max_s``.
+    login_free_failures: int = Field(3, ge=1, le=100)
+    login_backoff_base_s: float = Field(1.0, gt=0, le=60)
+    login_backoff_max_s: float = Field(300.0, gt=0, le=86400)
+    #: A participant released by a researcher (identity conflicts) may be claimed by the next
+    #: enrolment with their PROLIFIC_PID within this many seconds.
+    participant_release_ttl_s: float = Field(24 * 3600.0, gt=0, le=30 * 86400)
 
     # Session limits.
     #: A participant's session token expires this long after it was issued.

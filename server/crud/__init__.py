@@ -5,6 +5,7 @@
 - :mod:`server.crud.participants` — tokens, enrolment (or resuming), the participant of a
   session token and their state;
 - :mod:`server.crud.answers` — answers and trial presentations (the hot path);
+- :mod:`server.crud.quarantine` — refused answers the page reported (kept, never dropped);
 - :mod:`server.crud.responses` — stored responses as researchers read them (export rows, counts).
 
 Functions take a :class:`~sqlalchemy.orm.Session` (from :meth:`server.db.Database.session` when
@@ -18,9 +19,11 @@ Researcher accounts and their sessions live in :mod:`server.auth`.
 """
 
 from server.crud.answers import add_answer, add_presentation, get_answer, record_answer
-from server.crud.participants import (CurrentParticipant, Enrolment, enrol, hash_token,
-                                      new_token, participant_by_token, session_state,
-                                      trial_order)
+from server.crud.participants import (IDENTITY_CONFLICT_MESSAGE, CurrentParticipant, Enrolment,
+                                      IdentityConflict, enrol, hash_token, identity_conflicts,
+                                      new_token, participant_by_token, release_participant,
+                                      session_state, trial_order)
+from server.crud.quarantine import quarantine_answer, quarantined_answers
 from server.crud.responses import response_counts, response_rows
 from server.crud.studies import (create_study, get_study, list_studies, record_decline,
                                  set_study_status, study_admin_public, study_progress,
@@ -36,7 +39,10 @@ __all__ = [
     "study_stimuli_public",
     # participants
     "CurrentParticipant", "Enrolment", "new_token", "hash_token", "trial_order", "enrol",
-    "participant_by_token", "session_state",
+    "participant_by_token", "session_state", "IdentityConflict", "IDENTITY_CONFLICT_MESSAGE",
+    "release_participant", "identity_conflicts",
+    # refused answers kept
+    "quarantine_answer", "quarantined_answers",
     # answers
     "add_answer", "record_answer", "get_answer", "add_presentation",
     # responses

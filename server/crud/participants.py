@@ -7,18 +7,19 @@ caller may not do raises a :class:`server.errors.Refused` subclass.
 from __future__ import annotations
 
 import hashlib
+import hmac
 import random
 import secrets
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Optional, Sequence
 
-from sqlalchemy import bindparam, insert, select
+from sqlalchemy import bindparam, delete, insert, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from server.crud.studies import get_study
-from server.errors import AlreadyCompleted, NotFound, StudyClosed
+from server.errors import AlreadyCompleted, Conflict, NotFound, StudyClosed
 from server.models import (Participant, ParticipantSession, Response, Stimulus, Study,
                            TrialAssignment, utcnow)
 from server.schemas import CompletionPublic, EnrolmentCreate, SessionState, TrialPublic
@@ -63,11 +64,25 @@ class CurrentParticipant:
 
 @dataclass(frozen=True)
 class Enrolment:
-    """The outcome of :func:`enrol`: whose token, and whether the participant is new."""
+    """The outcome of :func:`enrol`: whose token, whether the participant is new, and the
+    resume secret the page keeps (its proof of holding this participant's session)."""
 
     participant_id: int
     session_token: str
     created: bool
+    resume_secret: Optional[str] = None
+
+
+class IdentityConflict(Conflict):
+    """A known PROLIFIC_PID enrolled again without its Prolific SESSION_ID or resume secret."""
+
+
+#: What a participant refused for :class:`IdentityConflict` reads (the page shows it as is).
+IDENTITY_CONFLICT_MESSAGE = (
+    "This Prolific ID is already taking part in this study in another browser or session, so "
+    "we cannot continue here. Please go back to the study in the browser where you started it, "
+    "or contact the researcher through Prolific: they can release your place so that you can "
+    "continue here.")
 
 
 def _issue_token(session: Session, participant_id: int, *, ttl_s: float, now: datetime) -> str:
@@ -79,15 +94,24 @@ def _issue_token(session: Session, participant_id: int, *, ttl_s: float, now: da
 
 def enrol(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: float,
           now: Optional[datetime] = None, seed: Optional[int] = None) -> Enrolment:
-    """Enrol a consenting participant, or resume one (same PROLIFIC_PID, not completed).
+    """Enrol a consenting participant, or resume one (same PROLIFIC_PID, with proof).
 
     A new participant gets a trial order seeded by ``seed`` (default: 63 random bits, stored as
-    ``order_seed``) and one :class:`TrialAssignment` row per trial. Every call issues a new
-    session token (only its hash is stored). Commits.
+    ``order_seed``), one :class:`TrialAssignment` row per trial and a resume secret (returned
+    once; only its hash is stored). Every call issues a new session token (only its hash is
+    stored). Commits.
+
+    A known PROLIFIC_PID resumes only with proof of holding that participant's session: the
+    same Prolific ``session_id`` as at enrolment, or the ``resume_secret`` the page was given,
+    or a researcher's release (:func:`release_participant`, once, revoking the older tokens).
+    Without it the enrolment is refused (:class:`IdentityConflict`, counted for the dashboard)
+    and nothing of that participant is shown. A completed participant with proof gets their
+    state (completion code included) again; without proof, :class:`AlreadyCompleted`.
 
     Raises:
         NotFound: no such study. StudyClosed: the study is closed (to new participants; an
-        unfinished one may resume). AlreadyCompleted: this PROLIFIC_PID completed the study.
+        unfinished one may resume). AlreadyCompleted: this PROLIFIC_PID completed the study
+        (and gave no proof). IdentityConflict: a known PROLIFIC_PID without proof.
     """
     now = now or utcnow()
     for attempt in range(2):
@@ -101,6 +125,42 @@ def enrol(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: float,
     raise AssertionError("unreachable")
 
 
+def _secret_matches(stored_hash: Optional[str], given: Optional[str]) -> bool:
+    if not stored_hash or not given:
+        return False
+    return hmac.compare_digest(stored_hash, hash_token(given))
+
+
+def _resume(session: Session, body: EnrolmentCreate, existing: Participant, *, ttl_s: float,
+            now: datetime) -> Enrolment:
+    by_session_id = (body.session_id is not None and existing.session_id_param is not None
+                     and hmac.compare_digest(body.session_id, existing.session_id_param))
+    by_secret = _secret_matches(existing.resume_secret_hash, body.resume_secret)
+    released = (existing.released_until is not None and existing.released_until > now)
+    if not (by_session_id or by_secret or released):
+        if existing.completed_at is not None:
+            raise AlreadyCompleted("this PROLIFIC_PID has already completed the study")
+        existing.identity_conflicts = (existing.identity_conflicts or 0) + 1
+        existing.last_conflict_at = now
+        session.commit()
+        raise IdentityConflict(IDENTITY_CONFLICT_MESSAGE)
+    secret = body.resume_secret if by_secret else None
+    if released and not (by_session_id or by_secret):
+        # A researcher's release: this enrolment takes the participant over, once.
+        session.execute(delete(ParticipantSession)
+                        .where(ParticipantSession.participant_id == existing.id))
+        existing.released_until = None
+        existing.identity_conflicts = 0
+        if body.session_id is not None:
+            existing.session_id_param = body.session_id
+    if secret is None:  # a new browser: a new secret (the old one stops working)
+        secret = new_token()
+        existing.resume_secret_hash = hash_token(secret)
+    token = _issue_token(session, existing.id, ttl_s=ttl_s, now=now)
+    session.commit()
+    return Enrolment(existing.id, token, created=False, resume_secret=secret)
+
+
 def _enrol_once(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: float,
                 now: datetime, seed: Optional[int]) -> Enrolment:
     study = get_study(session, slug)
@@ -108,15 +168,11 @@ def _enrol_once(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: fl
         raise NotFound(f"no study {slug!r}")
     if body.prolific_pid is not None:
         existing = session.execute(
-            select(Participant.id, Participant.completed_at)
+            select(Participant)
             .where(Participant.study_id == study.id, Participant.prolific_pid == body.prolific_pid)
-        ).one_or_none()
+        ).scalar_one_or_none()
         if existing is not None:
-            if existing.completed_at is not None:
-                raise AlreadyCompleted("this PROLIFIC_PID has already completed the study")
-            token = _issue_token(session, existing.id, ttl_s=ttl_s, now=now)
-            session.commit()
-            return Enrolment(existing.id, token, created=False)
+            return _resume(session, body, existing, ttl_s=ttl_s, now=now)
     if study.status != "open":
         raise StudyClosed(f"study {slug!r} is closed")
     stimulus_ids = session.execute(
@@ -125,10 +181,11 @@ def _enrol_once(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: fl
     if not stimulus_ids:
         raise StudyClosed(f"study {slug!r} has no stimuli")
     order_seed = secrets.randbits(63) if seed is None else seed
+    secret = new_token()
     participant = Participant(
         study_id=study.id, prolific_pid=body.prolific_pid, study_id_param=body.study_id,
         session_id_param=body.session_id, is_bot=body.bot, order_seed=order_seed,
-        consented_at=now)
+        consented_at=now, resume_secret_hash=hash_token(secret))
     session.add(participant)
     session.flush()
     session.execute(insert(TrialAssignment), [
@@ -136,7 +193,43 @@ def _enrol_once(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: fl
         for index, stimulus_id in enumerate(trial_order(stimulus_ids, order_seed))])
     token = _issue_token(session, participant.id, ttl_s=ttl_s, now=now)
     session.commit()
-    return Enrolment(participant.id, token, created=True)
+    return Enrolment(participant.id, token, created=True, resume_secret=secret)
+
+
+def release_participant(session: Session, slug: str, participant_id: int, *, ttl_s: float,
+                        now: Optional[datetime] = None) -> Optional[datetime]:
+    """A researcher's resolution of an identity conflict: the next enrolment with this
+    participant's PROLIFIC_PID within ``ttl_s`` seconds takes the participant over without
+    proof (their older session tokens are then revoked). Returns the deadline, or ``None`` when
+    the study has no such participant. Commits."""
+    now = now or utcnow()
+    participant = session.execute(
+        select(Participant).join(Study, Study.id == Participant.study_id)
+        .where(Study.slug == slug, Participant.id == participant_id)).scalar_one_or_none()
+    if participant is None:
+        return None
+    if participant.prolific_pid is None:
+        raise Conflict("this participant has no PROLIFIC_PID to resume with")
+    participant.released_until = now + timedelta(seconds=ttl_s)
+    session.commit()
+    return participant.released_until
+
+
+def identity_conflicts(session: Session, slug: str) -> Optional[list[dict]]:
+    """The study's participants whose PROLIFIC_PID was refused for lacking proof (most recent
+    first), as ``{participant_id, prolific_pid, conflicts, last_conflict_at, completed,
+    released_until}``; ``None`` for an unknown study."""
+    study = get_study(session, slug)
+    if study is None:
+        return None
+    rows = session.execute(
+        select(Participant.id, Participant.prolific_pid, Participant.identity_conflicts,
+               Participant.last_conflict_at, Participant.completed_at, Participant.released_until)
+        .where(Participant.study_id == study.id, Participant.identity_conflicts > 0)
+        .order_by(Participant.last_conflict_at.desc()).limit(500)).all()
+    return [{"participant_id": r.id, "prolific_pid": r.prolific_pid, "conflicts": r.identity_conflicts,
+             "last_conflict_at": r.last_conflict_at, "completed": r.completed_at is not None,
+             "released_until": r.released_until} for r in rows]
 
 
 _SELECT_BY_TOKEN = (

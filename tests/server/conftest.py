@@ -33,7 +33,8 @@ def pytest_configure(config: pytest.Config) -> None:
 #: Rate limits that never trigger in tests (tests of the limiter set their own); no viser
 #: 3D server per test app (ignored by Settings versions without the field).
 UNLIMITED = dict(answer_rate_per_s=10_000.0, answer_burst=10_000,
-                 enrol_rate_per_s=10_000.0, enrol_burst=10_000, viser_enabled=False)
+                 enrol_rate_per_s=10_000.0, enrol_burst=10_000, enrol_client_rate_per_s=10_000.0,
+                 enrol_client_burst=10_000, viser_enabled=False)
 
 
 @pytest.fixture(scope="session")

@@ -47,7 +47,7 @@ def take_study(client: Any, fake_study: Any, enrol: Any, answer_body: Any, *, pi
                bot: bool = False, answers: int | None = None, rt_scale: float = 1.0) -> list[dict]:
     """Enrol and answer ``answers`` trials (all by default), the truth with 1 error in 5, with
     response times growing with complexity (so the analysis has a trend to find)."""
-    token, state = enrol(client, fake_study.slug, prolific_pid=pid, bot=bot)
+    token, state = enrol(client, fake_study.slug, prolific_pid=pid, session_id=f"S{pid}", bot=bot)
     by_id: dict[int, Any] = {}
     sent = []
     trials = state["trials"][:answers] if answers is not None else state["trials"]
@@ -226,7 +226,7 @@ def test_exports_have_one_row_per_response(admin: Any, client: Any, fake_study: 
     sent = take_study(client, fake_study, enrol, answer_body, pid="PEXPORT", answers=4)
     take_study(client, fake_study, enrol, answer_body, pid="BOTX", bot=True, answers=2)
     # Resending an acknowledged answer (same id) stores nothing new.
-    token, _ = enrol(client, slug, prolific_pid="PEXPORT")
+    token, _ = enrol(client, slug, prolific_pid="PEXPORT", session_id="SPEXPORT")
     assert client.post("/api/session/answers", json=sent[0], headers={"X-Session-Token": token}).status_code == 200
 
     data = admin.get(f"/api/admin/studies/{slug}/export.json")

@@ -36,6 +36,7 @@ PUBLIC_ROUTES = {
     ("/api/session", "GET"),
     ("/api/session/answers", "POST"),
     ("/api/session/trials/{index}/presented", "POST"),
+    ("/api/session/quarantine", "POST"),
     # The API description (no data).
     ("/api/openapi.json", "GET"),
     ("/api/docs", "GET"),
@@ -145,18 +146,31 @@ def test_tokens_compare_in_constant_time_and_reject_empty() -> None:
     assert not auth.tokens_equal(None, "abc")
 
 
-def test_rate_limiter_window() -> None:
+def test_login_back_off_is_per_user_and_client_and_grows() -> None:
     now = [0.0]
-    limiter = auth.LoginRateLimiter(max_per_user=3, max_per_client=5, window_s=60, clock=lambda: now[0])
+    limiter = auth.LoginRateLimiter(free_failures=3, base_s=1.0, max_s=60.0,
+                                    client_free_failures=10, clock=lambda: now[0])
     for _ in range(3):
         assert limiter.retry_after("alice", "1.2.3.4") == 0
         limiter.record_failure("alice", "1.2.3.4")
-    assert limiter.retry_after("Alice", "5.6.7.8") == pytest.approx(60)   # per user, any client
-    assert limiter.retry_after("bob", "1.2.3.4") == 0                      # the client has 2 left
-    limiter.record_failure("bob", "1.2.3.4")
-    limiter.record_failure("carol", "1.2.3.4")
-    assert limiter.retry_after("dave", "1.2.3.4") > 0                      # per client
-    now[0] = 61.0
+    assert limiter.retry_after("Alice", "1.2.3.4") == pytest.approx(1.0)
+    # Nobody can lock alice out from elsewhere: another client is not affected.
+    assert limiter.retry_after("alice", "5.6.7.8") == 0
+    assert limiter.retry_after("bob", "1.2.3.4") == 0
+    waits = []
+    for _ in range(8):
+        now[0] += limiter.retry_after("alice", "1.2.3.4")
+        limiter.record_failure("alice", "1.2.3.4")
+        waits.append(limiter.retry_after("alice", "1.2.3.4"))
+    assert waits == [2.0, 4.0, 8.0, 16.0, 32.0, 60.0, 60.0, 60.0]  # doubling, capped
+    # A client spraying usernames backs off as a whole.
+    for name in ("u1", "u2", "u3"):
+        limiter.record_failure(name, "1.2.3.4")
+    assert limiter.retry_after("fresh-name", "1.2.3.4") > 0
+    assert limiter.retry_after("fresh-name", "9.9.9.9") == 0
+    # A success clears the pair; old failures are forgotten.
+    limiter.record_success("alice", "5.6.7.8")
+    now[0] += 3601
     assert limiter.retry_after("alice", "1.2.3.4") == 0
 
 
@@ -214,16 +228,46 @@ def test_login_body_is_strict(client: Any, researcher: Any) -> None:
     assert client.post("/api/auth/login", json={"username": USER}).status_code == 422
 
 
-def test_failed_logins_are_rate_limited(client: Any, researcher: Any, app: Any) -> None:
+def test_failed_logins_back_off_for_that_client_only(client: Any, researcher: Any, app: Any,
+                                                     settings: Any) -> None:
+    from fastapi.testclient import TestClient
+
     now = [1000.0]
-    app.state.login_limiter = auth.LoginRateLimiter(max_per_user=5, window_s=300, clock=lambda: now[0])
-    for _ in range(5):
+    app.state.login_limiter = auth.LoginRateLimiter(free_failures=3, base_s=10, max_s=300,
+                                                    clock=lambda: now[0])
+    for _ in range(3):
         assert login(client, USER, "wrong password").status_code == 401
-    blocked = login(client)  # even the right password, while locked
+    blocked = login(client)  # even the right password, while backing off
     assert blocked.status_code == 429
-    assert int(blocked.headers["Retry-After"]) >= 1
-    now[0] += 301
+    assert int(blocked.headers["Retry-After"]) == 10
+    # A forged X-Forwarded-For from an untrusted sender changes nothing.
+    forged = client.post("/api/auth/login", json={"username": USER, "password": PASSWORD},
+                         headers={"X-Forwarded-For": "203.0.113.9"})
+    assert forged.status_code == 429
+    # The researcher on another machine is not locked out by the attacker.
+    with TestClient(app, client=("198.51.100.7", 5000)) as elsewhere:
+        assert login(elsewhere).status_code == 200
+    now[0] += 11
     assert login(client).status_code == 200
+
+
+def test_forwarded_for_is_believed_only_from_trusted_proxies(settings_factory) -> None:
+    from fastapi.testclient import TestClient
+
+    from server.app import create_app
+
+    app = create_app(settings_factory("proxied", trusted_proxies=["10.0.0.0/8"]))
+    app.state.login_limiter = auth.LoginRateLimiter(free_failures=1, base_s=100,
+                                                    clock=lambda: 0.0)
+    with TestClient(app, client=("10.1.2.3", 1234)) as proxy:
+        wrong = {"username": USER, "password": "wrong password"}
+        via = {"X-Forwarded-For": "203.0.113.5, 10.9.9.9"}
+        assert proxy.post("/api/auth/login", json=wrong, headers=via).status_code == 401
+        assert proxy.post("/api/auth/login", json=wrong, headers=via).status_code == 429
+        # Another client behind the same proxy is someone else.
+        other = {"X-Forwarded-For": "203.0.113.6"}
+        assert proxy.post("/api/auth/login", json=wrong, headers=other).status_code == 401
+    app.state.db.dispose()
 
 
 def test_expired_sessions_are_refused(client: Any, logged_in: str, database: Any) -> None:

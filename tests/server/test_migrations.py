@@ -35,14 +35,14 @@ def test_new_database_is_created_at_head(tmp_path) -> None:
     finally:
         database.dispose()
     assert {"study", "stimulus", "participant", "participant_session", "trial_assignment",
-            "response", "decline", "user_account", "researcher_session", "alembic_version"} == names
+            "response", "decline", "user_account", "researcher_session", "quarantined_answer",
+            "alembic_version"} == names
 
 
 @pytest.mark.parametrize("start", revisions())
 def test_database_at_a_revision_upgrades_in_place_keeping_data(tmp_path, start) -> None:
     from server import crud
     from server.demo import synthetic_stimuli
-    from server.schemas import EnrolmentCreate
 
     url = f"sqlite:///{tmp_path / 'db.sqlite3'}"
     upgrade(url, start)
@@ -52,7 +52,15 @@ def test_database_at_a_revision_upgrades_in_place_keeping_data(tmp_path, start) 
         with database.session() as session:
             crud.create_study(session, slug="kept", title="Kept", completion_code="K",
                               stimuli=synthetic_stimuli(tmp_path / "stimuli", count=3))
-            crud.enrol(session, "kept", EnrolmentCreate(consent=True), ttl_s=60)
+            # A participant and their trials, with the columns every revision has.
+            session.execute(text(
+                "INSERT INTO participant (study_id, prolific_pid, is_bot, order_seed, consented_at)"
+                " SELECT id, 'PKEPT', 0, 1, '2026-01-01 00:00:00' FROM study"))
+            session.execute(text(
+                "INSERT INTO trial_assignment (participant_id, order_index, stimulus_id)"
+                " SELECT p.id, (SELECT COUNT(*) FROM stimulus s2 WHERE s2.is_practice = 0"
+                " AND s2.position < s.position), s.id FROM participant p, stimulus s"
+                " WHERE s.is_practice = 0"))
             # An answer, with the columns every revision has (written as SQL, not by the models).
             session.execute(text(
                 "INSERT INTO response (participant_id, trial_index, stimulus_id, client_answer_id,"
@@ -80,6 +88,10 @@ def test_database_at_a_revision_upgrades_in_place_keeping_data(tmp_path, start) 
             assert session.execute(select(TrialAssignment.presentations,
                                           TrialAssignment.presented_at,
                                           TrialAssignment.presentation_client_id)).all() == [(0, None, None)] * 3
+            # Participants from before 0003 have no resume secret and no identity conflicts.
+            assert session.execute(select(Participant.resume_secret_hash,
+                                          Participant.identity_conflicts,
+                                          Participant.released_until)).all() == [(None, 0, None)]
             from server.models import Response
 
             assert session.execute(select(Response.client_answer_id, Response.presentations)).all() == [

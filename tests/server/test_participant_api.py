@@ -118,14 +118,21 @@ def test_prolific_pid_resumes_then_is_refused_after_completion(client, fake_stud
     for index in range(3, 15):
         assert client.post("/api/session/answers", json=answer_body(index),
                            headers=headers(new_token)).status_code == 200
-    refused = client.post("/api/studies/test/sessions", json={"consent": True, **ids})
+    # The holder (same Prolific SESSION_ID) sees the completed state, code included, again;
+    # anyone else with the PROLIFIC_PID gets 409 and no code.
+    holder = client.post("/api/studies/test/sessions", json={"consent": True, **ids})
+    assert holder.status_code == 200
+    assert holder.json()["state"]["completion"]["code"] == fake_study.completion_code
+    refused = client.post("/api/studies/test/sessions",
+                          json={"consent": True, **ids, "session_id": "OTHER"})
     assert refused.status_code == 409
     assert "already completed" in refused.json()["detail"]
+    assert fake_study.completion_code not in refused.text
 
 
 def test_closed_study_refuses_new_enrolments_but_lets_unfinished_resume(client, fake_study,
                                                                         database) -> None:
-    body = {"consent": True, "prolific_pid": "P1"}
+    body = {"consent": True, "prolific_pid": "P1", "session_id": "S1"}
     assert client.post("/api/studies/test/sessions", json=body).status_code == 201
     with database.session() as session:
         crud.set_study_status(session, "test", "closed")

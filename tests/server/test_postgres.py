@@ -40,7 +40,8 @@ from server.models import Participant, Response
 from server.scoring import DEFAULT_RULE
 
 TABLES = {"study", "stimulus", "participant", "participant_session", "trial_assignment",
-          "response", "decline", "user_account", "researcher_session", "alembic_version"}
+          "response", "decline", "user_account", "researcher_session", "quarantined_answer",
+          "alembic_version"}
 USER, PASSWORD = "pgresearcher", "researcher password 1"
 
 
@@ -116,7 +117,7 @@ def test_postgres_migration_from_empty_to_head_and_models_agree(postgres_server:
             # Integer primary keys autoincrement (a sequence behind each).
             assert connection.execute(text(
                 "SELECT count(*) FROM information_schema.columns WHERE column_name = 'id' "
-                "AND table_schema = 'public' AND column_default LIKE 'nextval(%'")).scalar_one() == 9
+                "AND table_schema = 'public' AND column_default LIKE 'nextval(%'")).scalar_one() == 10
     except BaseException:
         database.dispose()
         raise
@@ -339,7 +340,8 @@ def test_concurrent_enrolments_of_one_prolific_pid(live_server: Any, fake_study:
         with httpx.Client(base_url=live_server.url, timeout=30) as client:
             barrier.wait()
             return client.post("/api/studies/test/sessions",
-                               json={"consent": True, "prolific_pid": "SAMEPID"})
+                               json={"consent": True, "prolific_pid": "SAMEPID",
+                                     "session_id": "SAMESESSION"})
 
     with ThreadPoolExecutor(10) as pool:
         responses = list(pool.map(enrol_once, range(10)))

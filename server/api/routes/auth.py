@@ -3,8 +3,10 @@
 - ``POST /api/auth/login`` ``{username, password}`` → 200 ``{username, csrf_token}`` and the
   session cookie ``socnav_session`` (HttpOnly, ``SameSite=Strict``, ``Path=/``, ``Secure`` when
   the request came over https, ``Max-Age`` the session lifetime); 401 for a wrong username or
-  password (the same answer for both), 429 with ``Retry-After`` after too many failures
-  (:class:`server.auth.LoginRateLimiter`).
+  password (the same answer for both), 429 with ``Retry-After`` while this username backs off
+  for this client after repeated failures (:class:`server.auth.LoginRateLimiter`; the client is
+  :func:`server.ratelimit.client_address`, which believes ``X-Forwarded-For`` only from
+  ``Settings.trusted_proxies``).
 - ``POST /api/auth/logout`` (cookie + CSRF) → 204, the session deleted and the cookie cleared.
 - ``GET /api/auth/me`` (cookie) → ``{username, csrf_token}`` (how a reloaded dashboard gets its
   CSRF token back).
@@ -22,6 +24,7 @@ from fastapi import APIRouter, HTTPException, Request, Response, status
 
 from server import auth
 from server.api.deps import DatabaseDep, ResearcherDep, SettingsDep
+from server.ratelimit import client_address, request_is_https
 from server.schemas import LoginCreate, LoginPublic
 
 log = logging.getLogger(__name__)
@@ -30,16 +33,23 @@ router = APIRouter(prefix="/api/auth", tags=["auth"])
 
 
 def _is_https(request: Request) -> bool:
-    # uvicorn --proxy-headers rewrites the scheme from X-Forwarded-Proto for trusted proxies.
-    return request.url.scheme == "https"
+    # The scheme, or X-Forwarded-Proto from a proxy named in Settings.trusted_proxies.
+    return request_is_https(request)
 
 
-@router.post("/login", response_model=LoginPublic)
+_LOGIN_REQUIRED = {401: {"description": "login required (the socnav_session cookie)"}}
+
+
+@router.post("/login", response_model=LoginPublic, responses={
+    400: {"description": "the body is not parsable JSON"},
+    401: {"description": "wrong username or password"},
+    429: {"description": "too many failed logins of this username from this client; retry "
+                         "after Retry-After seconds"}})
 def login(body: LoginCreate, request: Request, response: Response, db: DatabaseDep,
           settings: SettingsDep) -> LoginPublic:
     """Check the password and start a session (sets the HttpOnly cookie)."""
     limiter = auth.login_limiter(request)
-    client = request.client.host if request.client else None
+    client = client_address(request)
     wait_s = limiter.retry_after(body.username, client)
     if wait_s > 0:
         raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS,
@@ -54,7 +64,7 @@ def login(body: LoginCreate, request: Request, response: Response, db: DatabaseD
         limiter.record_failure(body.username, client)
         log.info("failed researcher login")
         raise HTTPException(status.HTTP_401_UNAUTHORIZED, "wrong username or password")
-    limiter.record_success(body.username)
+    limiter.record_success(body.username, client)
     with db.transaction() as session:
         from server.models import User
 
@@ -72,7 +82,8 @@ def login(body: LoginCreate, request: Request, response: Response, db: DatabaseD
     return LoginPublic(username=username, csrf_token=csrf)
 
 
-@router.post("/logout", status_code=status.HTTP_204_NO_CONTENT)
+@router.post("/logout", status_code=status.HTTP_204_NO_CONTENT, responses={
+    **_LOGIN_REQUIRED, 403: {"description": "without the session's X-CSRF-Token"}})
 def logout(researcher: ResearcherDep, request: Request, db: DatabaseDep) -> Response:
     """End this session (the row is deleted, the cookie cleared)."""
     with db.transaction() as session:
@@ -83,7 +94,7 @@ def logout(researcher: ResearcherDep, request: Request, db: DatabaseDep) -> Resp
     return response
 
 
-@router.get("/me", response_model=LoginPublic)
+@router.get("/me", response_model=LoginPublic, responses=_LOGIN_REQUIRED)
 def me(researcher: ResearcherDep, response: Response) -> LoginPublic:
     """Who is logged in, and the session's CSRF token."""
     response.headers["Cache-Control"] = "no-store"

@@ -26,14 +26,18 @@ from server.api.deps import ParticipantDep, ReadSessionDep, rate_limited
 from server.models import utcnow
 from server.ratelimit import TokenBuckets
 from server.schemas import (AnswerCreate, AnswerPublic, PresentationCreate, PresentationPublic,
-                            SessionState)
+                            QuarantineCreate, QuarantinePublic, SessionState)
 
 router = APIRouter(prefix="/api/session", tags=["session"])
 
 TokenHeader = Annotated[Optional[str], Header(alias="X-Session-Token", max_length=128)]
 
 
-@router.get("", response_model=SessionState)
+_TOKEN = {401: {"description": "missing, unknown or expired X-Session-Token"}}
+_UNPARSABLE = {400: {"description": "the body is not parsable JSON"}}
+
+
+@router.get("", response_model=SessionState, responses=_TOKEN)
 def read_session_state(current: ParticipantDep, session: ReadSessionDep) -> SessionState:
     """The trial sequence, the answered trials, the next one (``null`` when done), the score and,
     once the last answer is committed, the completion code and redirect URL."""
@@ -59,7 +63,7 @@ def _submit(session: Session, limiter: TokenBuckets, token: str, body: AnswerCre
 
 
 @router.post("/answers", response_model=AnswerPublic,
-             responses={401: {"description": "missing, unknown or expired X-Session-Token"},
+             responses={**_UNPARSABLE, **_TOKEN,
                         409: {"description": "the trial has another answer, or is not next"},
                         422: {"description": "invalid body, or a trial_index out of range"},
                         429: {"description": "too many answers; retry after Retry-After seconds"}})
@@ -85,7 +89,7 @@ def _present(session: Session, limiter: TokenBuckets, token: str, trial_index: i
 
 
 @router.post("/trials/{index}/presented", response_model=PresentationPublic,
-             responses={401: {"description": "missing, unknown or expired X-Session-Token"},
+             responses={**_UNPARSABLE, **_TOKEN,
                         409: {"description": "the trial is not the next unanswered one"},
                         422: {"description": "invalid body or index"},
                         429: {"description": "too many reports; retry after Retry-After seconds"}})
@@ -104,3 +108,26 @@ async def trial_presented(body: PresentationCreate, request: Request,
     received_at = request.scope.get("socnav_received_at") or utcnow()
     return await state.db.run_batched(_present, state.presentation_limiter, x_session_token,
                                       index, body, received_at)
+
+
+def _quarantine(session: Session, limiter: TokenBuckets, token: str,
+                body: QuarantineCreate) -> QuarantinePublic:
+    current = _rate_limited_participant(session, limiter, token)
+    stored = crud.quarantine_answer(session, current, body)
+    return QuarantinePublic(client_answer_id=body.client_answer_id, stored=stored)
+
+
+@router.post("/quarantine", response_model=QuarantinePublic,
+             responses={**_UNPARSABLE, **_TOKEN,
+                        422: {"description": "invalid body (the answer over 8 KiB, ...)"},
+                        429: {"description": "too many reports; retry after Retry-After seconds"}})
+async def quarantine_answer(body: QuarantineCreate, request: Request,
+                            x_session_token: TokenHeader = None) -> QuarantinePublic:
+    """Keep an answer the server refused (409/422) instead of dropping it: the page reports it
+    here, the researcher sees it in the dashboard (``/api/admin/studies/{slug}/quarantine``).
+    Idempotent on ``client_answer_id``; nothing about the participant's trials changes."""
+    if not x_session_token:
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "missing X-Session-Token header")
+    state = request.app.state
+    return await state.db.run_batched(_quarantine, state.presentation_limiter, x_session_token,
+                                      body)

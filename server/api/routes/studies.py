@@ -1,8 +1,13 @@
 """Public study information, enrolment (consent given) and consent declines.
 
-Refusals (no such study 404, a closed study 403, a completed PROLIFIC_PID 409) are
-:mod:`server.errors` classes raised by :mod:`server.crud` or here, answered by the app's one
-exception handler.
+Refusals (no such study 404, a closed study 403, a completed PROLIFIC_PID or a known one without
+proof 409) are :mod:`server.errors` classes raised by :mod:`server.crud` or here, answered by the
+app's one exception handler.
+
+Enrolment limits (:mod:`server.ratelimit`): each client (address; forwarded headers only from
+``Settings.trusted_proxies``) has its own bucket, so a flood is refused (429) at its source; the
+server-wide rate is a bounded queue in which an enrolment waits its turn rather than being
+refused, and only one that would wait longer than ``enrol_queue_max_wait_s`` gets 429.
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ from fastapi import APIRouter, Path, Request, Response, status
 
 from server import crud
 from server.api.deps import ReadSessionDep, rate_limited
+from server.ratelimit import EnrolmentQueue, QueueFull, TokenBuckets, client_address
 from server.db import Database
 from server.errors import NotFound
 from server.schemas import DeclinePublic, EnrolmentCreate, EnrolmentPublic, StudyPublic
@@ -22,7 +28,11 @@ router = APIRouter(prefix="/api/studies", tags=["studies"])
 Slug = Annotated[str, Path(pattern=r"^[A-Za-z0-9_-]{1,64}$")]
 
 
-@router.get("/{slug}", response_model=StudyPublic)
+_NOT_FOUND = {404: {"description": "no such study"}}
+_UNPARSABLE = {400: {"description": "the body is not parsable JSON"}}
+
+
+@router.get("/{slug}", response_model=StudyPublic, responses=_NOT_FOUND)
 def read_study(slug: Slug, session: ReadSessionDep) -> StudyPublic:
     """The study's title, status, number of trials, instructions, scoring rule and practice video."""
     study = crud.study_public(session, slug)
@@ -38,25 +48,52 @@ def _enrol(db: Database, slug: str, body: EnrolmentCreate, ttl_s: float) -> tupl
         current = crud.participant_by_token(session, enrolment.session_token)
         assert current is not None
         state = crud.session_state(session, current)
-    return enrolment.created, EnrolmentPublic(session_token=enrolment.session_token, state=state)
+    return enrolment.created, EnrolmentPublic(session_token=enrolment.session_token, state=state,
+                                              resume_secret=enrolment.resume_secret)
+
+
+def _limits(state) -> tuple[TokenBuckets, EnrolmentQueue]:
+    """The per-client buckets and the server-wide queue (made on first use, on ``app.state``)."""
+    limits = getattr(state, "enrol_limits", None)
+    if limits is None:
+        settings = state.settings
+        limits = state.enrol_limits = (
+            TokenBuckets(settings.enrol_client_rate_per_s, settings.enrol_client_burst),
+            EnrolmentQueue(settings.enrol_rate_per_s, settings.enrol_burst,
+                           settings.enrol_queue_max_wait_s))
+    return limits
 
 
 @router.post("/{slug}/sessions", response_model=EnrolmentPublic, status_code=status.HTTP_201_CREATED,
-             responses={200: {"description": "resumed an unfinished participant (same PROLIFIC_PID)"},
+             responses={200: {"model": EnrolmentPublic,
+                              "description": "resumed a known PROLIFIC_PID (with its SESSION_ID, "
+                                             "its resume secret, or after a researcher's release)"},
+                        **_UNPARSABLE,
                         403: {"description": "the study is closed"},
-                        409: {"description": "this PROLIFIC_PID already completed the study"},
-                        429: {"description": "too many enrolments; retry after Retry-After seconds"}})
+                        **_NOT_FOUND,
+                        409: {"description": "this PROLIFIC_PID already completed the study, or "
+                                             "is taking part elsewhere (no SESSION_ID or resume "
+                                             "secret to prove it is the same person)"},
+                        429: {"description": "too many enrolments from this client, or the queue "
+                                             "is full; retry after Retry-After seconds"}})
 async def enrol(slug: Slug, body: EnrolmentCreate, request: Request, response: Response) -> EnrolmentPublic:
-    """Enrol after consent: 201 with a new session token and the trial sequence, or 200 when an
-    unfinished participant with the same PROLIFIC_PID resumes (a new token, the same trials)."""
+    """Enrol after consent: 201 with a new session token, the trial sequence and a resume
+    secret (keep it), or 200 when a known PROLIFIC_PID resumes with proof (the same Prolific
+    SESSION_ID, or the resume secret): a new token, the same trials."""
     state = request.app.state
-    wait_s = state.enrol_limiter.take(None)
+    per_client, queue = _limits(state)
+    wait_s = per_client.take(client_address(request))
     if wait_s:
         raise rate_limited(wait_s)
+    try:
+        await queue.wait_turn()
+    except QueueFull as full:
+        raise rate_limited(full.retry_after_s) from None
     created, public = await state.db.run_write(_enrol, state.db, slug, body,
                                                state.settings.participant_session_ttl_s)
     if not created:
         response.status_code = status.HTTP_200_OK
+    response.headers["Cache-Control"] = "no-store"
     return public
 
 
@@ -65,7 +102,8 @@ def _decline(db: Database, slug: str) -> Optional[bool]:
         return crud.record_decline(session, slug)
 
 
-@router.post("/{slug}/declines", response_model=DeclinePublic, status_code=status.HTTP_201_CREATED)
+@router.post("/{slug}/declines", response_model=DeclinePublic, status_code=status.HTTP_201_CREATED,
+             responses=_NOT_FOUND)
 async def decline(slug: Slug, request: Request) -> DeclinePublic:
     """Someone declined consent: only a count (and the hour) is stored, nothing about them."""
     if await request.app.state.db.run_write(_decline, request.app.state.db, slug) is None:
