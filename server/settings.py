@@ -86,16 +86,34 @@ class Settings(BaseSettings):
     demo_stimulus_seed: int = 0
 
     # Live sandbox (server.sandbox) and its 3D braid views (viser).
-    #: Sandbox sessions (browser tabs, each with a stepping thread) that may run at once.
+    #: Sandbox sessions (browser tabs, each a worker process) that may run at once.
     sandbox_max_sessions: int = Field(8, ge=1, le=256)
+    #: A sandbox session's step-rate budget: it never steps faster (speed "max" runs at it).
+    sandbox_max_steps_per_s: float = Field(100.0, gt=0, le=10_000)
+    #: How much a sandbox worker process lowers its priority (``nice``; 0 keeps the server's).
+    sandbox_worker_nice: int = Field(19, ge=0, le=19)
+    #: A sandbox session whose page sent nothing for this long is closed.
+    sandbox_idle_timeout_s: float = Field(900.0, gt=0)
     #: Start viser with the app (the 3D view); off: the sandbox runs without it.
     viser_enabled: bool = True
     #: Where viser listens: loopback only by default.
     viser_host: str = "127.0.0.1"
     #: viser's port (0 picks a free one; a taken port makes viser try the next ones).
     viser_port: int = Field(8080, ge=0, le=65535)
-    #: The URL browsers reach viser at (behind a proxy); default http://viser_host:port.
+    #: The URL browsers reach viser at (behind a proxy); default http://<the page's host name>:
+    #: viser_port, the host name taken from the request.
     viser_public_url: str | None = None
+
+    # Browser security (server.app).
+    #: Host names HTTP requests and websockets may name (``Host``), against DNS rebinding,
+    #: e.g. ``SOCNAV_ALLOWED_HOSTS='["study.example.org"]'``; ``["*"]`` allows any. Default:
+    #: the loopback names, ``host`` and the host names of ``public_url`` and
+    #: ``viser_public_url`` — or any host when ``host`` is a wildcard (0.0.0.0) and no
+    #: ``public_url`` names the server.
+    allowed_hosts: list[str] | None = None
+    #: Serve the interactive API docs at ``/api/docs`` (they load Swagger UI from a CDN, so they
+    #: are off by default; the OpenAPI document at ``/api/openapi.json`` is always served).
+    api_docs_enabled: bool = False
 
     @model_validator(mode="after")
     def _derive_paths(self) -> "Settings":
@@ -116,6 +134,24 @@ class Settings(BaseSettings):
         if self.public_url:
             return self.public_url.rstrip("/")
         return f"http://{self.host}:{self.port}"
+
+    @property
+    def trusted_hosts(self) -> list[str]:
+        """The ``Host`` names requests may carry (:attr:`allowed_hosts`, or the default)."""
+        if self.allowed_hosts is not None:
+            return list(self.allowed_hosts)
+        from urllib.parse import urlsplit
+
+        if self.host in ("0.0.0.0", "::", "") and not self.public_url:
+            return ["*"]
+        # "testserver" is the host name of Starlette's TestClient (not a DNS name).
+        hosts = ["127.0.0.1", "localhost", "::1", "[::1]", "testserver"]
+        if self.host not in ("0.0.0.0", "::", ""):
+            hosts.append(self.host)
+        for url in (self.public_url, self.viser_public_url):
+            if url and urlsplit(url).hostname:
+                hosts.append(urlsplit(url).hostname)
+        return list(dict.fromkeys(hosts))
 
     def ensure_dirs(self) -> None:
         """Create ``data_dir`` and ``stimuli_dir`` (and the SQLite file's folder) if missing."""

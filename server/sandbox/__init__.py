@@ -3,9 +3,11 @@
 - :mod:`.protocol` — the websocket messages (pydantic, unknown fields refused);
 - :mod:`.translate` — messages to kernel objects (scenarios, workspaces) and back;
 - :mod:`.outbox` — :class:`Outbox`: a session's messages for its page, frames batched;
-- :mod:`.session` — :class:`SandboxSession`: a simulation and its stepping thread;
+- :mod:`.session` — :class:`SandboxSession`: a simulation and its stepping thread (in a worker);
+- :mod:`.worker` — the worker process a session runs in (the pipe protocol);
+- :mod:`.proxy` — :class:`SessionProxy`: the server's handle on a session and its worker;
 - :mod:`.analysis` — the live braid word, complexity, windings and passing sides;
-- :mod:`.manager` — :class:`SessionManager`: the registry with its session limit;
+- :mod:`.manager` — :class:`SessionManager`: the registry, a bounded pool of workers;
 - :mod:`.viser_bridge` — :class:`ViserBridge` / :class:`BraidView`: per-client 3D scenes;
 - :mod:`.runtime` — the app-lifespan hook (:func:`start_sandbox`);
 - :mod:`.bench` — ``socnav bench sandbox``.
@@ -14,6 +16,7 @@
 from server.sandbox.analysis import LiveAnalysis, crossing_agents
 from server.sandbox.manager import SessionLimitReached, SessionManager
 from server.sandbox.protocol import BadMessage, parse_client_message
+from server.sandbox.proxy import SandboxUnavailable, SessionProxy
 from server.sandbox.runtime import SandboxRuntime, start_sandbox
 from server.sandbox.outbox import Outbox
 from server.sandbox.session import LiveData, SandboxSession
@@ -27,6 +30,8 @@ __all__ = [
     "Outbox",
     "SandboxRuntime",
     "SandboxSession",
+    "SandboxUnavailable",
+    "SessionProxy",
     "SessionLimitReached",
     "SessionManager",
     "ViserBridge",

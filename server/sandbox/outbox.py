@@ -8,6 +8,7 @@ growing backlog.
 
 from __future__ import annotations
 
+import json
 import threading
 from collections import deque
 from typing import Any, Callable, Optional
@@ -106,4 +107,14 @@ class Outbox:
         return out
 
 
-__all__ = ["MAX_FRAMES_PER_BATCH", "Outbox"]
+def encode_message(message: dict[str, Any]) -> str:
+    """A message as the compact JSON text the page receives (a NaN goes as ``null``)."""
+    try:
+        return json.dumps(message, separators=(",", ":"), allow_nan=False)
+    except ValueError:  # a NaN somewhere: send it as null rather than invalid JSON
+        from planners.jsonsafe import json_ready
+
+        return json.dumps(json_ready(message), separators=(",", ":"), allow_nan=False)
+
+
+__all__ = ["MAX_FRAMES_PER_BATCH", "Outbox", "encode_message"]

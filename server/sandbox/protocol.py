@@ -40,6 +40,11 @@ from planners.world import WORKSPACE_KINDS
 MAX_AGENTS = 40
 #: The longest simulated run, seconds (bounds memory, downloads and video renders).
 MAX_TIME_LIMIT_S = 300.0
+#: The shortest time step a scenario may have, seconds (``dt`` of ``generate`` and ``setup``).
+MIN_DT_S = 0.01
+#: The most samples a sandbox run can have (its longest run at its shortest step, plus t = 0);
+#: uploaded episodes are held to it too.
+MAX_SAMPLES = int(round(MAX_TIME_LIMIT_S / MIN_DT_S)) + 1
 #: The longest websocket text message accepted from the page, characters.
 MAX_MESSAGE_CHARS = 200_000
 #: Speeds the page may ask for: simulated seconds per wall second; 0 means "as fast as possible".
@@ -120,7 +125,7 @@ class GenerateIn(_In):
     planner: str = Field("sm", max_length=64)
     params: dict[str, Any] = Field(default_factory=dict)
     options: dict[str, Union[float, int]] = Field(default_factory=dict)
-    dt: float = Field(0.1, ge=0.01, le=1.0)
+    dt: float = Field(0.1, ge=MIN_DT_S, le=1.0)
     time_limit: float = Field(60.0, gt=0, le=MAX_TIME_LIMIT_S)
 
 
@@ -130,7 +135,7 @@ class SetupIn(_In):
     type: Literal["setup"]
     workspace: WorkspaceIn
     agents: list[AgentIn] = Field(..., min_length=1, max_length=MAX_AGENTS)
-    dt: float = Field(0.1, ge=0.01, le=1.0)
+    dt: float = Field(0.1, ge=MIN_DT_S, le=1.0)
     time_limit: float = Field(60.0, gt=0, le=MAX_TIME_LIMIT_S)
     seed: int = Field(0, ge=0, le=2**32 - 1)
     name: str = Field("sandbox", max_length=64)
@@ -296,7 +301,8 @@ class ErrorOut(_Out):
     """A refused request; ``field``/``value`` come from the kernel's ``InvalidScenario``."""
 
     type: Literal["error"] = "error"
-    code: Literal["bad_message", "invalid_scenario", "session_limit", "not_ready", "internal"]
+    code: Literal["bad_message", "invalid_scenario", "session_limit", "not_ready", "internal",
+                  "idle"]
     message: str
     field: Optional[str] = None
     value: Optional[Any] = None

@@ -11,6 +11,7 @@ import logging
 from typing import Any, Optional
 
 from server.sandbox.manager import SessionManager
+from server.sandbox.proxy import prestart_workers
 from server.sandbox.viser_bridge import ViserBridge
 
 log = logging.getLogger(__name__)
@@ -20,18 +21,24 @@ class SandboxRuntime:
     """The session registry and (when enabled) the viser bridge of one app.
 
     Args:
-        settings: :class:`server.settings.Settings` (``sandbox_max_sessions``, ``viser_*``).
+        settings: :class:`server.settings.Settings` (``sandbox_*``, ``viser_*``).
     """
 
     def __init__(self, settings: Any) -> None:
         self.settings = settings
-        self.manager = SessionManager(settings.sandbox_max_sessions)
+        self.manager = SessionManager(settings.sandbox_max_sessions,
+                                      max_steps_per_s=settings.sandbox_max_steps_per_s,
+                                      nice=settings.sandbox_worker_nice)
         self.bridge: Optional[ViserBridge] = None
         #: why the 3D view is unavailable (``None`` when it runs)
         self.viser_error: Optional[str] = None if settings.viser_enabled else \
             "the 3D view is disabled on this server (SOCNAV_VISER_ENABLED=0)"
 
     def start(self) -> "SandboxRuntime":
+        try:
+            prestart_workers()  # the sessions' worker processes fork from it
+        except Exception as error:  # noqa: BLE001 - sessions start it on demand instead
+            log.warning("the sandbox's forkserver did not start: %s", error)
         if self.settings.viser_enabled:
             bridge = ViserBridge(self.manager.get, host=self.settings.viser_host,
                                  port=self.settings.viser_port,
@@ -44,7 +51,7 @@ class SandboxRuntime:
         return self
 
     def stop(self) -> None:
-        """Stop every session's thread, then viser."""
+        """Stop every session's worker process, then viser."""
         self.manager.close_all()
         if self.bridge is not None:
             self.bridge.stop()

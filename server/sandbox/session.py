@@ -1,12 +1,14 @@
 """One browser tab's live simulation: :class:`SandboxSession`, its stepping thread.
 
-A session owns a :class:`planners.sim.Simulation` and a thread that steps it. Nothing of the
-simulation runs on the server's event loop: the websocket route only parses messages and
-:meth:`SandboxSession.submit` s them; the session's thread applies them in order between
-steps (each message type has its handler, :attr:`SandboxSession.HANDLERS`), steps at the
-chosen rate and writes what the page should see into its :class:`~server.sandbox.outbox.Outbox`,
-which the route drains. Messages become kernel objects and back in
-:mod:`server.sandbox.translate`.
+A session owns a :class:`planners.sim.Simulation` and a thread that steps it. It runs inside a
+sandbox worker process (:mod:`server.sandbox.worker`), never in the study server's
+interpreter: the server's :class:`~server.sandbox.proxy.SessionProxy` forwards the page's
+parsed messages, which the worker :meth:`SandboxSession.submit` s; the session's thread
+applies them in order between steps (each message type has its handler,
+:attr:`SandboxSession.HANDLERS`), steps at the chosen rate — never faster than its step-rate
+budget (``max_steps_per_s``) — and writes what the page should see into its
+:class:`~server.sandbox.outbox.Outbox`, which the worker drains to the server. Messages become
+kernel objects and back in :mod:`server.sandbox.translate`.
 
 The session drives the simulation only through its public operations (``step``,
 ``override_velocity``, ``restart``) and reads it through ``trajectory``, ``episode`` and
@@ -27,7 +29,7 @@ import queue
 import threading
 import time
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Any, Callable, Optional
 
 import numpy as np
 
@@ -86,6 +88,11 @@ class SandboxSession:
     Args:
         session_id: the session's id (an unguessable token; it names the session in URLs).
         outbox: where the page's messages go (default: a new :class:`Outbox`).
+        max_steps_per_s: the step-rate budget: the session never steps faster, whatever the
+            speed (speed 0, "max", steps at this rate); ``None``: unbounded.
+        on_event: called from the session's thread with ``("scenario", Scenario)`` when a
+            scenario starts (again) at time 0 and ``("status", StatusOut dict)`` with every
+            status (the worker forwards both to the server).
 
     Thread safety: :meth:`submit`, :meth:`episode`, :meth:`add_view`, :meth:`remove_view`,
     :meth:`show_replay` and :meth:`close` may be called from any thread.
@@ -108,9 +115,15 @@ class SandboxSession:
         "ping": "_on_ping",
     }
 
-    def __init__(self, session_id: str, *, outbox: Optional[Outbox] = None) -> None:
+    def __init__(self, session_id: str, *, outbox: Optional[Outbox] = None,
+                 max_steps_per_s: Optional[float] = None,
+                 on_event: Optional[Callable[[str, Any], None]] = None) -> None:
+        if max_steps_per_s is not None and not max_steps_per_s > 0:
+            raise ValueError(f"max_steps_per_s must be > 0 or None, got {max_steps_per_s}")
         self.id = session_id
         self.outbox = outbox or Outbox()
+        self.max_steps_per_s = max_steps_per_s
+        self._on_event = on_event
         self.created_at = time.time()
         self._commands: queue.SimpleQueue[Any] = queue.SimpleQueue()
         self._lock = threading.RLock()  # the simulation and its analysis
@@ -224,10 +237,18 @@ class SandboxSession:
     def _runnable(self) -> bool:
         return self.playing and self.sim is not None and not self.sim.done
 
+    def _interval(self) -> float:
+        """Seconds between two steps while playing: ``dt / speed``, at least the budget's
+        ``1 / max_steps_per_s`` (0 for speed "max" without a budget)."""
+        floor = 1.0 / self.max_steps_per_s if self.max_steps_per_s else 0.0
+        if self.speed == 0:
+            return floor
+        return max(floor, self.scenario.dt / self.speed if self.scenario else 0.1)
+
     def _run(self) -> None:
         while True:
             if self._runnable():
-                wait = 0.0 if self.speed == 0 else max(0.0, self._next_due - time.monotonic())
+                wait = max(0.0, self._next_due - time.monotonic())
             else:
                 wait = 1.0
             try:
@@ -239,7 +260,7 @@ class SandboxSession:
                 return
             if command is not None:
                 self._handle_safely(command)
-            if self._runnable() and (self.speed == 0 or time.monotonic() >= self._next_due):
+            if self._runnable() and time.monotonic() >= self._next_due:
                 try:
                     self._advance()
                 except SocnavError as error:  # a planner failure: stop, tell the page
@@ -252,12 +273,11 @@ class SandboxSession:
                     self.outbox.put(error_message("internal", f"the simulation stopped: "
                                                               f"{type(error).__name__}: {error}"))
                     self._status()
-                if self.speed == 0:
-                    time.sleep(0)  # let the event loop and other sessions have the GIL
-                else:
-                    interval = self.scenario.dt / self.speed if self.scenario else 0.1
-                    self._next_due = max(self._next_due + interval,
-                                         time.monotonic() - MAX_CATCH_UP_S)
+                interval = self._interval()
+                if interval == 0:
+                    time.sleep(0)  # let the worker's other threads have the GIL
+                self._next_due = max(self._next_due + interval,
+                                     time.monotonic() - MAX_CATCH_UP_S)
 
     def _handle_safely(self, command: Any) -> None:
         try:
@@ -381,6 +401,8 @@ class SandboxSession:
         self.playing = False
         self._emitted_complexity = 0.0
         self.outbox.put(scenario_message(scenario))
+        if self._on_event is not None:
+            self._on_event("scenario", scenario)
         for view in self.views:
             view.load(scenario)
         self._emit_analysis_frame()
@@ -388,10 +410,13 @@ class SandboxSession:
 
     def _status(self) -> None:
         sim = self.sim
-        self.outbox.put(p.StatusOut(playing=self.playing, done=bool(sim.done) if sim else False,
-                                    speed=self.speed, teleop=self.teleop,
-                                    step=sim.step_index if sim else 0,
-                                    t=sim.time if sim else 0.0).model_dump())
+        status = p.StatusOut(playing=self.playing, done=bool(sim.done) if sim else False,
+                             speed=self.speed, teleop=self.teleop,
+                             step=sim.step_index if sim else 0,
+                             t=sim.time if sim else 0.0).model_dump()
+        self.outbox.put(status)
+        if self._on_event is not None:
+            self._on_event("status", status)
 
     def _teleop_velocity(self) -> np.ndarray:
         """The teleoperated agent's velocity for the next step, m/s ``(2,)``."""
@@ -455,6 +480,10 @@ class SandboxSession:
                 "braid_error": state.error, "complexity": rounded(state.complexity, 6),
                 "complexity_changes": changes, "pairs": pairs, "arrived": arrived,
                 "social_momentum": social, "collisions": collisions}
+
+    def push_views(self) -> None:
+        """Send the live run to the 3D views now (thread-safe)."""
+        self._push_views(force=True)
 
     def _push_views(self, *, force: bool = False) -> None:
         views = self.views

@@ -62,7 +62,9 @@ def sandbox_server(settings_factory: Any, fast_thread_switching: None) -> Iterat
     from server.app import create_app
     from server.serve import BackgroundServer
 
-    settings = settings_factory("sandbox", viser_enabled=False, sandbox_max_sessions=2)
+    # The workers keep the tests' priority (nice 0): the suite shares the machine with other work.
+    settings = settings_factory("sandbox", viser_enabled=False, sandbox_max_sessions=2,
+                                sandbox_worker_nice=0)
     app = create_app(settings)
     with BackgroundServer(app) as server:
         server.ws_url = server.url.replace("http://", "ws://") + "/api/sandbox/ws"

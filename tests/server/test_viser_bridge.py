@@ -110,7 +110,7 @@ def _resolve(value: Any, buffers: list[bytes]) -> Any:
 
 @pytest.fixture
 def bridge() -> Iterator[tuple[SessionManager, ViserBridge]]:
-    manager = SessionManager(4)
+    manager = SessionManager(4, nice=0)
     bridge = ViserBridge(manager.get, host="127.0.0.1", port=0).start()
     try:
         yield manager, bridge
@@ -163,7 +163,7 @@ def test_each_session_client_gets_its_own_strands_updated_in_place(bridge: Any) 
         assert position["position"][1] < look_at["look_at"][1]
 
         small.submit(p.StepIn(type="step", count=12))
-        _wait(lambda: small.sim.step_index == 12, "12 steps")
+        _wait(lambda: small.step_index == 12, "12 steps")
         update = a.wait_for(lambda m: m["type"] == "SceneNodeUpdateMessage"
                             and m["name"] == "/braid/agents/0" and "points" in m["updates"]
                             and m["updates"]["points"].size == 12 * 6, "a 12-segment strand")

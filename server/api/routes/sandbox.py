@@ -40,14 +40,14 @@ from starlette.concurrency import run_in_threadpool
 
 from planners.episode import Episode, EpisodeFileError
 from planners.errors import SocnavError
-from planners.jsonsafe import json_ready
 from server import crud
 from server.api.deps import ReadSessionDep, ResearcherDep
 from server.sandbox import protocol as p
 from server.sandbox.manager import SessionLimitReached
+from server.sandbox.outbox import encode_message
+from server.sandbox.proxy import SandboxUnavailable, SessionProxy
 from server.sandbox.runtime import SandboxRuntime
-from server.sandbox.outbox import Outbox
-from server.sandbox.session import SandboxSession
+from server.sandbox.uploads import UploadRefused, check_episode_npz
 from server.sandbox.translate import generator_catalog
 from server.stimulus_rows import replayable, stimulus_description
 
@@ -57,6 +57,10 @@ router = APIRouter(tags=["sandbox"])
 
 #: The largest episode file accepted for replay, bytes.
 MAX_UPLOAD_BYTES = 32 * 1024 * 1024
+#: The most bytes an uploaded episode's arrays may inflate to (checked in the zip directory
+#: before anything is inflated, :mod:`server.sandbox.uploads`): loading the largest accepted
+#: file raises the server's peak memory by less than 50 MB.
+MAX_UPLOAD_INFLATED_BYTES = 32 * 1024 * 1024
 #: Sandbox videos: frame side (pixels) and rate (frames per second).
 VIDEO_SIZE_PX = 480
 VIDEO_FPS = 25
@@ -78,7 +82,7 @@ def get_sandbox(request: Request) -> SandboxRuntime:
 SandboxDep = Annotated[SandboxRuntime, Depends(get_sandbox)]
 
 
-def _session(runtime: SandboxRuntime, session_id: str) -> SandboxSession:
+def _session(runtime: SandboxRuntime, session_id: str) -> SessionProxy:
     session = runtime.manager.get(session_id)
     if session is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND,
@@ -87,7 +91,10 @@ def _session(runtime: SandboxRuntime, session_id: str) -> SandboxSession:
 
 
 def _episode(runtime: SandboxRuntime, session_id: str) -> Episode:
-    episode = _session(runtime, session_id).episode()
+    try:
+        episode = _session(runtime, session_id).episode()
+    except SandboxUnavailable as error:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(error)) from None
     if episode is None:
         raise HTTPException(status.HTTP_409_CONFLICT, "this session has no scenario yet")
     return episode
@@ -146,19 +153,20 @@ def _same_origin(websocket: WebSocket) -> bool:
     return urlsplit(origin).netloc.lower() == (websocket.headers.get("host") or "").lower()
 
 
-def _dumps(message: dict[str, Any]) -> str:
-    try:
-        return json.dumps(message, separators=(",", ":"), allow_nan=False)
-    except ValueError:  # a NaN somewhere: send it as null rather than invalid JSON
-        return json.dumps(json_ready(message), separators=(",", ":"), allow_nan=False)
+_dumps = encode_message
 
 
-async def _send_loop(websocket: WebSocket, outbox: Outbox, wake: asyncio.Event) -> None:
+async def _send_loop(websocket: WebSocket, session: SessionProxy, wake: asyncio.Event) -> None:
+    """The page's messages, as the session's worker sent them; each batch sent is acknowledged
+    (the worker sends the next only then: a slow page gets fewer, larger batches)."""
     while True:
         await wake.wait()
         wake.clear()
-        for message in outbox.drain():
-            await websocket.send_text(_dumps(message))
+        texts = session.drain_page()
+        for text in texts:
+            await websocket.send_text(text)
+        if texts:
+            session.ack()
 
 
 @router.websocket("/api/sandbox/ws")
@@ -176,9 +184,8 @@ async def sandbox_socket(websocket: WebSocket) -> None:
         return
     loop = asyncio.get_running_loop()
     wake = asyncio.Event()
-    outbox = Outbox(notify=lambda: loop.call_soon_threadsafe(wake.set))
     try:
-        session = runtime.manager.create(outbox=outbox)
+        session = await run_in_threadpool(runtime.manager.create)  # starts a worker process
     except SessionLimitReached as error:
         await websocket.send_text(_dumps(p.ErrorOut(code="session_limit",
                                                     message=str(error)).model_dump()))
@@ -188,16 +195,22 @@ async def sandbox_socket(websocket: WebSocket) -> None:
     viser_url = bridge.url_for(session.id, websocket.url.hostname) if bridge is not None else None
     hello = p.HelloOut(session=session.id, viser_url=viser_url, viser_error=runtime.viser_error)
     await websocket.send_text(_dumps(hello.model_dump()))
-    sender = asyncio.create_task(_send_loop(websocket, outbox, wake))
+    session.set_page(lambda: loop.call_soon_threadsafe(wake.set))
+    sender = asyncio.create_task(_send_loop(websocket, session, wake))
+    idle_s = float(runtime.settings.sandbox_idle_timeout_s)
     try:
         while True:
-            message = await websocket.receive()
+            try:
+                message = await asyncio.wait_for(websocket.receive(), timeout=idle_s)
+            except asyncio.TimeoutError:
+                await _close_idle(websocket, idle_s)
+                break
             if message["type"] == "websocket.disconnect":
                 break
             try:
                 parsed = p.parse_client_message(message.get("text"))
             except p.BadMessage as error:
-                outbox.put(p.ErrorOut(code="bad_message", message=str(error)).model_dump())
+                session.put_page(p.ErrorOut(code="bad_message", message=str(error)).model_dump())
                 continue
             session.submit(parsed)
             if sender.done():  # the socket is gone
@@ -211,6 +224,17 @@ async def sandbox_socket(websocket: WebSocket) -> None:
         except (asyncio.CancelledError, Exception):  # noqa: BLE001 - closing anyway
             pass
         await run_in_threadpool(runtime.manager.close, session.id)
+
+
+async def _close_idle(websocket: WebSocket, idle_s: float) -> None:
+    """The page sent nothing for ``idle_s``: say so and close (1000); the session ends."""
+    try:
+        await websocket.send_text(_dumps(p.ErrorOut(
+            code="idle", message=f"this sandbox session was closed after {idle_s:g} s without "
+                                 f"any action; reload the page to start a new one").model_dump()))
+        await websocket.close(code=1000, reason="idle")
+    except Exception:  # noqa: BLE001 - the socket may be gone already
+        pass
 
 
 # ------------------------------------------------------------------------------ downloads
@@ -271,7 +295,7 @@ def download_mp4(session_id: str, runtime: SandboxDep, red: Optional[int] = None
 # ------------------------------------------------------------------------------ replays
 
 
-def _replayed(session: SandboxSession, episode: Episode, title: str) -> dict[str, Any]:
+def _replayed(session: SessionProxy, episode: Episode, title: str) -> dict[str, Any]:
     views = session.show_replay(episode, title)
     return {"title": title, "duration": episode.duration, "n": episode.n, "views": views}
 
@@ -288,7 +312,11 @@ def replay_session(session_id: str, runtime: SandboxDep) -> dict[str, Any]:
 def replay_upload(session_id: str, runtime: SandboxDep,
                   file: Annotated[UploadFile, File(description="an episode .npz file")]
                   ) -> dict[str, Any]:
-    """Show a saved episode file (``Episode.save``'s ``.npz``) in this session's 3D view."""
+    """Show a saved episode file (``Episode.save``'s ``.npz``) in this session's 3D view.
+
+    The file is checked before it is inflated (:func:`server.sandbox.uploads.check_episode_npz`:
+    at most :data:`MAX_UPLOAD_INFLATED_BYTES` of arrays, the websocket's agent and sample
+    caps); 413 beyond :data:`MAX_UPLOAD_BYTES`, 422 with the limit's name otherwise."""
     session = _session(runtime, session_id)
     with tempfile.TemporaryDirectory(prefix="socnav-sandbox-upload-") as folder:
         path = Path(folder) / "episode.npz"
@@ -300,6 +328,12 @@ def replay_upload(session_id: str, runtime: SandboxDep,
                     raise HTTPException(status.HTTP_413_CONTENT_TOO_LARGE,
                                         f"episode files may be at most {MAX_UPLOAD_BYTES >> 20} MiB")
                 out.write(chunk)
+        try:
+            check_episode_npz(path, max_agents=p.MAX_AGENTS, max_samples=p.MAX_SAMPLES,
+                              max_inflated_bytes=MAX_UPLOAD_INFLATED_BYTES)
+        except UploadRefused as error:
+            raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT,
+                                f"{file.filename or 'the file'}: {error}") from None
         try:
             episode = Episode.load(path)
         except EpisodeFileError as error:

@@ -1,0 +1,333 @@
+"""The study server's handle on a sandbox session: :class:`SessionProxy`.
+
+The session itself (its :class:`planners.sim.Simulation` and stepping thread) runs in a worker
+process (:mod:`server.sandbox.worker`); the proxy starts it, forwards the page's parsed
+messages, hands the page's messages (JSON text, already batched) to the websocket route, keeps
+the little state the server needs (the scenario, the step, the teleoperated agent) and drives
+the session's 3D views (:class:`server.sandbox.viser_bridge.BraidView`, which live in the
+server process with viser) from the live data the worker sends.
+
+One reader thread per proxy receives from the worker; nothing of the simulation runs in the
+server's interpreter.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import multiprocessing
+import threading
+import time
+from collections import deque
+from typing import Any, Callable, Optional
+
+from planners.episode import Episode
+from planners.errors import SocnavError
+from planners.world import Scenario
+from server.sandbox import protocol as p
+from server.sandbox.outbox import encode_message
+from server.sandbox.translate import error_message
+
+log = logging.getLogger(__name__)
+
+#: Page batches a proxy keeps while nobody drains them (the oldest are dropped beyond it).
+MAX_PAGE_BATCHES = 256
+#: How long a download waits for the worker's episode, seconds.
+EPISODE_TIMEOUT_S = 30.0
+#: How long :meth:`SessionProxy.close` waits for the worker to end before killing it, seconds.
+STOP_TIMEOUT_S = 3.0
+
+_context_lock = threading.Lock()
+_context: Any = None
+
+
+class SandboxUnavailable(SocnavError):
+    """The session's worker process is gone or does not answer."""
+
+
+def worker_context() -> Any:
+    """The multiprocessing context of the workers: ``forkserver`` (its server preloads
+    :mod:`server.sandbox.worker`, so a worker starts as a fork of a clean interpreter that has
+    the kernel imported), ``spawn`` where forkserver is missing."""
+    global _context
+    with _context_lock:
+        if _context is None:
+            if "forkserver" in multiprocessing.get_all_start_methods():
+                context = multiprocessing.get_context("forkserver")
+                context.set_forkserver_preload(["server.sandbox.worker"])
+            else:  # pragma: no cover - every POSIX system has forkserver
+                context = multiprocessing.get_context("spawn")
+            _context = context
+        return _context
+
+
+def prestart_workers() -> None:
+    """Start the forkserver now (it imports the kernel once, a second or two), so that the
+    first sandbox tab does not wait for it."""
+    context = worker_context()
+    if context.get_start_method() == "forkserver":
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
+
+
+class SessionProxy:
+    """A sandbox session whose simulation runs in a worker process.
+
+    Args:
+        session_id: the session's id (the unguessable token of its URLs).
+        max_steps_per_s: the session's step-rate budget (:class:`SandboxSession`).
+        nice: how much the worker lowers its scheduling priority (0: not at all).
+
+    Thread safety: every public method may be called from any thread.
+    """
+
+    def __init__(self, session_id: str, *, max_steps_per_s: Optional[float] = 100.0,
+                 nice: int = 19) -> None:
+        from server.sandbox.worker import worker_main
+
+        self.id = session_id
+        self.created_at = time.time()
+        #: monotonic time of the last page message (the idle timeout counts from it)
+        self.last_active = time.monotonic()
+        self.scenario: Optional[Scenario] = None
+        self.status: dict[str, Any] = {}
+        self._page: deque[str] = deque()
+        self._page_lock = threading.Lock()
+        self._notify: Optional[Callable[[], None]] = None
+        self._views: list[Any] = []
+        self._views_lock = threading.Lock()
+        self._live: Any = None
+        self._requests: dict[int, list[Any]] = {}
+        self._request_ids = itertools.count()
+        self._send_lock = threading.Lock()
+        self._closed = threading.Event()
+        self._closing = False
+        self.exit_reason: Optional[str] = None
+        context = worker_context()
+        self._conn, child = context.Pipe(duplex=True)
+        self.process = context.Process(target=worker_main, args=(child, session_id),
+                                       kwargs={"max_steps_per_s": max_steps_per_s, "nice": nice},
+                                       name=f"sandbox-{session_id[:8]}", daemon=True)
+        self.process.start()
+        child.close()
+        self._reader = threading.Thread(target=self._read, name=f"sandbox-rx-{session_id[:8]}",
+                                        daemon=True)
+        self._reader.start()
+
+    # ------------------------------------------------------------------ state
+
+    @property
+    def alive(self) -> bool:
+        """Whether the worker process runs."""
+        return self.process.is_alive()
+
+    @property
+    def step_index(self) -> int:
+        """The simulation's step, as of its last status."""
+        return int(self.status.get("step", 0))
+
+    @property
+    def teleop(self) -> Optional[int]:
+        """The teleoperated agent, as of the last status."""
+        return self.status.get("teleop")
+
+    # ------------------------------------------------------------------ the page
+
+    def set_page(self, notify: Optional[Callable[[], None]]) -> None:
+        """Who drains the page's messages: ``notify()`` (from any thread) when some arrive."""
+        with self._page_lock:
+            self._notify = notify
+            pending = bool(self._page)
+        if pending and notify is not None:
+            notify()
+
+    def drain_page(self) -> list[str]:
+        """The page's messages (JSON text) in order; :meth:`ack` once they are sent."""
+        with self._page_lock:
+            texts = list(self._page)
+            self._page.clear()
+        return texts
+
+    def put_page(self, message: dict[str, Any]) -> None:
+        """A message of the server's own for the page (a replay it started, an error)."""
+        self._page_texts([encode_message(message)], ack=False)
+
+    def submit(self, message: Any) -> None:
+        """Forward a parsed page message (a ``protocol.*In`` model) to the session."""
+        self.last_active = time.monotonic()
+        if not self._send(("msg", message)):
+            self.put_page(error_message("internal", "the simulation process has ended; reload "
+                                                    "the sandbox page"))
+
+    def ack(self) -> None:
+        """The page got one more batch: the worker may send the next."""
+        self._send(("ack",))
+
+    def _page_texts(self, texts: list[str], *, ack: bool) -> None:
+        with self._page_lock:
+            self._page.extend(texts)
+            while len(self._page) > MAX_PAGE_BATCHES * 8:
+                self._page.popleft()
+            notify = self._notify
+        if notify is not None:
+            notify()
+        elif ack:
+            self.ack()  # nobody reads the page: do not hold the worker back
+
+    # ------------------------------------------------------------------ downloads
+
+    def episode(self, timeout_s: float = EPISODE_TIMEOUT_S) -> Optional[Episode]:
+        """The record so far, or ``None`` before a scenario is loaded.
+
+        Raises:
+            SandboxUnavailable: the worker is gone or did not answer within ``timeout_s``.
+        """
+        request = next(self._request_ids)
+        done = threading.Event()
+        slot: list[Any] = [done, None]
+        self._requests[request] = slot
+        try:
+            if not self._send(("episode", request)) or not done.wait(timeout_s):
+                raise SandboxUnavailable("the sandbox session's simulation did not answer "
+                                         f"(within {timeout_s:g} s); try again, or reload the page")
+            return slot[1]
+        finally:
+            self._requests.pop(request, None)
+
+    # ------------------------------------------------------------------ 3D views
+
+    def add_view(self, view: Any) -> None:
+        """Attach a 3D view (``load(scenario)``, ``live(LiveData)``, ``replay``, ``detach``)."""
+        with self._views_lock:
+            first = not self._views
+            self._views.append(view)
+        if self.scenario is not None:
+            view.load(self.scenario)
+            if self._live is not None:
+                view.live(self._live)
+        if first:
+            self._send(("views", True))
+        self._send(("push_views",))
+
+    def remove_view(self, view: Any) -> None:
+        with self._views_lock:
+            if view in self._views:
+                self._views.remove(view)
+            last = not self._views
+        if last:
+            self._send(("views", False))
+
+    @property
+    def views(self) -> list[Any]:
+        with self._views_lock:
+            return list(self._views)
+
+    def show_replay(self, episode: Episode, title: str) -> int:
+        """Show ``episode`` in this session's 3D views with a timeline slider; returns how many
+        views show it."""
+        views = self._replay_views(episode, title)
+        self.put_page(p.ReplayOut(title=title, duration=episode.duration).model_dump())
+        return views
+
+    def show_live(self) -> None:
+        """Back to the live run (a 3D view's "Back to live" button)."""
+        for view in self.views:
+            view.leave_replay()
+        self.put_page(p.ReplayOut(title=None).model_dump())
+        self._send(("push_views",))
+
+    def _replay_views(self, episode: Episode, title: str) -> int:
+        views = self.views
+        for view in views:
+            try:
+                view.replay(episode, title)
+            except Exception:  # noqa: BLE001 - a broken view must not stop the others
+                log.exception("sandbox session %s: a 3D view's replay failed", self.id[:8])
+        return len(views)
+
+    def _each_view(self, method: str, *args: Any) -> None:
+        for view in self.views:
+            try:
+                getattr(view, method)(*args)
+            except Exception:  # noqa: BLE001 - a broken view must not stop the session
+                log.exception("sandbox session %s: 3D view %s failed", self.id[:8], method)
+
+    # ------------------------------------------------------------------ the worker
+
+    def _send(self, item: tuple) -> bool:
+        if self._closed.is_set():
+            return False
+        try:
+            with self._send_lock:
+                self._conn.send(item)
+            return True
+        except (OSError, EOFError, BrokenPipeError, ValueError):
+            return False
+
+    def _read(self) -> None:
+        while True:
+            try:
+                item = self._conn.recv()
+            except (EOFError, OSError, ValueError):
+                break
+            except Exception:  # noqa: BLE001 - an item that does not unpickle: skip it
+                log.exception("sandbox session %s: a message from the worker was unreadable",
+                              self.id[:8])
+                continue
+            kind = item[0]
+            if kind == "page":
+                self._page_texts(item[1], ack=True)
+            elif kind == "status":
+                self.status = item[1]
+            elif kind == "scenario":
+                self.scenario = item[1]
+                self._live = None
+                self._each_view("load", item[1])
+            elif kind == "live":
+                self._live = item[1]
+                self._each_view("live", item[1])
+            elif kind == "replay":
+                self._replay_views(item[1], item[2])
+            elif kind == "leave_replay":
+                self._each_view("leave_replay")
+            elif kind == "episode":
+                slot = self._requests.get(item[1])
+                if slot is not None:
+                    slot[1] = item[2]
+                    self.status = {**self.status, "teleop": item[3]}
+                    slot[0].set()
+        if not self._closing:
+            self.process.join(1.0)
+            code = self.process.exitcode
+            self.exit_reason = f"the simulation process ended (exit code {code})"
+            log.warning("sandbox session %s: %s", self.id[:8], self.exit_reason)
+            self.put_page(error_message("internal", f"{self.exit_reason}; reload the sandbox "
+                                                    f"page to start a new session"))
+
+    def close(self, timeout_s: float = STOP_TIMEOUT_S) -> None:
+        """End the worker (asked, then terminated, then killed), detach the 3D views."""
+        self._closing = True
+        self._send(("stop",))
+        self._closed.set()
+        self.process.join(timeout_s)
+        if self.process.is_alive():
+            self.process.terminate()
+            self.process.join(timeout_s)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join(timeout_s)
+        try:
+            self._conn.close()
+        except OSError:
+            pass
+        with self._views_lock:
+            views, self._views = self._views, []
+        for view in views:
+            try:
+                view.detach()
+            except Exception:  # noqa: BLE001 - a broken view must not block the cleanup
+                log.exception("detaching a 3D view failed")
+
+
+__all__ = ["SandboxUnavailable", "SessionProxy", "prestart_workers", "worker_context"]

@@ -1,0 +1,167 @@
+"""The sandbox worker process: one browser tab's :class:`SandboxSession`, outside the server.
+
+The study server never steps a simulation itself: each sandbox session runs in a worker
+process of its own (:func:`worker_main`, started by :class:`server.sandbox.proxy.SessionProxy`
+from a ``forkserver`` context whose server preloads this module, so a start costs a fork, not
+an interpreter start). The worker lowers its scheduling priority (``nice``), so on a machine
+with few cores the study server's answer path is served first, and its session steps within
+its step-rate budget (``SandboxSession(max_steps_per_s=...)``).
+
+The worker and the server talk over one duplex :func:`multiprocessing.Pipe` of pickled
+tuples.
+
+Server → worker:
+
+- ``("msg", model)`` — a parsed page message (``protocol.*In``), for the session's thread;
+- ``("ack",)`` — the server sent one ``page`` batch to the page (one credit back);
+- ``("views", bool)`` — whether 3D views are attached (live data is sent only then);
+- ``("push_views",)`` — send the live data now; ``("episode", request_id)`` — the run so far;
+- ``("stop",)`` — end the session and the process.
+
+Worker → server:
+
+- ``("page", [text, ...])`` — the page's messages as JSON text, in order (the outbox drained:
+  frames batched and downsampled, :class:`~server.sandbox.outbox.Outbox`). At most
+  :data:`PAGE_CREDITS` batches are unacknowledged, and batches go at most every
+  :data:`FLUSH_INTERVAL_S`: a slow page gets fewer, larger batches, never a backlog;
+- ``("scenario", Scenario)``, ``("status", dict)`` — the session's state, for the server's
+  handle (its 3D views, its downloads);
+- ``("live", LiveData)`` — the run for the 3D views, at most every ``VIEW_INTERVAL_S``,
+  downsampled to ``MAX_STRAND_POINTS`` samples; ``("replay", Episode, title)``,
+  ``("leave_replay",)`` — the page asked the 3D views to replay the run / to go back to live;
+- ``("episode", request_id, Episode | None, teleop)`` — the answer to ``episode``.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import threading
+import time
+from typing import Any, Optional
+
+from server.sandbox.outbox import Outbox, encode_message
+from server.sandbox.session import LiveData, SandboxSession
+from server.sandbox.viser_bridge import downsample_indices
+
+log = logging.getLogger(__name__)
+
+#: Page batches the worker may have sent before the server acknowledges one.
+PAGE_CREDITS = 4
+#: The worker sends the page's messages at most this often, seconds.
+FLUSH_INTERVAL_S = 0.05
+
+
+class _Link:
+    """The worker's end of the pipe: sends under a lock (several threads write)."""
+
+    def __init__(self, conn: Any) -> None:
+        self.conn = conn
+        self._lock = threading.Lock()
+        self.closed = False
+
+    def send(self, item: tuple) -> None:
+        if self.closed:
+            return
+        try:
+            with self._lock:
+                self.conn.send(item)
+        except (OSError, EOFError, BrokenPipeError):
+            self.closed = True
+
+
+class _ViewsLink:
+    """The session's one 3D view in the worker: it forwards to the server's views."""
+
+    def __init__(self, link: _Link) -> None:
+        self._link = link
+
+    def load(self, scenario: Any) -> None:
+        pass  # the server's handle learns every scenario through the session's events
+
+    def live(self, data: LiveData) -> None:
+        keep = downsample_indices(data.times.shape[0])
+        self._link.send(("live", LiveData(times=data.times[keep], positions=data.positions[keep],
+                                          crossings=data.crossings, teleop=data.teleop)))
+
+    def replay(self, episode: Any, title: str) -> None:
+        self._link.send(("replay", episode, title))
+
+    def leave_replay(self) -> None:
+        self._link.send(("leave_replay",))
+
+    def detach(self) -> None:
+        pass
+
+
+def _flush_loop(outbox: Outbox, link: _Link, wake: threading.Event, credits: threading.Semaphore,
+                stop: threading.Event) -> None:
+    while not stop.is_set():
+        wake.wait(0.5)
+        if stop.is_set():
+            return
+        if not wake.is_set():
+            continue
+        while not credits.acquire(timeout=0.5):
+            if stop.is_set():
+                return
+        wake.clear()
+        texts = [encode_message(message) for message in outbox.drain()]
+        if texts:
+            link.send(("page", texts))
+        else:
+            credits.release()
+        time.sleep(FLUSH_INTERVAL_S)
+
+
+def worker_main(conn: Any, session_id: str, max_steps_per_s: Optional[float] = None,
+                nice: int = 19) -> None:
+    """The worker process' body: a :class:`SandboxSession` driven through ``conn``."""
+    if nice:
+        try:
+            os.nice(nice)
+        except OSError:  # not permitted here: run at the server's priority
+            pass
+    link = _Link(conn)
+    wake = threading.Event()
+    outbox = Outbox(notify=wake.set)
+    session = SandboxSession(session_id, outbox=outbox, max_steps_per_s=max_steps_per_s,
+                             on_event=lambda kind, payload: link.send((kind, payload)))
+    views = _ViewsLink(link)
+    credits = threading.Semaphore(PAGE_CREDITS)
+    stop = threading.Event()
+    flusher = threading.Thread(target=_flush_loop, args=(outbox, link, wake, credits, stop),
+                               name="sandbox-flush", daemon=True)
+    session.start()
+    flusher.start()
+    try:
+        while True:
+            try:
+                item = conn.recv()
+            except (EOFError, OSError):  # the server went away
+                break
+            kind = item[0]
+            if kind == "msg":
+                session.submit(item[1])
+            elif kind == "ack":
+                credits.release()
+            elif kind == "views":
+                if item[1]:
+                    if views not in session.views:
+                        session.add_view(views)
+                else:
+                    session.remove_view(views)
+            elif kind == "push_views":
+                session.push_views()
+            elif kind == "episode":
+                link.send(("episode", item[1], session.episode(), session.teleop))
+            elif kind == "stop":
+                break
+    finally:
+        stop.set()
+        session.close()
+        link.closed = True
+        conn.close()
+
+
+__all__ = ["FLUSH_INTERVAL_S", "PAGE_CREDITS", "worker_main"]
