@@ -14,11 +14,11 @@ from typing import Sequence
 
 from planners.errors import SocnavError
 from socnav import (admin_cli, bench_sandbox_cli, bench_scn_cli, bench_server_cli,
-                    bench_speed_cli, bench_study_cli, bench_tanp_cli, braid_cli, serve_cli, sim_cli,
-                    study_cli)
+                    bench_speed_cli, bench_study_cli, bench_tanp_cli, braid_cli, learn_cli,
+                    serve_cli, sim_cli, study_cli)
 
 #: Modules that add top-level commands, in the order ``--help`` lists them.
-COMMAND_MODULES = (braid_cli, sim_cli, study_cli, admin_cli, serve_cli)
+COMMAND_MODULES = (braid_cli, sim_cli, study_cli, learn_cli, admin_cli, serve_cli)
 #: Modules that add ``socnav bench`` subcommands.
 BENCH_MODULES = (bench_study_cli, bench_scn_cli, bench_speed_cli, bench_server_cli,
                  bench_sandbox_cli, bench_tanp_cli)

@@ -21,6 +21,9 @@
   (:func:`studies.tanp.protocol.chomp_problem`) solved by :func:`planners.chomp.chomp` and by
   :func:`planners.httg.rollout`, one problem per call (medians over problems, interleaved), and
   by HTTG in one batched call over all of them (per problem); target HTTG >= 30x faster.
+* **learned inference**: the learned braid model's entropy of ``P(tau | M, a)`` over every braid
+  word of length 3 for one agent's 31 actions, 4 agents (the shipped model, PyTorch on one CPU
+  thread; target <= 5 ms). Skipped without PyTorch.
 * **full study**: the wall time of the chapter-5 study,
   :func:`studies.social_momentum.run_study` with its defaults (200 scenarios x n = 3..6 x 3
   planners; target <= 60 s). Skipped with ``quick``.
@@ -65,6 +68,7 @@ TARGETS: dict[str, float] = {
     "sf_speedup": 5.0,  # at least (PySocialForce time / ours)
     "study_seconds": 60.0,  # at most
     "scn_replan_ms": 10.0,  # at most
+    "learned_inference_ms": 5.0,  # at most
     "tanp_cycle_ms": 2.0,  # at most
     "httg_vs_chomp_speedup": 30.0,  # at least (CHOMP time / HTTG time, same problems)
 }
@@ -144,6 +148,28 @@ def bench_scn_replan(repeats: int) -> dict[str, Any]:
             "strategies": row["strategies"], "k": planner.params.k,
             "actions": planner.params.n_headings, "repeats": repeats,
             "target_ms": TARGETS["scn_replan_ms"], "pass": median <= TARGETS["scn_replan_ms"]}
+
+
+def bench_learned_inference(repeats: int) -> dict[str, Any]:
+    """Median ms of the learned model's entropies for one agent's 31 actions (4 agents)."""
+    try:
+        import torch
+    except ImportError:
+        return {"skipped": "PyTorch is not installed (pip install 'socnav[learn]')"}
+    from planners.learned.dataset import N_FEATURES, T_F, T_P
+    from planners.learned.model import inference_fn, load_shipped_model
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        entropy = inference_fn(load_shipped_model())
+        x = np.random.default_rng(0).normal(size=(31, T_P + T_F, N_FEATURES)).astype(np.float32)
+        median = _median_ms(lambda: entropy(x, 4), repeats)
+    finally:
+        torch.set_num_threads(threads)
+    return {"median_ms": median, "actions": 31, "agents": 4, "words": 1 + 6 + 36 * 7,
+            "threads": 1, "repeats": repeats, "target_ms": TARGETS["learned_inference_ms"],
+            "pass": median <= TARGETS["learned_inference_ms"]}
 
 
 def _crowd(n: int = 100):
@@ -400,6 +426,7 @@ def run_speed_benchmark(*, repeats: int = 200, quick: bool = False) -> dict[str,
         "complexity": bench_complexity(max(3, repeats // 20)),
         "lower_bound": bench_lower_bound(max(3, repeats // 20)),
         "scn_replan": bench_scn_replan(repeats),
+        "learned_inference": bench_learned_inference(repeats),
         "tanp_cycle": bench_tanp_cycle(repeats),
         "httg_chomp": bench_httg_chomp(10 if quick else 50),
         "study": bench_study(quick),
@@ -432,6 +459,8 @@ def flat_figures(result: dict[str, Any]) -> dict[str, float | None]:
     if "scn_replan" in result:
         figures["scn_replan_ms"] = result["scn_replan"]["median_ms"]
         figures["scn_replan_cold_ms"] = result["scn_replan"]["cold_ms"]
+    if "learned_inference" in result:
+        figures["learned_inference_ms"] = result["learned_inference"].get("median_ms")
     tanp, hc = result.get("tanp_cycle"), result.get("httg_chomp")
     figures.update({
         "tanp_cycle_ms": tanp["median_ms"] if tanp else None,
@@ -499,6 +528,15 @@ def format_speed_report(result: dict[str, Any]) -> str:
         lines.append(f"  HTTG batched over the {hc['problems']} problems: "
                      f"{hc['httg_batched_ms']:.4f} ms per problem: {hc['batched_speedup']:.1f}x "
                      f"CHOMP   target >= {hc['target_ratio']:g}x   {_verdict(hc['batched_pass'])}")
+    li = result.get("learned_inference")
+    if li is not None:
+        if "skipped" in li:
+            lines.append(f"  learned braid model inference: skipped ({li['skipped']})")
+        else:
+            lines.append(f"  learned braid model inference, {li['actions']} actions x "
+                         f"{li['words']} braid words, {li['agents']} agents, 1 thread: "
+                         f"{li['median_ms']:.2f} ms   target <= {li['target_ms']:g} ms   "
+                         f"{_verdict(li['pass'])}")
     st = result["study"]
     if "skipped" in st:
         lines.append(f"  full chapter-5 study: skipped ({st['skipped']})   "

@@ -1,5 +1,7 @@
-"""Socially Competent Navigation, continuous (thesis chapter 4, Algorithm 4), with the topology
-model of chapter 3 (the analytic inference of section 3.2).
+"""Socially Competent Navigation, continuous (thesis chapter 4, Algorithm 4), with either topology
+model: chapter 3's analytic inference (section 3.2, ``model="analytic"``, the default) or the
+learned seq2seq LSTM of section 4.3 (``model="learned"``: the model shipped in
+:mod:`planners.learned`; needs PyTorch).
 
 For each agent ``i`` driven by this planner, every simulation step (frequent replanning):
 
@@ -26,6 +28,11 @@ For each agent ``i`` driven by this planner, every simulation step (frequent rep
    projected on the x axis of ``i``'s frame ``F_i`` (origin at its start, y axis towards its
    goal; section 4.3.2), evaluated for each action on the state at the action's end: ``i`` at
    ``q_i + u_a h`` with velocity ``u_a``, every other agent extrapolated at its velocity.
+   With ``model="learned"`` the topologies are every braid word of up to ``K = 3`` generators
+   (a word ends at its first ``e``) over ``i``
+   and its (at most 3 nearest) reactive agents, scored by the network from the context (the
+   positions of the last ``T_p = 4`` steps of 0.2 s in ``F_i``) and the action's 3 waypoints:
+   ``H(a)`` is the entropy of that distribution (eq. 4.4, in bits).
 5. **MinimizeUtilityCost**: ``a* = argmin lam E(a) + (1 - lam) H(a)`` (eqs. 4.3-4.5) over the
    collision-free actions, ``E`` the Euclidean distance (metres) from the action's end point to
    the goal and ``H`` the entropy (bits) of ``P(tau | M_t, a)``, as written (no normalisation;
@@ -105,8 +112,9 @@ class SCNParams:
              "mean velocities over the window and the action (0: the action's and the others' "
              "current velocities only). Default: the T_p = 4 steps of 0.2 s of section 4.3.2's "
              "context M_t", low=0.0, high=60.0)
-    model: str = param("analytic", "topology model: 'analytic' (chapter 3's inference)",
-                       choices=("analytic",))
+    model: str = param("analytic", "topology model: 'analytic' (chapter 3's inference) or "
+                                   "'learned' (section 4.3's seq2seq LSTM, the shipped model; "
+                                   "needs PyTorch)", choices=("analytic", "learned"))
     warmup_steps: int = param(0, "run Social Force for this many first steps (thesis 4.5.1: 5)",
                               low=0, high=10_000)
 
@@ -142,6 +150,11 @@ class SCN(Planner):
             sf = get_planner("sf")
             self._warmup = sf(sf.validate_params({}), self.agents, scenario, rng)
         self._last: dict[str, Any] = {}
+        self._learned = None
+        if p.model == "learned":
+            from planners.learned.model import inference_fn, load_shipped_model
+
+            self._learned = inference_fn(load_shipped_model())
 
     @property
     def horizon(self) -> float:
@@ -171,6 +184,32 @@ class SCN(Planner):
             return float(snapshot.time), np.asarray(snapshot.positions, float)
         t, past = self._history[0]
         return t, past
+
+    def _learned_entropy(self, snapshot: WorldSnapshot, row: int, reactive: np.ndarray,
+                         actions: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, int]:
+        """Entropies ``(A,)`` (bits) of the learned ``P(tau | M_t, a)`` over all braid words of
+        length ``K``, for agent ``row`` and its (at most 3 nearest) reactive agents."""
+        from planners.learned.dataset import MAX_AGENTS, T_F, T_P, encode_inputs, to_frame
+
+        p = self.params
+        i = int(self.agents[row])
+        near = np.flatnonzero(reactive)
+        near = near[np.argsort(dist[near], kind="stable")][:MAX_AGENTS - 1]
+        parts = np.concatenate(([i], near))
+        # the context: positions at T_p steps of 0.2 s, the nearest recorded samples
+        times = np.array([t for t, _ in self._history])
+        want = snapshot.time - p.step * np.arange(T_P - 1, -1, -1)
+        picks = [int(np.argmin(np.abs(times - w))) for w in want]
+        context = np.stack([self._history[k][1][parts] for k in picks])  # (T_p, m, 2)
+        origin = np.asarray(self.scenario.starts, float)[i]
+        angle = float(self._angles[row])
+        q = snapshot.positions[i]
+        steps = p.step * np.arange(1, T_F + 1)
+        paths = q[None, None, :] + actions[:, None, :] * steps[None, :, None]  # (A, T_f, 2)
+        x = encode_inputs(to_frame(context, origin, angle), to_frame(paths, origin, angle), 0)
+        m = parts.size
+        v = 2 * (m - 1) + 1
+        return self._learned(x, m), 1 + (v - 1) + (v - 1) ** 2 * v
 
     def decide(self, snapshot: WorldSnapshot) -> tuple[np.ndarray, dict[str, Any]]:
         """One SCN decision for every agent of the group: velocities ``(k, 2)`` and diagnostics."""
@@ -237,6 +276,10 @@ class SCN(Planner):
         window = float(snapshot.time) - past_time
         for row in np.flatnonzero(reactive.any(axis=1) & ~snapshot.arrived[ag]):
             i = int(ag[row])
+            if self._learned is not None:
+                entropy[row], sizes[row] = self._learned_entropy(snapshot, row, reactive[row],
+                                                                 actions[row], dist[row])
+                continue
             parts = np.concatenate(([i], np.flatnonzero(reactive[row])))
             belief = analytic_belief(starts[parts], pos[parts], goals, i,
                                      angle=float(self._angles[row]), k=p.k,

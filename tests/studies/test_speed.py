@@ -110,3 +110,14 @@ def test_scn_replan_figure(quick_result):
     assert _positive(scn["median_ms"]) and _positive(scn["cold_ms"])
     assert quick_result["figures"]["scn_replan_ms"] == scn["median_ms"]
     assert "SCN replanning" in format_speed_report(quick_result)
+
+
+def test_learned_inference_figure(quick_result):
+    li = quick_result["learned_inference"]
+    if "skipped" in li:
+        assert quick_result["figures"]["learned_inference_ms"] is None
+        return
+    assert li["actions"] == 31 and li["words"] == 259
+    assert _positive(li["median_ms"])
+    assert quick_result["figures"]["learned_inference_ms"] == li["median_ms"]
+    assert "learned braid model inference" in format_speed_report(quick_result)

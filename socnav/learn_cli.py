@@ -1,0 +1,207 @@
+"""``socnav learn dataset|train|evaluate``: the learned braid model of thesis section 4.3.
+
+* ``dataset`` simulates the Social Force experiments of ``X_C,n`` and ``X_R,n`` (through the sweep
+  runner: a process pool, or Ray with ``--ray``) and writes the examples (``.npz``);
+* ``train`` trains the seq2seq LSTM with a progress bar, checkpointing every epoch into
+  ``--out`` (``--resume``, the default, continues an interrupted run);
+* ``ship`` installs a trained model as the shipped one (``planners/learned/models/``);
+* ``evaluate`` prints Table 4.2 (accuracy of the whole topology and of ``tau_1..tau_3``) and
+  Table 4.3 (per-generator accuracy of ``tau_1`` against prior and random guessing) on the
+  held-out experiments, beside the thesis' values.
+
+PyTorch (the ``learn`` extra) is needed by ``train`` and ``evaluate`` only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from functools import partial
+from pathlib import Path
+
+from socnav.argtypes import int_at_least, integer, positive_float
+from socnav.bench_study_cli import parse_agents
+
+DEFAULT_DATA = Path("var/learn/dataset.npz")
+DEFAULT_RUN = Path("var/learn/run")
+
+#: Table 4.2 of the thesis: tau, tau_1, tau_2, tau_3 per data set.
+THESIS_TABLE_4_2 = {"X_C,2": (0.93, 0.93, 1.00, 1.00), "X_R,2": (0.99, 0.99, 1.00, 1.00),
+                    "X_C,3": (0.71, 0.77, 0.93, 0.98), "X_R,3": (0.78, 0.88, 0.89, 0.97),
+                    "X_C,4": (0.45, 0.62, 0.74, 0.88), "X_R,4": (0.56, 0.81, 0.78, 0.81)}
+#: Table 4.3 of the thesis: accuracy of tau_1 per generator (e, s1, s1^-1, s2, ...).
+THESIS_TABLE_4_3 = {"X_C,2": (0.98, 0.64, 0.76), "X_R,2": (1.00, 0.70, 0.78),
+                    "X_C,3": (0.86, 0.60, 0.70, 0.57, 0.70), "X_R,3": (0.90, 0.87, 0.89, 0.85, 0.87),
+                    "X_C,4": (0.77, 0.51, 0.59, 0.55, 0.61, 0.44, 0.53),
+                    "X_R,4": (0.94, 0.78, 0.81, 0.62, 0.78, 0.78, 0.81)}
+
+
+def _workspaces(text: str) -> list[str]:
+    parts = [p.strip().upper() for p in text.split(",") if p.strip()]
+    if not parts or any(p not in ("C", "R") for p in parts):
+        raise argparse.ArgumentTypeError(f"expected C, R or C,R; got {text!r}")
+    return parts
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``socnav learn``."""
+    learn = subparsers.add_parser("learn", help="the learned braid model of thesis section 4.3",
+                                  description="Data sets, training and evaluation of the seq2seq "
+                                              "LSTM that predicts braids (thesis section 4.3).")
+    sub = learn.add_subparsers(dest="learn_command", metavar="STEP", required=True)
+    ds = sub.add_parser("dataset", help="simulate the Social Force data sets X_C,n and X_R,n")
+    ds.add_argument("--experiments", type=int_at_least(2), default=300, metavar="N",
+                    help="experiments per data set (the thesis: 100,000; default 300)")
+    ds.add_argument("--agents", type=parse_agents, default=[2, 3, 4], metavar="LIST",
+                    help="numbers of agents (default 2,3,4; at most 4)")
+    ds.add_argument("--workspaces", type=_workspaces, default=["C", "R"], metavar="LIST",
+                    help="C (circle), R (hallway) or C,R (default)")
+    ds.add_argument("--stride", type=int_at_least(1), default=1, metavar="S",
+                    help="keep every S-th time step as an example (default 1)")
+    ds.add_argument("--seed", type=integer, default=0, metavar="S", help="data set seed")
+    ds.add_argument("--out", type=Path, default=DEFAULT_DATA, metavar="FILE",
+                    help=f"output .npz (default {DEFAULT_DATA})")
+    ds.add_argument("--workers", type=int_at_least(1), default=None, metavar="W",
+                    help="local worker processes (default: the CPU count)")
+    ds.add_argument("--ray", default=None, metavar="ADDRESS",
+                    help="run on a Ray cluster ('auto' or an address); same examples as locally")
+    ds.add_argument("--no-progress", action="store_true")
+    ds.set_defaults(func=handle_dataset)
+
+    tr = sub.add_parser("train", help="train the seq2seq LSTM (resumable checkpoints)")
+    tr.add_argument("--data", type=Path, default=DEFAULT_DATA, metavar="FILE")
+    tr.add_argument("--out", type=Path, default=DEFAULT_RUN, metavar="DIR",
+                    help=f"checkpoints and model.pt (default {DEFAULT_RUN})")
+    tr.add_argument("--epochs", type=int_at_least(1), default=30, metavar="E")
+    tr.add_argument("--batch-size", type=int_at_least(1), default=10_000, metavar="B",
+                    help="minibatch size (the thesis: 10,000)")
+    tr.add_argument("--lr", type=positive_float, default=1e-3, metavar="LR")
+    tr.add_argument("--seed", type=integer, default=0, metavar="S")
+    tr.add_argument("--threads", type=int_at_least(1), default=1, metavar="T",
+                    help="PyTorch CPU threads (default 1)")
+    tr.add_argument("--no-resume", action="store_true",
+                    help="start afresh even if DIR/checkpoint.pt exists")
+    tr.add_argument("--no-progress", action="store_true")
+    tr.set_defaults(func=handle_train)
+
+    ev = sub.add_parser("evaluate", help="Tables 4.2 and 4.3 on the held-out experiments")
+    ev.add_argument("--data", type=Path, default=DEFAULT_DATA, metavar="FILE")
+    ev.add_argument("--model", type=Path, default=None, metavar="FILE",
+                    help="a model.pt (default: the model shipped with the project)")
+    ev.add_argument("--json", action="store_true", help="print the tables as JSON")
+    ev.set_defaults(func=handle_evaluate)
+
+    sh = sub.add_parser("ship", help="install a trained model as the project's shipped model, "
+                                     "with its data set sizes and Tables 4.2-4.3 in its metadata")
+    sh.add_argument("--model", type=Path, default=DEFAULT_RUN / "model.pt", metavar="FILE")
+    sh.add_argument("--data", type=Path, default=DEFAULT_DATA, metavar="FILE")
+    sh.set_defaults(func=handle_ship)
+
+
+def handle_dataset(args: argparse.Namespace) -> int:
+    from planners.learned.dataset import build_dataset, save_examples
+    from studies.sweep import run_tasks
+
+    import time
+
+    started = time.perf_counter()
+    runner = partial(run_tasks, workers=args.workers, ray=args.ray,
+                     progress=not args.no_progress, desc="experiments", unit="chunk")
+    examples, meta = build_dataset(args.experiments, agents=args.agents,
+                                   workspaces=args.workspaces, seed=args.seed,
+                                   stride=args.stride, map_fn=runner)
+    seconds = time.perf_counter() - started
+    total = args.experiments * len(args.agents) * len(args.workspaces)
+    meta["seconds"] = seconds
+    meta["experiments_per_second"] = total / seconds
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    save_examples(examples, args.out, meta)
+    print(f"{total} experiments, {len(examples)} examples in {seconds:.1f} s "
+          f"({total / seconds:.1f} experiments/s)")
+    for key, size in meta["sizes"].items():
+        print(f"  {key}: {size['train']} training, {size['test']} test examples")
+    hours = 6 * 100_000 / (total / seconds) / 3600
+    print(f"the thesis' 6 x 100,000 experiments would take {hours:.1f} h at this rate")
+    print(f"Wrote {args.out}")
+    return 0
+
+
+def handle_train(args: argparse.Namespace) -> int:
+    from planners.learned import require_torch
+    from planners.learned.dataset import load_examples
+    from planners.learned.model import TrainConfig, train
+
+    torch = require_torch()
+    torch.set_num_threads(args.threads)
+    examples, meta = load_examples(args.data)
+    history = train(examples, args.out,
+                    train_config=TrainConfig(epochs=args.epochs, batch_size=args.batch_size,
+                                             lr=args.lr, seed=args.seed),
+                    resume=not args.no_resume, progress=not args.no_progress)
+    last = history["epochs"][-1] if history["epochs"] else {}
+    print(f"trained {len(history['epochs'])} epochs on {int((~examples.test).sum())} examples: "
+          f"train loss {last.get('loss')}, test loss {last.get('test_loss')}")
+    print(f"Wrote {args.out / 'model.pt'}")
+    return 0
+
+
+def format_tables(tables: dict) -> str:
+    """Tables 4.2 and 4.3 as text, the thesis' values beside."""
+    from planners.learned.dataset import vocabulary
+
+    lines = ["Table 4.2: braid prediction accuracy (ours / thesis)",
+             f"{'data set':<8} {'examples':>8}  {'tau':>11} {'tau_1':>11} {'tau_2':>11} {'tau_3':>11}"]
+    for key, row in tables["table_4_2"].items():
+        th = THESIS_TABLE_4_2.get(key, (None,) * 4)
+        cells = [f"{row[k]:.2f} / {t:.2f}" if t is not None else f"{row[k]:.2f}"
+                 for k, t in zip(("tau", "tau_1", "tau_2", "tau_3"), th)]
+        lines.append(f"{key:<8} {row['examples']:>8}  " + " ".join(f"{c:>11}" for c in cells))
+    lines += ["", "Table 4.3: accuracy of the next generator tau_1 per true generator "
+                  "(ours / thesis; prior and random guessing)"]
+    names = vocabulary()
+    for key, per in tables["table_4_3"].items():
+        th = THESIS_TABLE_4_3.get(key, ())
+        parts = []
+        for j, name in enumerate(per):
+            cell = per[name]
+            acc = "-" if cell["accuracy"] is None else f"{cell['accuracy']:.2f}"
+            ref = f"/{th[j]:.2f}" if j < len(th) else ""
+            parts.append(f"{name}: {acc}{ref} (n={cell['count']}, prior {cell['prior']:.2f}, "
+                         f"random {cell['random']:.2f})")
+        lines.append(f"{key}: " + "; ".join(parts))
+    del names
+    return "\n".join(lines)
+
+
+def handle_evaluate(args: argparse.Namespace) -> int:
+    from planners.learned import SHIPPED_MODEL
+    from planners.learned.dataset import load_examples
+    from planners.learned.model import accuracy_tables, load_model
+
+    examples, meta = load_examples(args.data)
+    model = load_model(args.model or SHIPPED_MODEL)
+    tables = accuracy_tables(model, examples)
+    if args.json:
+        print(json.dumps({"data": str(args.data), "model": str(args.model or SHIPPED_MODEL),
+                          "dataset": meta, **tables}, indent=1))
+    else:
+        print(f"model {args.model or SHIPPED_MODEL}; data {args.data} "
+              f"({meta['experiments_per_dataset']} experiments per data set, held-out "
+              f"{meta['test_fraction']:.0%})")
+        print(format_tables(tables))
+    return 0
+
+
+def handle_ship(args: argparse.Namespace) -> int:
+    from planners.learned import SHIPPED_MODEL
+    from planners.learned.dataset import load_examples
+    from planners.learned.model import accuracy_tables, load_model, save_model
+
+    model = load_model(args.model)
+    examples, meta = load_examples(args.data)
+    tables = accuracy_tables(model, examples)
+    SHIPPED_MODEL.parent.mkdir(parents=True, exist_ok=True)
+    save_model(model, SHIPPED_MODEL, {**model.meta, "dataset": meta, **tables})
+    print(format_tables(tables))
+    print(f"Wrote {SHIPPED_MODEL} ({SHIPPED_MODEL.stat().st_size / 1e6:.2f} MB)")
+    return 0
