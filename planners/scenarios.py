@@ -8,6 +8,11 @@ Every generator takes a ``seed`` (or an explicit ``rng``) and returns a validate
 - :func:`random_crossing`: sections 4.3.1.2 and 7.2, random points on the circumference with
   Gaussian variation of positions and speeds, goals on the opposite side.
 - :func:`hallway`: crossings in a rectangle, agents entering from both ends.
+
+Each generator first checks that ``n`` agents can fit where it places them at all (a necessary
+condition: :func:`antipodal_capacity`, :func:`crossing_capacity`, :func:`hallway_capacity`) and
+refuses an impossible crowd at once with :class:`~planners.errors.InvalidScenario` naming ``n``,
+instead of drawing :data:`MAX_DRAWS` times in vain.
 """
 
 from __future__ import annotations
@@ -47,6 +52,9 @@ def antipodal(n: int, *, seed: int = 0, planner: str = "sm", params: Mapping[str
         dt, time_limit: seconds.
     """
     _check_count(n)
+    _check_capacity(n, antipodal_capacity(diameter, agent_diameter),
+                    f"agents of diameter {agent_diameter:g} m fit on the circumference of a "
+                    f"{diameter:g} m circle")
     rng = np.random.default_rng(seed)
     workspace = CircleWorkspace(diameter=diameter)
     radius = workspace.radius
@@ -81,6 +89,8 @@ def random_crossing(n: int, *, seed: int = 0, planner: str = "sm",
     _check_count(n)
     if position_sd < 0 or speed_sd < 0:
         raise InvalidScenario("position_sd/speed_sd", (position_sd, speed_sd), "must be >= 0")
+    _check_capacity(n, crossing_capacity(diameter, agent_diameter),
+                    f"agents of diameter {agent_diameter:g} m fit in a {diameter:g} m circle")
     rng = np.random.default_rng(seed)
     workspace = CircleWorkspace(diameter=diameter)
     radius = workspace.radius
@@ -112,6 +122,9 @@ def hallway(n: int, *, seed: int = 0, planner: str = "sm", params: Mapping[str, 
     position near its end and heads for a random lateral position at the other end.
     """
     _check_count(n)
+    _check_capacity(n, hallway_capacity(length, width, agent_diameter),
+                    f"agents of diameter {agent_diameter:g} m fit the goal lines at the ends of a "
+                    f"{length:g} x {width:g} m hallway")
     rng = np.random.default_rng(seed)
     workspace = RectangleWorkspace(width=length, height=width)
     r = agent_diameter / 2.0
@@ -158,3 +171,47 @@ def generate(name: str, n: int, **options: Any) -> Scenario:
 def _check_count(n: Any) -> None:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise InvalidScenario("n", n, "the number of agents must be an integer >= 1")
+
+
+# ----------------------------------------------------------------------------- capacity
+#
+# Necessary conditions only (a count within them may still fail the draws); each is cheap, so
+# an impossible crowd is refused before any array of n x n distances is made.
+
+#: The hexagonal packing density of discs in the plane, pi / (2 sqrt 3).
+_PACKING_DENSITY = math.pi / (2.0 * math.sqrt(3.0))
+
+
+def antipodal_capacity(diameter: float, agent_diameter: float) -> int:
+    """The most non-overlapping discs of ``agent_diameter`` (m) whose centres lie on a circle
+    of ``diameter`` (m): adjacent centres need a chord of at least one agent diameter."""
+    radius = diameter / 2.0
+    if not (radius > 0 and agent_diameter > 0):
+        return 0
+    if agent_diameter >= 2.0 * radius:
+        return 1
+    return int(math.floor(math.pi / math.asin(agent_diameter / (2.0 * radius)) + 1e-9))
+
+
+def crossing_capacity(diameter: float, agent_diameter: float) -> int:
+    """An upper bound on non-overlapping discs of ``agent_diameter`` (m) with centres in a
+    circle of ``diameter`` (m): their area, at the densest packing, within the grown circle."""
+    if not (diameter > 0 and agent_diameter > 0):
+        return 0
+    return int(math.floor(_PACKING_DENSITY * ((diameter + agent_diameter) / agent_diameter) ** 2))
+
+
+def hallway_capacity(length: float, width: float, agent_diameter: float) -> int:
+    """The most agents :func:`hallway` can place: each end's goals lie on one line across the
+    hallway (``width - agent_diameter`` long), at least an agent diameter apart, and agents
+    alternate between the ends."""
+    if not (length > 0 and width > 0 and agent_diameter > 0) or agent_diameter > width:
+        return 0
+    per_end = int(math.floor((width - agent_diameter) / agent_diameter + 1e-9)) + 1
+    return 2 * per_end
+
+
+def _check_capacity(n: int, capacity: int, what: str) -> None:
+    if n > capacity:
+        raise InvalidScenario("n", n, f"at most {capacity} {what}; use fewer or smaller agents "
+                                      "or a larger workspace")

@@ -282,7 +282,10 @@ class Bot:
         """Consent and enrol (``bot: true``); returns the session state."""
         body: dict[str, Any] = {"consent": True, "bot": True}
         if self.prolific_pid:
+            # With its own Prolific SESSION_ID, so that a retried enrolment resumes (a known
+            # PROLIFIC_PID resumes only with proof: server.crud.participants.enrol).
             body["prolific_pid"] = self.prolific_pid
+            body["session_id"] = f"bot-{self.prolific_pid}"[:64]
         body.update({k: v for k, v in ids.items() if v is not None})
         response = await self._request("POST", f"/api/studies/{self.slug}/sessions", json=body)
         if response.status_code not in (200, 201):

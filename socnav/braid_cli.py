@@ -8,7 +8,10 @@
   word (``e`` for the identity) and its complexity.
 
 Errors are raised as :class:`planners.errors.SocnavError` subclasses; ``socnav.cli.main``
-prints them and exits with status 2.
+prints them and exits with status 2. Bounds: ``--strands`` 1 .. :data:`~socnav.argtypes.MAX_STRANDS`,
+at most :data:`~socnav.argtypes.MAX_WORD_LENGTH` generators, no empty generator (``1,,2``);
+``--window`` and ``--angle`` finite and bounded; trajectory coordinates within
+:data:`~socnav.argtypes.MAX_COORDINATE_M` metres.
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ import numpy as np
 from planners.datasets.eth_ucy import Recording, load_eth_ucy, window_braids
 from planners.errors import DatasetError, InvalidBraid
 from planners.topology import Braid
+from socnav.argtypes import (MAX_COORDINATE_M, MAX_SECONDS, MAX_WORD_LENGTH, float_in,
+                             strand_count)
 
 __all__ = ["add_parser", "run_complexity", "run_trajectories", "parse_word"]
 
@@ -47,8 +52,8 @@ def add_parser(subparsers: Any) -> None:
         "generators are nonzero integers, +i = sigma_i, -i = sigma_i^-1. Put '--' before "
         "the word so negative generators are not read as options.",
     )
-    comp.add_argument("--strands", "-n", type=int, required=True, metavar="N",
-                      help="number of strands (generators satisfy 1 <= |g| <= N-1)")
+    comp.add_argument("--strands", "-n", type=strand_count, required=True, metavar="N",
+                      help="number of strands, 1 .. 10000 (generators satisfy 1 <= |g| <= N-1)")
     comp.add_argument("--reduced", action="store_true",
                       help="also print the freely reduced word")
     comp.add_argument("word", nargs="*", metavar="GENERATOR",
@@ -66,10 +71,10 @@ def add_parser(subparsers: Any) -> None:
                       help="ETH/UCY text file or .npz with 'positions' (T,n,2) and 'times' (T,)")
     traj.add_argument("--format", choices=("eth-ucy", "npz"), default=None,
                       help="file format (default: npz for *.npz, else eth-ucy)")
-    traj.add_argument("--window", type=float, default=None, metavar="SECONDS",
+    traj.add_argument("--window", type=float_in(1e-6, MAX_SECONDS), default=None, metavar="SECONDS",
                       help=f"window length in seconds (default: {DEFAULT_ETH_UCY_WINDOW:g} for "
                       "eth-ucy, the whole recording for npz)")
-    traj.add_argument("--angle", type=float, default=0.0, metavar="RAD",
+    traj.add_argument("--angle", type=float_in(-1000.0, 1000.0), default=0.0, metavar="RAD",
                       help="projection line angle in radians from the x axis (default 0)")
     traj.set_defaults(func=run_trajectories)
 
@@ -82,11 +87,18 @@ def parse_word(tokens: list[str]) -> tuple[int, ...]:
     """
     out: list[int] = []
     for token in tokens:
-        for part in token.replace(",", " ").split():
-            try:
-                out.append(int(part))
-            except ValueError:
-                raise InvalidBraid(f"generator {part!r} is not an integer") from None
+        for chunk in token.split():
+            for part in chunk.split(","):
+                if not part:
+                    raise InvalidBraid(f"empty generator in {token!r} (write e.g. 1,-2,1)")
+                if len(part) > 12:
+                    raise InvalidBraid(f"generator {part[:16]!r}... is too long")
+                try:
+                    out.append(int(part))
+                except ValueError:
+                    raise InvalidBraid(f"generator {part!r} is not an integer") from None
+                if len(out) > MAX_WORD_LENGTH:
+                    raise InvalidBraid(f"the word has more than {MAX_WORD_LENGTH} generators")
     return tuple(out)
 
 
@@ -115,6 +127,10 @@ def _load_npz(path: Path) -> Recording:
             positions = np.asarray(data["positions"], dtype=float)
             times = np.asarray(data["times"], dtype=float)
             ids = np.asarray(data["ids"]) if "ids" in data.files else None
+            finite = positions[np.isfinite(positions)]
+            if finite.size and float(np.max(np.abs(finite))) > MAX_COORDINATE_M:
+                raise DatasetError(f"{path}: a coordinate of {float(np.max(np.abs(finite))):g} m "
+                                   f"is beyond the {MAX_COORDINATE_M:g} m any workspace may span")
     except FileNotFoundError:
         raise DatasetError(f"{path}: file not found") from None
     except DatasetError:
@@ -122,6 +138,14 @@ def _load_npz(path: Path) -> Recording:
     except (OSError, ValueError) as exc:
         raise DatasetError(f"{path}: not a readable npz file ({exc})") from None
     return Recording.from_arrays(positions, times, ids=ids, source=str(path))
+
+
+def _check_coordinates(recording: Recording, path: Path) -> None:
+    positions = np.asarray(recording.positions, dtype=float)
+    finite = positions[np.isfinite(positions)]
+    if finite.size and float(np.max(np.abs(finite))) > MAX_COORDINATE_M:
+        raise DatasetError(f"{path}: a coordinate of {float(np.max(np.abs(finite))):g} m is beyond "
+                           f"the {MAX_COORDINATE_M:g} m any workspace may span")
 
 
 def run_trajectories(args: argparse.Namespace) -> int:
@@ -142,6 +166,7 @@ def run_trajectories(args: argparse.Namespace) -> int:
     seconds = args.window
     if seconds is None:
         seconds = DEFAULT_ETH_UCY_WINDOW if fmt == "eth-ucy" else max(recording.duration, recording.dt)
+    _check_coordinates(recording, path)
     rows = window_braids(recording, float(seconds), angle)
     out = sys.stdout
     out.write("# start_s\tend_s\tstrands\tword\tcomplexity\n")

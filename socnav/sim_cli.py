@@ -1,4 +1,10 @@
-"""``socnav sim``: run one seeded episode and print its metrics and braid."""
+"""``socnav sim``: run one seeded episode and print its metrics and braid.
+
+Bounds (exit 2 with a message, never a traceback): ``--agents`` 1 .. :data:`~socnav.argtypes.MAX_AGENTS`
+(and the generator's capacity check: a crowd that cannot fit the workspace is refused at once),
+``--seed`` 0 .. 2**63 - 1, ``--params`` only for registered planners and their documented
+parameters (the known ones are listed), ``--planner`` without empty parts.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +15,7 @@ from typing import Any
 
 from planners.errors import InvalidScenario
 from planners.world import PolicyAssignment
-from socnav.argtypes import positive_int
+from socnav.argtypes import agent_count, seed
 
 
 def parse_population(spec: str, n: int, params: dict[str, dict[str, Any]]) -> tuple[PolicyAssignment, ...]:
@@ -18,9 +24,10 @@ def parse_population(spec: str, n: int, params: dict[str, dict[str, Any]]) -> tu
     A bare name drives every agent; ``name:count`` pairs assign consecutive agents and their
     counts must add up to ``n``. ``params`` maps planner names to their parameters.
     """
-    parts = [part.strip() for part in spec.split(",") if part.strip()]
-    if not parts:
-        raise InvalidScenario("planner", spec, "expected a planner name or name:count pairs")
+    parts = [part.strip() for part in spec.split(",")]
+    if not spec.strip() or not all(parts):
+        raise InvalidScenario("planner", spec, "expected a planner name or name:count pairs, "
+                                               "without empty parts (e.g. sm or sm:1,sf:3)")
     if len(parts) == 1 and ":" not in parts[0]:
         return (PolicyAssignment(parts[0], tuple(range(n)), params.get(parts[0], {})),)
     assignments = []
@@ -28,6 +35,8 @@ def parse_population(spec: str, n: int, params: dict[str, dict[str, Any]]) -> tu
     for part in parts:
         name, _, count_text = part.partition(":")
         try:
+            if len(count_text.strip()) > 6:
+                raise ValueError(count_text)
             count = int(count_text)
         except ValueError:
             raise InvalidScenario("planner", part, "expected name:count, e.g. sm:1,sf:3") from None
@@ -41,13 +50,34 @@ def parse_population(spec: str, n: int, params: dict[str, dict[str, Any]]) -> tu
     return tuple(assignments)
 
 
+#: The longest ``--params`` text accepted.
+MAX_PARAMS_CHARS = 10_000
+
+
 def _json_object(text: str) -> dict[str, dict[str, Any]]:
+    """``--params``: ``{"planner": {"param": value}}`` for registered planners and their
+    documented parameters (each checked by the planner's own validation)."""
+    from planners.errors import InvalidScenario
+    from planners.policies import available
+    from planners.registry import validate_assignment
+
+    if len(text) > MAX_PARAMS_CHARS:
+        raise argparse.ArgumentTypeError(f"at most {MAX_PARAMS_CHARS} characters")
     try:
         value = json.loads(text)
-    except json.JSONDecodeError as error:
+    except (json.JSONDecodeError, RecursionError) as error:
         raise argparse.ArgumentTypeError(f"not JSON: {error}") from None
     if not isinstance(value, dict) or not all(isinstance(v, dict) for v in value.values()):
         raise argparse.ArgumentTypeError('expected {"planner": {"param": value, ...}, ...}')
+    known = available()
+    for name, params in value.items():
+        if name not in known:
+            raise argparse.ArgumentTypeError(
+                f"unknown planner {name!r} (known: {', '.join(sorted(known))})")
+        try:
+            validate_assignment(name, params, field_prefix=name)
+        except InvalidScenario as error:
+            raise argparse.ArgumentTypeError(str(error)) from None
     return value
 
 
@@ -60,13 +90,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description="Run one seeded episode and print its metrics and braid word.")
     parser.add_argument("--scenario", choices=sorted(GENERATORS), default="antipodal",
                         help="scenario generator (default: antipodal)")
-    parser.add_argument("--agents", type=positive_int, default=5, help="number of agents")
+    parser.add_argument("--agents", type=agent_count, default=5,
+                        help="number of agents (1 .. 10000; the scenario refuses more than fit "
+                             "its workspace)")
     parser.add_argument("--planner", default="sm",
                         help="a planner for everyone ('sm') or a mix ('sm:1,sf:3'); "
                              "see --list-planners")
     parser.add_argument("--params", type=_json_object, default={},
                         help='planner parameters as JSON, e.g. \'{"sm": {"lam": 0.5}}\'')
-    parser.add_argument("--seed", type=int, default=0, help="scenario seed")
+    parser.add_argument("--seed", type=seed, default=0, help="scenario seed (0 .. 2**63-1)")
     parser.add_argument("--out", type=Path, help="save the episode (.npz)")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
     parser.add_argument("--list-planners", action="store_true",
@@ -87,6 +119,10 @@ def run_sim(args: argparse.Namespace) -> int:
             print(f"{name:10s} {summary}")
         return 0
     policies = parse_population(args.planner, args.agents, args.params)
+    unused = sorted(set(args.params) - {assignment.planner for assignment in policies})
+    if unused:
+        raise InvalidScenario("params", unused, "parameters for planners that drive no agent "
+                                                f"(--planner {args.planner})")
     scenario = generate(args.scenario, args.agents, seed=args.seed, policies=policies)
     episode = simulate(scenario)
     metrics = episode_metrics(episode)

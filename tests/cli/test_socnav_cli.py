@@ -50,9 +50,9 @@ def test_sim_mixed_population_as_json():
 @pytest.mark.parametrize("args, message", [
     (("sim", "--agents", "4", "--planner", "bogus"), "unknown planner"),
     (("sim", "--agents", "4", "--planner", "sm:1,sf:2"), "add up to 3"),
-    (("sim", "--agents", "3", "--params", '{"sm": {"lam": 7}}'), "policies[0].params.lam"),
+    (("sim", "--agents", "3", "--params", '{"sm": {"lam": 7}}'), "sm.params.lam"),
     (("sim", "--agents", "3", "--params", '{"sm": {"nonsense": 1}}'), "unknown parameter"),
-    (("sim", "--agents", "0"), "must be >= 1"),
+    (("sim", "--agents", "0"), "must be in [1, 10000]"),
     (("sim", "--scenario", "maze"), "invalid choice"),
     (("braid", "complexity", "--strands", "3", "--", "0"), "invalid"),
 ])

@@ -82,7 +82,8 @@ def test_concurrent_enrolments_of_one_prolific_pid(live_server, fake_study, data
         with httpx.Client(base_url=live_server.url) as client:
             barrier.wait()
             return client.post("/api/studies/test/sessions",
-                               json={"consent": True, "prolific_pid": "SAMEPID"})
+                               json={"consent": True, "prolific_pid": "SAMEPID",
+                                     "session_id": "SAMESESSION"})
 
     with ThreadPoolExecutor(10) as pool:
         responses = list(pool.map(enrol, range(10)))
