@@ -1,5 +1,6 @@
 """The learned braid model of thesis section 4.3: data sets, the seq2seq LSTM, the shipped model.
 
+* :mod:`.features` (numpy only): the encoding of inputs and tokens, shared by the planner.
 * :mod:`.dataset` (numpy only): Social Force experiments ``X_C,n`` / ``X_R,n`` cut into
   (context, action) -> braid examples.
 * :mod:`.model` (PyTorch): the encoder-decoder LSTM, training with resumable checkpoints, the
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from planners.errors import SocnavError
 
-__all__ = ["MissingTorch", "SHIPPED_MODEL", "require_torch"]
+__all__ = ["MissingTorch", "ModelNotFound", "SHIPPED_MODEL", "require_torch"]
 
 #: The small trained model shipped with the project.
 SHIPPED_MODEL = Path(__file__).resolve().parent / "models" / "braid_seq2seq.pt"
@@ -23,6 +24,10 @@ SHIPPED_MODEL = Path(__file__).resolve().parent / "models" / "braid_seq2seq.pt"
 
 class MissingTorch(SocnavError, ImportError):
     """PyTorch is needed (the learned braid model) but not installed."""
+
+
+class ModelNotFound(SocnavError, FileNotFoundError):
+    """No trained model at the given path."""
 
 
 def require_torch():

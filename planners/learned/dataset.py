@@ -35,37 +35,16 @@ from planners.scenarios import hallway
 from planners.sim import Simulation
 from planners.topology.braids import Braid
 from planners.world import DEFAULT_AGENT_DIAMETER, CircleWorkspace, Scenario, first_overlap, homogeneous
+from planners.learned.features import (DT, K, MAX_AGENTS, N_FEATURES, N_TOKENS, T_F, T_H, T_P,
+                                       WORKSPACES, Examples, encode_inputs, frame_of, to_frame,
+                                       token_of, vocabulary)
 
 __all__ = ["DatasetError", "DatasetTask", "build_dataset", "Examples", "run_dataset_task", "experiment_seed", "K", "MAX_AGENTS", "T_F", "T_H", "T_P", "WORKSPACES",
            "encode_inputs", "experiment", "experiment_examples", "load_examples", "save_examples",
            "token_of", "vocabulary"]
 
-T_P, T_F, T_H, K = 4, 3, 15, 3
-MAX_AGENTS = 4
-N_FEATURES = 4 * MAX_AGENTS + 1
-#: Workspaces of the data sets: circular and rectangular.
-WORKSPACES = ("C", "R")
-#: Tokens: 0 = e, 2j-1 = sigma_j, 2j = sigma_j^-1 for j = 1..MAX_AGENTS-1.
-N_TOKENS = 2 * (MAX_AGENTS - 1) + 1
-DT = 0.2
-
-
 class DatasetError(SocnavError, ValueError):
     """A data set file is missing or malformed."""
-
-
-def token_of(generator: int) -> int:
-    """Token of a signed generator (0 for ``e``)."""
-    g = int(generator)
-    return 0 if g == 0 else 2 * abs(g) - 1 + (g < 0)
-
-
-def vocabulary() -> list[str]:
-    """Readable names of the tokens."""
-    out = ["e"]
-    for j in range(1, MAX_AGENTS):
-        out += [f"s{j}", f"s{j}^-1"]
-    return out
 
 
 def experiment(workspace: str, n: int, seed: int) -> Scenario:
@@ -93,51 +72,6 @@ def experiment(workspace: str, n: int, seed: int) -> Scenario:
                     radii=radii, preferred_speeds=np.full(n, 1.6),
                     policies=homogeneous("sf", n, **params), dt=DT, time_limit=20.0,
                     seed=int(rng.integers(2 ** 31)), name=f"X_C{n}")
-
-
-def frame_of(start: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, float]:
-    """Frame ``F_i``: origin and the x axis angle (radians, world frame)."""
-    d = goal - start
-    return start, math.atan2(d[1], d[0]) - math.pi / 2
-
-
-def to_frame(points: np.ndarray, origin: np.ndarray, angle: float) -> np.ndarray:
-    """World ``(..., 2)`` points in a frame with origin ``origin`` and x axis at ``angle``."""
-    c, s = math.cos(angle), math.sin(angle)
-    p = points - origin
-    return np.stack([c * p[..., 0] + s * p[..., 1], -s * p[..., 0] + c * p[..., 1]], axis=-1)
-
-
-def encode_inputs(context: np.ndarray, actions: np.ndarray, agent: int) -> np.ndarray:
-    """Encoder inputs for one perspective and a batch of actions.
-
-    Args:
-        context: ``(T_p, m, 2)`` positions of the ``m <= MAX_AGENTS`` agents in ``F_i``; the last
-            row is step ``T``.
-        actions: ``(A, T_f, 2)`` candidate paths of agent ``agent`` in ``F_i``.
-        agent: index of agent ``i`` among the ``m``.
-
-    Returns:
-        ``(A, T_p + T_f, N_FEATURES)`` float32.
-    """
-    tp, m, _ = context.shape
-    if m > MAX_AGENTS:
-        raise DatasetError(f"at most {MAX_AGENTS} agents, got {m}")
-    order = np.argsort(context[-1, :, 0], kind="stable")
-    slot_of = np.empty(m, dtype=int)
-    slot_of[order] = np.arange(m)
-    A = actions.shape[0]
-    x = np.zeros((A, tp + actions.shape[1], N_FEATURES), dtype=np.float32)
-    for j in range(m):
-        s = slot_of[j]
-        x[:, :tp, 4 * s:4 * s + 2] = context[:, j]
-        x[:, :tp, 4 * s + 2] = 1.0
-        x[:, :, 4 * s + 3] = 1.0 if j == agent else 0.0
-    si = slot_of[agent]
-    x[:, tp:, 4 * si:4 * si + 2] = actions
-    x[:, tp:, 4 * si + 2] = 1.0
-    x[:, tp:, -1] = 1.0
-    return x
 
 
 def experiment_examples(positions: np.ndarray, starts: np.ndarray, goals: np.ndarray,
@@ -170,27 +104,6 @@ def experiment_examples(positions: np.ndarray, starts: np.ndarray, goals: np.nda
     if not xs:
         return np.zeros((0, T_P + T_F, N_FEATURES), np.float32), np.zeros((0, K), np.int64)
     return np.stack(xs), np.asarray(ys, dtype=np.int64)
-
-
-@dataclass(frozen=True)
-class Examples:
-    """A data set of examples: ``inputs (N, 7, F)``, ``labels (N, K)``, and per example its
-    ``n`` agents, its ``workspace`` (0 C, 1 R) and its ``experiment`` index; ``test`` marks the
-    held-out experiments (20 %, split by experiment)."""
-
-    inputs: np.ndarray
-    labels: np.ndarray
-    n: np.ndarray
-    workspace: np.ndarray
-    experiment: np.ndarray
-    test: np.ndarray
-
-    def __len__(self) -> int:
-        return int(self.labels.shape[0])
-
-    def subset(self, mask: np.ndarray) -> "Examples":
-        return Examples(*(getattr(self, f)[mask] for f in
-                          ("inputs", "labels", "n", "workspace", "experiment", "test")))
 
 
 def save_examples(examples: Examples, path: Path, meta: dict) -> None:

@@ -25,8 +25,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from planners.learned import SHIPPED_MODEL, require_torch
-from planners.learned.dataset import K, N_FEATURES, N_TOKENS, Examples, vocabulary
+from planners.learned import SHIPPED_MODEL, ModelNotFound, require_torch
+from planners.learned.features import K, N_FEATURES, N_TOKENS, Examples, vocabulary
 
 __all__ = ["ModelConfig", "TrainConfig", "accuracy_tables", "inference_fn", "build_model",
            "load_model", "load_shipped_model", "save_model", "train"]
@@ -247,9 +247,7 @@ def load_model(path: Path):
     torch = require_torch()
     path = Path(path)
     if not path.exists():
-        from planners.learned.dataset import DatasetError
-
-        raise DatasetError(f"no model at {path}; train one with: socnav learn train")
+        raise ModelNotFound(f"no model at {path}; train one with: socnav learn train")
     data = torch.load(path, weights_only=True)
     model = build_model(ModelConfig(**data["config"]))
     model.load_state_dict(data["state"])

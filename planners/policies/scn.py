@@ -189,7 +189,7 @@ class SCN(Planner):
                          actions: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, int]:
         """Entropies ``(A,)`` (bits) of the learned ``P(tau | M_t, a)`` over all braid words of
         length ``K``, for agent ``row`` and its (at most 3 nearest) reactive agents."""
-        from planners.learned.dataset import MAX_AGENTS, T_F, T_P, encode_inputs, to_frame
+        from planners.learned.features import MAX_AGENTS, T_F, T_P, encode_inputs, to_frame
 
         p = self.params
         i = int(self.agents[row])
