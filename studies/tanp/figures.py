@@ -39,7 +39,7 @@ def plot_httg(results: HttgStudyResults, out: Path) -> list[Path]:
     ax.set_xticks(x, [f"n={n}" for n in sizes])
     ax.set_ylabel("success (%)")
     ax.set_ylim(0, 105)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="lower left")
     ax.set_title("HTTG: generating every topology")
     fig.tight_layout()
     path = out / "table_7_1.png"
