@@ -8,7 +8,14 @@ files under ``/static`` and the two pages
 (``/study/{slug}`` → ``static/participant/index.html``, ``/dashboard`` →
 ``static/dashboard/index.html``; a plain 404 page while a file is missing). At startup (the
 lifespan) the database is upgraded to the newest migration, so an existing database upgrades in
-place.
+place, and the live sandbox starts (its worker processes' forkserver, viser).
+
+Browser security: every HTTP request and websocket must name an allowed host
+(``Settings.trusted_hosts``, Starlette's :class:`TrustedHostMiddleware`: 400 otherwise, against
+DNS rebinding), and every response carries :class:`SecurityHeadersMiddleware`'s headers
+(Content-Security-Policy with ``frame-ancestors``, ``X-Content-Type-Options: nosniff``,
+``Referrer-Policy``). ``/api/docs`` serves Swagger UI (loaded from a CDN) only with
+``Settings.api_docs_enabled``; otherwise a local page that says so.
 """
 
 from __future__ import annotations
@@ -17,11 +24,15 @@ import logging
 from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any, AsyncIterator, Optional
+from urllib.parse import urlsplit
 
 from fastapi import APIRouter, FastAPI
+from fastapi.openapi.docs import get_swagger_ui_html, get_swagger_ui_oauth2_redirect_html
 from fastapi.responses import FileResponse, HTMLResponse, RedirectResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
+from starlette.datastructures import Headers
+from starlette.middleware.trustedhost import TrustedHostMiddleware
 
 from server.api.main import ROUTERS, build_router
 from server.db import Database, upgrade
@@ -47,6 +58,73 @@ class ReceivedAtMiddleware:
         if scope["type"] == "http":
             scope["socnav_received_at"] = utcnow()
         await self.app(scope, receive, send)
+
+
+#: The Content-Security-Policy of every page: scripts, styles (inline ``style`` attributes, which
+#: the pages set), images, media and connections from this origin only; frames from this origin
+#: and the 3D view's (``{frames}``); nobody may frame the pages but this origin.
+CONTENT_SECURITY_POLICY = (
+    "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
+    "img-src 'self' data: blob:; media-src 'self' blob:; connect-src 'self' {sockets}; "
+    "frame-src 'self'{frames}; frame-ancestors 'self'; object-src 'none'; base-uri 'self'; "
+    "form-action 'self'")
+#: Headers every response carries (unless the response set its own).
+SECURITY_HEADERS = {
+    "x-content-type-options": "nosniff",
+    "referrer-policy": "no-referrer",
+    "x-frame-options": "SAMEORIGIN",
+}
+
+_DOCS_OFF = """<!doctype html><html lang="en"><meta charset="utf-8"><title>API docs</title>
+<body><h1>API docs are off on this server</h1><p>The interactive docs load Swagger UI from a
+CDN, so they are off unless the server runs with <code>SOCNAV_API_DOCS_ENABLED=1</code>. The
+API's description is <a href="/api/openapi.json">/api/openapi.json</a>; the contract in words
+is <code>server/API.md</code>.</p></body></html>"""
+
+
+class SecurityHeadersMiddleware:
+    """Adds :data:`CONTENT_SECURITY_POLICY` and :data:`SECURITY_HEADERS` to every HTTP response
+    that does not set them itself. The 3D view's origin (viser, on its own port) is allowed as
+    a frame source, derived like the iframe URL (:meth:`ViserBridge.base_url`) from the
+    request's host."""
+
+    def __init__(self, app: Any) -> None:
+        self.app = app
+
+    def _policy(self, scope: dict) -> str:
+        host = Headers(scope=scope).get("host", "")
+        sockets = f"ws://{host} wss://{host}" if host else ""
+        frames = ""
+        runtime = getattr(getattr(scope.get("app"), "state", None), "sandbox", None)
+        bridge = getattr(runtime, "bridge", None)
+        if bridge is not None:
+            try:
+                hostname = urlsplit(f"//{host}").hostname
+            except ValueError:
+                hostname = None
+            base = bridge.base_url(hostname)
+            if base:
+                frames = " " + base
+        return CONTENT_SECURITY_POLICY.format(sockets=sockets, frames=frames)
+
+    async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+
+        async def send_with_headers(message: dict) -> None:
+            if message["type"] == "http.response.start":
+                headers = list(message.get("headers", []))
+                present = {name.lower() for name, _ in headers}
+                if b"content-security-policy" not in present:
+                    headers.append((b"content-security-policy", self._policy(scope).encode()))
+                for name, value in SECURITY_HEADERS.items():
+                    if name.encode() not in present:
+                        headers.append((name.encode(), value.encode()))
+                message = {**message, "headers": headers}
+            await send(message)
+
+        await self.app(scope, receive, send_with_headers)
 
 
 def _page(path: Path, what: str) -> FileResponse | HTMLResponse:
@@ -84,7 +162,7 @@ def create_app(settings: Optional[Settings] = None, *, database: Optional[Databa
                 db.dispose()
 
     app = FastAPI(title="socnav study server", version="1", lifespan=lifespan,
-                  docs_url="/api/docs", openapi_url="/api/openapi.json", redoc_url=None)
+                  docs_url=None, openapi_url="/api/openapi.json", redoc_url=None)
     app.state.settings = settings
     app.state.db = db
     app.state.answer_limiter = TokenBuckets(settings.answer_rate_per_s, settings.answer_burst)
@@ -92,6 +170,9 @@ def create_app(settings: Optional[Settings] = None, *, database: Optional[Databa
     app.state.presentation_limiter = TokenBuckets(settings.answer_rate_per_s, settings.answer_burst)
     app.state.enrol_limiter = TokenBuckets(settings.enrol_rate_per_s, settings.enrol_burst)
     app.add_middleware(ReceivedAtMiddleware)
+    app.add_middleware(SecurityHeadersMiddleware)
+    # Outermost: a request naming another host (DNS rebinding) is refused before anything.
+    app.add_middleware(TrustedHostMiddleware, allowed_hosts=settings.trusted_hosts)
     app.add_exception_handler(Refused, refusal_response)
     app.include_router(build_router(routers))
 
@@ -99,6 +180,22 @@ def create_app(settings: Optional[Settings] = None, *, database: Optional[Databa
     def health() -> dict[str, str]:
         """Liveness: ``{"status": "ok"}``."""
         return {"status": "ok"}
+
+    @app.get("/api/docs", include_in_schema=False)
+    def api_docs() -> HTMLResponse:
+        if not settings.api_docs_enabled:
+            return HTMLResponse(_DOCS_OFF)
+        page = get_swagger_ui_html(openapi_url="/api/openapi.json", title=f"{app.title} - docs",
+                                   oauth2_redirect_url="/docs/oauth2-redirect")
+        page.headers["content-security-policy"] = (  # the researcher asked for the CDN's UI
+            "default-src 'self'; script-src 'self' 'unsafe-inline' https://cdn.jsdelivr.net; "
+            "style-src 'self' https://cdn.jsdelivr.net; img-src 'self' data: "
+            "https://fastapi.tiangolo.com; frame-ancestors 'self'")
+        return page
+
+    @app.get("/docs/oauth2-redirect", include_in_schema=False)
+    def api_docs_oauth2_redirect() -> HTMLResponse:
+        return get_swagger_ui_oauth2_redirect_html()
 
     static_dir = settings.static_dir
     app.mount("/static", StaticFiles(directory=static_dir, check_dir=False), name="static")

@@ -42,7 +42,8 @@ class SandboxRuntime:
         if self.settings.viser_enabled:
             bridge = ViserBridge(self.manager.get, host=self.settings.viser_host,
                                  port=self.settings.viser_port,
-                                 public_url=self.settings.viser_public_url)
+                                 public_url=self.settings.viser_public_url,
+                                 allowed_hosts=self.settings.trusted_hosts)
             try:
                 self.bridge = bridge.start()
             except Exception as error:  # noqa: BLE001 - the sandbox still runs, without 3D

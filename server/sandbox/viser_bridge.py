@@ -34,7 +34,7 @@ import logging
 import math
 import threading
 import time
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Optional, Sequence
 from urllib.parse import urlsplit
 
 import numpy as np
@@ -79,6 +79,40 @@ def client_request_path(server: Any, client_id: int) -> Optional[str]:
     connection = connections.get(client_id)
     request = getattr(connection, "request", None)
     return getattr(request, "path", None)
+
+
+def client_request_headers(server: Any, client_id: int) -> dict[str, str]:
+    """The headers (lower-case names) of viser client ``client_id``'s websocket request (the
+    same private attribute as :func:`client_request_path`); empty when unknown."""
+    websock = getattr(server, "_websock_server", None)
+    connection = (getattr(websock, "_live_connections", None) or {}).get(client_id)
+    headers = getattr(getattr(connection, "request", None), "headers", None)
+    if headers is None:
+        return {}
+    return {str(name).lower(): str(value) for name, value in headers.raw_items()}
+
+
+def host_allowed(host: Optional[str], allowed: Sequence[str]) -> bool:
+    """Whether host name ``host`` matches ``allowed`` (names, ``"*"``, or ``"*.example.org"``),
+    as Starlette's ``TrustedHostMiddleware`` matches them."""
+    if "*" in allowed:
+        return True
+    if not host:
+        return False
+    host = host.lower().strip("[]")
+    return any(host == pattern.lower().strip("[]")
+               or (pattern.startswith("*") and host.endswith(pattern[1:].lower()))
+               for pattern in allowed)
+
+
+def _hostname(value: Optional[str]) -> Optional[str]:
+    """The host name of a ``Host`` header (``name[:port]``) or an origin (``scheme://name``)."""
+    if not value:
+        return None
+    try:
+        return urlsplit(value if "//" in value else f"//{value}").hostname
+    except ValueError:
+        return None
 
 
 def session_id_from_path(path: Optional[str]) -> Optional[str]:
@@ -457,12 +491,18 @@ class ViserBridge:
         resolve: ``session id -> SandboxSession | None``.
         host: where viser listens (default loopback only).
         port: its port; ``0`` picks a free one; a taken port makes viser try the next ones.
-        public_url: the base URL browsers reach viser at (default ``http://host:port``).
+        public_url: the base URL browsers reach viser at (default ``http://<the page's host
+            name>:<port>``).
+        allowed_hosts: host names a client's websocket request may carry in ``Host`` and in
+            ``Origin`` (a browser's page must come from one of them); ``"*"`` allows any. A
+            refused client is paired with no session and sees only a refusal.
     """
 
     def __init__(self, resolve: Callable[[str], Any], *, host: str = "127.0.0.1", port: int = 8080,
-                 public_url: Optional[str] = None) -> None:
+                 public_url: Optional[str] = None,
+                 allowed_hosts: Sequence[str] = ("*",)) -> None:
         self._resolve = resolve
+        self.allowed_hosts = tuple(allowed_hosts)
         self.host = host
         self.requested_port = port
         self.public_url = public_url
@@ -506,15 +546,15 @@ class ViserBridge:
             server.stop()
 
     def base_url(self, page_host: Optional[str] = None) -> Optional[str]:
-        """Where browsers reach viser: ``public_url``, else ``http://<host>:<port>`` (with the
-        page's host name when viser listens on every interface)."""
+        """Where browsers reach viser: ``public_url``, else ``http://<page_host>:<port>`` — the
+        host name the page was requested at (validated by the app's host allowlist), so a
+        remote browser reaches the server it loaded the page from — or, without a page,
+        viser's own host."""
         if self.server is None:
             return None
         if self.public_url:
             return self.public_url.rstrip("/")
-        host = self.host
-        if host in ("0.0.0.0", "::", "") and page_host:
-            host = page_host
+        host = page_host or self.host
         if ":" in host and not host.startswith("["):
             host = f"[{host}]"
         return f"http://{host}:{self.port}"
@@ -534,7 +574,25 @@ class ViserBridge:
         with self._lock:
             return [v for v in self._views.values() if v.session_id == session_id]
 
+    def refusal(self, client_id: int) -> Optional[str]:
+        """Why client ``client_id``'s websocket request is refused (its ``Host`` or its
+        ``Origin`` is not an allowed host), or ``None``."""
+        if "*" in self.allowed_hosts:
+            return None
+        headers = client_request_headers(self.server, client_id)
+        if not host_allowed(_hostname(headers.get("host")), self.allowed_hosts):
+            return f"the host {headers.get('host')!r} is not one this server answers to"
+        origin = headers.get("origin")
+        if origin is not None and not host_allowed(_hostname(origin), self.allowed_hosts):
+            return f"pages from {origin!r} may not open this server's 3D views"
+        return None
+
     def _on_connect(self, client: Any) -> None:
+        refused = self.refusal(client.client_id)
+        if refused is not None:
+            log.warning("viser client refused: %s", refused)
+            client.gui.add_markdown(f"**Refused:** {refused}.")
+            return
         session_id = session_id_from_path(client_request_path(self.server, client.client_id))
         session = self._resolve(session_id) if session_id else None
         if session is None:

@@ -19,6 +19,17 @@ def _readout(page: Any) -> tuple[float, float]:
     return float(data[0]), float(data[1])
 
 
+def wait_for_js(page: Any, expression: str, timeout: float = 30_000) -> None:
+    """Wait (``timeout`` ms) until the page's ``expression`` is truthy. Like Playwright's
+    ``wait_for_function``, but evaluated through the DevTools protocol (``page.evaluate``):
+    the pages' Content-Security-Policy refuses the ``eval`` that ``wait_for_function`` uses."""
+    deadline = time.monotonic() + timeout / 1000.0
+    while not page.evaluate(f"() => Boolean({expression})"):
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out after {timeout} ms waiting for {expression}")
+        time.sleep(0.05)
+
+
 def _wait_until(predicate: Any, timeout_s: float, what: str) -> None:
     deadline = time.monotonic() + timeout_s
     while not predicate():
@@ -44,18 +55,18 @@ def test_sandbox_teleoperation_braid_and_3d_view(live_server: Any, browser: Any,
     assert re.search(r"starts\[\d\].*outside the circle workspace", page.inner_text("#message"))
     page.fill("#ws-diameter", "5")
     page.click("#apply-workspace")
-    page.wait_for_function("document.getElementById('message').hidden")
+    wait_for_js(page, "document.getElementById('message').hidden")
 
     # teleoperation (TE): agent 0 driven with the arrow keys while the planners run
     page.select_option("#teleop", "0")
-    page.wait_for_function("window.sandbox.state.status.teleop === 0")
+    wait_for_js(page, "window.sandbox.state.status.teleop === 0")
     page.click("#play")
-    page.wait_for_function("document.getElementById('teleop-readout').dataset.x !== undefined")
+    wait_for_js(page, "document.getElementById('teleop-readout').dataset.x !== undefined")
     page.click("#topview")
     x0, y0 = _readout(page)
     key, sign = ("ArrowDown", -1.0) if y0 > 0 else ("ArrowUp", 1.0)  # towards the centre
     page.keyboard.down(key)
-    page.wait_for_function(f"Math.abs(Number(document.getElementById('teleop-readout').dataset.y)"
+    wait_for_js(page, f"Math.abs(Number(document.getElementById('teleop-readout').dataset.y)"
                            f" - {y0}) > 0.6", timeout=10_000)
     page.keyboard.up(key)
     x1, y1 = _readout(page)
@@ -66,9 +77,9 @@ def test_sandbox_teleoperation_braid_and_3d_view(live_server: Any, browser: Any,
 
     # the run goes on (planners only now): the braid word and the complexity appear
     page.select_option("#speed", "0")
-    page.wait_for_function("document.getElementById('braid-word').textContent.includes('σ')",
+    wait_for_js(page, "document.getElementById('braid-word').textContent.includes('σ')",
                            timeout=20_000)
-    page.wait_for_function("Number(document.getElementById('complexity-value').textContent) > 0",
+    wait_for_js(page, "Number(document.getElementById('complexity-value').textContent) > 0",
                            timeout=20_000)
     assert page.locator("#pairs-body tr").count() == 15
     assert "momenta" in page.inner_text("#sm-panel")
@@ -102,7 +113,7 @@ def test_sandbox_places_agents_by_clicking(live_server: Any, page: Any) -> None:
     page.goto(f"{live_server.url}/sandbox")
     page.wait_for_selector("#agents-body tr")
     page.click("#clear-agents")
-    page.wait_for_function("window.sandbox.state.draft.agents.length === 0")
+    wait_for_js(page, "window.sandbox.state.draft.agents.length === 0")
     def click_world(x: float, y: float) -> None:
         px, py = page.evaluate(
             """([x, y]) => { const v = window.sandbox.view, c = v.canvas, r = c.getBoundingClientRect();
@@ -112,9 +123,9 @@ def test_sandbox_places_agents_by_clicking(live_server: Any, page: Any) -> None:
         page.mouse.click(px, py)
 
     click_world(-1.0, 0.5)
-    page.wait_for_function("window.sandbox.state.scenario.agents.length === 1")
+    wait_for_js(page, "window.sandbox.state.scenario.agents.length === 1")
     click_world(1.0, 0.5)
-    page.wait_for_function("window.sandbox.state.scenario.agents.length === 2")
+    wait_for_js(page, "window.sandbox.state.scenario.agents.length === 2")
     agents = page.evaluate("window.sandbox.state.scenario.agents")
     assert agents[0]["start"] == pytest.approx([-1.0, 0.5], abs=0.02)
     assert agents[0]["goal"] == pytest.approx([1.0, -0.5], abs=0.02)  # mirrored through the centre
@@ -123,14 +134,14 @@ def test_sandbox_places_agents_by_clicking(live_server: Any, page: Any) -> None:
     page.wait_for_selector("#message:not([hidden])")
     assert "overlaps agent" in page.inner_text("#message")
     # the refused agent is listed (and drawn) so it can be removed or dragged elsewhere
-    page.wait_for_function("document.querySelectorAll('#agents-body tr').length === 3")
+    wait_for_js(page, "document.querySelectorAll('#agents-body tr').length === 3")
     page.click("#agents-body tr:nth-child(3) button.remove")
-    page.wait_for_function("document.getElementById('message').hidden")
+    wait_for_js(page, "document.getElementById('message').hidden")
     # a parameter out of range is refused with its field
     page.click("#agents-body tr:first-child details summary")
     page.fill("#agents-body tr:first-child input[data-param='lam']", "3")
     page.press("#agents-body tr:first-child input[data-param='lam']", "Enter")
-    page.wait_for_function("document.getElementById('message').textContent.includes('lam')")
+    wait_for_js(page, "document.getElementById('message').textContent.includes('lam')")
     assert "must lie in [0.0, 1.0]" in page.inner_text("#message")
     assert not page.js_errors  # type: ignore[attr-defined]
 
@@ -164,14 +175,14 @@ def test_a_logged_in_researcher_replays_a_study_stimulus(live_server: Any, page:
     csrf = login.json()["csrf_token"]
     page.goto(f"{live_server.url}/sandbox")
     page.wait_for_selector("#agents-body tr")
-    page.wait_for_function("document.querySelectorAll('#stimulus-select option:not([disabled])').length > 1")
+    wait_for_js(page, "document.querySelectorAll('#stimulus-select option:not([disabled])').length > 1")
     value = page.eval_on_selector_all("#stimulus-select option:not([disabled])",
                                       "os => os.map(o => o.value).filter(Boolean)[0]")
     page.select_option("#stimulus-select", value)
     with page.expect_request(lambda r: r.url.endswith("/replay/stimulus")) as sent:
         page.click("#replay-stimulus")
     assert sent.value.headers.get("x-csrf-token") == csrf
-    page.wait_for_function("/replaying|No 3D view/.test(document.getElementById('message').textContent)",
+    wait_for_js(page, "/replaying|No 3D view/.test(document.getElementById('message').textContent)",
                            timeout=30_000)
     assert "refused" not in page.inner_text("#message")
     assert not page.js_errors  # type: ignore[attr-defined]

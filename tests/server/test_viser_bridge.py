@@ -30,14 +30,14 @@ TIMEOUT_S = 15.0
 class MiniViserClient:
     """Connects like viser's browser client and keeps every scene/GUI message it receives."""
 
-    def __init__(self, url: str) -> None:
+    def __init__(self, url: str, **options: Any) -> None:
         import msgspec
         from websockets.sync.client import connect
 
         from viser import _messages
 
         self.ws = connect(url, subprotocols=[f"viser-v{viser.__version__}"],
-                          open_timeout=TIMEOUT_S, max_size=None)
+                          open_timeout=TIMEOUT_S, max_size=None, **options)
         camera = _messages.ViewerCameraMessage(
             wxyz=(1.0, 0.0, 0.0, 0.0), position=(3.0, 3.0, 3.0), fov=1.0, near=0.01, far=100.0,
             image_height=480, image_width=640, look_at=(0.0, 0.0, 0.0),
@@ -242,3 +242,36 @@ def test_the_workspace_is_drawn_from_its_outline() -> None:
         assert np.allclose(segments[:, 0, :2], outline[:-1], atol=1e-6)
         assert np.allclose(segments[:, 1, :2], outline[1:], atol=1e-6)
         assert np.all(segments[..., 2] == 0.0)
+
+
+def test_foreign_origins_and_hosts_get_no_session() -> None:
+    """A page of another site (its Origin), or a request naming another host (DNS rebinding),
+    is paired with no session: it sees a refusal and nothing of the session's scene."""
+    manager = SessionManager(1, nice=0)
+    viser_bridge = ViserBridge(manager.get, host="127.0.0.1", port=0,
+                               allowed_hosts=("127.0.0.1", "localhost")).start()
+    clients = []
+    try:
+        session = manager.create()
+        session.submit(p.GenerateIn(type="generate", generator="antipodal", n=3, seed=1,
+                                    planner="orca"))
+        _wait(lambda: session.scenario is not None, "a scenario")
+        url = _socket_url(viser_bridge, session.id)
+        for options in ({"origin": "http://evil.example"},
+                        {"additional_headers": {"Host": f"rebound.example:{viser_bridge.port}"}}):
+            client = MiniViserClient(url, **options)
+            clients.append(client)
+            note = client.wait_for(lambda m: m["type"] == "GuiMarkdownMessage", "a refusal")
+            assert "Refused" in str(note)
+        good = MiniViserClient(url, origin="http://127.0.0.1:8000")
+        clients.append(good)
+        good.wait_for(lambda m: m["type"] == "LineSegmentsMessage"
+                      and m["name"] == "/braid/agents/2", "the session's strands")
+        assert len(viser_bridge.views_of(session.id)) == 1  # only the allowed client's view
+        for refused in clients[:2]:
+            assert not refused.names("LineSegmentsMessage")
+    finally:
+        for client in clients:
+            client.close()
+        manager.close_all()
+        viser_bridge.stop()
