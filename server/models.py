@@ -153,7 +153,7 @@ class Participant(Base):
     consented_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     completed_at: Mapped[Optional[datetime]] = mapped_column(UTCDateTime)
     #: SHA-256 of the resume secret handed to the page at enrolment (proof of holding the session).
-    resume_secret_hash: Mapped[Optional[str]] = mapped_column(String(64))
+    resume_secret_hash: Mapped[Optional[str]] = mapped_column(String(64), index=True)
     #: Enrolments with this PROLIFIC_PID refused for lacking that proof, and the last one's time.
     identity_conflicts: Mapped[int] = mapped_column(Integer, server_default="0", default=0)
     last_conflict_at: Mapped[Optional[datetime]] = mapped_column(UTCDateTime)

@@ -102,8 +102,8 @@ def enrol(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: float,
     stored). Commits.
 
     A known PROLIFIC_PID resumes only with proof of holding that participant's session: the
-    same Prolific ``session_id`` as at enrolment, or the ``resume_secret`` the page was given,
-    or a researcher's release (:func:`release_participant`, once, revoking the older tokens).
+    same Prolific ``session_id`` as at enrolment, or the ``resume_secret`` the page was given
+    (which alone resumes a participant enrolled without a PROLIFIC_PID), or a researcher's release (:func:`release_participant`, once, revoking the older tokens).
     Without it the enrolment is refused (:class:`IdentityConflict`, counted for the dashboard)
     and nothing of that participant is shown. A completed participant with proof gets their
     state (completion code included) again; without proof, :class:`AlreadyCompleted`.
@@ -170,6 +170,15 @@ def _enrol_once(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: fl
         existing = session.execute(
             select(Participant)
             .where(Participant.study_id == study.id, Participant.prolific_pid == body.prolific_pid)
+        ).scalar_one_or_none()
+        if existing is not None:
+            return _resume(session, body, existing, ttl_s=ttl_s, now=now)
+    elif body.resume_secret is not None:
+        # A participant without Prolific ids resumes with the page's secret alone.
+        existing = session.execute(
+            select(Participant).where(Participant.study_id == study.id,
+                                      Participant.prolific_pid.is_(None),
+                                      Participant.resume_secret_hash == hash_token(body.resume_secret))
         ).scalar_one_or_none()
         if existing is not None:
             return _resume(session, body, existing, ttl_s=ttl_s, now=now)

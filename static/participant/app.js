@@ -3,10 +3,13 @@
 // answer each, score after each → debrief with the completion code once the last answer is
 // committed. A reload resumes at the next unanswered trial: the session token is kept in
 // localStorage under the study slug, and unacknowledged answers are re-sent with their ids.
+// The resume secret the server gives at enrolment is kept too: when the token has expired
+// (401) the page re-enrols with it (and the Prolific ids) and carries on, resending what was
+// pending. Enrolment is retried while the server is busy (429), saying so.
 
 import { $, node } from "../common/dom.js";
 import { api, ApiError } from "../common/http.js";
-import { StudyStore, flushPending, sendAnswer, sendPresented, uuid4 } from "./outbox.js";
+import { StudyStore, enrolWithRetry, flushPending, sendAnswer, sendPresented, uuid4 } from "./outbox.js";
 import { runTrial, keyAnswer } from "./trial.js";
 
 const slug = decodeURIComponent(location.pathname.replace(/\/+$/, "").split("/").pop() || "");
@@ -22,6 +25,52 @@ let study = null;     // GET /api/studies/{slug}
 let state = null;     // the session state from the server
 let token = null;
 let correctCount = 0;
+
+/** The Prolific ids of this page's URL, else those enrolled with (kept in the store). */
+function prolificIds() {
+  const fromQuery = Object.fromEntries(Object.entries(prolific).filter(([, v]) => v));
+  return Object.keys(fromQuery).length ? fromQuery : store.prolific;
+}
+
+/** The body that enrols, or resumes this participant (with the stored resume secret). */
+function enrolmentBody() {
+  const body = { consent: true, ...prolificIds() };
+  if (store.resumeSecret) body.resume_secret = store.resumeSecret;
+  return body;
+}
+
+function busy(attempt, waitMs) {
+  message("The study is busy", `Many people are starting right now. Waiting for a place… ` +
+    `(trying again in ${Math.ceil(waitMs / 1000)} s, attempt ${attempt})`);
+}
+
+function keepEnrolment(data) {
+  token = data.session_token;
+  store.token = token;
+  store.resumeSecret = data.resume_secret;
+  store.prolific = prolificIds();
+}
+
+let renewing = null;
+/** The outbox's view of the session: the current token, and a renewal on 401 (the token
+ * expired): re-enrol with the resume secret (or the Prolific ids), which resumes this same
+ * participant; refused (409: another browser holds it) → the error is thrown. */
+const session = {
+  get token() { return token; },
+  renew() {
+    if (!store.resumeSecret && !prolificIds().prolific_pid) {
+      return Promise.reject(new ApiError(401, { detail: "Your session has expired and cannot be resumed in this browser." }));
+    }
+    if (!renewing) {
+      const screen = document.body.dataset.screen;
+      renewing = enrolWithRetry(slug, enrolmentBody(), (attempt, waitMs) => {
+        if (screen !== "trial") $("save-status").textContent = `Reconnecting… (the study is busy, retrying in ${Math.ceil(waitMs / 1000)} s)`;
+      }).then((data) => { keepEnrolment(data); return token; })
+        .finally(() => { renewing = null; });
+    }
+    return renewing;
+  },
+};
 
 function show(name) {
   for (const screen of document.querySelectorAll(".screen")) screen.hidden = screen.dataset.screen !== name;
@@ -125,7 +174,13 @@ function countCorrect() {
 }
 
 async function refreshState() {
-  state = await api("/api/session", { sessionToken: token });
+  try {
+    state = await api("/api/session", { sessionToken: token });
+  } catch (error) {
+    if (!(error instanceof ApiError && error.status === 401)) throw error;
+    await session.renew();
+    state = await api("/api/session", { sessionToken: token });
+  }
   correctCount = countCorrect();
   updateStats();
 }
@@ -145,7 +200,7 @@ async function trials() {
     const presentationId = uuid4();
     let presented = Promise.resolve(null);
     const result = await playOne(trial.video_url, (atMs) => {
-      presented = sendPresented(token, trial.index, presentationId, atMs);
+      presented = sendPresented(session, trial.index, presentationId, atMs);
     });
     const body = {
       client_answer_id: uuid4(),
@@ -172,13 +227,18 @@ async function trials() {
     show("feedback");
 
     await presented;
-    const ack = await sendAnswer(store, token, body, (attempt) => {
-      $("save-status").textContent = `Saving… (connection problem, retry ${attempt})`;
+    const ack = await sendAnswer(store, session, body, (attempt, error) => {
+      $("save-status").textContent = error && error.status === 429
+        ? `Saving… (the server is busy, retry ${attempt})`
+        : `Saving… (connection problem, retry ${attempt})`;
     });
-    if (ack.conflict) {
-      // That trial was answered elsewhere (another tab): take the server's word.
+    if (ack.conflict || ack.refused) {
+      // That trial was answered elsewhere (another tab), or the answer was refused: it was kept
+      // for the researcher (quarantine); take the server's word for where we are.
       await refreshState();
-      $("save-status").textContent = "This video was already answered.";
+      $("save-status").textContent = ack.conflict
+        ? "This video was already answered."
+        : "This answer could not be counted; it was kept and reported to the researcher.";
     } else {
       applyAck(ack);
       updateStats();
@@ -213,16 +273,19 @@ function debrief() {
 
 async function resume() {
   token = store.token;
-  if (!token) return false;
+  const pending = Object.keys(store.pending()).length;
+  if (!token && !(pending && (store.resumeSecret || prolificIds().prolific_pid))) return false;
   try {
-    await flushPending(store, token,
+    if (!token) await session.renew();
+    await flushPending(store, session,
       () => message("Reconnecting…", "Saving your last answer, please wait."),
-      (ack) => { if (ack && !ack.conflict) store.setOutcome(ack.trial_index, ack.correct); });
+      (ack) => { if (ack && !ack.conflict && !ack.refused) store.setOutcome(ack.trial_index, ack.correct); });
     await refreshState();
     return true;
   } catch (error) {
+    if (error instanceof ApiError && error.status === 409) throw error;  // shown by main()
     if (error instanceof ApiError && (error.status === 401 || error.status === 403 || error.status === 404)) {
-      store.clear();
+      store.clear();  // the token only: answers still pending stay in the outbox
       token = null;
       return false;
     }
@@ -241,16 +304,17 @@ async function enrol() {
     message("Thank you", "You chose not to take part. Nothing about you was recorded; you can close this tab.");
     return false;
   }
-  const body = { consent: true };
-  for (const [key, value] of Object.entries(prolific)) if (value) body[key] = value;
   try {
-    const data = await api(`/api/studies/${encodeURIComponent(slug)}/sessions`, { method: "POST", body });
-    token = data.session_token;
-    store.token = token;
+    const data = await enrolWithRetry(slug, enrolmentBody(), busy);
+    keepEnrolment(data);
     state = data.state;
   } catch (error) {
     if (error instanceof ApiError && error.status === 409) {
-      message("Already completed", "You have already completed this study. Thank you!");
+      if (/already completed/i.test(error.detail)) {
+        message("Already completed", "You have already completed this study. Thank you!");
+      } else {
+        message("We cannot continue here", error.detail);
+      }
       return false;
     }
     if (error instanceof ApiError && error.status === 403) {
@@ -259,8 +323,8 @@ async function enrol() {
     }
     throw error;
   }
-  // A returning participant (same PROLIFIC_PID, not completed) resumes where they were.
-  if (state.answered && state.answered.length > 0) return true;
+  // A returning participant (same PROLIFIC_PID with proof) resumes where they were.
+  if (state.completed || (state.answered && state.answered.length > 0)) return true;
 
   $("instructions-text").replaceChildren(
     ...String(study.instructions || "").split(/\n\s*\n/).filter(Boolean).map((para) => node("p", {}, para)),
@@ -308,6 +372,10 @@ document.addEventListener("keydown", (event) => {
 
 main().catch((error) => {
   console.error(error);
+  if (error instanceof ApiError && error.status === 409) {
+    message("We cannot continue here", error.detail);
+    return;
+  }
   message("Something went wrong", `${error.message || error}. Reload the page to continue where you were.`);
 });
 

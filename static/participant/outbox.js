@@ -4,6 +4,11 @@
 // it stays there until the server acknowledges it (a 200 with the committed answer). Sending is
 // retried with exponential backoff and always with the same id, so the server stores each
 // answer exactly once (the answers endpoint is idempotent on client_answer_id).
+//
+// Nothing vanishes: on 401 (the session token expired) the page's session is renewed (it
+// re-enrols with the stored resume secret and Prolific ids) and the answer is resent; an answer
+// the server refuses (409/422...) is reported to POST /api/session/quarantine, which the
+// researcher sees, and kept in the store's `refused` list; it leaves `pending` only then.
 
 import { api, ApiError } from "../common/http.js";
 
@@ -42,6 +47,19 @@ export class StudyStore {
   }
   get token() { return storageGet(this.prefix + "token", null); }
   set token(value) { storageSet(this.prefix + "token", value); }
+  /** The secret the server gave at enrolment: with it this participant resumes anywhere. */
+  get resumeSecret() { return storageGet(this.prefix + "resume", null); }
+  set resumeSecret(value) { if (value) storageSet(this.prefix + "resume", value); }
+  /** The Prolific ids enrolled with (so a reload without the query can still resume). */
+  get prolific() { return storageGet(this.prefix + "prolific", {}); }
+  set prolific(value) { storageSet(this.prefix + "prolific", value); }
+  /** Answers the server refused, kept (and reported) instead of dropped. */
+  refused() { return storageGet(this.prefix + "refused", []); }
+  addRefused(entry) {
+    const all = this.refused().filter((e) => e.body.client_answer_id !== entry.body.client_answer_id);
+    all.push(entry);
+    storageSet(this.prefix + "refused", all.slice(-200));
+  }
   pending() { return storageGet(this.prefix + "pending", {}); }
   addPending(body) {
     const all = this.pending();
@@ -60,8 +78,9 @@ export class StudyStore {
     all[trialIndex] = Boolean(correct);
     storageSet(this.prefix + "outcomes", all);
   }
+  /** Forget the session (token and outcomes); pending and refused answers are kept. */
   clear() {
-    for (const key of ["token", "pending", "outcomes"]) storageSet(this.prefix + key, null);
+    for (const key of ["token", "outcomes"]) storageSet(this.prefix + key, null);
   }
 }
 
@@ -81,41 +100,89 @@ function retryDelayMs(attempt, error) {
 }
 
 /**
- * Send one stored answer until the server acknowledges it.
- *
- * Network failures, 5xx, 408 and 429 are retried with backoff (0.5 s doubling, at most 15 s,
- * honouring Retry-After) with the same client_answer_id. Resolves to the server's body, or to
- * `{conflict: true}` on 409 (that trial already has another answer). Other 4xx are permanent:
- * the answer is dropped from the outbox and the ApiError is thrown.
- * `onAttempt(attempt, error)` is called before each retry (for a "retrying…" message).
+ * The page's participant session as the outbox uses it: `token` (current) and `renew()`, which
+ * gets a new token when the old one is refused with 401 (re-enrolment with the stored resume
+ * secret and Prolific ids; it throws when that is refused, e.g. 409) and resolves to it.
+ * A plain token string is accepted too (no renewal: a 401 is then thrown).
  */
-export async function sendAnswer(store, token, body, onAttempt = () => {}) {
+function asSession(session) {
+  if (session && typeof session === "object") return session;
+  return { token: session, renew: async () => { throw new ApiError(401, { detail: "session expired" }); } };
+}
+
+/** POST with the session's token: transient failures retried with backoff, a 401 renewed once
+ * per attempt and resent; resolves to the body or throws the permanent ApiError. */
+async function postWithSession(path, body, session, onAttempt) {
   for (let attempt = 0; ; attempt++) {
     try {
-      const data = await api("/api/session/answers", { method: "POST", body, sessionToken: token });
-      store.removePending(body.client_answer_id);
-      return data;
+      return await api(path, { method: "POST", body, sessionToken: session.token });
     } catch (error) {
       const status = failedStatus(error);
-      if (status === 409) {
-        store.removePending(body.client_answer_id);
-        return { conflict: true };
+      if (status === 401) {
+        await session.renew();  // throws when the server will not let this page resume
+        continue;
       }
-      if (!isTransient(status)) {
-        store.removePending(body.client_answer_id);
-        throw error;
-      }
-      const wait = retryDelayMs(attempt, error);
+      if (!isTransient(status)) throw error;
       onAttempt(attempt + 1, error);
-      await sleep(wait);
+      await sleep(retryDelayMs(attempt, error));
     }
   }
 }
 
+/**
+ * Keep an answer the server refused: report it to the quarantine the researcher reads (retried
+ * like answers), then move it from `pending` to the store's `refused` list. If even the report
+ * is refused, the answer stays in `refused` locally (and the error is logged), never dropped.
+ */
+async function quarantine(store, session, body, error, onAttempt) {
+  const report = {
+    client_answer_id: String(body.client_answer_id).replace(/[^A-Za-z0-9_-]/g, "").slice(0, 64) || "unknown",
+    status: error.status,
+    detail: String(error.detail || "").slice(0, 2000),
+    body,
+  };
+  let reported = false;
+  try {
+    await postWithSession("/api/session/quarantine", report, session, onAttempt);
+    reported = true;
+  } catch (reportError) {
+    console.error("the refused answer could not be reported; it is kept in this browser", reportError);
+  }
+  store.addRefused({ body, status: error.status, detail: error.detail, reported });
+  store.removePending(body.client_answer_id);
+}
+
+/**
+ * Send one stored answer until the server acknowledges it.
+ *
+ * Network failures, 5xx, 408 and 429 are retried with backoff (0.5 s doubling, at most 15 s,
+ * honouring Retry-After) with the same client_answer_id; a 401 renews the session
+ * (`session.renew()`) and resends. Resolves to the server's body; on 409 (that trial already
+ * has another answer) to `{conflict: true}`, on another refusal (422...) to
+ * `{refused: true, status, detail}` — in both cases after the answer was reported to the
+ * quarantine and kept (see `quarantine`). Throws only when the session cannot be renewed (the
+ * answer then stays pending for the next page load).
+ * `onAttempt(attempt, error)` is called before each retry (for a "retrying…" message).
+ */
+export async function sendAnswer(store, session, body, onAttempt = () => {}) {
+  session = asSession(session);
+  try {
+    const data = await postWithSession("/api/session/answers", body, session, onAttempt);
+    store.removePending(body.client_answer_id);
+    return data;
+  } catch (error) {
+    const status = failedStatus(error);
+    if (status === 0 || status === 401) throw error;  // not a refusal of the answer: keep it pending
+    await quarantine(store, session, body, error, onAttempt);
+    if (status === 409) return { conflict: true };
+    return { refused: true, status, detail: error.detail };
+  }
+}
+
 /** Send every answer left in the outbox (after a reload), in trial order. */
-export async function flushPending(store, token, onAttempt, onAck = () => {}) {
+export async function flushPending(store, session, onAttempt, onAck = () => {}) {
   const pending = Object.values(store.pending()).sort((a, b) => a.trial_index - b.trial_index);
-  for (const body of pending) onAck(await sendAnswer(store, token, body, onAttempt));
+  for (const body of pending) onAck(await sendAnswer(store, session, body, onAttempt));
 }
 
 /**
@@ -126,16 +193,32 @@ export async function flushPending(store, token, onAttempt, onAck = () => {}) {
  * `{conflict: true}` on 409 (not the next unanswered trial); other 4xx resolve to
  * `{error}` — the report is bookkeeping, the participant sees nothing of it.
  */
-export async function sendPresented(token, trialIndex, presentationId, presentedAtMs) {
+export async function sendPresented(session, trialIndex, presentationId, presentedAtMs) {
+  session = asSession(session);
   const body = { client_presentation_id: presentationId, client_presented_at: presentedAtMs };
+  try {
+    return await postWithSession(`/api/session/trials/${trialIndex}/presented`, body, session, () => {});
+  } catch (error) {
+    if (failedStatus(error) === 409) return { conflict: true };
+    return { error };
+  }
+}
+
+/**
+ * Enrol (or resume) with retries: a 429 (the server is busy: too many people starting at once)
+ * or a transient failure waits with backoff, honouring Retry-After, and tries again;
+ * `onBusy(attempt, waitMs)` is called before each wait (for a "please wait" message). Resolves
+ * to the server's body or throws the permanent ApiError (403 closed, 409 refused...).
+ */
+export async function enrolWithRetry(slug, body, onBusy = () => {}) {
   for (let attempt = 0; ; attempt++) {
     try {
-      return await api(`/api/session/trials/${trialIndex}/presented`, { method: "POST", body, sessionToken: token });
+      return await api(`/api/studies/${encodeURIComponent(slug)}/sessions`, { method: "POST", body });
     } catch (error) {
-      const status = failedStatus(error);
-      if (status === 409) return { conflict: true };
-      if (!isTransient(status)) return { error };
-      await sleep(retryDelayMs(attempt, error));
+      if (!isTransient(failedStatus(error))) throw error;
+      const wait = retryDelayMs(Math.min(attempt, 6), error);
+      onBusy(attempt + 1, wait);
+      await sleep(wait);
     }
   }
 }

@@ -26,7 +26,7 @@ def _ready_and_play(page: Any, key: str, screenshot: Any = None) -> None:
     page.locator("#screen-ready").wait_for(state="visible")
     page.keyboard.press("Space")
     page.locator("#screen-trial video").wait_for(state="attached")
-    page.wait_for_function("!document.getElementById('answer-left').disabled")
+    page.locator("#answer-left:not([disabled])").wait_for()
     page.wait_for_timeout(250)  # let a few frames play: media time and frame counts are > 0
     if screenshot is not None:
         page.screenshot(path=str(screenshot))
@@ -167,7 +167,7 @@ def test_reload_resumes_and_lost_acks_are_stored_once(page: Any, live_server: Li
                               and r.request.method == "POST") as presented:
         page.keyboard.press("Space")
     assert presented.value.status == 200 and presented.value.json()["presentations"] == 1
-    page.wait_for_function("!document.getElementById('answer-left').disabled")
+    page.locator("#answer-left:not([disabled])").wait_for()
     page.reload()
     page.locator("#screen-ready").wait_for(state="visible")
     assert page.inner_text("#ready-title") == f"Video 3 of {DEMO_TRIALS}"
@@ -199,3 +199,70 @@ def test_declining_consent_posts_only_a_decline(page: Any, live_server: LiveServ
         after = client.get(f"/api/admin/studies/{DEMO_SLUG}/progress").json()
     assert after["declined"] == before["declined"] + 1
     assert after["started"] == before["started"]
+
+
+def test_expired_token_resumes_and_refused_answers_are_kept(page: Any, live_server: LiveServer) -> None:
+    """Nothing vanishes client-side: a 401 (token past its lifetime) renews the session with
+    the stored resume secret and resends the answer; an answer the server refuses is reported
+    to the quarantine the researcher reads and kept in the page's storage."""
+    from server.models import ParticipantSession, utcnow
+    from sqlalchemy import update
+
+    pid = "PIDEXPIRE004"
+    _start(page, live_server, pid)
+    assert page.evaluate(f"JSON.parse(localStorage.getItem('socnav:{DEMO_SLUG}:resume'))")
+    # Every token of the participant expires (as after 24 h).
+    with live_server.database.transaction() as session:
+        session.execute(update(ParticipantSession).values(expires_at=utcnow()))
+    statuses = []
+    page.on("response", lambda r: statuses.append((r.url.split(live_server.url)[-1], r.status))
+            if r.request.method == "POST" else None)
+    _answer_trial(page, "ArrowLeft")
+    answers = [s for u, s in statuses if u == "/api/session/answers"]
+    assert 401 in [s for u, s in statuses if u.startswith("/api/session")], statuses
+    assert answers[-1] == 200, statuses
+    assert (f"/api/studies/{DEMO_SLUG}/sessions", 200) in statuses  # resumed, not a new participant
+    page.keyboard.press("Enter")
+
+    # Trial 2: the server refuses the answer (422, as a server-side validation would).
+    def refuse(route: Any) -> None:
+        route.fulfill(status=422, content_type="application/json",
+                      body='{"detail": "trial_index 1 is beyond this participant\'s trials"}')
+
+    page.route("**/api/session/answers", refuse)
+    _ready_and_play(page, "d")
+    page.locator("#save-status", has_text="kept and reported").wait_for()
+    page.unroute("**/api/session/answers")
+    refused = page.evaluate(f"JSON.parse(localStorage.getItem('socnav:{DEMO_SLUG}:refused'))")
+    assert len(refused) == 1 and refused[0]["reported"] is True and refused[0]["status"] == 422
+    assert page.evaluate(f"localStorage.getItem('socnav:{DEMO_SLUG}:pending')") is None
+    with live_server.admin_client() as client:
+        kept = client.get(f"/api/admin/studies/{DEMO_SLUG}/quarantine").json()
+    mine = [row for row in kept if row["prolific_pid"] == pid]
+    assert [row["body"]["client_answer_id"] for row in mine] == [refused[0]["body"]["client_answer_id"]]
+    assert mine[0]["status"] == 422 and mine[0]["trial_index"] == 1
+    assert not page.js_errors, page.js_errors
+    # One participant: the renewal resumed the same one.
+    assert len({row["participant_id"] for row in _export_rows(live_server, pid)}) == 1
+
+
+def test_a_busy_server_is_waited_for_not_given_up_on(page: Any, live_server: LiveServer) -> None:
+    """A 429 at enrolment (the server busy) is retried with backoff, saying so."""
+    refusals = {"left": 2}
+
+    def busy(route: Any) -> None:
+        if refusals["left"] > 0:
+            refusals["left"] -= 1
+            route.fulfill(status=429, headers={"Retry-After": "1"}, content_type="application/json",
+                          body='{"detail": "too many requests; retry later"}')
+        else:
+            route.continue_()
+
+    page.route(f"**/api/studies/{DEMO_SLUG}/sessions", busy)
+    page.goto(f"{live_server.url}/study/{DEMO_SLUG}?PROLIFIC_PID=PIDBUSY005&SESSION_ID=SBUSY")
+    page.locator("#screen-consent").wait_for(state="visible")
+    page.click("#consent-yes")
+    page.locator("#message-title", has_text="busy").wait_for()
+    page.locator("#screen-instructions").wait_for(state="visible", timeout=20_000)
+    assert refusals["left"] == 0
+    assert not page.js_errors, page.js_errors

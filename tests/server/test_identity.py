@@ -211,3 +211,18 @@ def test_client_address_trusts_only_named_proxies() -> None:
     assert client_address(request("10.0.0.1", ["10.0.0.0/8"], **{"x-forwarded-for": "junk"})) == "10.0.0.1"
     assert not request_is_https(request("127.0.0.1", [], **xff))
     assert request_is_https(request("10.0.0.1", ["10.0.0.0/8"], **xff))
+
+
+def test_a_participant_without_prolific_ids_resumes_with_the_secret(client: Any,
+                                                                    fake_study: Any,
+                                                                    answer_body: Any) -> None:
+    first = client.post("/api/studies/test/sessions", json={"consent": True}).json()
+    assert client.post("/api/session/answers", json=answer_body(0),
+                       headers=headers(first["session_token"])).status_code == 200
+    again = client.post("/api/studies/test/sessions",
+                        json={"consent": True, "resume_secret": first["resume_secret"]})
+    assert again.status_code == 200 and again.json()["state"]["answered"] == [0]
+    # A wrong secret is simply a new participant (nothing of the other is shown).
+    other = client.post("/api/studies/test/sessions",
+                        json={"consent": True, "resume_secret": "y" * 43})
+    assert other.status_code == 201 and other.json()["state"]["answered"] == []

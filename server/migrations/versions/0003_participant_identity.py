@@ -31,6 +31,8 @@ def upgrade() -> None:
                                       nullable=True))
         batch_op.add_column(sa.Column('released_until', sa.DateTime(timezone=True),
                                       nullable=True))
+        batch_op.create_index(batch_op.f('ix_participant_resume_secret_hash'),
+                              ['resume_secret_hash'], unique=False)
     op.create_table(
         'quarantined_answer',
         sa.Column('id', sa.Integer(), nullable=False),
@@ -59,6 +61,7 @@ def downgrade() -> None:
         batch_op.drop_index(batch_op.f('ix_quarantined_answer_participant_id'))
     op.drop_table('quarantined_answer')
     with op.batch_alter_table('participant') as batch_op:
+        batch_op.drop_index(batch_op.f('ix_participant_resume_secret_hash'))
         batch_op.drop_column('released_until')
         batch_op.drop_column('last_conflict_at')
         batch_op.drop_column('identity_conflicts')
