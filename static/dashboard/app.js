@@ -212,6 +212,7 @@ async function renderAnalysis(slug, includeBots) {
   $("analysis-error").hidden = true;
   $("analysis-notes").hidden = true;
   $("analysis-summary").textContent = "Computing…";
+  renderParticipantIssues(slug);
   for (const id of ["plot-correct-time", "plot-passing-time", "plot-error-rate", "mixed-model"]) $(id).replaceChildren();
 
   let a;
@@ -223,6 +224,43 @@ async function renderAnalysis(slug, includeBots) {
     return handleError(error, $("analysis-error"));
   }
   if (mine === analysisRequest) drawAnalysis(a);
+}
+
+/** Identity conflicts (with a release button each) and refused answers of a study. */
+async function renderParticipantIssues(slug) {
+  const base = `/api/admin/studies/${encodeURIComponent(slug)}`;
+  let conflicts, refused;
+  try {
+    [conflicts, refused] = await Promise.all([api(`${base}/participants/conflicts`), api(`${base}/quarantine`)]);
+  } catch (error) {
+    return handleError(error);
+  }
+  const when = (iso) => (iso ? new Date(iso).toLocaleString() : "–");
+  $("conflicts-empty").hidden = conflicts.length > 0;
+  $("conflicts-body").replaceChildren(...conflicts.map((c) => node("tr", { dataset: { participant: c.participant_id } },
+    node("td", {}, c.prolific_pid ?? "–"),
+    node("td", { class: "num" }, c.conflicts),
+    node("td", {}, when(c.last_conflict_at)),
+    node("td", {}, c.completed ? "completed" : c.released_until ? `released until ${when(c.released_until)}` : "in progress"),
+    node("td", { class: "actions" }, c.completed ? null : node("button", {
+      class: "release",
+      onclick: async () => {
+        try {
+          await api(`${base}/participants/${c.participant_id}/release`, { method: "POST" });
+          flash(`Released ${c.prolific_pid}: their next visit continues their session.`);
+        } catch (error) {
+          handleError(error);
+        }
+        renderParticipantIssues(slug);
+      },
+    }, "Release")))));
+  $("quarantine-empty").hidden = refused.length > 0;
+  $("quarantine-body").replaceChildren(...refused.map((q) => node("tr", {},
+    node("td", {}, q.prolific_pid ?? `#${q.participant_id}`),
+    node("td", { class: "num" }, q.trial_index ?? "–"),
+    node("td", { class: "num" }, q.status),
+    node("td", { title: JSON.stringify(q.body) }, q.detail),
+    node("td", {}, when(q.reported_at)))));
 }
 
 function drawAnalysis(a) {

@@ -139,3 +139,37 @@ def test_analysis_page_draws_the_fig_5_8_plots(page: Any, live_server: Any, bot_
     page.click("#logout")
     page.locator("#view-login").wait_for(state="visible")
     assert page.request.get(live_server.url + href).status == 401
+
+
+def test_the_researcher_releases_a_refused_participant(page: Any, live_server: Any) -> None:
+    """An identity conflict is listed on the study's page; Release lets that PROLIFIC_PID's next
+    enrolment continue its session. A refused answer the page reported is listed too."""
+    import httpx
+
+    pid = "PIDCONFLICT9"
+    with httpx.Client(base_url=live_server.url, timeout=30) as client:
+        first = client.post("/api/studies/demo/sessions",
+                            json={"consent": True, "prolific_pid": pid, "session_id": "FIRST"})
+        assert first.status_code == 201
+        token = first.json()["session_token"]
+        came_back = {"consent": True, "prolific_pid": pid, "session_id": "SECOND"}
+        assert client.post("/api/studies/demo/sessions", json=came_back).status_code == 409
+        report = {"client_answer_id": "kept-1", "status": 422, "detail": "refused for the test",
+                  "body": {"trial_index": 2, "answer": "left"}}
+        assert client.post("/api/session/quarantine", json=report,
+                           headers={"X-Session-Token": token}).status_code == 200
+
+    _login(page, live_server)
+    page.goto(f"{live_server.url}/dashboard#/studies/demo/analysis")
+    row = page.locator("#conflicts-body tr", has_text=pid)
+    row.wait_for()
+    assert "in progress" in row.inner_text()
+    assert page.locator("#quarantine-body tr", has_text="refused for the test").count() == 1
+    row.locator("button.release").click()
+    page.locator("#conflicts-body tr", has_text="released until").wait_for()
+    assert not page.js_errors, page.js_errors
+
+    with httpx.Client(base_url=live_server.url, timeout=30) as client:
+        resumed = client.post("/api/studies/demo/sessions", json=came_back)
+    assert resumed.status_code == 200
+    assert resumed.json()["state"]["trials"] == first.json()["state"]["trials"]
