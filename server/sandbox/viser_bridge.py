@@ -575,16 +575,21 @@ class ViserBridge:
             return [v for v in self._views.values() if v.session_id == session_id]
 
     def refusal(self, client_id: int) -> Optional[str]:
-        """Why client ``client_id``'s websocket request is refused (its ``Host`` or its
-        ``Origin`` is not an allowed host), or ``None``."""
-        if "*" in self.allowed_hosts:
-            return None
+        """Why client ``client_id``'s websocket request is refused, or ``None``: its ``Host``
+        is not an allowed host, or its ``Origin`` (a browser's page) is not one — with any
+        host allowed (``"*"``), the page's host name must be the one viser was reached at."""
         headers = client_request_headers(self.server, client_id)
-        if not host_allowed(_hostname(headers.get("host")), self.allowed_hosts):
+        host = _hostname(headers.get("host"))
+        if not host_allowed(host, self.allowed_hosts):
             return f"the host {headers.get('host')!r} is not one this server answers to"
         origin = headers.get("origin")
-        if origin is not None and not host_allowed(_hostname(origin), self.allowed_hosts):
-            return f"pages from {origin!r} may not open this server's 3D views"
+        if origin is not None:
+            page = _hostname(origin)
+            same_site = page is not None and host is not None and page.lower() == host.lower()
+            allowed = same_site if "*" in self.allowed_hosts else \
+                host_allowed(page, self.allowed_hosts)
+            if not allowed:
+                return f"pages from {origin!r} may not open this server's 3D views"
         return None
 
     def _on_connect(self, client: Any) -> None:

@@ -270,6 +270,12 @@ def test_foreign_origins_and_hosts_get_no_session() -> None:
         assert len(viser_bridge.views_of(session.id)) == 1  # only the allowed client's view
         for refused in clients[:2]:
             assert not refused.names("LineSegmentsMessage")
+        # Any host allowed (a server on 0.0.0.0): the page must come from viser's host name.
+        viser_bridge.allowed_hosts = ("*",)
+        other = MiniViserClient(url, origin="http://evil.example")
+        clients.append(other)
+        assert "Refused" in str(other.wait_for(lambda m: m["type"] == "GuiMarkdownMessage",
+                                               "a refusal"))
     finally:
         for client in clients:
             client.close()
