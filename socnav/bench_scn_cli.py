@@ -62,6 +62,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     crowd.add_argument("--out", type=Path, default=DEFAULT_CROWD_OUT, metavar="DIR",
                        help=f"output folder (default {DEFAULT_CROWD_OUT})")
     crowd.add_argument("--quick", action="store_true", help="4 scenes: a smoke run")
+    crowd.add_argument("--model", choices=("analytic", "learned"), default="analytic",
+                       help="the SCN agent's topology model (default analytic; learned: the "
+                            "shipped seq2seq LSTM, needs PyTorch)")
     _backend(crowd)
     crowd.set_defaults(func=handle_crowd)
 
@@ -91,7 +94,7 @@ def handle_crowd(args: argparse.Namespace) -> int:
 
     results = run_crowd_study(scenarios=args.scenarios, seed=args.seed, out=args.out,
                               quick=args.quick, workers=args.workers, ray=args.ray,
-                              progress=not args.no_progress)
+                              progress=not args.no_progress, scn_params={"model": args.model})
     print(format_crowd_report(results))
     _print_files(results.files)
     return 0
