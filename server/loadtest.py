@@ -366,20 +366,21 @@ def bench_server_with_sandbox(*, participants: int = 50, concurrency: int = 50,
         print(f"server: own process on {own.url} (SQLite, synchronous={synchronous}), "
               f"{os.cpu_count()} cores", file=out)
 
-        def phase(tag: str) -> list[BotResult]:
+        def phase(tag: str, phase_seed: int) -> list[BotResult]:
+            # Each phase its own seed: the bots draw their answers' ids from it.
             return run_coroutine(run_bots(own.url, slug, participants, concurrency=concurrency,
                                           stimuli=stimuli, faults=faults, time_scale=time_scale,
-                                          seed=seed, ramp_s=ramp_s,
+                                          seed=phase_seed, ramp_s=ramp_s,
                                           pid_prefix=f"BENCH{int(time.time())}x{seed}x{tag}"))
 
-        baseline = phase("base")
+        baseline = phase("base", 2 * seed)
         ws_url = "ws" + own.url[len("http"):] + "/api/sandbox/ws"
         started = time.monotonic()
         load = LoadProcess(ws_url, sessions=sandbox_sessions, agents=sandbox_agents,
                            planner=sandbox_planner, seconds=600.0)
         try:
             time.sleep(warmup_s)
-            loaded = phase("sandbox")
+            loaded = phase("sandbox", 2 * seed + 1)
         finally:
             load_counts = load.stop()
             load_s = time.monotonic() - started
