@@ -514,3 +514,23 @@ def episode_metrics(episode: Any, *, angle: float = DEFAULT_PROJECTION_ANGLE,
         "success": bool(episode.success),
         "collisions": int(episode.collisions.shape[0]),
     }
+
+
+# ----------------------------------------------------------------------------- community set
+#
+# The metric set of Francis et al., "Principles and Guidelines for Evaluating Social Robot
+# Navigation Algorithms" (success, collisions, time-out, failure to progress, stalled time,
+# time, path length, SPL, velocity/acceleration/jerk, clearing distance, space compliance,
+# minimum distance and time to collision), per robot agent: defined in
+# :mod:`planners.social_metrics` (which imports nothing of this module) and re-exported here.
+
+from planners.social_metrics import (SOCIAL_METRIC_TABLE, SocialNavigationMetrics,  # noqa: E402
+                                     agent_collisions, failed_to_progress,
+                                     minimum_time_to_collision, personal_space_fraction,
+                                     social_navigation_metrics, stalled_time, surface_gaps,
+                                     success_weighted_path_length, wall_collisions)
+
+__all__ += ["SOCIAL_METRIC_TABLE", "SocialNavigationMetrics", "agent_collisions",
+            "failed_to_progress", "minimum_time_to_collision", "personal_space_fraction",
+            "social_navigation_metrics", "stalled_time", "surface_gaps",
+            "success_weighted_path_length", "wall_collisions"]
