@@ -9,7 +9,7 @@ or the time limit is reached. Collisions (discs overlapping) are recorded, never
 
 Callers drive a running simulation only through its public operations (:meth:`Simulation.step`,
 :meth:`~Simulation.override_velocity`, :meth:`~Simulation.reactivate`,
-:meth:`~Simulation.restart`) and read it through :meth:`~Simulation.snapshot`,
+:meth:`~Simulation.set_goal`, :meth:`~Simulation.restart`) and read it through :meth:`~Simulation.snapshot`,
 :meth:`~Simulation.trajectory` and :meth:`~Simulation.episode`; the arrays it exposes are
 read-only.
 """
@@ -174,6 +174,31 @@ class Simulation:
             InvalidCommand: for an unknown agent.
         """
         self._arrived[self._agent(agent)] = False
+
+    def set_goal(self, agent: int, goal: np.ndarray) -> None:
+        """Give agent ``agent`` a new goal from now on, as a :class:`~planners.world.GoalChange`
+        at the current time would: it is the goal pursued at the current sample (the one the
+        next :meth:`step` is planned for), the agent is no longer arrived and its arrival time
+        is NaN until it reaches the new goal. For goals chosen while the run goes (e.g. the
+        lab study's gong cycle, thesis §6.2.3), where no schedule can be written in advance.
+
+        Args:
+            agent: the agent's index, ``0 <= agent < n``.
+            goal: ``(2,)`` metres, finite and inside the workspace.
+
+        Raises:
+            InvalidCommand: for an unknown agent or a goal that is not a finite ``(2,)`` point
+                inside the workspace.
+        """
+        index = self._agent(agent)
+        point = np.asarray(goal, dtype=float)
+        if point.shape != (2,) or not np.all(np.isfinite(point)) \
+                or not bool(self.scenario.workspace.contains(point[None])[0]):
+            raise InvalidCommand(f"goal of agent {index} must be a finite (x, y) point inside "
+                                 f"the workspace (m), got {goal!r}")
+        self._goals[self.step_index, index] = point
+        self._arrived[index] = False
+        self._arrival_times[index] = np.nan
 
     def _agent(self, agent: int) -> int:
         if isinstance(agent, bool) or not isinstance(agent, (int, np.integer)) \

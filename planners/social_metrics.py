@@ -232,8 +232,8 @@ def minimum_time_to_collision(positions: np.ndarray, times: np.ndarray, radii: n
     disc = b * b - 4.0 * a * c
     closing = (a > 0) & (b < 0) & (disc >= 0)
     with np.errstate(invalid="ignore", divide="ignore"):
-        tau = np.where(closing, (-b - np.sqrt(np.maximum(disc, 0.0))) / (2.0 * np.where(a > 0, a, 1.0)),
-                       np.inf)
+        root = (-b - np.sqrt(np.maximum(disc, 0.0))) / (2.0 * np.where(a > 0, a, 1.0))
+        tau = np.where(closing, root, np.inf)
     tau = np.where(c <= 0, 0.0, tau)
     return float(tau.min())
 

@@ -233,3 +233,29 @@ def test_recorded_collisions_are_the_kernels_collision_onsets():
         episode = simulate(antipodal(6, seed=seed, planner="straight", time_limit=8.0))
         np.testing.assert_array_equal(episode.collisions,
                                       collision_onsets(episode.positions, episode.scenario.radii))
+
+
+def test_set_goal_redirects_an_arrived_agent_and_is_recorded():
+    sim = Simulation(antipodal(2, seed=1, planner="straight", time_limit=30.0))
+    while not sim.done:
+        sim.step()
+    assert sim.arrived.all()
+    first = sim.arrival_times.copy()
+    k = sim.step_index
+    sim.set_goal(0, np.array([0.0, 0.0]))
+    assert not sim.done and not sim.arrived[0] and np.isnan(sim.arrival_times[0])
+    assert sim.arrival_times[1] == first[1]
+    while not sim.arrived[0]:
+        sim.step()
+    episode = sim.episode()
+    assert np.allclose(episode.goals[k:, 0], 0.0)  # pursued from the sample it was set at
+    assert np.hypot(*episode.positions[-1, 0]) <= sim.scenario.goal_tolerance
+    assert episode.arrival_times[0] > first[0]
+
+
+@pytest.mark.parametrize("agent, goal", [(5, (0.0, 0.0)), (0, (np.nan, 0.0)), (0, (10.0, 0.0)),
+                                         (0, (1.0, 2.0, 3.0))])
+def test_bad_goals_are_refused(agent, goal):
+    sim = Simulation(antipodal(2, seed=1, planner="straight"))
+    with pytest.raises(InvalidCommand):
+        sim.set_goal(agent, np.array(goal))

@@ -102,4 +102,5 @@ def test_on_a_simulated_episode_and_reexported():
     assert m.path_length >= 5.0 - 0.6  # at least the diameter less the goal tolerances
     assert m.agent_collisions == sum(1 for _, i, j in episode.collisions.tolist() if 0 in (i, j))
     names = {row[0].split("_min")[0] for row in SOCIAL_METRIC_TABLE}
-    assert "minimum_time_to_collision" in names and all(len(row) == 3 for row in SOCIAL_METRIC_TABLE)
+    assert "minimum_time_to_collision" in names
+    assert all(len(row) == 3 for row in SOCIAL_METRIC_TABLE)
