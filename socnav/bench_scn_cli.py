@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from socnav.argtypes import int_at_least, integer
+from socnav.argtypes import fraction, int_at_least, integer
 from socnav.bench_study_cli import parse_agents
 
 #: Where the studies write by default (relative to the working directory).
@@ -47,6 +47,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     games.add_argument("--out", type=Path, default=DEFAULT_GAMES_OUT, metavar="DIR",
                        help=f"output folder (default {DEFAULT_GAMES_OUT})")
     games.add_argument("--quick", action="store_true", help="6 games per size: a smoke run")
+    games.add_argument("--lam", type=fraction, default=0.2, metavar="L",
+                       help="SCN's lambda of eq. 3.22 (default 0.2, as the thesis)")
     _backend(games)
     games.set_defaults(func=handle_games)
 
@@ -82,7 +84,7 @@ def handle_games(args: argparse.Namespace) -> int:
 
     results = run_games_study(games=args.games, agents=args.agents, seed=args.seed, out=args.out,
                               quick=args.quick, workers=args.workers, ray=args.ray,
-                              progress=not args.no_progress)
+                              progress=not args.no_progress, lam=args.lam)
     print(format_games_report(results))
     _print_files(results.files)
     return 0

@@ -220,6 +220,10 @@ def swap_probabilities_eq_3_18(dx: np.ndarray, eps: float = DEFAULT_SWAP_EPS) ->
 
     Returns:
         ``(..., n - 1)`` summing to 1 over the last axis (the normaliser ``H``).
+
+    Note: since ``sigma(-z) / sigma(z) = exp(-z)``, the normalised product equals
+    ``softmax(-dx)`` whatever ``eps``: eq. 3.19's constant cancels in eq. 3.18 (checked by the
+    tests), so ``eps`` has no effect on any result.
     """
     dx = np.asarray(dx, dtype=float)
     z = dx - eps

@@ -186,3 +186,10 @@ def test_closed_form_counts_match_the_enumerated_words(start, finals, k):
     np.add.at(counts, (s.final_of_word, s.first_of_word), 1)
     np.testing.assert_array_equal(counts, s.counts)
     assert len(set(s.words)) == s.size  # distinct words
+
+
+def test_eps_of_eq_3_19_cancels_in_eq_3_18():
+    dx = np.array([0.3, 2.0, -0.5, 1.1])
+    expected = np.exp(-dx) / np.exp(-dx).sum()
+    for eps in (0.1, 1.0, 5.0):
+        np.testing.assert_allclose(swap_probabilities_eq_3_18(dx, eps), expected)
