@@ -223,7 +223,7 @@ def play_game(scenario: GridScenario, planner: str, rng: np.random.Generator, *,
         rng: the only source of randomness (cost ties).
         lam: eq. 3.22's weight of efficiency (SCN; the thesis: 0.2).
         k: Yen paths per final permutation (the thesis: 3).
-        eps: eq. 3.19's epsilon, tiles.
+        eps: eq. 3.19's epsilon, tiles (it cancels in eq. 3.18: no effect).
         max_rounds: a game still running after this many rounds is a deadlock.
     """
     if planner not in PLANNERS:

@@ -89,7 +89,7 @@ class SCNParams:
                            low=1, high=50)
     sensing_radius: float = param(5.0, "metres within which agents ahead are reactive",
                                   low=0.0, high=1000.0)
-    swap_eps: float = param(1.0, "epsilon of eq. 3.19, metres (not given by the thesis)",
+    swap_eps: float = param(1.0, "epsilon of eq. 3.19, metres (cancels in eq. 3.18: no effect)",
                             low=1e-6, high=100.0)
     check_horizon: float = param(
         2.0, "seconds over which the collision check extrapolates the action and the other "
