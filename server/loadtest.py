@@ -342,7 +342,8 @@ def bench_server_with_sandbox(*, participants: int = 50, concurrency: int = 50,
     One own server (:func:`start_own_server`, the sandbox on); phase 1: ``participants`` bots
     take the study (the baseline); phase 2: ``sandbox_sessions`` websocket tabs, each with
     ``sandbox_agents`` agents of ``sandbox_planner`` playing at full speed (a child process,
-    :class:`server.sandbox.bench.LoadProcess`), and after ``warmup_s`` another
+    :class:`server.sandbox.bench.LoadProcess`), and once they all play and ``warmup_s`` later,
+    another
     ``participants`` bots. Both phases' answers are checked against the database.
 
     Returns ``{"baseline": {p50_ms, p99_ms, ...}, "with_sandbox": {...}, "lost",
@@ -379,6 +380,7 @@ def bench_server_with_sandbox(*, participants: int = 50, concurrency: int = 50,
         load = LoadProcess(ws_url, sessions=sandbox_sessions, agents=sandbox_agents,
                            planner=sandbox_planner, seconds=600.0)
         try:
+            load.wait_ready()
             time.sleep(warmup_s)
             loaded = phase("sandbox", 2 * seed + 1)
         finally:

@@ -220,7 +220,8 @@ LOAD_OPTIONS = {"diameter": 20.0}
 
 
 async def _load_session(ws_url: str, *, agents: int, planner: str, seed: int,
-                        stop_at: float, counts: dict[str, int]) -> None:
+                        stop_at: float, counts: dict[str, int],
+                        on_playing: Optional[Any] = None) -> None:
     """One sandbox tab playing at full speed ("max") until ``stop_at`` (monotonic seconds),
     resetting and playing again whenever its run ends; frames are counted, not decoded."""
     from websockets.asyncio.client import connect
@@ -234,6 +235,9 @@ async def _load_session(ws_url: str, *, agents: int, planner: str, seed: int,
                                   "time_limit": 300.0}))
         await ws.send(json.dumps({"type": "speed", "value": 0}))
         await ws.send(json.dumps({"type": "play"}))
+        counts["playing"] += 1
+        if on_playing is not None:
+            on_playing()
         while (remaining := stop_at - time.monotonic()) > 0:
             try:
                 raw = await asyncio.wait_for(ws.recv(), timeout=remaining)
@@ -252,15 +256,16 @@ async def _load_session(ws_url: str, *, agents: int, planner: str, seed: int,
 
 
 async def sandbox_load(ws_url: str, *, sessions: int, agents: int, planner: str = "sm",
-                       seconds: float, counts: Optional[dict[str, int]] = None) -> dict[str, int]:
+                       seconds: float, counts: Optional[dict[str, int]] = None,
+                       on_playing: Optional[Any] = None) -> dict[str, int]:
     """``sessions`` sandbox tabs of ``agents`` agents at full speed for ``seconds`` (bounded);
     returns ``counts`` (frames messages received, runs ended, errors), updated as it goes."""
     counts = counts if counts is not None else {}
-    for key in ("messages", "runs", "errors"):
+    for key in ("messages", "runs", "errors", "playing"):
         counts.setdefault(key, 0)
     stop_at = time.monotonic() + seconds
     await asyncio.gather(*[_load_session(ws_url, agents=agents, planner=planner, seed=s,
-                                         stop_at=stop_at, counts=counts)
+                                         stop_at=stop_at, counts=counts, on_playing=on_playing)
                            for s in range(sessions)])
     return counts
 
@@ -275,6 +280,20 @@ class LoadProcess:
         self.process = subprocess.Popen(
             [sys.executable, "-m", "server.sandbox.bench", ws_url, str(sessions), str(agents),
              planner, str(seconds)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def wait_ready(self, timeout_s: float = 60.0) -> None:
+        """Until every tab plays (the child prints ``ready``), at most ``timeout_s``."""
+        import selectors
+
+        with selectors.DefaultSelector() as selector:
+            selector.register(self.process.stdout, selectors.EVENT_READ)
+            deadline = time.monotonic() + timeout_s
+            while (remaining := deadline - time.monotonic()) > 0:
+                if not selector.select(remaining):
+                    break
+                line = self.process.stdout.readline()
+                if not line or line.strip() == "ready":
+                    return
 
     def stop(self) -> dict[str, Any]:
         """End the load; its counts (``messages``, ``runs``, ``errors``) or ``{"error": ...}``."""
@@ -295,7 +314,11 @@ def _load_main(argv: Sequence[str]) -> None:
     import signal
 
     ws_url, sessions, agents, planner, seconds = argv
-    counts: dict[str, Any] = {"messages": 0, "runs": 0, "errors": 0}
+    counts: dict[str, Any] = {"messages": 0, "runs": 0, "errors": 0, "playing": 0}
+
+    def playing() -> None:
+        if counts["playing"] == int(sessions):
+            print("ready", flush=True)
 
     def report(*_: Any) -> None:
         print(json.dumps(counts), flush=True)
@@ -304,12 +327,14 @@ def _load_main(argv: Sequence[str]) -> None:
     async def main() -> None:
         try:
             await sandbox_load(ws_url, sessions=int(sessions), agents=int(agents),
-                               planner=planner, seconds=float(seconds), counts=counts)
+                               planner=planner, seconds=float(seconds), counts=counts,
+                               on_playing=playing)
         except Exception as error:  # noqa: BLE001 - reported to the parent
             counts["error"] = f"{type(error).__name__}: {error}"
 
     signal.signal(signal.SIGTERM, report)
     asyncio.run(main())
+    print("ready", flush=True)  # (if it failed before every tab played)
     report()
 
 
