@@ -24,6 +24,7 @@ from fastapi import APIRouter, Path as PathParam, Query, Request, status
 from fastapi.responses import JSONResponse, StreamingResponse
 from sqlalchemy.orm import Session
 
+from server.api.methods import AllowAllMethodsRoute
 from server import crud, export, study_build
 from server.api.deps import ReadSessionDep, ResearcherDep, SessionDep, SettingsDep
 from server.errors import NotFound
@@ -33,7 +34,7 @@ from server.schemas import (IdentityConflictPublic, ProgressPublic, QuarantinedA
 
 log = logging.getLogger(__name__)
 
-router = APIRouter(prefix="/api/admin", tags=["admin"], responses={
+router = APIRouter(prefix="/api/admin", tags=["admin"], route_class=AllowAllMethodsRoute, responses={
     401: {"description": "login required (the socnav_session cookie)"},
     403: {"description": "a state-changing request without the session's X-CSRF-Token"}})
 

@@ -22,6 +22,7 @@ import logging
 
 from fastapi import APIRouter, HTTPException, Request, Response, status
 
+from server.api.methods import AllowAllMethodsRoute
 from server import auth
 from server.api.deps import DatabaseDep, ResearcherDep, SettingsDep
 from server.ratelimit import client_address, request_is_https
@@ -29,7 +30,7 @@ from server.schemas import LoginCreate, LoginPublic
 
 log = logging.getLogger(__name__)
 
-router = APIRouter(prefix="/api/auth", tags=["auth"])
+router = APIRouter(prefix="/api/auth", tags=["auth"], route_class=AllowAllMethodsRoute)
 
 
 def _is_https(request: Request) -> bool:

@@ -9,6 +9,8 @@ their own.
 
 from __future__ import annotations
 
+from typing import Annotated
+
 from fastapi import APIRouter, Response
 from pydantic import BaseModel, Field
 
@@ -20,7 +22,8 @@ router = APIRouter(prefix="/api", tags=["constants"])
 class ConstantsPublic(BaseModel):
     """Presentation constants shared by the server's views and the pages."""
 
-    palette: list[tuple[int, int, int]] = Field(
+    palette: list[Annotated[list[Annotated[int, Field(ge=0, le=255)]],
+                            Field(min_length=3, max_length=3)]] = Field(
         description="agent colours, (r, g, b) with 0-255 channels; agent i is palette[i % len(palette)]")
 
 
@@ -28,4 +31,4 @@ class ConstantsPublic(BaseModel):
 def read_constants(response: Response) -> ConstantsPublic:
     """The agent palette (the same one the 3D views draw with)."""
     response.headers["Cache-Control"] = "no-cache"
-    return ConstantsPublic(palette=[tuple(c) for c in PALETTE])
+    return ConstantsPublic(palette=[list(c) for c in PALETTE])

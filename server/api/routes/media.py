@@ -28,7 +28,13 @@ def stimulus_path(stimuli_dir: Path, name: str) -> Path | None:
     return path
 
 
-@router.get("/media/stimuli/{name}", response_class=FileResponse)
+@router.get("/media/stimuli/{name}", response_class=FileResponse, responses={
+    200: {"description": "the video (Range requests: 206)",
+          "content": {"video/mp4": {"schema": {"type": "string", "format": "binary"}}}},
+    206: {"description": "the requested byte range",
+          "content": {"video/mp4": {"schema": {"type": "string", "format": "binary"}}}},
+    404: {"description": "no such stimulus video"},
+    416: {"description": "the requested range is not satisfiable"}})
 @router.head("/media/stimuli/{name}", response_class=FileResponse, include_in_schema=False)
 async def stimulus_video(name: str, request: Request) -> FileResponse:
     """A stimulus video; immutable (its name is its hash), so browsers may cache it for good."""

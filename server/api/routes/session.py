@@ -21,6 +21,7 @@ from fastapi import APIRouter, Header, HTTPException, Path, Request, status
 
 from sqlalchemy.orm import Session
 
+from server.api.methods import AllowAllMethodsRoute
 from server import crud
 from server.api.deps import ParticipantDep, ReadSessionDep, rate_limited
 from server.models import utcnow
@@ -28,7 +29,7 @@ from server.ratelimit import TokenBuckets
 from server.schemas import (AnswerCreate, AnswerPublic, PresentationCreate, PresentationPublic,
                             QuarantineCreate, QuarantinePublic, SessionState)
 
-router = APIRouter(prefix="/api/session", tags=["session"])
+router = APIRouter(prefix="/api/session", tags=["session"], route_class=AllowAllMethodsRoute)
 
 TokenHeader = Annotated[Optional[str], Header(alias="X-Session-Token", max_length=128)]
 

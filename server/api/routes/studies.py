@@ -16,6 +16,7 @@ from typing import Annotated, Optional
 
 from fastapi import APIRouter, Path, Request, Response, status
 
+from server.api.methods import AllowAllMethodsRoute
 from server import crud
 from server.api.deps import ReadSessionDep, rate_limited
 from server.ratelimit import EnrolmentQueue, QueueFull, TokenBuckets, client_address
@@ -23,7 +24,7 @@ from server.db import Database
 from server.errors import NotFound
 from server.schemas import DeclinePublic, EnrolmentCreate, EnrolmentPublic, StudyPublic
 
-router = APIRouter(prefix="/api/studies", tags=["studies"])
+router = APIRouter(prefix="/api/studies", tags=["studies"], route_class=AllowAllMethodsRoute)
 
 Slug = Annotated[str, Path(pattern=r"^[A-Za-z0-9_-]{1,64}$")]
 
