@@ -95,6 +95,9 @@ class Claim:
     reproduced: bool
     measured: str
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reproduced", bool(self.reproduced))  # numpy bools too
+
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
