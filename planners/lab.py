@@ -89,6 +89,8 @@ class LabProtocol:
         duration: seconds (thesis: 180).
         dt: simulation step, seconds.
         robot_speed, human_speed: preferred speeds, m/s.
+        human_speeds: optional ``(humans,)`` preferred speeds of each human, m/s (replaces
+            ``human_speed``: simulated participants that differ from one another).
         radius: every agent's disc radius, metres.
         goal_tolerance: an agent within this distance (m) of its station has reached it.
         robot_ready_delay: seconds the robot waits at a station before it gongs.
@@ -104,6 +106,7 @@ class LabProtocol:
     dt: float = 0.1
     robot_speed: float = 0.8
     human_speed: float = 1.0
+    human_speeds: tuple[float, ...] | None = None
     radius: float = DEFAULT_AGENT_DIAMETER / 2.0
     goal_tolerance: float = 0.15
     robot_ready_delay: float = 2.0
@@ -115,6 +118,10 @@ class LabProtocol:
         low, high = self.task_time
         if not 0 <= low <= high:
             raise InvalidScenario("task_time", self.task_time, "need 0 <= low <= high seconds")
+        if self.human_speeds is not None and (len(self.human_speeds) != self.humans
+                                              or min(self.human_speeds) <= 0):
+            raise InvalidScenario("human_speeds", self.human_speeds,
+                                  f"need {self.humans} positive speeds (m/s)")
         if self.robot_ready_delay < 0:
             raise InvalidScenario("robot_ready_delay", self.robot_ready_delay, "must be >= 0")
 
@@ -182,7 +189,8 @@ class LabTrial:
         self.scenario = Scenario(
             workspace=lab_room(), starts=starts, goals=starts.copy(),
             radii=np.full(h + 1, p.radius),
-            preferred_speeds=np.array([p.robot_speed] + [p.human_speed] * h),
+            preferred_speeds=np.array([p.robot_speed]
+                                      + list(p.human_speeds or [p.human_speed] * h)),
             policies=policies, dt=p.dt, time_limit=p.duration, goal_tolerance=p.goal_tolerance,
             seed=int(self.rng.integers(2 ** 63 - 1)), name="lab_stations")
         self.sim = Simulation(self.scenario)
