@@ -13,7 +13,7 @@ import threading
 from typing import Optional
 
 from planners.errors import SocnavError
-from server.sandbox.proxy import SessionProxy
+from server.sandbox.proxy import SessionProxy, ViewPump
 
 
 class SessionLimitReached(SocnavError):
@@ -27,15 +27,18 @@ class SessionManager:
         max_sessions: how many sessions (worker processes) may run at once.
         max_steps_per_s: each session's step-rate budget (``None``: unbounded).
         nice: how much each worker lowers its scheduling priority (0: not at all).
+        max_view_draws_per_s: the 3D views' redraw budget, all sessions together
+            (:class:`ViewPump`: viser draws in the server process).
     """
 
     def __init__(self, max_sessions: int = 8, *, max_steps_per_s: Optional[float] = 100.0,
-                 nice: int = 19) -> None:
+                 nice: int = 19, max_view_draws_per_s: float = 20.0) -> None:
         if max_sessions < 1:
             raise ValueError(f"max_sessions must be >= 1, got {max_sessions}")
         self.max_sessions = int(max_sessions)
         self.max_steps_per_s = max_steps_per_s
         self.nice = int(nice)
+        self.views = ViewPump(max_view_draws_per_s)
         self._sessions: dict[str, SessionProxy] = {}
         self._starting = 0
         self._lock = threading.Lock()
@@ -56,7 +59,7 @@ class SessionManager:
             self._starting += 1
         try:
             session = SessionProxy(secrets.token_urlsafe(16), max_steps_per_s=self.max_steps_per_s,
-                                   nice=self.nice)
+                                   nice=self.nice, views=self.views)
         finally:
             with self._lock:
                 self._starting -= 1

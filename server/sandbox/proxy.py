@@ -71,6 +71,57 @@ def prestart_workers() -> None:
         forkserver.ensure_running()
 
 
+class ViewPump:
+    """Draws the sessions' live data into their 3D views from one thread, at most
+    ``max_draws_per_s`` redraws per second across all sessions (round robin, each session's
+    newest data), so however many tabs watch their 3D view, viser's drawing in the server
+    process stays within a bounded share of the CPU. Sessions offer data with :meth:`offer`;
+    a session's data waiting when its next arrives is replaced (nothing queues up).
+
+    Args:
+        max_draws_per_s: the server-wide redraw budget.
+    """
+
+    def __init__(self, max_draws_per_s: float = 20.0) -> None:
+        if not max_draws_per_s > 0:
+            raise ValueError(f"max_draws_per_s must be > 0, got {max_draws_per_s}")
+        self.interval_s = 1.0 / max_draws_per_s
+        self._pending: dict[str, tuple[Callable[[Any], None], Any]] = {}
+        self._lock = threading.Condition()
+        self._thread: Optional[threading.Thread] = None
+        self.draws = 0
+
+    def offer(self, key: str, draw: Callable[[Any], None], data: Any) -> None:
+        """Draw ``draw(data)`` when the budget allows (replacing ``key``'s waiting data)."""
+        with self._lock:
+            self._pending.pop(key, None)
+            self._pending[key] = (draw, data)  # to the end: round robin
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._run, name="braid-view-pump",
+                                                daemon=True)
+                self._thread.start()
+            self._lock.notify()
+
+    def forget(self, key: str) -> None:
+        with self._lock:
+            self._pending.pop(key, None)
+
+    def _run(self) -> None:
+        while True:
+            with self._lock:
+                while not self._pending:
+                    self._lock.wait()
+                key = next(iter(self._pending))
+                draw, data = self._pending.pop(key)
+            started = time.monotonic()
+            try:
+                draw(data)
+            except Exception:  # noqa: BLE001 - a broken view must not stop the others
+                log.exception("sandbox 3D view update failed")
+            self.draws += 1
+            time.sleep(max(0.0, self.interval_s - (time.monotonic() - started)))
+
+
 class SessionProxy:
     """A sandbox session whose simulation runs in a worker process.
 
@@ -78,15 +129,17 @@ class SessionProxy:
         session_id: the session's id (the unguessable token of its URLs).
         max_steps_per_s: the session's step-rate budget (:class:`SandboxSession`).
         nice: how much the worker lowers its scheduling priority (0: not at all).
+        views: the :class:`ViewPump` that draws the live data (default: one of its own).
 
     Thread safety: every public method may be called from any thread.
     """
 
     def __init__(self, session_id: str, *, max_steps_per_s: Optional[float] = 100.0,
-                 nice: int = 19) -> None:
+                 nice: int = 19, views: Optional[ViewPump] = None) -> None:
         from server.sandbox.worker import worker_main
 
         self.id = session_id
+        self._pump = views or ViewPump()
         self.created_at = time.time()
         #: monotonic time of the last page message (the idle timeout counts from it)
         self.last_active = time.monotonic()
@@ -246,6 +299,10 @@ class SessionProxy:
                 log.exception("sandbox session %s: a 3D view's replay failed", self.id[:8])
         return len(views)
 
+    def _draw_live(self, data: Any) -> None:
+        if not self._closed.is_set():
+            self._each_view("live", data)
+
     def _each_view(self, method: str, *args: Any) -> None:
         for view in self.views:
             try:
@@ -286,7 +343,7 @@ class SessionProxy:
                 self._each_view("load", item[1])
             elif kind == "live":
                 self._live = item[1]
-                self._each_view("live", item[1])
+                self._pump.offer(self.id, self._draw_live, item[1])
             elif kind == "replay":
                 self._replay_views(item[1], item[2])
             elif kind == "leave_replay":
@@ -321,6 +378,7 @@ class SessionProxy:
             self._conn.close()
         except OSError:
             pass
+        self._pump.forget(self.id)
         with self._views_lock:
             views, self._views = self._views, []
         for view in views:
@@ -330,4 +388,5 @@ class SessionProxy:
                 log.exception("detaching a 3D view failed")
 
 
-__all__ = ["SandboxUnavailable", "SessionProxy", "prestart_workers", "worker_context"]
+__all__ = ["SandboxUnavailable", "SessionProxy", "ViewPump", "prestart_workers",
+           "worker_context"]

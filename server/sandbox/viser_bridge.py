@@ -179,6 +179,7 @@ class BraidView:
         self._nodes: dict[str, Any] = {}
         self._labels: list[Any] = []
         self._crossing_labels: list[Any] = []
+        self._label_state: list[tuple[str, tuple[float, ...]]] = []  # what each label shows
         self._gui: list[Any] = []
         self._status: Any = None
         self._slider: Any = None
@@ -200,6 +201,7 @@ class BraidView:
             except Exception:  # noqa: BLE001 - the client may be gone
                 pass
         self._strands, self._nodes, self._labels, self._crossing_labels = [], {}, [], []
+        self._label_state = []
 
     def _build(self, workspace: Any, n: int, height_s: float) -> None:
         """Static geometry (workspace outline, projection line, time axis) and empty strands."""
@@ -302,41 +304,55 @@ class BraidView:
 
     def _draw_crossings(self, times: np.ndarray, positions: np.ndarray,
                         crossings: list[tuple[float, int, int, int]]) -> None:
-        segments, dots, colours = [], [], []
-        for tc, a, b, g in crossings:
-            pa = [np.interp(tc, times, positions[:, a, c]) for c in (0, 1)]
-            pb = [np.interp(tc, times, positions[:, b, c]) for c in (0, 1)]
-            z = tc * self._zs
-            colour = POSITIVE_COLOUR if g > 0 else NEGATIVE_COLOUR
-            segments.append([[pa[0], pa[1], z], [pb[0], pb[1], z]])
-            colours.append([colour, colour])
-            dots.append([0.5 * (pa[0] + pb[0]), self._wall_y - 0.01, z])
+        """Every crossing's segment between its two agents and its dot on the wall, computed
+        for all crossings at once (a 40-agent run has a thousand); labels are sent only when
+        they change."""
         node, dot_node = self._nodes["crossings"], self._nodes["crossing_dots"]
-        if segments:
-            node.points = np.array(segments, dtype=np.float32)
-            node.colors = np.array(colours, dtype=np.uint8)
-            node.visible = True
-            dot_node.points = np.array(dots, dtype=np.float32)
-            dot_node.colors = np.array([c[0] for c in colours], dtype=np.uint8)
-            dot_node.visible = True
-        else:
+        if not crossings:
             node.visible = False
             dot_node.visible = False
+            dots = np.zeros((0, 3))
+        else:
+            table = np.asarray(crossings, dtype=float)
+            tc, a, b, g = table[:, 0], table[:, 1].astype(int), table[:, 2].astype(int), table[:, 3]
+            # linear interpolation of the two agents' positions at each crossing time
+            k = np.clip(np.searchsorted(times, tc, side="right"), 1, max(1, times.shape[0] - 1))
+            if times.shape[0] > 1:
+                span = np.maximum(times[k] - times[k - 1], 1e-12)
+                f = np.clip((tc - times[k - 1]) / span, 0.0, 1.0)[:, None]
+                pa = positions[k - 1, a] * (1 - f) + positions[k, a] * f
+                pb = positions[k - 1, b] * (1 - f) + positions[k, b] * f
+            else:
+                pa, pb = positions[0, a], positions[0, b]
+            z = tc * self._zs
+            segments = np.stack([np.column_stack([pa, z]), np.column_stack([pb, z])], axis=1)
+            colour = np.where(g[:, None] > 0, np.array(POSITIVE_COLOUR), np.array(NEGATIVE_COLOUR))
+            dots = np.column_stack([0.5 * (pa[:, 0] + pb[:, 0]),
+                                    np.full(tc.shape, self._wall_y - 0.01), z])
+            node.points = segments.astype(np.float32)
+            node.colors = np.repeat(colour[:, None, :], 2, axis=1).astype(np.uint8)
+            node.visible = True
+            dot_node.points = dots.astype(np.float32)
+            dot_node.colors = colour.astype(np.uint8)
+            dot_node.visible = True
         wanted = min(len(crossings), MAX_CROSSING_LABELS)
         labels = self._crossing_labels
         while len(labels) > wanted:
             labels.pop().remove()
+            self._label_state.pop()
         for k in range(wanted):
-            g = crossings[k][3]
-            text = word_text((g,))
-            position = tuple(float(x) for x in dots[k])
+            text = word_text((int(crossings[k][3]),))
+            position = tuple(round(float(x), 4) for x in dots[k])
             if k < len(labels):
-                labels[k].text = text
-                labels[k].position = position
+                if self._label_state[k] != (text, position):
+                    labels[k].text = text
+                    labels[k].position = position
+                    self._label_state[k] = (text, position)
             else:
                 labels.append(self.client.scene.add_label(
                     f"/braid/crossing_labels/{k}", text, position=position,
                     font_screen_scale=0.55, anchor="bottom-center"))
+                self._label_state.append((text, position))
 
     # ------------------------------------------------------------------ the session's calls
 
