@@ -17,7 +17,8 @@ of any human; for a human's dataset, of the robot. Runs shorter than
   to the robot for a human);
 - ``E``: energy, the integral of squared speed over the segment, m^2/s
   (:func:`planners.metrics.energy`);
-- ``eff``: path efficiency, endpoint distance over path length (:func:`~planners.metrics.path_efficiency`);
+- ``eff``: path efficiency, endpoint distance over path length
+  (:func:`~planners.metrics.path_efficiency`);
 - ``PI``: path irregularity against the agent's station, rad/m
   (:func:`~planners.metrics.path_irregularity`);
 - ``tau``: time per unit path length, s/m.

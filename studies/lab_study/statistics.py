@@ -17,7 +17,8 @@ denominator degrees of freedom); statsmodels has no Satterthwaite approximation,
 follows the containment rule (:func:`_containment_df`): the condition changes between trials,
 so it is tested against ``trials - sessions - q`` degrees of freedom (thesis: 65.1 for the
 robot's acceleration and 67.7 for TC, where 105 - 35 - 2 = 68), which is conservative where
-Satterthwaite's approximation finds no trial variance (the thesis' ~1000). Mean Sq = ``F * sigma^2`` and Sum Sq = ``Mean Sq * NumDF`` as lmerTest
+Satterthwaite's approximation finds no trial variance (the thesis' ~1000). Mean Sq =
+``F * sigma^2`` and Sum Sq = ``Mean Sq * NumDF`` as lmerTest
 defines them (``sigma^2`` the residual variance).
 
 When a model cannot be fitted (singular covariance with few sessions), simpler ones are tried
