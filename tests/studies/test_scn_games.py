@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 
 import pytest
 
@@ -49,10 +48,8 @@ def test_sweep_same_results_with_any_worker_count():
     assert task_seed(0, 3, 1) == task_seed(0, 3, 1) != task_seed(0, 3, 2)
 
 
-@pytest.mark.skipif(not os.environ.get("SOCNAV_TEST_RAY"),
-                    reason="starts a local Ray instance (~20 s); set SOCNAV_TEST_RAY=1")
 def test_ray_backend_gives_the_local_results():
-    pytest.importorskip("ray")
+    """A local Ray instance (Ray is a test dependency) gives the process pool's results."""
     from studies.scn import run_games_study
 
     local = run_games_study(games=4, agents=(3,), workers=2, progress=False).to_dict()
