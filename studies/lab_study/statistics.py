@@ -180,7 +180,7 @@ def fit_measure(rows: Sequence[Mapping[str, Any]], *, dataset: str, measure: str
                 # variance components are given without it)
                 model = sm.MixedLM(y, X, groups=groups, exog_re=np.ones((y.size, 1)),
                                    exog_vc=_exog_vc(data, group, vc) if vc else None)
-                result = model.fit(reml=True, method=["lbfgs", "powell"])
+                result = model.fit(reml=True, method="lbfgs", maxiter=300)
             if not np.all(np.isfinite(result.fe_params)) or not np.all(
                     np.isfinite(np.asarray(result.cov_params())[:X.shape[1], :X.shape[1]])):
                 continue
