@@ -257,3 +257,29 @@ def _exog_vc(data: Any, group: str, vc: Mapping[str, str]) -> dict[str, dict[Any
             per_group[g] = np.column_stack([(rows == lv).astype(float) for lv in levels])
         out[name] = per_group
     return out
+
+
+def likert_models(answers: Sequence[Mapping[str, Any]], levels: Sequence[str],
+                  items: Sequence[str] | None = None) -> list[MeasureModel]:
+    """The Likert analysis of Table 6.4: one mixed model per questionnaire item.
+
+    Args:
+        answers: one dict per answer with ``session``, ``participant`` (unique within its
+            session), ``condition``, ``item`` and ``rating`` (1 = negative .. 5 = positive).
+        levels: the conditions, the first the reference.
+        items: the items to model, in order (default: those answered, in first-seen order).
+
+    Returns:
+        One :class:`MeasureModel` per item (``dataset="likert"``, ``measure`` = the item):
+        ``rating ~ condition`` with random intercepts of session and participant within
+        session, its Wald F-test (DenDF ``N - sessions - q``) and expected ratings.
+    """
+    order = list(items) if items is not None else list(dict.fromkeys(a["item"] for a in answers))
+    out = []
+    for item in order:
+        rows = [{"session": a["session"], "participant": a["participant"],
+                 "condition": a["condition"], "rating": float(a["rating"])}
+                for a in answers if a["item"] == item]
+        model = fit_measure(rows, dataset="likert", measure="rating", levels=levels)
+        out.append(MeasureModel(**{**model.__dict__, "measure": item}))
+    return out

@@ -121,3 +121,26 @@ def test_the_simulated_pilot_end_to_end(tmp_path, capsys):
 def test_the_command_needs_simulated(capsys):
     assert main(["bench", "lab-study", "--sessions", "2"]) == 2
     assert "--simulated" in capsys.readouterr().err
+
+
+def test_likert_models_find_an_item_that_differs():
+    from studies.lab_study.statistics import likert_models
+
+    rng = np.random.default_rng(5)
+    answers = []
+    for s in range(15):
+        for p in range(3):
+            bias = rng.normal(0.0, 0.5)
+            for c in session_order(s, 3):
+                label = ["OR", "SM", "TE"][c]
+                for item, shift in (("Intelligent", 1.2 if label == "TE" else 0.0),
+                                    ("Calm", 0.0)):
+                    rating = int(np.clip(np.rint(3 + bias + shift + rng.normal(0, 0.6)), 1, 5))
+                    answers.append({"session": s, "participant": f"P{p}", "condition": label,
+                                    "item": item, "rating": rating})
+    models = likert_models(answers, ["OR", "SM", "TE"])
+    by_item = {m.measure: m for m in models}
+    assert by_item["Intelligent"].anova.p_value < 1e-3
+    assert by_item["Intelligent"].extreme("highest") == "TE"
+    assert by_item["Calm"].anova.p_value > 0.01
+    assert by_item["Calm"].anova.den_df == 135 - 15 - 2
