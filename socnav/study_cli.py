@@ -27,16 +27,33 @@ def _even_size(text: str) -> int:
 
 
 def _planner_list(text: str) -> tuple[str, ...]:
-    names = tuple(part.strip() for part in text.split(",") if part.strip())
+    """``"sm;sf;sf:desired_speed=1.6;orca"`` (``;`` between variants; ``,`` also separates
+    plain names) -> the variant specs."""
+    from studies.legibility.stimuli import StimulusDesignError, parse_planner_variant
+
+    parts = text.split(";") if (";" in text or ":" in text) else text.split(",")
+    names = tuple(part.strip() for part in parts if part.strip())
     if not names:
         raise argparse.ArgumentTypeError("expected planner names, e.g. sm,sf,orca")
+    for name in names:
+        try:
+            parse_planner_variant(name)
+        except StimulusDesignError as error:
+            raise argparse.ArgumentTypeError(str(error)) from None
     return names
+
+
+def _workers(text: str) -> int:
+    value = positive_int(text)
+    if value > 256:
+        raise argparse.ArgumentTypeError(f"at most 256 workers, got {value}")
+    return value
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``socnav study`` and its subcommands."""
-    from studies.legibility.stimuli import (DEFAULT_PLANNERS, THESIS_COMPLEXITY_RANGE,
-                                            THESIS_DURATION_RANGE)
+    from studies.legibility.stimuli import (DEFAULT_CANDIDATES, DEFAULT_PLANNERS,
+                                            THESIS_COMPLEXITY_RANGE, THESIS_DURATION_RANGE)
 
     study = subparsers.add_parser("study", help="build user studies (legibility, section 5.3.2)",
                                   description="Build the thesis' user studies.")
@@ -58,10 +75,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="Complexity Index range (default: the thesis' 1.585 4.25)")
     p.add_argument("--duration-range", type=float, nargs=2, metavar=("LO", "HI"),
                    default=THESIS_DURATION_RANGE, help="video length range, s (default 6 16)")
-    p.add_argument("--candidates", type=positive_int, default=600,
-                   help="most episodes to simulate (default 600)")
+    p.add_argument("--candidates", type=positive_int, default=DEFAULT_CANDIDATES,
+                   help=f"most episodes to simulate (default {DEFAULT_CANDIDATES}; the design "
+                        "stops once every target is matched)")
     p.add_argument("--planners", type=_planner_list, default=DEFAULT_PLANNERS,
-                   help="comma-separated planners (default sm,sf,orca)")
+                   help="planner variants NAME[:key=value,...], separated by ';' (or ',' "
+                        "between plain names); default " + ";".join(DEFAULT_PLANNERS) +
+                        " (literal SM, SF at 1 m/s and at the thesis' 1.6 m/s, ORCA)")
+    p.add_argument("--balance-planners", action="store_true",
+                   help="balance the planners over the complexity range where the candidates "
+                        "allow it (equal shares, mixed along the range), keeping every target's "
+                        "error within the tolerance")
+    p.add_argument("--workers", type=_workers, default=max(1, min(8, os.cpu_count() or 1)),
+                   help="processes simulating candidates (default: the CPUs, at most 8); the "
+                        "design does not depend on it")
     p.add_argument("--best-effort", action="store_true",
                    help="if the range cannot be covered, keep the closest set instead of failing")
     p.add_argument("--json", action="store_true", help="print the manifest instead of a table")
@@ -83,14 +110,27 @@ def _write_json(path: Path, data: Any) -> None:
 
 
 def format_table(stimuli: Any) -> str:
-    """The stimulus table: id, planner, complexity, duration, pair, truth, passing time."""
-    head = f"{'id':<28} {'planner':<7} {'complexity':>10} {'duration_s':>10} {'pair':>9} " \
+    """The stimulus table: id, planner variant, complexity, duration, pair, truth, passing time."""
+    from studies.legibility.stimuli import planner_label
+
+    head = f"{'id':<30} {'planner':<20} {'complexity':>10} {'duration_s':>10} {'pair':>6} " \
            f"{'truth':<6} {'passing_s':>9}"
     lines = [head, "-" * len(head)]
     for s in stimuli:
-        lines.append(f"{s.id:<28} {s.planner:<7} {s.complexity:>10.3f} {s.duration_s:>10.1f} "
-                     f"{f'{s.red}->{s.blue}':>9} {s.truth:<6} {s.passing_time_s:>9.2f}")
+        label = planner_label(s.planner, s.params)
+        lines.append(f"{s.id:<30} {label:<20} {s.complexity:>10.3f} {s.duration_s:>10.1f} "
+                     f"{f'{s.red}->{s.blue}':>6} {s.truth:<6} {s.passing_time_s:>9.2f}")
     return "\n".join(lines)
+
+
+def format_planner_mix(report: Any) -> str:
+    """The planner mix of a design report: count and complexity span per planner, and the
+    variant matched to each target (low to high)."""
+    mix = report["planner_mix"]
+    parts = [f"{name} {count} (complexity {mix['complexity'][name][0]:.3f}-"
+             f"{mix['complexity'][name][1]:.3f})" for name, count in mix["planners"].items()]
+    return (f"planner mix{' (balanced)' if report.get('balanced') else ''}: " + ", ".join(parts)
+            + "\nplanner by target: " + " ".join(report["planner_by_target"]))
 
 
 def run_stimuli(args: argparse.Namespace) -> int:
@@ -102,7 +142,8 @@ def run_stimuli(args: argparse.Namespace) -> int:
         build = build_stimulus_videos(
             args.count, args.seed, out_dir=out, complexity_range=tuple(args.complexity_range),
             duration_range=tuple(args.duration_range), candidates=args.candidates,
-            planners=args.planners, strict=not args.best_effort, render=args.render,
+            planners=args.planners, strict=not args.best_effort,
+            balance_planners=args.balance_planners, workers=args.workers, render=args.render,
             size=args.size, fps=args.fps, progress=progress)
     design, practice = build.design, build.practice.stimulus
 
@@ -138,6 +179,10 @@ def run_stimuli(args: argparse.Namespace) -> int:
     print(f"complexity targets {report['targets'][0]}..{report['targets'][-1]}: "
           f"{'covered' if design.covered else 'NOT covered'} (max error {report['max_error']}, "
           f"tolerance {report['tolerance']}; best available {report['max_available_complexity']})")
+    durations = [s.duration_s for s in design.stimuli]
+    print(f"durations {min(durations):.1f}-{max(durations):.1f} s; episodes simulated per "
+          f"variant {report['candidates_by_variant']}")
+    print(format_planner_mix(report))
     print(f"practice: {practice.id} (complexity {practice.complexity:.3f}, "
           f"{practice.duration_s:.1f} s, truth {practice.truth})")
     if args.render:

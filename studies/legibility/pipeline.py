@@ -22,9 +22,9 @@ from pathlib import Path
 from typing import Any, Callable, Iterator, Literal, Mapping, Optional, Sequence, TextIO
 
 from studies.legibility.render import RenderedVideo, render_stimulus_set
-from studies.legibility.stimuli import (DEFAULT_PLANNERS, THESIS_COMPLEXITY_RANGE,
-                                        THESIS_DURATION_RANGE, Stimulus, StimulusSet,
-                                        design_stimulus_set, practice_stimulus)
+from studies.legibility.stimuli import (DEFAULT_CANDIDATES, DEFAULT_PLANNERS,
+                                        THESIS_COMPLEXITY_RANGE, THESIS_DURATION_RANGE, Stimulus,
+                                        StimulusSet, design_stimulus_set, practice_stimulus)
 
 __all__ = ["BuildProgress", "StimulusBuild", "StimulusVideo", "build_stimulus_videos",
            "console_progress"]
@@ -127,15 +127,17 @@ class StimulusBuild:
 def build_stimulus_videos(count: int = 15, seed: int = 0, *, out_dir: str | Path,
                           complexity_range: tuple[float, float] = THESIS_COMPLEXITY_RANGE,
                           duration_range: tuple[float, float] = THESIS_DURATION_RANGE,
-                          candidates: int = 600, planners: Sequence[str] = DEFAULT_PLANNERS,
-                          strict: bool = True, render: bool = True, size: int = 720,
-                          fps: int = 30,
+                          candidates: int = DEFAULT_CANDIDATES,
+                          planners: Sequence[str] = DEFAULT_PLANNERS,
+                          strict: bool = True, balance_planners: bool = False, workers: int = 1,
+                          render: bool = True, size: int = 720, fps: int = 30,
                           progress: Optional[Callable[[BuildProgress], None]] = None) -> StimulusBuild:
     """Design ``count`` stimuli and a practice trial, and render their videos into ``out_dir``.
 
     The set is :func:`~studies.legibility.stimuli.design_stimulus_set` of ``count``, ``seed``,
     ``complexity_range`` (Complexity Index), ``duration_range`` (s), ``candidates``,
-    ``planners`` and ``strict``; the practice trial is
+    ``planners`` (variants ``NAME[:key=value,...]``), ``strict``, ``balance_planners`` and
+    ``workers`` (candidate-simulating processes); the practice trial is
     :func:`~studies.legibility.stimuli.practice_stimulus` of ``seed``. The videos are rendered
     by :func:`~studies.legibility.render.render_stimulus_set` (cached by content, so a second
     build of the same set renders nothing), practice first.
@@ -161,7 +163,9 @@ def build_stimulus_videos(count: int = 15, seed: int = 0, *, out_dir: str | Path
 
     started = time.perf_counter()
     design = design_stimulus_set(count, seed, complexity_range, duration_range, candidates,
-                                 planners=planners, strict=strict, progress=on_design)
+                                 planners=planners, strict=strict,
+                                 balance_planners=balance_planners, workers=workers,
+                                 progress=on_design)
     design_seconds = time.perf_counter() - started
     practice = practice_stimulus(seed=seed)
     everything = [practice, *design.stimuli]

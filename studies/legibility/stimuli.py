@@ -27,8 +27,19 @@ does red swerve?".
 
 Reproducibility: every candidate is ``antipodal(n, seed=s, planner=p, params=...)`` run by
 :func:`planners.sim.simulate`; the scenario seeds are drawn from ``np.random.default_rng(seed)``
-and every drawn scenario is executed by each planner in turn (as in section 5.3.1, the same
-scenarios for every planner). A :class:`Stimulus` can therefore regenerate its episode.
+and every drawn scenario is executed by each planner variant in turn (as in section 5.3.1, the
+same scenarios for every planner) until only a few targets are missing; from then on only the
+variants that came closest to a missing target keep simulating (see
+:func:`design_stimulus_set`). The design is the same with one worker process or many. A
+:class:`Stimulus` can regenerate its episode.
+
+Candidate sources (:data:`DEFAULT_PLANNERS`): Social Momentum as the thesis writes it (``sm``),
+Social Force at the scenario's 1 m/s and at the thesis' ``v0 = 1.6 m/s`` (``desired_speed=1.6``,
+``v_max = 1.7``) and ORCA. Which planner made which video is part of every stimulus, of the
+manifest and of the design report (``planner_mix``): the planners do not reach the same
+complexities (ORCA stays near the Lower Bound 1.585, literal SM below about 4.05, only SF at
+1.6 m/s reaches the top of the thesis' range), so the planner can be confounded with complexity;
+``balance_planners=True`` spreads the planners over the range as far as the candidates allow.
 """
 
 from __future__ import annotations
@@ -60,6 +71,10 @@ __all__ = [
     "candidate_stimulus",
     "design_stimulus_set",
     "practice_stimulus",
+    "parse_planner_variant",
+    "planner_label",
+    "planner_mix",
+    "DEFAULT_CANDIDATES",
 ]
 
 #: The passing-side convention, defined once (see the module docstring).
@@ -74,8 +89,21 @@ PASSING_SIDE_CONVENTION = (
 
 #: Version of :meth:`Stimulus.to_dict` / :meth:`StimulusSet.manifest`.
 STIMULUS_FORMAT = 1
-#: Planners whose executions are candidates (section 5.3.2: SM, SF and ORCA).
-DEFAULT_PLANNERS = ("sm", "sf", "orca")
+#: Planner variants whose executions are candidates (section 5.3.2: SM, SF and ORCA), as
+#: ``NAME[:key=value,...]`` (:func:`parse_planner_variant`): literal SM, SF at the scenario's
+#: preferred speed (1 m/s) and at the thesis' 1.6 m/s, ORCA.
+DEFAULT_PLANNERS = ("sm", "sf", "sf:desired_speed=1.6", "orca")
+#: Most candidate episodes simulated by default. The top of the thesis' range is rare: with
+#: seed 0, SF at 1.6 m/s first exceeds complexity 4.155 (within 0.095 of 4.25) in scene 1072;
+#: about 1 in 1100 of its episodes does.
+DEFAULT_CANDIDATES = 6000
+#: Scenes drawn per batch: the focus on the variants still needed is decided per batch, so the
+#: design does not depend on the number of worker processes.
+SCENES_PER_BATCH = 16
+#: Episodes a variant simulates before the design may stop simulating it.
+FOCUS_AFTER = 100
+#: Below this candidate budget the design runs in this process whatever ``workers`` says.
+POOL_MIN_CANDIDATES = 64
 #: The thesis' stimulus set: Complexity Index 1.585 to 4.250, videos of 6.3 to 15.7 s.
 THESIS_COMPLEXITY_RANGE = (1.585, 4.25)
 THESIS_DURATION_RANGE = (6.0, 16.0)
@@ -233,6 +261,67 @@ def _params_items(params: Mapping[str, Any] | None) -> tuple[tuple[str, Any], ..
     return tuple(sorted((params or {}).items()))
 
 
+def _json_scalar(text: str) -> Any:
+    import json
+
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
+def parse_planner_variant(text: str) -> tuple[str, tuple[tuple[str, Any], ...]]:
+    """``"NAME[:key=value,...]"`` -> ``(name, sorted (key, value) pairs)``.
+
+    Values are JSON scalars where they parse as one (``1.6``, ``31``, ``true``), else strings.
+
+        >>> parse_planner_variant("sf:desired_speed=1.6")
+        ('sf', (('desired_speed', 1.6),))
+
+    Raises:
+        StimulusDesignError: an empty name or a parameter without ``=``.
+    """
+    name, _, rest = str(text).strip().partition(":")
+    name = name.strip()
+    if not name or "," in name or ";" in name:
+        raise StimulusDesignError(f"planner {text!r}: expected NAME[:key=value,...] (separate "
+                                  f"variants with ';')")
+    params: dict[str, Any] = {}
+    for item in filter(None, (part.strip() for part in rest.split(","))):
+        key, eq, value = item.partition("=")
+        if not eq or not key.strip():
+            raise StimulusDesignError(f"planner {text!r}: parameter {item!r} is not key=value")
+        params[key.strip()] = _json_scalar(value.strip())
+    return name, _params_items(params)
+
+
+def planner_label(planner: str, params: Sequence[tuple[str, Any]] | Mapping[str, Any] = ()) -> str:
+    """The variant label of a planner and its parameters: ``"sm"``, ``"sf:desired_speed=1.6"``
+    (the inverse of :func:`parse_planner_variant`)."""
+    items = _params_items(params) if isinstance(params, Mapping) else tuple(params)
+    if not items:
+        return planner
+    return planner + ":" + ",".join(f"{k}={v}" for k, v in items)
+
+
+def planner_mix(stimuli: Sequence["Stimulus"]) -> dict[str, Any]:
+    """Which planners made the stimuli: JSON-ready ``{"planners": {name: count}, "variants":
+    {label: count}, "complexity": {name: [min, max]}}`` (names in order of first appearance
+    by complexity), so a planner confounded with complexity is visible."""
+    ordered = sorted(stimuli, key=lambda x: (x.complexity, x.id))
+    planners: dict[str, int] = {}
+    variants: dict[str, int] = {}
+    spans: dict[str, list[float]] = {}
+    for x in ordered:
+        planners[x.planner] = planners.get(x.planner, 0) + 1
+        label = planner_label(x.planner, x.params)
+        variants[label] = variants.get(label, 0) + 1
+        lo, hi = spans.get(x.planner, [x.complexity, x.complexity])
+        spans[x.planner] = [min(lo, x.complexity), max(hi, x.complexity)]
+    return {"planners": planners, "variants": variants,
+            "complexity": {k: [round(a, 4), round(b, 4)] for k, (a, b) in spans.items()}}
+
+
 def _stimulus_id(planner: str, n: int, seed: int, params: tuple[tuple[str, Any], ...]) -> str:
     base = f"{planner}-n{n}-s{seed}"
     if params:
@@ -371,6 +460,16 @@ def candidate_stimulus(planner: str, seed: int, *, n: int = 5,
                     episode=episode), "ok"
 
 
+def _candidate_task(task: tuple[str, int, int, tuple[tuple[str, Any], ...],
+                                  tuple[float, float]]) -> tuple[Stimulus | None, str]:
+    """``candidate_stimulus`` of ``(planner, seed, n, params, duration_range)`` without the
+    episode (picklable, small: the design keeps only the chosen episodes)."""
+    planner, seed, n, items, duration_range = task
+    stimulus, reason = candidate_stimulus(planner, seed, n=n, params=dict(items),
+                                          duration_range=duration_range)
+    return (None if stimulus is None else replace(stimulus, episode=None)), reason
+
+
 @dataclass(frozen=True)
 class StimulusSet:
     """The result of :func:`design_stimulus_set`.
@@ -384,8 +483,12 @@ class StimulusSet:
         tolerance: the allowed error.
         candidates_simulated: episodes simulated; ``candidates_valid``: of those, usable ones;
             ``rejected``: counts by reason.
-        planners: planners used; ``planners_missing``: requested but not registered.
+        planners: planner variants used (:func:`planner_label`); ``planners_missing``:
+            requested but not registered.
         seconds: wall time of the design.
+        available_complexities: the usable candidates' complexities, sorted.
+        balanced: the matching balanced the planners over the range (``balance_planners``).
+        candidates_by_variant: episodes simulated per planner variant.
     """
 
     stimuli: tuple[Stimulus, ...]
@@ -406,6 +509,9 @@ class StimulusSet:
     n: int
     seconds: float
     available_complexities: tuple[float, ...] = ()
+    balanced: bool = False
+    candidates_by_variant: Mapping[str, int] = field(default_factory=dict)
+    assignment: tuple[str, ...] = ()
 
     def report(self) -> dict[str, Any]:
         """JSON-ready design summary (no per-stimulus entries)."""
@@ -423,8 +529,18 @@ class StimulusSet:
             "max_available_complexity": (round(max(self.available_complexities), 4)
                                          if self.available_complexities else None),
             "seconds": round(self.seconds, 3),
+            "balanced": self.balanced,
+            "candidates_by_variant": dict(self.candidates_by_variant),
+            "planner_mix": planner_mix(self.stimuli),
+            "planner_by_target": self.planner_by_target(),
             "passing_side_convention": PASSING_SIDE_CONVENTION,
         }
+
+    def planner_by_target(self) -> list[str]:
+        """The planner variant (:func:`planner_label`) matched to each target, in target order."""
+        by_id = {x.id: x for x in self.stimuli}
+        ids = self.assignment or tuple(x.id for x in self.stimuli)
+        return [planner_label(by_id[i].planner, by_id[i].params) for i in ids if i in by_id]
 
     def manifest(self, videos: Mapping[str, Any] | None = None,
                  practice: Stimulus | None = None,
@@ -460,13 +576,33 @@ class StimulusSet:
         return self.manifest()
 
 
-def _available_planners(planners: Sequence[str]) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    from planners.policies import available
+def _available_planners(planners: Sequence[str]) -> tuple[
+        tuple[tuple[str, str, tuple[tuple[str, Any], ...]], ...], tuple[str, ...]]:
+    """``(label, name, params)`` of the registered variants among ``planners`` (specs
+    ``NAME[:key=value,...]``, duplicates dropped) and the labels of the unregistered ones.
+
+    Raises:
+        StimulusDesignError: a malformed spec, or parameters the planner does not take.
+    """
+    from planners.policies import available, get_planner
 
     registered = available()
-    have = tuple(p for p in planners if p in registered)
-    missing = tuple(p for p in planners if p not in registered)
-    return have, missing
+    have: list[tuple[str, str, tuple[tuple[str, Any], ...]]] = []
+    missing: list[str] = []
+    for spec in planners:
+        name, items = parse_planner_variant(spec)
+        label = planner_label(name, items)
+        if name not in registered:
+            missing.append(label)
+            continue
+        if items:
+            try:
+                get_planner(name).validate_params(dict(items))
+            except (SocnavError, TypeError, ValueError) as error:
+                raise StimulusDesignError(f"planner {spec!r}: {error}") from None
+        if all(label != h[0] for h in have):
+            have.append((label, name, items))
+    return tuple(have), tuple(missing)
 
 
 def _assign(complexities: np.ndarray, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -486,17 +622,137 @@ def _assign(complexities: np.ndarray, targets: np.ndarray) -> tuple[np.ndarray, 
     return chosen, cost[chosen, np.arange(targets.size)]
 
 
+#: Candidates per target and planner that the balanced matching considers (the nearest ones).
+_BALANCE_NEAREST = 8
+
+
+def _assign_balanced(complexities: np.ndarray, groups: Sequence[str], targets: np.ndarray,
+                     allowed: float, start: np.ndarray) -> np.ndarray | None:
+    """A matching of targets to candidates, every error within ``allowed``, that balances the
+    planner groups: lexicographically it minimises (1) the sum over planners of the squared
+    number of stimuli, so the planners get as equal shares as the candidates allow; (2) the
+    same sum within runs of ``P`` consecutive targets (``P`` the number of planners), so
+    the planners alternate over the range rather than each holding one part of it; (3) the
+    total squared error. A mixed-integer program (scipy's HiGHS ``milp``) over, per target and
+    planner, the nearest candidates and the pairs of ``start`` (a feasible matching).
+
+    Returns the candidate index per target, or None when the solver gives no solution.
+    """
+    from scipy.optimize import Bounds, LinearConstraint, milp
+    from scipy.sparse import coo_matrix
+
+    names = sorted(set(groups))
+    group = np.array([names.index(g) for g in groups])
+    count, n_groups = targets.size, len(names)
+    pairs: set[tuple[int, int]] = {(t, int(c)) for t, c in enumerate(start)}
+    for t, target in enumerate(targets):
+        err = np.abs(complexities - target)
+        for g in range(n_groups):
+            idx = np.flatnonzero((group == g) & (err <= allowed))
+            for c in idx[np.argsort(err[idx], kind="stable")][:_BALANCE_NEAREST]:
+                pairs.add((t, int(c)))
+    pair_list = sorted(pairs)
+    n_x = len(pair_list)
+    segment = np.arange(count) // max(n_groups, 1)
+    n_seg = int(segment.max()) + 1
+    # y variables: overall counts per group (count levels each), then per (group, segment).
+    seg_size = np.bincount(segment, minlength=n_seg)
+    n_y = n_groups * count
+    seg_offsets = np.concatenate([[0], np.cumsum(np.repeat(seg_size[None, :], n_groups, 0).ravel())])
+    n_z = int(seg_offsets[-1])
+    n_var = n_x + n_y + n_z
+    scale = max(allowed, 1e-9)
+    b_weight = 2.0 * count + 1.0
+    a_weight = b_weight * (count ** 2 + 1.0)
+    cost = np.zeros(n_var)
+    for k, (t, c) in enumerate(pair_list):
+        cost[k] = ((complexities[c] - targets[t]) / scale) ** 2
+    levels = 2.0 * np.arange(1, count + 1) - 1.0
+    for g in range(n_groups):
+        cost[n_x + g * count: n_x + (g + 1) * count] = a_weight * levels
+        for sgm in range(n_seg):
+            lo = n_x + n_y + seg_offsets[g * n_seg + sgm]
+            cost[lo: lo + seg_size[sgm]] = b_weight * levels[:seg_size[sgm]]
+    rows, cols, vals, lower, upper = [], [], [], [], []
+    r = 0
+    for t in range(count):                      # each target exactly once
+        for k, (tt, _) in enumerate(pair_list):
+            if tt == t:
+                rows.append(r); cols.append(k); vals.append(1.0)
+        lower.append(1.0); upper.append(1.0); r += 1
+    by_candidate: dict[int, list[int]] = {}
+    for k, (_, c) in enumerate(pair_list):
+        by_candidate.setdefault(c, []).append(k)
+    for ks in by_candidate.values():            # each candidate at most once
+        if len(ks) > 1:
+            rows.extend([r] * len(ks)); cols.extend(ks); vals.extend([1.0] * len(ks))
+            lower.append(0.0); upper.append(1.0); r += 1
+    for g in range(n_groups):                   # group counts = sum of their levels
+        for k, (_, c) in enumerate(pair_list):
+            if group[c] == g:
+                rows.append(r); cols.append(k); vals.append(1.0)
+        for j in range(count):
+            rows.append(r); cols.append(n_x + g * count + j); vals.append(-1.0)
+        lower.append(0.0); upper.append(0.0); r += 1
+        for sgm in range(n_seg):                # group-in-segment counts likewise
+            for k, (t, c) in enumerate(pair_list):
+                if group[c] == g and segment[t] == sgm:
+                    rows.append(r); cols.append(k); vals.append(1.0)
+            lo = n_x + n_y + seg_offsets[g * n_seg + sgm]
+            for j in range(seg_size[sgm]):
+                rows.append(r); cols.append(lo + j); vals.append(-1.0)
+            lower.append(0.0); upper.append(0.0); r += 1
+    matrix = coo_matrix((vals, (rows, cols)), shape=(r, n_var)).tocsr()
+    integrality = np.zeros(n_var)
+    integrality[:n_x] = 1
+    result = milp(cost, constraints=LinearConstraint(matrix, lower, upper),
+                  integrality=integrality, bounds=Bounds(0.0, 1.0),
+                  options={"time_limit": 20.0})
+    if result.x is None:
+        return None
+    x = result.x[:n_x] > 0.5
+    chosen = np.full(count, -1, dtype=int)
+    for k in np.flatnonzero(x):
+        t, c = pair_list[k]
+        chosen[t] = c
+    if np.any(chosen < 0) or np.unique(chosen).size != count:
+        return None
+    return chosen
+
+
+def _make_mapper(workers: int) -> tuple[Callable[[Callable[[Any], Any], list[Any]], Any],
+                                        Callable[[], None]]:
+    """``(map_in_order, close)``: this process for one worker, else a process pool (``fork``
+    from a single-threaded process, ``forkserver`` from a threaded one, e.g. the server)."""
+    if workers <= 1:
+        return (lambda fn, tasks: map(fn, tasks)), (lambda: None)
+    import multiprocessing
+    import threading
+
+    method = "fork" if threading.active_count() == 1 else "forkserver"
+    pool = multiprocessing.get_context(method).Pool(workers)
+    return (lambda fn, tasks: pool.imap(fn, tasks, chunksize=1)), pool.terminate
+
+
 def design_stimulus_set(count: int = 15, seed: int = 0,
                         complexity_range: tuple[float, float] = THESIS_COMPLEXITY_RANGE,
                         duration_range: tuple[float, float] = THESIS_DURATION_RANGE,
-                        candidates: int = 600, *, planners: Sequence[str] = DEFAULT_PLANNERS,
+                        candidates: int = DEFAULT_CANDIDATES, *,
+                        planners: Sequence[str] = DEFAULT_PLANNERS,
                         n: int = 5, params: Mapping[str, Mapping[str, Any]] | None = None,
                         tolerance: float | None = None, strict: bool = True,
+                        balance_planners: bool = False, workers: int = 1,
                         progress: Callable[[int, int], None] | None = None) -> StimulusSet:
     """Choose ``count`` stimuli whose complexities spread evenly over ``complexity_range``.
 
-    Scenario seeds are drawn from ``np.random.default_rng(seed)``; each drawn scenario is run by
-    every available planner (in the order given). Candidates with a collision, an agent that
+    Scenario seeds are drawn from ``np.random.default_rng(seed)`` in batches of
+    :data:`SCENES_PER_BATCH` scenes; each drawn scenario is run by every *active* planner
+    variant (in the order given). Every variant is active until it has simulated
+    :data:`FOCUS_AFTER` episodes; after that a variant stays active only while it is the one
+    whose candidates came closest to a target not yet matched within ``tolerance`` (decided
+    at the start of each batch, so the result is the same with any number of ``workers``).
+    This spends the budget on the rare top of the range (only SF at 1.6 m/s reaches it)
+    instead of on planners that never get there. Candidates with a collision, an agent that
     never arrives, a duration outside ``duration_range`` (s) or no query pair
     (:func:`find_query_pair`) are rejected. The targets are ``count`` evenly spaced
     complexities from ``lo`` to ``hi``; candidates are matched to targets one-to-one (no
@@ -504,18 +760,27 @@ def design_stimulus_set(count: int = 15, seed: int = 0,
     stops as soon as every target is matched within ``tolerance`` (default: half the target
     spacing, so each stimulus stays in its own bin) or after ``candidates`` episodes.
 
+    With ``balance_planners`` the final matching keeps every error within the tolerance (or,
+    for a best-effort set, within the unbalanced matching's largest error) and among such
+    matchings balances the planners (:func:`_assign_balanced`: equal shares first, then mixed
+    along the range); where the candidates do not allow it (ORCA only reaches the lowest
+    targets), the report's ``planner_mix`` shows what remains.
+
     Args:
         count: stimuli to choose, >= 1.
         seed: master seed (reproducible).
         complexity_range: ``(lo, hi)`` Complexity Index.
         duration_range: ``(lo, hi)`` seconds of video.
         candidates: most episodes to simulate.
-        planners: planner names; unregistered ones are skipped and reported.
+        planners: planner variants ``NAME[:key=value,...]``; unregistered ones are skipped and
+            reported.
         n: agents per scene.
-        params: planner name -> parameters.
+        params: planner name -> parameters (for variants given without parameters).
         tolerance: allowed ``|achieved - target|``.
         strict: raise :class:`StimulusDesignError` when the range is not covered; otherwise
             return the best-effort set with ``covered=False``.
+        balance_planners: balance the planners over the range (see above).
+        workers: processes simulating candidates (1: this process).
         progress: called as ``progress(simulated, candidates)``.
 
     Raises:
@@ -537,62 +802,110 @@ def design_stimulus_set(count: int = 15, seed: int = 0,
     have, missing = _available_planners(planners)
     if not have:
         raise StimulusDesignError(f"none of the planners {list(planners)} is registered")
+    variants = [(label, name, items or _params_items((params or {}).get(name)))
+                for label, name, items in have]
+    labels = tuple(label for label, _, _ in have)
     targets = np.linspace(lo, hi, count) if count > 1 else np.array([(lo + hi) / 2.0])
     spacing = (hi - lo) / (count - 1) if count > 1 else (hi - lo)
     tol = float(tolerance) if tolerance is not None else max(spacing / 2.0, 1e-6)
 
     rng = np.random.default_rng(seed)
     pool: list[Stimulus] = []
+    pool_variant: list[int] = []
     rejected: dict[str, int] = {}
     simulated = 0
+    per_variant = [0] * len(variants)
+    nearest = np.full((len(variants), count), np.inf)   # best |c - target| per variant
+    near = np.zeros(count, dtype=int)                   # candidates within tol per target
     chosen = errors = None
-    while simulated < candidates:
-        scenario_seed = int(rng.integers(0, 2**31 - 1))
-        for planner in have:
-            if simulated >= candidates:
-                break
-            stimulus, reason = candidate_stimulus(planner, scenario_seed, n=n,
-                                                  params=(params or {}).get(planner),
-                                                  duration_range=(dlo, dhi))
-            simulated += 1
-            if stimulus is None:
-                rejected[reason] = rejected.get(reason, 0) + 1
+    covered = False
+    # A process pool pays for itself only over many candidates (small designs: tests, demos).
+    mapper, close = _make_mapper(int(workers) if candidates >= POOL_MIN_CANDIDATES else 1)
+    try:
+        while simulated < candidates and not covered:
+            if len(pool) < count or chosen is None:
+                wanted = np.flatnonzero(near == 0) if len(pool) >= count else np.arange(count)
             else:
-                pool.append(stimulus)
-            if progress is not None:
-                progress(simulated, candidates)
-        if len(pool) >= count:
-            chosen, errors = _assign(np.array([s.complexity for s in pool]), targets)
-            if float(errors.max()) <= tol:
-                break
+                wanted = np.flatnonzero(errors > tol) if near.min() > 0 else np.flatnonzero(near == 0)
+            active = []
+            for v in range(len(variants)):
+                closest = (wanted.size and np.any(
+                    nearest[v, wanted] <= nearest[:, wanted].min(axis=0) + 1e-12))
+                if per_variant[v] < FOCUS_AFTER or len(pool) < count or closest:
+                    active.append(v)
+            scenes = [int(rng.integers(0, 2**31 - 1)) for _ in range(SCENES_PER_BATCH)]
+            tasks = [(scene, v) for scene in scenes for v in active]
+            work = [(variants[v][1], scene, n, variants[v][2], (dlo, dhi)) for scene, v in tasks]
+            results = mapper(_candidate_task, work)
+            for k, ((scene, v), (stimulus, reason)) in enumerate(zip(tasks, results)):
+                if simulated >= candidates:
+                    break
+                simulated += 1
+                per_variant[v] += 1
+                if stimulus is None:
+                    rejected[reason] = rejected.get(reason, 0) + 1
+                else:
+                    pool.append(stimulus)
+                    pool_variant.append(v)
+                    err = np.abs(stimulus.complexity - targets)
+                    nearest[v] = np.minimum(nearest[v], err)
+                    near += err <= tol
+                if progress is not None:
+                    progress(simulated, candidates)
+                scene_done = k + 1 == len(tasks) or tasks[k + 1][0] != scene
+                if scene_done and len(pool) >= count and (near.min() > 0 or chosen is None):
+                    chosen, errors = _assign(np.array([x.complexity for x in pool]), targets)
+                    if float(errors.max()) <= tol:
+                        covered = True
+                        break
+    finally:
+        close()
 
-    available = tuple(sorted(s.complexity for s in pool))
+    available = tuple(sorted(x.complexity for x in pool))
     if len(pool) < count:
         raise StimulusDesignError(
             f"only {len(pool)} usable candidates among {simulated} simulated (need {count}; "
             f"rejected: {rejected}); raise candidates or widen duration_range")
-    assert chosen is not None and errors is not None
-    picked = [pool[i] for i in chosen]
+    complexities = np.array([x.complexity for x in pool])
+    chosen, errors = _assign(complexities, targets)
+    balanced = False
+    if balance_planners:
+        allowed = max(tol, float(errors.max())) + 1e-9
+        better = _assign_balanced(complexities, [pool[i].planner for i in range(len(pool))],
+                                  targets, allowed, chosen)
+        if better is not None:
+            chosen = better
+            errors = np.abs(complexities[chosen] - targets)
+            balanced = True
+    picked = [_with_episode(pool[i]) for i in chosen]
     result = StimulusSet(
-        stimuli=tuple(sorted(picked, key=lambda s: (s.complexity, s.id))),
-        targets=tuple(float(x) for x in targets), achieved=tuple(s.complexity for s in picked),
+        stimuli=tuple(sorted(picked, key=lambda x: (x.complexity, x.id))),
+        targets=tuple(float(x) for x in targets), achieved=tuple(x.complexity for x in picked),
         covered=bool(errors.max() <= tol), max_error=float(errors.max()), tolerance=tol,
         count=int(count), seed=int(seed), complexity_range=(lo, hi), duration_range=(dlo, dhi),
         candidates_simulated=simulated, candidates_valid=len(pool), rejected=dict(rejected),
-        planners=have, planners_missing=missing, n=n,
-        seconds=_time.perf_counter() - started, available_complexities=available)
+        planners=labels, planners_missing=missing, n=n,
+        seconds=_time.perf_counter() - started, available_complexities=available,
+        balanced=balanced,
+        candidates_by_variant={label: per_variant[v] for v, (label, _, _) in enumerate(variants)},
+        assignment=tuple(x.id for x in picked))
     if strict and not result.covered:
         missed = [f"{t:.3f} (best {a:.3f})" for t, a, e in
                   zip(result.targets, result.achieved, errors) if e > tol]
         raise StimulusDesignError(
             f"cannot cover complexity range [{lo:.3f}, {hi:.3f}] with {count} stimuli within "
             f"+-{tol:.3f}: {simulated} candidates simulated ({len(pool)} usable, planners "
-            f"{list(have)}{', missing ' + str(list(missing)) if missing else ''}), usable "
+            f"{list(labels)}{', missing ' + str(list(missing)) if missing else ''}), usable "
             f"complexities span [{available[0]:.3f}, {available[-1]:.3f}]; targets missed: "
             f"{', '.join(missed)}; achieved: {[round(a, 3) for a in result.achieved]}. "
             f"Narrow the range, simulate more candidates, or accept the best effort "
             f"(strict=False / --best-effort)", partial=result)
     return result
+
+
+def _with_episode(stimulus: Stimulus) -> Stimulus:
+    """The stimulus with its episode, simulated again (deterministic) when it was dropped."""
+    return stimulus if stimulus.episode is not None else stimulus.with_episode(stimulus.get_episode())
 
 
 def practice_stimulus(seed: int = 0, *, planner: str = "orca", n: int = 3,
