@@ -15,9 +15,10 @@ reference) with random intercepts as the thesis specifies, fitted by REML with s
 with ``q`` = conditions - 1 (NumDF). The thesis used R's lmerTest (type III, Satterthwaite's
 denominator degrees of freedom); statsmodels has no Satterthwaite approximation, so DenDF here
 follows the containment rule (:func:`_containment_df`): the condition changes between trials,
-so it is tested against ``trials - sessions - q`` degrees of freedom (thesis: 65.1 for the
-robot's acceleration and 67.7 for TC, where 105 - 35 - 2 = 68), which is conservative where
-Satterthwaite's approximation finds no trial variance (the thesis' ~1000). Mean Sq =
+so with a trial variance component it is tested against ``trials - sessions - q`` degrees of
+freedom (thesis: 65.1 for the robot's acceleration and 67.7 for TC, where 105 - 35 - 2 = 68);
+where the trial variance is estimated zero (as Satterthwaite's ~1000 in the thesis show for
+most measures) the component contains nothing and the residual's ``N - sessions - q`` is used. Mean Sq =
 ``F * sigma^2`` and Sum Sq = ``Mean Sq * NumDF`` as lmerTest
 defines them (``sigma^2`` the residual variance).
 
@@ -115,6 +116,9 @@ class MeasureModel:
         return pick(known, key=lambda m: m.mean).condition
 
 
+#: Optimisers tried for each model; the converged fit of highest REML likelihood is kept
+#: (L-BFGS often stops short of the optimum where a variance sits on its zero boundary).
+_METHODS = ("lbfgs", "powell", "nm")
 _WITHIN = {"trial": "trial within session", "helmet": "helmet within trial",
            "participant": "participant within session"}
 
@@ -173,24 +177,30 @@ def fit_measure(rows: Sequence[Mapping[str, Any]], *, dataset: str, measure: str
     fit, used, converged = None, "OLS (no random effects could be fitted)", False
     used_vc: Mapping[str, str] = {}
     for name, vc in attempts:
-        try:
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                # exog_re: the session's own intercept (statsmodels leaves it out when
-                # variance components are given without it)
-                model = sm.MixedLM(y, X, groups=groups, exog_re=np.ones((y.size, 1)),
-                                   exog_vc=_exog_vc(data, group, vc) if vc else None)
-                result = model.fit(reml=True, method="lbfgs", maxiter=300)
-            if not np.all(np.isfinite(result.fe_params)) or not np.all(
-                    np.isfinite(np.asarray(result.cov_params())[:X.shape[1], :X.shape[1]])):
-                continue
-            fit, used, used_vc = result, name, vc
-            converged = bool(getattr(result, "converged", True)) and not any(
-                "converge" in str(w.message).lower() or "singular" in str(w.message).lower()
-                for w in caught)
+        if fit is not None:
             break
-        except (np.linalg.LinAlgError, ValueError):
-            continue
+        best = None
+        for method in _METHODS:  # statsmodels does not move on when an optimiser raises
+            try:
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
+                    # exog_re: the session's own intercept (statsmodels leaves it out when
+                    # variance components are given without it)
+                    model = sm.MixedLM(y, X, groups=groups, exog_re=np.ones((y.size, 1)),
+                                       exog_vc=_exog_vc(data, group, vc) if vc else None)
+                    result = model.fit(reml=True, method=method, maxiter=2000)
+            except (np.linalg.LinAlgError, ValueError):
+                continue
+            if not np.all(np.isfinite(result.fe_params)) or not np.all(
+                    np.isfinite(np.asarray(result.cov_params())[:X.shape[1], :X.shape[1]])) \
+                    or not np.isfinite(result.llf):
+                continue
+            ok = bool(getattr(result, "converged", True)) and not any(
+                "failed" in str(w.message).lower() for w in caught)
+            if best is None or (ok, result.llf) > (best[2], best[0].llf):
+                best = (result, method, ok)
+        if best is not None:
+            fit, used, used_vc, converged = best[0], f"{name} [{best[1]}]", vc, best[2]
     p = X.shape[1]
     if fit is None:
         ols = sm.OLS(y, X).fit()
@@ -206,7 +216,9 @@ def fit_measure(rows: Sequence[Mapping[str, Any]], *, dataset: str, measure: str
         f_value = float(b @ np.linalg.solve(V, b)) / q
     except np.linalg.LinAlgError:
         f_value = math.nan
-    den = float(_containment_df(data, group, used_vc, fitted=fit is not None, p=p,
+    live_vc = {k: v for k, v in used_vc.items()
+               if fit is not None and _component_variance(fit, k) > _ZERO_VARIANCE * scale}
+    den = float(_containment_df(data, group, live_vc, fitted=fit is not None, p=p,
                                 dataset=dataset))
     p_value = float(stats.f.sf(f_value, q, den)) if math.isfinite(f_value) and den > 0 else None
     mean_sq = f_value * scale
@@ -224,6 +236,17 @@ def fit_measure(rows: Sequence[Mapping[str, Any]], *, dataset: str, measure: str
                                        p_value=_num(p_value)),
                         means=means, model=used, n_obs=int(len(y)),
                         n_groups=int(len(np.unique(groups))), converged=converged)
+
+
+#: A variance component below this fraction of the residual variance counts as zero.
+_ZERO_VARIANCE = 1e-6
+
+
+def _component_variance(fit: Any, name: str) -> float:
+    """The estimated variance of component ``name`` of a MixedLM fit."""
+    names = list(getattr(fit.model, "_vc_names", []) or getattr(fit.model.exog_vc, "names", []))
+    values = np.asarray(fit.vcomp, dtype=float)
+    return float(values[names.index(name)]) if name in names else 0.0
 
 
 def _containment_df(data: Any, group: str, vc: Mapping[str, str], *, fitted: bool, p: int,
