@@ -1,7 +1,8 @@
-"""``socnav bench lab-study --simulated``: the simulated pilot of the thesis' lab study
+"""``socnav bench lab-study --simulated`` (or ``--tracks MAPPING``): the simulated pilot of the thesis' lab study
 (chapter 6): sessions of three simulated humans and a robot visiting six stations to the gong,
 the analysis of §6.3 (close-interaction segments, a mixed model and ANOVA per measure), the
 tables printed beside the thesis' Tables 6.1-6.3, ``results.json`` and Figs. 6.4-6.5 (PNG).
+With ``--tracks`` the same analysis runs on tracked trials (CSV of time, id, x, y and a mapping).
 """
 
 from __future__ import annotations
@@ -27,6 +28,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--simulated", action="store_true",
                         help="run the simulated pilot (required: sessions with people run "
                              "online, not from the command line)")
+    parser.add_argument("--tracks", type=Path, default=None, metavar="MAPPING",
+                        help="instead of simulating, analyse tracked trials: a JSON mapping of "
+                             "time,id,x,y CSV files to sessions, trials, conditions, the robot's "
+                             "and the humans' ids (studies.lab_study.tracks)")
     parser.add_argument("--sessions", type=int_at_least(2), default=35, metavar="N",
                         help="sessions of three simulated participants (default 35, as the "
                              "thesis)")
@@ -52,13 +57,21 @@ def handle(args: argparse.Namespace) -> int:
     from studies.lab_study import format_report, run_pilot
     from studies.lab_study.runner import write_results
 
-    if not args.simulated:
-        raise SocnavError("lab-study runs only the simulated pilot from the command line: "
-                          "add --simulated")
-    conditions = [part.strip() for part in args.conditions if part.strip()]
-    results = run_pilot(sessions=args.sessions, seed=args.seed, quick=args.quick,
-                        conditions=conditions, trials=len(conditions), human_planner=args.humans,
-                        workers=args.workers, progress=not args.no_progress)
+    if args.tracks is not None:
+        from studies.lab_study.tracks import analyse_tracked, load_mapping
+
+        if args.simulated:
+            raise SocnavError("--tracks analyses tracked data: leave out --simulated")
+        results = analyse_tracked(load_mapping(args.tracks), source=str(args.tracks))
+    elif not args.simulated:
+        raise SocnavError("lab-study runs the simulated pilot (add --simulated) or analyses "
+                          "tracked data (--tracks MAPPING); sessions with people run online")
+    else:
+        conditions = [part.strip() for part in args.conditions if part.strip()]
+        results = run_pilot(sessions=args.sessions, seed=args.seed, quick=args.quick,
+                            conditions=conditions, trials=len(conditions),
+                            human_planner=args.humans, workers=args.workers,
+                            progress=not args.no_progress)
     print(format_report(results))
     files = write_results(results, args.out)
     print()

@@ -33,14 +33,22 @@ def format_report(results: PilotResults) -> str:
     """The report as text (what ``socnav bench lab-study`` prints)."""
     c = results.config
     labels = [cond["label"] for cond in c.conditions]
-    lines = [f"Lab study (thesis ch. 6), simulated pilot: {c.sessions} sessions x {c.trials} "
-             f"trials of {c.duration:g} s, 3 simulated humans ({c.human_planner.upper()}) per "
-             f"session, seed {c.seed}" + (" (quick)" if c.quick else ""),
-             "Conditions: " + ", ".join(f"{cond['label']}={cond['planner']}"
-                                        for cond in c.conditions)
-             + "  (TE=sf is a stand-in for the teleoperated robot)" * ("TE" in labels),
-             "The thesis compares real people; the point here is the pipeline and the "
-             "direction of effects.", ""]
+    if c.human_planner == "tracked":
+        lines = [f"Lab study (thesis ch. 6) analysis of tracked data ({c.protocol.get('source')}): "
+                 f"{len(results.trials)} trials in {c.sessions} sessions, mean trial "
+                 f"{c.duration:.1f} s", "Conditions: " + ", ".join(labels),
+                 "Tracked data carry no goals: path irregularity is measured against each "
+                 "segment's end point.", ""]
+    else:
+        lines = [f"Lab study (thesis ch. 6), simulated pilot: {c.sessions} sessions x "
+                 f"{c.trials} trials of {c.duration:g} s, 3 simulated humans "
+                 f"({c.human_planner.upper()}) per session, seed {c.seed}"
+                 + (" (quick)" if c.quick else ""),
+                 "Conditions: " + ", ".join(f"{cond['label']}={cond['planner']}"
+                                            for cond in c.conditions)
+                 + "  (TE=sf is a stand-in for the teleoperated robot)" * ("TE" in labels),
+                 "The thesis compares real people; the point here is the pipeline and the "
+                 "direction of effects.", ""]
     robot = sum(1 for s in results.segments if s.dataset == "robot")
     human = sum(1 for s in results.segments if s.dataset == "human")
     lines.append(f"Close-interaction segments (d < 1 m): robot {robot}, humans {human} "

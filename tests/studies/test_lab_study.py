@@ -144,3 +144,58 @@ def test_likert_models_find_an_item_that_differs():
     assert by_item["Intelligent"].extreme("highest") == "TE"
     assert by_item["Calm"].anova.p_value > 0.01
     assert by_item["Calm"].anova.den_df == 135 - 15 - 2
+
+
+def _eth_ucy_stand_in(tmp_path, count=18):
+    """ETH/UCY pedestrians as stand-in tracks: 6-s windows of four co-present pedestrians of
+    zara01, the first playing the robot, written as time,id,x,y CSVs with a mapping of
+    ``count // 3`` sessions x 3 trials (conditions cycled)."""
+    from planners.datasets.eth_ucy import default_data_dir, load_eth_ucy
+
+    recording = load_eth_ucy(default_data_dir() / "crowds_zara01.txt")
+    windows = [w for w in recording.windows(6.0, min_agents=4)][:count]
+    assert len(windows) == count
+    trials = []
+    for k, w in enumerate(windows):
+        ids = w.ids[:4].tolist()
+        name = f"w{k}.csv"
+        with (tmp_path / name).open("w") as handle:
+            handle.write("time,id,x,y\n")
+            for s, t in enumerate(w.times):
+                for m, ident in enumerate(ids):
+                    x, y = w.positions[s, m]
+                    handle.write(f"{t:.3f},{ident},{x:.4f},{y:.4f}\n")
+        trials.append({"file": name, "session": k // 3, "trial": k % 3 + 1,
+                       "condition": ["OR", "SM", "TE"][k % 3], "robot": ids[0],
+                       "humans": {str(i): f"H{j + 1}" for j, i in enumerate(ids[1:])}})
+    mapping = tmp_path / "mapping.json"
+    mapping.write_text(json.dumps({"trials": trials}))
+    return mapping, windows
+
+
+def test_tracked_trials_from_csv_match_the_arrays(tmp_path):
+    from studies.lab_study.tracks import load_mapping, tracks_from_csv
+
+    mapping, windows = _eth_ucy_stand_in(tmp_path, count=3)
+    trials = load_mapping(mapping)
+    tracks = tracks_from_csv(trials[1])
+    assert tracks.positions.shape == (windows[1].times.size, 4, 2)
+    assert np.allclose(tracks.positions, windows[1].positions[:, :4], atol=1e-4)
+    assert tracks.goals is None and tracks.helmets == ("H1", "H2", "H3")
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"trials": [{"file": "w0.csv", "session": 0}]}))
+    with pytest.raises(StudyError):
+        load_mapping(bad)
+
+
+def test_eth_ucy_stand_in_tracks_through_the_same_analysis(tmp_path, capsys):
+    mapping, _ = _eth_ucy_stand_in(tmp_path)
+    out = tmp_path / "out"
+    assert main(["bench", "lab-study", "--tracks", str(mapping), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "analysis of tracked data" in text and "Table 6.2" in text
+    results = PilotResults.from_dict(json.loads((out / "results.json").read_text()))
+    assert len(results.trials) == 18 and results.config.sessions == 6
+    assert results.segments and all(s.d < 1.0 for s in results.segments)
+    assert {m.dataset for m in results.models} == {"robot", "human", "group"}
+    assert all(math.isfinite(t.TC) for t in results.trials)
