@@ -152,6 +152,7 @@ class SessionProxy:
         self._views_lock = threading.Lock()
         self._live: Any = None
         self._requests: dict[int, list[Any]] = {}
+        self._replays: dict[int, tuple[Episode, str]] = {}
         self._request_ids = itertools.count()
         self._send_lock = threading.Lock()
         self._closed = threading.Event()
@@ -278,8 +279,15 @@ class SessionProxy:
 
     def show_replay(self, episode: Episode, title: str) -> int:
         """Show ``episode`` in this session's 3D views with a timeline slider; returns how many
-        views show it."""
-        views = self._replay_views(episode, title)
+        views show it. Its braid is computed in the worker (``replay_braid``), and the views
+        draw it when the worker answers."""
+        views = len(self.views)
+        if views:
+            replay = next(self._request_ids)
+            self._replays[replay] = (episode, title)
+            if not self._send(("replay_braid", replay, episode)):
+                self._replays.pop(replay, None)
+                views = 0
         self.put_page(p.ReplayOut(title=title, duration=episode.duration).model_dump())
         return views
 
@@ -290,11 +298,11 @@ class SessionProxy:
         self.put_page(p.ReplayOut(title=None).model_dump())
         self._send(("push_views",))
 
-    def _replay_views(self, episode: Episode, title: str) -> int:
+    def _replay_views(self, episode: Episode, title: str, braid: Any) -> int:
         views = self.views
         for view in views:
             try:
-                view.replay(episode, title)
+                view.replay(episode, title, braid=braid)
             except Exception:  # noqa: BLE001 - a broken view must not stop the others
                 log.exception("sandbox session %s: a 3D view's replay failed", self.id[:8])
         return len(views)
@@ -345,7 +353,11 @@ class SessionProxy:
                 self._live = item[1]
                 self._pump.offer(self.id, self._draw_live, item[1])
             elif kind == "replay":
-                self._replay_views(item[1], item[2])
+                self._replay_views(item[1], item[2], item[3])
+            elif kind == "replay_braid":
+                shown = self._replays.pop(item[1], None)
+                if shown is not None:
+                    self._replay_views(shown[0], shown[1], item[2])
             elif kind == "leave_replay":
                 self._each_view("leave_replay")
             elif kind == "episode":

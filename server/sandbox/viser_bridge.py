@@ -54,6 +54,9 @@ SESSION_PATH_PREFIX = "/sandbox/"
 MAX_STRAND_POINTS = 400
 #: At most this many crossings get a text label (every crossing gets its marks).
 MAX_CROSSING_LABELS = 60
+#: At most this many crossings are drawn (the first ones; a random walk of 40 agents can have
+#: millions, which no view could show and no message should carry).
+MAX_CROSSINGS_DRAWN = 2000
 #: Colours of the crossing marks: ``sigma_i`` and ``sigma_i^-1`` (RGB). The agents' colours are
 #: :data:`server.presentation.PALETTE`, the palette every page gets from the server.
 POSITIVE_COLOUR = (235, 130, 0)
@@ -125,6 +128,23 @@ def session_id_from_path(path: Optional[str]) -> Optional[str]:
     session_id = route[len(SESSION_PATH_PREFIX):].strip("/")
     return session_id if session_id and all(c.isalnum() or c in "-_" for c in session_id) \
         else None
+
+
+def replay_braid(episode: Episode) -> tuple[list[tuple[float, int, int, int]], str]:
+    """The crossings (at most :data:`MAX_CROSSINGS_DRAWN`, :func:`crossing_agents`) and the
+    braid word's text of a replayed episode. CPU-heavy for long, tangled runs: the sandbox
+    computes it in the session's worker process, never in the server's."""
+    try:
+        braid = Braid.from_trajectories(episode.positions, episode.times,
+                                        DEFAULT_PROJECTION_ANGLE, perturb_on_coincidence=True)
+    except SocnavError as error:
+        return [], f"braid undefined: {error}"
+    crossings = crossing_agents(braid)
+    word = word_text(braid.word)
+    if len(crossings) > MAX_CROSSINGS_DRAWN:
+        word += f" ({len(crossings)} crossings; the first {MAX_CROSSINGS_DRAWN} are drawn)"
+        crossings = crossings[:MAX_CROSSINGS_DRAWN]
+    return crossings, word
 
 
 def _extent(workspace: Workspace) -> tuple[float, float, float, float, float]:
@@ -298,7 +318,8 @@ class BraidView:
         self._nodes["shadow"].points = np.concatenate(shadow, axis=0)
         heads = np.column_stack([pos[-1, :, 0], pos[-1, :, 1], np.full(self._n, t[-1] * self._zs)])
         self._nodes["heads"].points = heads.astype(np.float32)
-        shown = [c for c in crossings if math.isfinite(c[0]) and c[0] <= until + 1e-9]
+        shown = [c for c in crossings[:MAX_CROSSINGS_DRAWN]
+                 if math.isfinite(c[0]) and c[0] <= until + 1e-9]
         self._draw_crossings(times, positions, shown)
         self.updates += 1
 
@@ -379,16 +400,11 @@ class BraidView:
             self._status.content = (f"**Live** · t = {data.times[-1]:.1f} s · "
                                     f"{len(data.crossings)} crossings")
 
-    def replay(self, episode: Episode, title: str) -> None:
-        """Show a recorded episode with a timeline slider (the live run waits)."""
-        try:
-            braid = Braid.from_trajectories(episode.positions, episode.times,
-                                            DEFAULT_PROJECTION_ANGLE,
-                                            perturb_on_coincidence=True)
-            crossings = crossing_agents(braid)
-            word = word_text(braid.word)
-        except SocnavError as error:
-            crossings, word = [], f"braid undefined: {error}"
+    def replay(self, episode: Episode, title: str, *,
+               braid: Optional[tuple[list[tuple[float, int, int, int]], str]] = None) -> None:
+        """Show a recorded episode with a timeline slider (the live run waits). ``braid``:
+        its :func:`replay_braid`, computed here when not given."""
+        crossings, word = braid if braid is not None else replay_braid(episode)
         with self._lock:
             if self._detached or self.client_gone:
                 return

@@ -16,6 +16,8 @@ Server → worker:
 - ``("ack",)`` — the server sent one ``page`` batch to the page (one credit back);
 - ``("views", bool)`` — whether 3D views are attached (live data is sent only then);
 - ``("push_views",)`` — send the live data now; ``("episode", request_id)`` — the run so far;
+- ``("replay_braid", replay_id, Episode)`` — the crossings and word of an episode the server
+  replays (:func:`~server.sandbox.viser_bridge.replay_braid`: CPU-heavy, so computed here);
 - ``("stop",)`` — end the session and the process.
 
 Worker → server:
@@ -27,9 +29,10 @@ Worker → server:
 - ``("scenario", Scenario)``, ``("status", dict)`` — the session's state, for the server's
   handle (its 3D views, its downloads);
 - ``("live", LiveData)`` — the run for the 3D views, at most every ``VIEW_INTERVAL_S``,
-  downsampled to ``MAX_STRAND_POINTS`` samples; ``("replay", Episode, title)``,
+  downsampled to ``MAX_STRAND_POINTS`` samples; ``("replay", Episode, title, braid)``,
   ``("leave_replay",)`` — the page asked the 3D views to replay the run / to go back to live;
-- ``("episode", request_id, Episode | None, teleop)`` — the answer to ``episode``.
+- ``("episode", request_id, Episode | None, teleop)`` — the answer to ``episode``;
+- ``("replay_braid", replay_id, (crossings, word))`` — the answer to ``replay_braid``.
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ from typing import Any, Optional
 
 from server.sandbox.outbox import Outbox, encode_message
 from server.sandbox.session import LiveData, SandboxSession
-from server.sandbox.viser_bridge import downsample_indices
+from server.sandbox.viser_bridge import downsample_indices, replay_braid
 
 log = logging.getLogger(__name__)
 
@@ -85,7 +88,7 @@ class _ViewsLink:
                                           crossings=data.crossings, teleop=data.teleop)))
 
     def replay(self, episode: Any, title: str) -> None:
-        self._link.send(("replay", episode, title))
+        self._link.send(("replay", episode, title, replay_braid(episode)))
 
     def leave_replay(self) -> None:
         self._link.send(("leave_replay",))
@@ -155,6 +158,8 @@ def worker_main(conn: Any, session_id: str, max_steps_per_s: Optional[float] = N
                 session.push_views()
             elif kind == "episode":
                 link.send(("episode", item[1], session.episode(), session.teleop))
+            elif kind == "replay_braid":  # a replay the server shows: its braid, computed here
+                link.send(("replay_braid", item[1], replay_braid(item[2])))
             elif kind == "stop":
                 break
     finally:
