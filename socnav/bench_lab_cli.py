@@ -1,8 +1,9 @@
-"""``socnav bench lab-study --simulated`` (or ``--tracks MAPPING``): the simulated pilot of the thesis' lab study
-(chapter 6): sessions of three simulated humans and a robot visiting six stations to the gong,
-the analysis of §6.3 (close-interaction segments, a mixed model and ANOVA per measure), the
-tables printed beside the thesis' Tables 6.1-6.3, ``results.json`` and Figs. 6.4-6.5 (PNG).
-With ``--tracks`` the same analysis runs on tracked trials (CSV of time, id, x, y and a mapping).
+"""``socnav bench lab-study --simulated`` (or ``--tracks MAPPING``): the simulated pilot of the
+thesis' lab study (chapter 6): sessions of three simulated humans and a robot visiting six
+stations to the gong, the analysis of §6.3 (close-interaction segments, a mixed model and
+ANOVA per measure), the tables printed beside the thesis' Tables 6.1-6.3, ``results.json`` and
+Figs. 6.4-6.5 (PNG). With ``--tracks`` the same analysis runs on tracked trials (CSV of time,
+id, x, y and a mapping).
 """
 
 from __future__ import annotations

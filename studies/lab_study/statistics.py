@@ -18,9 +18,9 @@ follows the containment rule (:func:`_containment_df`): the condition changes be
 so with a trial variance component it is tested against ``trials - sessions - q`` degrees of
 freedom (thesis: 65.1 for the robot's acceleration and 67.7 for TC, where 105 - 35 - 2 = 68);
 where the trial variance is estimated zero (as Satterthwaite's ~1000 in the thesis show for
-most measures) the component contains nothing and the residual's ``N - sessions - q`` is used. Mean Sq =
-``F * sigma^2`` and Sum Sq = ``Mean Sq * NumDF`` as lmerTest
-defines them (``sigma^2`` the residual variance).
+most measures) the component contains nothing and the residual's ``N - sessions - q`` is used.
+Mean Sq = ``F * sigma^2`` and Sum Sq = ``Mean Sq * NumDF`` as lmerTest defines them
+(``sigma^2`` the residual variance).
 
 When a model cannot be fitted (singular covariance with few sessions), simpler ones are tried
 in turn: session only, then ordinary least squares; the result names the model used.
