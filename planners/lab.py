@@ -17,8 +17,9 @@ every agent leaves for a non-adjacent station of its choosing; a human who is st
 still at its task when the gong sounds leaves as soon as its task is done (the task takes a
 random :attr:`LabProtocol.task_time` at each station; both times are additions of this model:
 the thesis gives none). A chooser picks uniformly among the non-adjacent stations no other
-agent is at or heading to; when all three are taken (rare: three others would have to claim
-exactly them) it picks among the free stations (a *rule break*, counted). The robot's first
+agent is at or heading to; when all three are taken by the three others it picks among the
+free stations (a *rule break*, counted: in the simulated pilot about 4-5 of some 80 departures
+of a 3-minute trial). The robot's first
 station, from the centre, is any free station.
 
 **Trials** last :data:`TRIAL_SECONDS` (3 minutes). The robot (agent 0) runs the condition's
