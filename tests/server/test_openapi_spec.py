@@ -44,7 +44,7 @@ def _describe(failure: Any, case: Any) -> str:
 
 
 def run_schemathesis(app: Any, *, max_examples: int, headers: Optional[dict[str, str]] = None,
-                     skip: set[tuple[str, str]] = _SLOW, skip_prefix: Optional[str] = None,
+                     skip: set[tuple[str, str]] = _SLOW, skip_prefix: tuple[str, ...] = (),
                      only_prefix: Optional[str] = None,
                      verbose: bool = False) -> list[str]:
     """Run schemathesis' checks over ``app``'s OpenAPI document; the distinct failures, as
@@ -61,7 +61,7 @@ def run_schemathesis(app: Any, *, max_examples: int, headers: Optional[dict[str,
         operation = result.ok()
         if (operation.method.upper(), operation.path) in skip:
             continue
-        if skip_prefix and operation.path.startswith(skip_prefix):
+        if skip_prefix and operation.path.startswith(tuple(skip_prefix)):
             continue
         if only_prefix and not operation.path.startswith(only_prefix):
             continue
@@ -117,7 +117,9 @@ def fast_hasher(monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_schemathesis_finds_nothing_anonymous(app: Any, client: Any, fake_study: Any,
                                               fast_hasher: None) -> None:
-    failures = run_schemathesis(app, max_examples=4, skip_prefix=SANDBOX_PREFIX)
+    # The researcher's operations answer anonymous requests 401 whatever the input; they are
+    # tried with a session below (and their documented 401/403 checked by the next test).
+    failures = run_schemathesis(app, max_examples=4, skip_prefix=(SANDBOX_PREFIX, "/api/admin/"))
     assert failures == []
 
 
@@ -126,7 +128,7 @@ def test_schemathesis_finds_nothing_as_researcher(app: Any, client: Any, databas
     headers = _researcher(client, database)
     # Not logout (it would end the session the other operations are tried with), not login
     # (tried anonymously) nor the participant's routes: the researcher's operations.
-    failures = run_schemathesis(app, max_examples=4, headers=headers, skip_prefix=SANDBOX_PREFIX,
+    failures = run_schemathesis(app, max_examples=4, headers=headers, skip_prefix=(SANDBOX_PREFIX,),
                                 skip=_SLOW | {("POST", "/api/auth/logout"), ("POST", "/api/auth/login")},
                                 only_prefix="/api/admin/")
     assert failures == []
