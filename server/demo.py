@@ -1,7 +1,9 @@
 """The demo study, and synthetic studies for tests and benchmarks.
 
 :func:`ensure_demo_study` creates the study ``demo`` on first run: it designs 15 stimuli (thesis
-§5.3.2: Complexity Index spread over 1.585-4.250, 6-16 s videos) and one practice trial and
+§5.3.2: Complexity Index spread over the whole 1.585-4.250, 6-16 s videos; candidates from
+literal SM, SF at 1 and 1.6 m/s and ORCA, the planners balanced over the range as far as the
+candidates allow: :data:`DEMO_BALANCE_PLANNERS`) and one practice trial and
 renders them (:func:`studies.legibility.pipeline.build_stimulus_videos`, with progress bars),
 copies each video into ``Settings.stimuli_dir`` as ``<sha256>.mp4`` and inserts the rows
 (:func:`server.stimulus_rows.build_rows`). It is idempotent: an existing study is left as it is.
@@ -40,6 +42,16 @@ DEMO_INSTRUCTIONS = (
     "ends, cost points. The first video is a practice round and does not count.")
 #: Shown after the last answer of the demo study (a real study sets its own).
 DEMO_COMPLETION_CODE = "DEMO-THANKS"
+#: The demo's stimuli balance the planners over the complexity range (the thesis does not say
+#: which planner made which video; an unbalanced set confounds planner and complexity).
+DEMO_BALANCE_PLANNERS = True
+
+
+def design_workers() -> int:
+    """Processes for simulating stimulus candidates on this machine (its CPUs, at most 8)."""
+    import os
+
+    return max(1, min(8, os.cpu_count() or 1))
 
 
 class DemoStudyError(SocnavError):
@@ -89,11 +101,18 @@ def _demo_rows(settings: Settings, *, progress: bool) -> list[StimulusCreate]:
         try:
             build = build_stimulus_videos(
                 count=settings.demo_stimulus_count, seed=settings.demo_stimulus_seed,
-                strict=False, out_dir=settings.data_dir / "renders", progress=follow)
+                strict=False, balance_planners=DEMO_BALANCE_PLANNERS, workers=design_workers(),
+                out_dir=settings.data_dir / "renders", progress=follow)
         except SocnavError as error:
             if stage != "designing":
                 raise
             raise DemoStudyError(f"designing the demo stimuli failed: {error}") from error
+    if progress:
+        mix = build.design.report()["planner_mix"]
+        print(f"demo stimuli: complexity {min(build.design.achieved):.3f}-"
+              f"{max(build.design.achieved):.3f} (max error {build.design.max_error:.3f}), "
+              f"planners {mix['planners']}; designed in {build.design_seconds:.0f} s, "
+              f"rendered in {build.render_seconds:.0f} s", file=sys.stderr)
     if not build.design.covered and progress:
         print("warning: the demo stimuli do not cover the thesis' complexity range "
               f"(max error {build.design.max_error:.3f})", file=sys.stderr)

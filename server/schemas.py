@@ -265,8 +265,9 @@ class StudyCreate(BaseModel):
                                         description="default: the demo study's instructions")
     video_size_px: int = Field(720, ge=64, le=1440, multiple_of=2, strict=True)
     fps: int = Field(30, ge=10, le=60, strict=True)
-    candidates: int = Field(600, ge=1, le=5000, strict=True,
-                            description="most episodes simulated while designing the set")
+    candidates: int = Field(6000, ge=1, le=20000, strict=True,
+                            description="most episodes simulated while designing the set (the "
+                                        "design stops once every target is matched)")
 
 
 class ProgressPublic(BaseModel):

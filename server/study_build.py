@@ -68,9 +68,12 @@ class CreationJob:
         self.stage, self.done, self.total = event.stage, event.done, event.total
         if event.design is not None and self.design is None:
             self.design = event.design.report()
+            mix = ", ".join(f"{name} {count}" for name, count in
+                            self.design["planner_mix"]["planners"].items())
+            self.message = f"planners: {mix}"
             if not event.design.covered:
                 self.message = (f"best effort: the set misses the complexity targets by up to "
-                                f"{event.design.max_error:.3f}")
+                                f"{event.design.max_error:.3f}; {self.message}")
 
 
 #: ``builder(body, settings, job) -> rows``: makes the stimulus rows of a new study.
@@ -94,11 +97,13 @@ def build_stimuli(body: StudyCreate, settings: Any, job: CreationJob) -> list[St
     order of complexity. Updates ``job`` (stage, done, total, design) as it goes.
     """
     from studies.legibility.pipeline import build_stimulus_videos
+    from server.demo import design_workers
     from server.stimulus_rows import build_rows
 
     build = build_stimulus_videos(
         count=body.stimulus_count, seed=body.stimulus_seed,
         candidates=max(body.candidates, body.stimulus_count), strict=False,
+        workers=design_workers(),
         out_dir=Path(settings.data_dir) / "renders", size=body.video_size_px, fps=body.fps,
         progress=job.report)
     return build_rows(build, Path(settings.stimuli_dir))

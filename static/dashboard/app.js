@@ -214,6 +214,7 @@ async function renderAnalysis(slug, includeBots) {
   $("analysis-summary").textContent = "Computing…";
   renderParticipantIssues(slug);
   for (const id of ["plot-correct-time", "plot-passing-time", "plot-error-rate", "mixed-model"]) $(id).replaceChildren();
+  drawPlannerMix(base, mine);
 
   let a;
   try {
@@ -224,6 +225,37 @@ async function renderAnalysis(slug, includeBots) {
     return handleError(error, $("analysis-error"));
   }
   if (mine === analysisRequest) drawAnalysis(a);
+}
+
+/** The study's planner mix: which planner made how many videos over which complexities (a
+ * planner confounded with complexity shows here), and each video's planner variant. */
+async function drawPlannerMix(base, mine) {
+  const box = $("planner-mix");
+  box.replaceChildren();
+  let data;
+  try { data = await api(`${base}/stimuli`); } catch { return; }
+  if (mine !== analysisRequest) return;
+  const trials = (data.stimuli || []).filter((s) => !s.practice)
+    .sort((a, b) => a.complexity - b.complexity);
+  if (!trials.length) return;
+  const variant = (s) => {
+    const params = (s.description && s.description.params) || {};
+    const keys = Object.keys(params).sort();
+    return keys.length ? `${s.planner}:${keys.map((k) => `${k}=${params[k]}`).join(",")}` : s.planner;
+  };
+  const mix = new Map();
+  for (const s of trials) {
+    const m = mix.get(s.planner) || { n: 0, lo: Infinity, hi: -Infinity };
+    m.n += 1; m.lo = Math.min(m.lo, s.complexity); m.hi = Math.max(m.hi, s.complexity);
+    mix.set(s.planner, m);
+  }
+  box.append(node("p", { class: "planner-mix-line" }, `Planner mix (${trials.length} videos): `
+    + [...mix].map(([p, m]) => `${p} ${m.n} (complexity ${fmt(m.lo)}–${fmt(m.hi)})`).join(" · ")),
+  node("details", {}, node("summary", {}, "Videos by complexity and planner"),
+    node("table", { class: "coef planner-mix-table" },
+      node("thead", {}, node("tr", {}, ...["video", "planner", "complexity", "duration"].map((h) => node("th", {}, h)))),
+      node("tbody", {}, ...trials.map((s) => node("tr", {}, node("td", {}, s.key),
+        node("td", {}, variant(s)), node("td", {}, fmt(s.complexity)), node("td", {}, duration(s.duration_s))))))));
 }
 
 /** Identity conflicts (with a release button each) and refused answers of a study. */

@@ -173,3 +173,30 @@ def test_the_researcher_releases_a_refused_participant(page: Any, live_server: A
         resumed = client.post("/api/studies/demo/sessions", json=came_back)
     assert resumed.status_code == 200
     assert resumed.json()["state"]["trials"] == first.json()["state"]["trials"]
+
+
+def test_the_study_view_shows_each_videos_planner_and_the_planner_mix(page: Any,
+                                                                      live_server: Any) -> None:
+    """A planner confounded with complexity must be visible: the analysis page lists the
+    planner mix (count and complexity span per planner) and each video's planner variant."""
+    rows = synthetic_stimuli(live_server.settings.stimuli_dir, count=6, seed=12)
+    planners = ["orca", "sm", "sf", "sm", "sf", "sf"]  # by position 1..6, rising complexity
+    mixed = [rows[0]] + [row.model_copy(update={
+        "planner": planner, "meta": {"params": {"desired_speed": 1.6}} if planner == "sf" else None})
+        for row, planner in zip(rows[1:], planners)]
+    with live_server.database.session() as session:
+        crud.create_study(session, slug="mixed", title="Mixed planners",
+                          completion_code="MIX-OK", stimuli=mixed)
+    _login(page, live_server)
+    page.goto(f"{live_server.url}/dashboard#/studies/mixed/analysis")
+    line = page.locator("#planner-mix .planner-mix-line")
+    line.wait_for()
+    text = line.inner_text()
+    assert text.startswith("Planner mix (6 videos):"), text
+    assert text.endswith("orca 1 (complexity 1.585–1.585) · sm 2 (complexity 2.118–3.184) · "
+                         "sf 3 (complexity 2.651–4.25)"), text
+    page.click("#planner-mix summary")
+    cells = page.locator("#planner-mix tbody tr td:nth-child(2)")
+    assert cells.all_inner_texts() == ["orca", "sm", "sf:desired_speed=1.6", "sm",
+                                       "sf:desired_speed=1.6", "sf:desired_speed=1.6"]
+    assert not page.js_errors, page.js_errors

@@ -223,3 +223,144 @@ def test_pipeline_without_rendering_has_no_videos(tmp_path):
     assert build.videos == {} and build.frames_rendered == 0 and build.render_seconds == 0
     assert {e.stage for e in events} == {"designing"}
     assert not (tmp_path / "none").exists()
+
+
+# ---------------------------------------------------------------- planners: variants, mix, balance
+
+
+def test_planner_variant_specs_round_trip_and_bad_specs_raise():
+    from studies.legibility.stimuli import (DEFAULT_PLANNERS, parse_planner_variant,
+                                            planner_label)
+
+    assert parse_planner_variant("sf:desired_speed=1.6") == ("sf", (("desired_speed", 1.6),))
+    assert parse_planner_variant(" sm ") == ("sm", ())
+    for spec in DEFAULT_PLANNERS:
+        assert planner_label(*parse_planner_variant(spec)) == spec
+    # the thesis' candidates: literal SM, SF at 1 m/s and at 1.6 m/s, ORCA
+    assert set(DEFAULT_PLANNERS) == {"sm", "sf", "sf:desired_speed=1.6", "orca"}
+    for bad in ("", ":x=1", "sf:desired_speed", "sm,sf:desired_speed=1.6"):
+        with pytest.raises(StimulusDesignError):
+            parse_planner_variant(bad)
+    with pytest.raises(StimulusDesignError):  # a parameter SF does not take
+        design_stimulus_set(2, candidates=10, planners=("sf:no_such_parameter=1",))
+
+
+def test_a_variant_drives_its_candidates_and_regenerates(small_set):
+    s = design_stimulus_set(2, seed=4, complexity_range=RANGE, candidates=60,
+                            planners=("sf:desired_speed=1.6",))
+    assert s.planners == ("sf:desired_speed=1.6",)
+    assert s.candidates_by_variant == {"sf:desired_speed=1.6": s.candidates_simulated}
+    for x in s.stimuli:
+        assert x.planner == "sf" and dict(x.params) == {"desired_speed": 1.6}
+        assert x.id.startswith("sf-n5-") and "-p" in x.id
+        again = Stimulus.from_dict(json.loads(json.dumps(x.to_dict()))).get_episode()
+        assert np.array_equal(again.positions, x.episode.positions)
+        # at 1.6 m/s the agents are faster than the scenario's 1 m/s
+        speeds = np.hypot(x.episode.velocities[..., 0], x.episode.velocities[..., 1])
+        assert speeds.max() > 1.3
+
+
+def test_report_and_manifest_show_each_videos_planner_and_the_mix(small_set):
+    report = json.loads(json.dumps(small_set.report(), allow_nan=False))
+    mix = report["planner_mix"]
+    assert sum(mix["planners"].values()) == small_set.count == sum(mix["variants"].values())
+    for x in small_set.stimuli:
+        lo, hi = mix["complexity"][x.planner]
+        assert lo - 1e-4 <= x.complexity <= hi + 1e-4
+    assert len(report["planner_by_target"]) == small_set.count
+    by_id = {x.id: x for x in small_set.stimuli}
+    assert report["planner_by_target"] == [study_cli_label(by_id[i].to_dict())
+                                           for i in small_set.assignment]
+    assert [by_id[i].complexity for i in small_set.assignment] == list(small_set.achieved)
+    assert sum(report["candidates_by_variant"].values()) == small_set.candidates_simulated
+    manifest = small_set.manifest()
+    assert manifest["design"]["planner_mix"] == mix
+    assert all("planner" in e and "params" in e for e in manifest["stimuli"])
+
+
+def test_the_design_does_not_depend_on_the_number_of_workers(monkeypatch):
+    from studies.legibility import stimuli
+
+    # small batches and an early focus, so several batches and a focus change are crossed
+    monkeypatch.setattr(stimuli, "POOL_MIN_CANDIDATES", 1)
+    monkeypatch.setattr(stimuli, "SCENES_PER_BATCH", 4)
+    monkeypatch.setattr(stimuli, "FOCUS_AFTER", 4)
+    kwargs = dict(count=2, seed=0, complexity_range=(1.585, 3.755), tolerance=0.005,
+                  candidates=24, planners=("orca", "sm"), strict=False)
+    one = design_stimulus_set(**kwargs, workers=1)
+    two = design_stimulus_set(**kwargs, workers=2)
+    assert one.stimuli == two.stimuli
+    assert one.candidates_simulated == two.candidates_simulated
+    assert one.candidates_by_variant == two.candidates_by_variant
+
+
+def test_the_budget_goes_to_the_variant_closest_to_a_missing_target(monkeypatch):
+    from studies.legibility import stimuli
+
+    monkeypatch.setattr(stimuli, "FOCUS_AFTER", 4)
+    monkeypatch.setattr(stimuli, "SCENES_PER_BATCH", 4)
+    s = design_stimulus_set(2, seed=0, complexity_range=(1.585, 3.755), tolerance=0.005,
+                            candidates=24, planners=("orca", "sm"), strict=False)
+    # ORCA stays near the Lower Bound: after its first 4 scenes only SM chases 3.755
+    assert not s.covered
+    assert s.candidates_by_variant == {"orca": 4, "sm": 20}
+    assert s.candidates_simulated == sum(s.candidates_by_variant.values())
+
+
+def test_balanced_matching_shares_the_targets_and_mixes_planners_along_the_range():
+    from studies.legibility.stimuli import _assign, _assign_balanced
+
+    targets = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    # A and B reach every target, C only the lowest; the plain matching may take A throughout
+    complexities = np.array([1, 2, 3, 4, 5, 6, 1, 2, 3, 4, 5, 6, 1.01], dtype=float)
+    groups = ["A"] * 6 + ["B"] * 6 + ["C"]
+    start, _ = _assign(complexities, targets)
+    chosen = _assign_balanced(complexities, groups, targets, 0.05, start)
+    assert chosen is not None and len(set(chosen.tolist())) == 6
+    assert np.abs(complexities[chosen] - targets).max() <= 0.05
+    picked = [groups[c] for c in chosen]
+    assert picked[0] == "C"                              # C can only take the lowest target
+    assert picked.count("C") == 1 and sorted([picked.count("A"), picked.count("B")]) == [2, 3]
+    assert picked[1] != picked[2] and len(set(picked[3:])) == 2  # mixed in each run of 3
+
+
+def test_balance_planners_keeps_the_tolerance_and_reports_it(small_set):
+    b = design_stimulus_set(3, seed=4, complexity_range=RANGE, candidates=300,
+                            balance_planners=True)
+    assert b.balanced and b.covered
+    assert b.candidates_simulated == small_set.candidates_simulated  # same budget, same pool
+    assert max(abs(a - t) for a, t in zip(b.achieved, b.targets)) <= b.tolerance
+    counts = b.report()["planner_mix"]["planners"]
+    plain = small_set.report()["planner_mix"]["planners"]
+    assert sum(c * c for c in counts.values()) <= sum(c * c for c in plain.values())
+    assert b.report()["balanced"] is True and small_set.report()["balanced"] is False
+
+
+def test_cli_balances_and_prints_the_planner_mix(tmp_path, capsys):
+    from socnav import study_cli
+
+    parser = argparse.ArgumentParser(prog="socnav")
+    study_cli.add_parser(parser.add_subparsers(dest="command", required=True))
+    out = tmp_path / "mix"
+    args = parser.parse_args(["study", "stimuli", "--count", "3", "--seed", "4",
+                              "--complexity-range", "1.585", "2.0", "--no-render",
+                              "--planners", "sm;sf:desired_speed=1.6;orca", "--balance-planners",
+                              "--candidates", "300", "--workers", "1", "--out", str(out)])
+    assert args.planners == ("sm", "sf:desired_speed=1.6", "orca")
+    assert args.func(args) == 0
+    printed = capsys.readouterr().out
+    assert "planner mix (balanced):" in printed and "planner by target:" in printed
+    manifest = json.loads((out / "manifest.json").read_text())
+    design = manifest["design"]
+    assert design["balanced"] is True
+    assert design["planners"] == ["sm", "sf:desired_speed=1.6", "orca"]
+    assert sorted(design["planner_by_target"]) == sorted(
+        study_cli_label(e) for e in manifest["stimuli"])
+    with pytest.raises(SystemExit):
+        parser.parse_args(["study", "stimuli", "--planners", "sf:speed"])
+
+
+def study_cli_label(entry):
+    from studies.legibility.stimuli import planner_label
+
+    return planner_label(entry["planner"], entry["params"])
