@@ -79,8 +79,9 @@ def format_report(results: PilotResults) -> str:
         lines.append("")
     lines.append("Expected means are the models' (± half the 95% CI), in each measure's unit: "
                  + ", ".join(f"{MEASURES[k][0]} {MEASURES[k][1]}" for k in MEASURES))
-    lines.append("DenDF: containment rule (trials - sessions - 2); the thesis' lmerTest used "
-                 "Satterthwaite's.")
+    lines.append("DenDF: containment rule: trials - sessions - 2 where the trial variance is "
+                 "estimated non-zero, else N - sessions - 2 (the thesis' lmerTest used "
+                 "Satterthwaite's).")
     lines.append("")
     lines.append("Directions of effects (thesis §6.3) against the pilot's expected means:")
     for d in results.directions:
