@@ -34,6 +34,8 @@ log = logging.getLogger(__name__)
 MAX_PAGE_BATCHES = 256
 #: How long a download waits for the worker's episode, seconds.
 EPISODE_TIMEOUT_S = 30.0
+#: How long a video download waits for the worker's render, seconds.
+RENDER_TIMEOUT_S = 300.0
 #: How long :meth:`SessionProxy.close` waits for the worker to end before killing it, seconds.
 STOP_TIMEOUT_S = 3.0
 
@@ -43,6 +45,10 @@ _context: Any = None
 
 class SandboxUnavailable(SocnavError):
     """The session's worker process is gone or does not answer."""
+
+
+class RenderRefused(SocnavError):
+    """The session's run could not be rendered to a video (the message says why)."""
 
 
 def worker_context() -> Any:
@@ -249,6 +255,30 @@ class SessionProxy:
         finally:
             self._requests.pop(request, None)
 
+    def render_video(self, *, red: int, blue: int, out_dir: str, size: int, fps: int,
+                     timeout_s: float = RENDER_TIMEOUT_S) -> str:
+        """Render the run so far to an H.264 file in ``out_dir`` (in the worker); its path.
+
+        Raises:
+            RenderRefused: the renderer refused (its message). SandboxUnavailable: the worker
+            is gone or did not finish within ``timeout_s``.
+        """
+        request = next(self._request_ids)
+        done = threading.Event()
+        slot: list[Any] = [done, None]
+        self._requests[request] = slot
+        options = {"red": red, "blue": blue, "out_dir": out_dir, "size": size, "fps": fps}
+        try:
+            if not self._send(("render", request, options)) or not done.wait(timeout_s):
+                raise SandboxUnavailable("the sandbox session's video was not rendered (within "
+                                         f"{timeout_s:g} s); try again, or reload the page")
+            path, refusal = slot[1]
+            if refusal is not None:
+                raise RenderRefused(refusal)
+            return path
+        finally:
+            self._requests.pop(request, None)
+
     # ------------------------------------------------------------------ 3D views
 
     def add_view(self, view: Any) -> None:
@@ -354,6 +384,11 @@ class SessionProxy:
                 self._pump.offer(self.id, self._draw_live, item[1])
             elif kind == "replay":
                 self._replay_views(item[1], item[2], item[3])
+            elif kind == "render":
+                slot = self._requests.get(item[1])
+                if slot is not None:
+                    slot[1] = (item[2], item[3])
+                    slot[0].set()
             elif kind == "replay_braid":
                 shown = self._replays.pop(item[1], None)
                 if shown is not None:
@@ -400,5 +435,5 @@ class SessionProxy:
                 log.exception("detaching a 3D view failed")
 
 
-__all__ = ["SandboxUnavailable", "SessionProxy", "ViewPump", "prestart_workers",
+__all__ = ["RenderRefused", "SandboxUnavailable", "SessionProxy", "ViewPump", "prestart_workers",
            "worker_context"]

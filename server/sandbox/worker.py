@@ -16,6 +16,8 @@ Server → worker:
 - ``("ack",)`` — the server sent one ``page`` batch to the page (one credit back);
 - ``("views", bool)`` — whether 3D views are attached (live data is sent only then);
 - ``("push_views",)`` — send the live data now; ``("episode", request_id)`` — the run so far;
+- ``("render", request_id, options)`` — render the run so far to a video file (red, blue,
+  out_dir, size, fps);
 - ``("replay_braid", replay_id, Episode)`` — the crossings and word of an episode the server
   replays (:func:`~server.sandbox.viser_bridge.replay_braid`: CPU-heavy, so computed here);
 - ``("stop",)`` — end the session and the process.
@@ -32,7 +34,8 @@ Worker → server:
   downsampled to ``MAX_STRAND_POINTS`` samples; ``("replay", Episode, title, braid)``,
   ``("leave_replay",)`` — the page asked the 3D views to replay the run / to go back to live;
 - ``("episode", request_id, Episode | None, teleop)`` — the answer to ``episode``;
-- ``("replay_braid", replay_id, (crossings, word))`` — the answer to ``replay_braid``.
+- ``("replay_braid", replay_id, (crossings, word))`` — the answer to ``replay_braid``;
+- ``("render", request_id, path | None, refusal | None)`` — the answer to ``render``.
 """
 
 from __future__ import annotations
@@ -117,6 +120,27 @@ def _flush_loop(outbox: Outbox, link: _Link, wake: threading.Event, credits: thr
         time.sleep(FLUSH_INTERVAL_S)
 
 
+def _render(session: SandboxSession, link: _Link, lock: threading.Lock, request: int,
+            options: dict[str, Any]) -> None:
+    """Render the run so far to an H.264 file (``studies.legibility.render``, seconds of CPU:
+    here, never in the server); answers ``("render", request, path | None, refusal | None)``."""
+    with lock:  # one render at a time per session
+        try:
+            from studies.legibility.render import RenderError, render_stimulus
+
+            episode = session.episode()
+            if episode is None:
+                raise RenderError("this session has no scenario yet")
+            video = render_stimulus(episode, options["red"], options["blue"],
+                                    out_dir=options["out_dir"], size=options["size"],
+                                    fps=options["fps"])
+            link.send(("render", request, str(video.path), None))
+        except Exception as error:  # noqa: BLE001 - the server answers with the message
+            refusal = str(error) if type(error).__name__ == "RenderError" else \
+                f"the video could not be rendered: {type(error).__name__}: {error}"
+            link.send(("render", request, None, refusal))
+
+
 def worker_main(conn: Any, session_id: str, max_steps_per_s: Optional[float] = None,
                 nice: int = 19) -> None:
     """The worker process' body: a :class:`SandboxSession` driven through ``conn``."""
@@ -137,6 +161,7 @@ def worker_main(conn: Any, session_id: str, max_steps_per_s: Optional[float] = N
                                name="sandbox-flush", daemon=True)
     session.start()
     flusher.start()
+    render_lock = threading.Lock()
     try:
         while True:
             try:
@@ -158,6 +183,10 @@ def worker_main(conn: Any, session_id: str, max_steps_per_s: Optional[float] = N
                 session.push_views()
             elif kind == "episode":
                 link.send(("episode", item[1], session.episode(), session.teleop))
+            elif kind == "render":
+                threading.Thread(target=_render, args=(session, link, render_lock, item[1],
+                                                       item[2]),
+                                 name="sandbox-render", daemon=True).start()
             elif kind == "replay_braid":  # a replay the server shows: its braid, computed here
                 link.send(("replay_braid", item[1], replay_braid(item[2])))
             elif kind == "stop":

@@ -45,7 +45,7 @@ from server.api.deps import ReadSessionDep, ResearcherDep
 from server.sandbox import protocol as p
 from server.sandbox.manager import SessionLimitReached
 from server.sandbox.outbox import encode_message
-from server.sandbox.proxy import SandboxUnavailable, SessionProxy
+from server.sandbox.proxy import RenderRefused, SandboxUnavailable, SessionProxy
 from server.sandbox.runtime import SandboxRuntime
 from server.sandbox.uploads import UploadRefused, check_episode_npz
 from server.sandbox.translate import generator_catalog
@@ -263,10 +263,9 @@ def download_json(session_id: str, runtime: SandboxDep) -> JSONResponse:
 @router.get("/api/sandbox/{session_id}/episode.mp4")
 def download_mp4(session_id: str, runtime: SandboxDep, red: Optional[int] = None,
                  blue: Optional[int] = None) -> FileResponse:
-    """A top-view H.264 video of the run so far, rendered by the legibility renderer (red and
-    blue: two agents to colour; default the teleoperated agent, or 0, and the next one)."""
-    from studies.legibility.render import RenderError, render_stimulus
-
+    """A top-view H.264 video of the run so far, rendered by the legibility renderer in the
+    session's worker process (red and blue: two agents to colour; default the teleoperated
+    agent, or 0, and the next one)."""
     session = _session(runtime, session_id)
     episode = _episode(runtime, session_id)
     if episode.n < 2:
@@ -279,15 +278,18 @@ def download_mp4(session_id: str, runtime: SandboxDep, red: Optional[int] = None
         blue = (red + 1) % episode.n
     folder = Path(tempfile.mkdtemp(prefix="socnav-sandbox-video-"))
     try:
-        video = render_stimulus(episode, red, blue, out_dir=folder, size=VIDEO_SIZE_PX,
-                                fps=VIDEO_FPS)
-    except RenderError as error:
+        video = session.render_video(red=red, blue=blue, out_dir=str(folder), size=VIDEO_SIZE_PX,
+                                     fps=VIDEO_FPS)
+    except RenderRefused as error:
         shutil.rmtree(folder, ignore_errors=True)
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
+    except SandboxUnavailable as error:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(error)) from None
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)
         raise
-    return FileResponse(video.path, media_type="video/mp4", filename=f"{_filename(episode)}.mp4",
+    return FileResponse(video, media_type="video/mp4", filename=f"{_filename(episode)}.mp4",
                         headers={"Cache-Control": "no-store"},
                         background=BackgroundTask(shutil.rmtree, folder, ignore_errors=True))
 
