@@ -89,6 +89,8 @@ def start_own_server(data_dir: Path, *, slug: str = "bench", synchronous: str = 
         # The bench measures the answer path, not the per-participant limit (2/s, burst 20).
         "SOCNAV_ANSWER_RATE_PER_S": "1000", "SOCNAV_ANSWER_BURST": "1000",
         "SOCNAV_ENROL_RATE_PER_S": "100000", "SOCNAV_ENROL_BURST": "100000",
+        # Every bot enrols from this one client (127.0.0.1).
+        "SOCNAV_ENROL_CLIENT_RATE_PER_S": "100000", "SOCNAV_ENROL_CLIENT_BURST": "100000",
         "SOCNAV_VISER_ENABLED": "false",  # the live sandbox's 3D server is not under test
         **(extra_env or {}),
     })
