@@ -4,6 +4,11 @@
 renders the videos (``DIR/{sha256}.mp4``, cached by content) with
 :func:`studies.legibility.pipeline.build_stimulus_videos`, prints it, saves every episode
 (``DIR/episodes/{id}.npz``) and writes ``DIR/manifest.json``.
+
+The candidates come from literal SM, SF at 1 m/s and at the thesis' 1.6 m/s, and ORCA
+(``--planners``); the table and the manifest name each video's planner variant, and the
+planner mix (count and complexity span per planner) is printed, because the planners reach
+different parts of the range. ``--balance-planners`` balances them where the candidates allow.
 """
 
 from __future__ import annotations

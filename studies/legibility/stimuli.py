@@ -631,8 +631,8 @@ def _assign_balanced(complexities: np.ndarray, groups: Sequence[str], targets: n
     """A matching of targets to candidates, every error within ``allowed``, that balances the
     planner groups: lexicographically it minimises (1) the sum over planners of the squared
     number of stimuli, so the planners get as equal shares as the candidates allow; (2) the
-    same sum within runs of ``P`` consecutive targets (``P`` the number of planners), so
-    the planners alternate over the range rather than each holding one part of it; (3) the
+    same sum within every window of ``P`` consecutive targets (``P`` the number of planners),
+    so the planners alternate over the range rather than each holding one part of it; (3) the
     total squared error. A mixed-integer program (scipy's HiGHS ``milp``) over, per target and
     planner, the nearest candidates and the pairs of ``start`` (a feasible matching).
 
@@ -653,26 +653,27 @@ def _assign_balanced(complexities: np.ndarray, groups: Sequence[str], targets: n
                 pairs.add((t, int(c)))
     pair_list = sorted(pairs)
     n_x = len(pair_list)
-    segment = np.arange(count) // max(n_groups, 1)
-    n_seg = int(segment.max()) + 1
-    # y variables: overall counts per group (count levels each), then per (group, segment).
-    seg_size = np.bincount(segment, minlength=n_seg)
+    width = max(1, min(n_groups, count))
+    windows = [(w, w + width) for w in range(count - width + 1)]
+    # y: overall counts per group (count unit levels each); z: per (group, window) counts.
     n_y = n_groups * count
-    seg_offsets = np.concatenate([[0], np.cumsum(np.repeat(seg_size[None, :], n_groups, 0).ravel())])
-    n_z = int(seg_offsets[-1])
+    n_z = n_groups * len(windows) * width
     n_var = n_x + n_y + n_z
     scale = max(allowed, 1e-9)
     b_weight = 2.0 * count + 1.0
-    a_weight = b_weight * (count ** 2 + 1.0)
+    a_weight = b_weight * (len(windows) * width ** 2 + 1.0)
     cost = np.zeros(n_var)
     for k, (t, c) in enumerate(pair_list):
         cost[k] = ((complexities[c] - targets[t]) / scale) ** 2
     levels = 2.0 * np.arange(1, count + 1) - 1.0
+
+    def z_start(g: int, w: int) -> int:
+        return n_x + n_y + (g * len(windows) + w) * width
+
     for g in range(n_groups):
         cost[n_x + g * count: n_x + (g + 1) * count] = a_weight * levels
-        for sgm in range(n_seg):
-            lo = n_x + n_y + seg_offsets[g * n_seg + sgm]
-            cost[lo: lo + seg_size[sgm]] = b_weight * levels[:seg_size[sgm]]
+        for w in range(len(windows)):
+            cost[z_start(g, w): z_start(g, w) + width] = b_weight * levels[:width]
     rows, cols, vals, lower, upper = [], [], [], [], []
     r = 0
     for t in range(count):                      # each target exactly once
@@ -694,13 +695,12 @@ def _assign_balanced(complexities: np.ndarray, groups: Sequence[str], targets: n
         for j in range(count):
             rows.append(r); cols.append(n_x + g * count + j); vals.append(-1.0)
         lower.append(0.0); upper.append(0.0); r += 1
-        for sgm in range(n_seg):                # group-in-segment counts likewise
+        for w, (w_lo, w_hi) in enumerate(windows):   # and within every window of P targets
             for k, (t, c) in enumerate(pair_list):
-                if group[c] == g and segment[t] == sgm:
+                if group[c] == g and w_lo <= t < w_hi:
                     rows.append(r); cols.append(k); vals.append(1.0)
-            lo = n_x + n_y + seg_offsets[g * n_seg + sgm]
-            for j in range(seg_size[sgm]):
-                rows.append(r); cols.append(lo + j); vals.append(-1.0)
+            for j in range(width):
+                rows.append(r); cols.append(z_start(g, w) + j); vals.append(-1.0)
             lower.append(0.0); upper.append(0.0); r += 1
     matrix = coo_matrix((vals, (rows, cols)), shape=(r, n_var)).tocsr()
     integrality = np.zeros(n_var)
