@@ -119,7 +119,14 @@ async function postWithSession(path, body, session, onAttempt) {
     } catch (error) {
       const status = failedStatus(error);
       if (status === 401) {
-        await session.renew();  // throws when the server will not let this page resume
+        try {
+          await session.renew();
+        } catch (renewError) {
+          // The server will not let this page resume (e.g. 409: another browser holds the
+          // participant): not a verdict on what was being sent, which stays pending.
+          if (renewError && typeof renewError === "object") renewError.renewal = true;
+          throw renewError;
+        }
         continue;
       }
       if (!isTransient(status)) throw error;
@@ -172,7 +179,9 @@ export async function sendAnswer(store, session, body, onAttempt = () => {}) {
     return data;
   } catch (error) {
     const status = failedStatus(error);
-    if (status === 0 || status === 401) throw error;  // not a refusal of the answer: keep it pending
+    // Not a refusal of the answer (no answer at all, or the session could not be renewed):
+    // it stays pending for the next page load.
+    if (status === 0 || status === 401 || error.renewal) throw error;
     await quarantine(store, session, body, error, onAttempt);
     if (status === 409) return { conflict: true };
     return { refused: true, status, detail: error.detail };

@@ -266,3 +266,27 @@ def test_a_busy_server_is_waited_for_not_given_up_on(page: Any, live_server: Liv
     page.locator("#screen-instructions").wait_for(state="visible", timeout=20_000)
     assert refusals["left"] == 0
     assert not page.js_errors, page.js_errors
+
+
+def test_an_answer_stays_pending_when_the_session_cannot_be_resumed(page: Any,
+                                                                    live_server: LiveServer) -> None:
+    """A 401 whose renewal is refused (409: the participant is held elsewhere) is not a verdict
+    on the answer: it stays in the outbox, and the participant reads the server's message."""
+    from server.models import Participant, ParticipantSession, utcnow
+    from sqlalchemy import update
+
+    pid = "PIDHELD006"
+    _start(page, live_server, pid)
+    with live_server.database.transaction() as session:
+        session.execute(update(ParticipantSession).values(expires_at=utcnow()))
+        session.execute(update(Participant).where(Participant.prolific_pid == pid)
+                        .values(session_id_param="ELSEWHERE", resume_secret_hash="0" * 64))
+    _ready_and_play(page, "ArrowLeft")
+    page.locator("#message-title", has_text="cannot continue").wait_for()
+    assert "Prolific ID" in page.inner_text("#message-text")
+    pending = page.evaluate(f"JSON.parse(localStorage.getItem('socnav:{DEMO_SLUG}:pending'))")
+    assert len(pending) == 1
+    assert page.evaluate(f"localStorage.getItem('socnav:{DEMO_SLUG}:refused')") is None
+    with live_server.admin_client() as client:
+        kept = client.get(f"/api/admin/studies/{DEMO_SLUG}/quarantine").json()
+    assert not [row for row in kept if row["prolific_pid"] == pid]
