@@ -255,6 +255,32 @@ class SessionProxy:
         finally:
             self._requests.pop(request, None)
 
+    def export(self, fmt: str, out_dir: str, *, timeout_s: float = RENDER_TIMEOUT_S
+               ) -> Optional[tuple[str, dict[str, Any]]]:
+        """Write the run so far to ``out_dir`` as ``fmt`` (``npz`` or ``json``), in the worker;
+        ``(path, {"name", "n", "duration"})``, or ``None`` before a scenario is loaded.
+
+        Raises:
+            SandboxUnavailable: the worker is gone, failed, or did not finish in ``timeout_s``.
+        """
+        if fmt not in ("npz", "json"):
+            raise ValueError(f"fmt must be 'npz' or 'json', got {fmt!r}")
+        request = next(self._request_ids)
+        done = threading.Event()
+        slot: list[Any] = [done, None]
+        self._requests[request] = slot
+        try:
+            if not self._send(("export", request, {"format": fmt, "out_dir": out_dir})) \
+                    or not done.wait(timeout_s):
+                raise SandboxUnavailable("the sandbox session's simulation did not answer "
+                                         f"(within {timeout_s:g} s); try again, or reload the page")
+            path, meta, refusal = slot[1]
+            if refusal is not None and refusal.startswith("internal:"):
+                raise SandboxUnavailable(refusal[len("internal: "):])
+            return None if path is None else (path, meta)
+        finally:
+            self._requests.pop(request, None)
+
     def render_video(self, *, red: int, blue: int, out_dir: str, size: int, fps: int,
                      timeout_s: float = RENDER_TIMEOUT_S) -> str:
         """Render the run so far to an H.264 file in ``out_dir`` (in the worker); its path.
@@ -384,6 +410,11 @@ class SessionProxy:
                 self._pump.offer(self.id, self._draw_live, item[1])
             elif kind == "replay":
                 self._replay_views(item[1], item[2], item[3])
+            elif kind == "export":
+                slot = self._requests.get(item[1])
+                if slot is not None:
+                    slot[1] = (item[2], item[3], item[4])
+                    slot[0].set()
             elif kind == "render":
                 slot = self._requests.get(item[1])
                 if slot is not None:

@@ -16,6 +16,8 @@ Server → worker:
 - ``("ack",)`` — the server sent one ``page`` batch to the page (one credit back);
 - ``("views", bool)`` — whether 3D views are attached (live data is sent only then);
 - ``("push_views",)`` — send the live data now; ``("episode", request_id)`` — the run so far;
+- ``("export", request_id, options)`` — write the run so far to a file (format ``npz`` or
+  ``json``, out_dir);
 - ``("render", request_id, options)`` — render the run so far to a video file (red, blue,
   out_dir, size, fps);
 - ``("replay_braid", replay_id, Episode)`` — the crossings and word of an episode the server
@@ -35,7 +37,9 @@ Worker → server:
   ``("leave_replay",)`` — the page asked the 3D views to replay the run / to go back to live;
 - ``("episode", request_id, Episode | None, teleop)`` — the answer to ``episode``;
 - ``("replay_braid", replay_id, (crossings, word))`` — the answer to ``replay_braid``;
-- ``("render", request_id, path | None, refusal | None)`` — the answer to ``render``.
+- ``("render", request_id, path | None, refusal | None)`` — the answer to ``render``;
+- ``("export", request_id, path | None, meta | None, refusal | None)`` — the answer to
+  ``export`` (meta: the scenario's name, ``n``, the duration).
 """
 
 from __future__ import annotations
@@ -141,6 +145,36 @@ def _render(session: SandboxSession, link: _Link, lock: threading.Lock, request:
             link.send(("render", request, None, refusal))
 
 
+def _export(session: SandboxSession, link: _Link, lock: threading.Lock, request: int,
+            options: dict[str, Any]) -> None:
+    """Write the run so far to a file (``npz``: :meth:`Episode.save`; ``json``:
+    :meth:`Episode.to_json`, which for a long run is seconds of CPU and hundreds of MB: here,
+    never in the server); answers ``("export", request, path | None, meta | None, refusal)``."""
+    import json
+    from pathlib import Path
+
+    with lock:
+        try:
+            episode = session.episode()
+            if episode is None:
+                link.send(("export", request, None, None, "this session has no scenario yet"))
+                return
+            path = Path(options["out_dir"]) / f"episode.{options['format']}"
+            if options["format"] == "npz":
+                episode.save(path)
+            else:
+                with path.open("w", encoding="utf-8") as out:
+                    json.dump(episode.to_json(), out, ensure_ascii=False, allow_nan=False,
+                              separators=(",", ":"))
+            meta = {"name": episode.scenario.name, "n": episode.n,
+                    "duration": episode.duration}
+            link.send(("export", request, str(path), meta, None))
+        except Exception as error:  # noqa: BLE001 - the server answers with the message
+            link.send(("export", request, None, None,
+                       f"internal: the run could not be exported: {type(error).__name__}: "
+                       f"{error}"))
+
+
 def worker_main(conn: Any, session_id: str, max_steps_per_s: Optional[float] = None,
                 nice: int = 19) -> None:
     """The worker process' body: a :class:`SandboxSession` driven through ``conn``."""
@@ -183,6 +217,10 @@ def worker_main(conn: Any, session_id: str, max_steps_per_s: Optional[float] = N
                 session.push_views()
             elif kind == "episode":
                 link.send(("episode", item[1], session.episode(), session.teleop))
+            elif kind == "export":
+                threading.Thread(target=_export, args=(session, link, render_lock, item[1],
+                                                       item[2]),
+                                 name="sandbox-export", daemon=True).start()
             elif kind == "render":
                 threading.Thread(target=_render, args=(session, link, render_lock, item[1],
                                                        item[2]),

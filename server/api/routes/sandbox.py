@@ -33,7 +33,7 @@ from urllib.parse import urlsplit
 
 from fastapi import (APIRouter, Depends, File, HTTPException, Request, UploadFile, WebSocket,
                      WebSocketDisconnect, status)
-from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
+from fastapi.responses import FileResponse, HTMLResponse
 from pydantic import BaseModel, ConfigDict, Field
 from starlette.background import BackgroundTask
 from starlette.concurrency import run_in_threadpool
@@ -100,9 +100,13 @@ def _episode(runtime: SandboxRuntime, session_id: str) -> Episode:
     return episode
 
 
+def _file_stem(scenario_name: str, n: int, duration: float) -> str:
+    name = "".join(c if c.isalnum() or c in "-_" else "-" for c in scenario_name)
+    return f"sandbox-{name or 'episode'}-{n}agents-t{duration:.1f}s"
+
+
 def _filename(episode: Episode) -> str:
-    name = "".join(c if c.isalnum() or c in "-_" else "-" for c in episode.scenario.name)
-    return f"sandbox-{name or 'episode'}-{episode.n}agents-t{episode.duration:.1f}s"
+    return _file_stem(episode.scenario.name, episode.n, episode.duration)
 
 
 # ------------------------------------------------------------------------------ the page
@@ -240,24 +244,39 @@ async def _close_idle(websocket: WebSocket, idle_s: float) -> None:
 # ------------------------------------------------------------------------------ downloads
 
 
+def _export(runtime: SandboxRuntime, session_id: str, fmt: str, media_type: str) -> FileResponse:
+    """The run so far as a file the session's worker writes (the server never builds it)."""
+    session = _session(runtime, session_id)
+    folder = Path(tempfile.mkdtemp(prefix="socnav-sandbox-"))
+    try:
+        exported = session.export(fmt, str(folder))
+    except SandboxUnavailable as error:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(error)) from None
+    except BaseException:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise
+    if exported is None:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise HTTPException(status.HTTP_409_CONFLICT, "this session has no scenario yet")
+    path, meta = exported
+    name = _file_stem(meta["name"], meta["n"], meta["duration"])
+    return FileResponse(path, media_type=media_type, headers={
+        "Content-Disposition": f'attachment; filename="{name}.{fmt}"',
+        "Cache-Control": "no-store"},
+        background=BackgroundTask(shutil.rmtree, folder, ignore_errors=True))
+
+
 @router.get("/api/sandbox/{session_id}/episode.npz")
-def download_npz(session_id: str, runtime: SandboxDep) -> Response:
+def download_npz(session_id: str, runtime: SandboxDep) -> FileResponse:
     """The run so far as an episode file (:meth:`planners.episode.Episode.save`)."""
-    episode = _episode(runtime, session_id)
-    with tempfile.TemporaryDirectory(prefix="socnav-sandbox-") as folder:
-        data = episode.save(Path(folder) / "episode.npz").read_bytes()
-    return Response(data, media_type="application/octet-stream", headers={
-        "Content-Disposition": f'attachment; filename="{_filename(episode)}.npz"',
-        "Cache-Control": "no-store"})
+    return _export(runtime, session_id, "npz", "application/octet-stream")
 
 
 @router.get("/api/sandbox/{session_id}/episode.json")
-def download_json(session_id: str, runtime: SandboxDep) -> JSONResponse:
+def download_json(session_id: str, runtime: SandboxDep) -> FileResponse:
     """The run so far as JSON (:meth:`planners.episode.Episode.to_json`)."""
-    episode = _episode(runtime, session_id)
-    return JSONResponse(episode.to_json(), headers={
-        "Content-Disposition": f'attachment; filename="{_filename(episode)}.json"',
-        "Cache-Control": "no-store"})
+    return _export(runtime, session_id, "json", "application/json")
 
 
 @router.get("/api/sandbox/{session_id}/episode.mp4")
