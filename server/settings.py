@@ -90,7 +90,8 @@ class Settings(BaseSettings):
     sandbox_max_sessions: int = Field(8, ge=1, le=256)
     #: A sandbox session's step-rate budget: it never steps faster (speed "max" runs at it).
     sandbox_max_steps_per_s: float = Field(100.0, gt=0, le=10_000)
-    #: How much a sandbox worker process lowers its priority (``nice``; 0 keeps the server's).
+    #: How much a sandbox worker process lowers its priority (``nice``; 0 keeps the server's;
+    #: 19, the default, also puts it in Linux's idle scheduling class, ``SCHED_IDLE``).
     sandbox_worker_nice: int = Field(19, ge=0, le=19)
     #: A sandbox session whose page sent nothing for this long is closed.
     sandbox_idle_timeout_s: float = Field(900.0, gt=0)

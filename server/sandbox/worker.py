@@ -181,6 +181,9 @@ def worker_main(conn: Any, session_id: str, max_steps_per_s: Optional[float] = N
     if nice:
         try:
             os.nice(nice)
+            if nice >= 19 and hasattr(os, "SCHED_IDLE"):
+                # the lowest class there is: it runs only on CPU time nothing else wants
+                os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
         except OSError:  # not permitted here: run at the server's priority
             pass
     link = _Link(conn)
