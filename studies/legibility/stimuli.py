@@ -723,13 +723,14 @@ def _assign_balanced(complexities: np.ndarray, groups: Sequence[str], targets: n
 def _make_mapper(workers: int) -> tuple[Callable[[Callable[[Any], Any], list[Any]], Any],
                                         Callable[[], None]]:
     """``(map_in_order, close)``: this process for one worker, else a process pool (``fork``
-    from a single-threaded process, ``forkserver`` from a threaded one, e.g. the server)."""
+    when called from the main thread, as the CLI and the demo at server start are;
+    ``forkserver`` from another thread, e.g. the server's background study build)."""
     if workers <= 1:
         return (lambda fn, tasks: map(fn, tasks)), (lambda: None)
     import multiprocessing
     import threading
 
-    method = "fork" if threading.active_count() == 1 else "forkserver"
+    method = "fork" if threading.current_thread() is threading.main_thread() else "forkserver"
     pool = multiprocessing.get_context(method).Pool(workers)
     return (lambda fn, tasks: pool.imap(fn, tasks, chunksize=1)), pool.terminate
 
@@ -811,7 +812,6 @@ def design_stimulus_set(count: int = 15, seed: int = 0,
 
     rng = np.random.default_rng(seed)
     pool: list[Stimulus] = []
-    pool_variant: list[int] = []
     rejected: dict[str, int] = {}
     simulated = 0
     per_variant = [0] * len(variants)
@@ -833,6 +833,7 @@ def design_stimulus_set(count: int = 15, seed: int = 0,
                     nearest[v, wanted] <= nearest[:, wanted].min(axis=0) + 1e-12))
                 if per_variant[v] < FOCUS_AFTER or len(pool) < count or closest:
                     active.append(v)
+            active = active or list(range(len(variants)))
             scenes = [int(rng.integers(0, 2**31 - 1)) for _ in range(SCENES_PER_BATCH)]
             tasks = [(scene, v) for scene in scenes for v in active]
             work = [(variants[v][1], scene, n, variants[v][2], (dlo, dhi)) for scene, v in tasks]
@@ -846,7 +847,6 @@ def design_stimulus_set(count: int = 15, seed: int = 0,
                     rejected[reason] = rejected.get(reason, 0) + 1
                 else:
                     pool.append(stimulus)
-                    pool_variant.append(v)
                     err = np.abs(stimulus.complexity - targets)
                     nearest[v] = np.minimum(nearest[v], err)
                     near += err <= tol
