@@ -69,7 +69,8 @@ def list_studies(researcher: ResearcherDep, request: Request, session: ReadSessi
 
 
 @router.post("/studies", response_model=StudyAdminPublic, status_code=status.HTTP_202_ACCEPTED,
-             responses={409: {"description": "the slug is taken (or being built)"}})
+             responses={400: {"description": "the body is not parsable JSON"},
+                        409: {"description": "the slug is taken (or being built)"}})
 def create_study(body: StudyCreate, researcher: ResearcherDep, request: Request,
                  settings: SettingsDep) -> StudyAdminPublic:
     """Start building a study in the background: 202 with ``status: "creating"`` (poll the list)."""

@@ -14,9 +14,10 @@ from typing import Annotated
 from fastapi import APIRouter, Response
 from pydantic import BaseModel, Field
 
+from server.api.methods import AllowAllMethodsRoute
 from server.presentation import PALETTE
 
-router = APIRouter(prefix="/api", tags=["constants"])
+router = APIRouter(prefix="/api", tags=["constants"], route_class=AllowAllMethodsRoute)
 
 
 class ConstantsPublic(BaseModel):

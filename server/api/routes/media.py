@@ -8,9 +8,10 @@ from pathlib import Path
 from fastapi import APIRouter, Request
 from fastapi.responses import FileResponse
 
+from server.api.methods import AllowAllMethodsRoute
 from server.errors import NotFound
 
-router = APIRouter(tags=["media"])
+router = APIRouter(tags=["media"], route_class=AllowAllMethodsRoute)
 
 #: Stimulus files are content-addressed: ``<sha256 hex>.mp4``. Nothing else is served.
 STIMULUS_NAME = re.compile(r"^[0-9a-f]{64}\.mp4$")
