@@ -3,9 +3,11 @@
 The study server never steps a simulation itself: each sandbox session runs in a worker
 process of its own (:func:`worker_main`, started by :class:`server.sandbox.proxy.SessionProxy`
 from a ``forkserver`` context whose server preloads this module, so a start costs a fork, not
-an interpreter start). The worker lowers its scheduling priority (``nice``), so on a machine
-with few cores the study server's answer path is served first, and its session steps within
-its step-rate budget (``SandboxSession(max_steps_per_s=...)``).
+an interpreter start). The worker lowers its scheduling priority (``nice``; at 19, the
+default, also Linux's idle class ``SCHED_IDLE``), so on a machine with few cores the study
+server's answer path is served first, and its session steps within its step-rate budget
+(``SandboxSession(max_steps_per_s=...)``). The CPU-heavy exports (video, JSON, npz) and a
+replay's braid are computed here too.
 
 The worker and the server talk over one duplex :func:`multiprocessing.Pipe` of pickled
 tuples.
