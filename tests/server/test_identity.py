@@ -11,7 +11,6 @@ kept (finding 5), through the HTTP API.
 
 from __future__ import annotations
 
-import asyncio
 from typing import Any
 
 import pytest
@@ -175,6 +174,7 @@ def test_a_flood_from_one_client_does_not_refuse_another(settings_factory: Any) 
 
 
 def test_the_server_wide_rate_queues_instead_of_refusing() -> None:
+    from server.aio import run_coroutine
     from server.ratelimit import EnrolmentQueue, QueueFull
 
     now = [0.0]
@@ -190,7 +190,7 @@ def test_the_server_wide_rate_queues_instead_of_refusing() -> None:
     async def admitted() -> None:
         await EnrolmentQueue(rate_per_s=1000.0, burst=1, max_wait_s=1.0).wait_turn()
 
-    asyncio.run(admitted())
+    run_coroutine(admitted())  # a helper thread when Playwright's loop runs in this one
 
 
 def test_client_address_trusts_only_named_proxies() -> None:
