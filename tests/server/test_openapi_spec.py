@@ -16,16 +16,16 @@ from typing import Any, Optional
 
 import pytest
 
-schemathesis = pytest.importorskip("schemathesis")
-
-from hypothesis import HealthCheck, given, settings as hyp_settings  # noqa: E402
-from hypothesis.errors import Unsatisfiable  # noqa: E402
+import schemathesis
+from hypothesis import HealthCheck, given, settings as hyp_settings
+from hypothesis.errors import Unsatisfiable
 
 #: Operations whose runs cost more than a spec check is worth (a study build simulates and
 #: renders stimuli).
 _SLOW = {("POST", "/api/admin/studies")}
-#: The live sandbox's routes (server/api/routes/sandbox.py) are documented by their own module;
-#: the suite checks the study server's operations (the bench prints the sandbox's too).
+#: The live sandbox's routes (server/api/routes/sandbox.py): their session ids are tokens a
+#: websocket hands out, so generated requests meet the documented 404 (and 401 for the
+#: researcher-only ones) — checked anonymously.
 SANDBOX_PREFIX = "/api/sandbox/"
 
 
@@ -119,7 +119,7 @@ def test_schemathesis_finds_nothing_anonymous(app: Any, client: Any, fake_study:
                                               fast_hasher: None) -> None:
     # The researcher's operations answer anonymous requests 401 whatever the input; they are
     # tried with a session below (and their documented 401/403 checked by the next test).
-    failures = run_schemathesis(app, max_examples=4, skip_prefix=(SANDBOX_PREFIX, "/api/admin/"))
+    failures = run_schemathesis(app, max_examples=4, skip_prefix=("/api/admin/",))
     assert failures == []
 
 

@@ -42,6 +42,7 @@ from planners.episode import Episode, EpisodeFileError
 from planners.errors import SocnavError
 from server import crud
 from server.api.deps import ReadSessionDep, ResearcherDep
+from server.api.methods import AllowAllMethodsRoute
 from server.sandbox import protocol as p
 from server.sandbox.manager import SessionLimitReached
 from server.sandbox.outbox import encode_message
@@ -53,7 +54,17 @@ from server.stimulus_rows import replayable, stimulus_description
 
 log = logging.getLogger(__name__)
 
-router = APIRouter(tags=["sandbox"])
+router = APIRouter(tags=["sandbox"], route_class=AllowAllMethodsRoute)
+
+#: The answers of the routes under ``/api/sandbox/{session_id}/``.
+_SESSION_ANSWERS: dict[int | str, dict[str, Any]] = {
+    404: {"description": "no sandbox session with this id"},
+    409: {"description": "the session has no scenario yet"},
+    503: {"description": "the session's worker process is gone"}}
+#: The researcher-only routes' refusals.
+_RESEARCHER_ANSWERS: dict[int | str, dict[str, Any]] = {
+    401: {"description": "login required (the socnav_session cookie)"},
+    403: {"description": "a state-changing request without the session's X-CSRF-Token"}}
 
 #: The largest episode file accepted for replay, bytes.
 MAX_UPLOAD_BYTES = 32 * 1024 * 1024
@@ -267,19 +278,21 @@ def _export(runtime: SandboxRuntime, session_id: str, fmt: str, media_type: str)
         background=BackgroundTask(shutil.rmtree, folder, ignore_errors=True))
 
 
-@router.get("/api/sandbox/{session_id}/episode.npz")
+@router.get("/api/sandbox/{session_id}/episode.npz", responses=_SESSION_ANSWERS)
 def download_npz(session_id: str, runtime: SandboxDep) -> FileResponse:
     """The run so far as an episode file (:meth:`planners.episode.Episode.save`)."""
     return _export(runtime, session_id, "npz", "application/octet-stream")
 
 
-@router.get("/api/sandbox/{session_id}/episode.json")
+@router.get("/api/sandbox/{session_id}/episode.json", responses=_SESSION_ANSWERS)
 def download_json(session_id: str, runtime: SandboxDep) -> FileResponse:
     """The run so far as JSON (:meth:`planners.episode.Episode.to_json`)."""
     return _export(runtime, session_id, "json", "application/json")
 
 
-@router.get("/api/sandbox/{session_id}/episode.mp4")
+@router.get("/api/sandbox/{session_id}/episode.mp4", responses={
+    **_SESSION_ANSWERS, 409: {"description": "no scenario yet, or fewer than two agents"},
+    422: {"description": "red or blue is not an agent of the run"}})
 def download_mp4(session_id: str, runtime: SandboxDep, red: Optional[int] = None,
                  blue: Optional[int] = None) -> FileResponse:
     """A top-view H.264 video of the run so far, rendered by the legibility renderer in the
@@ -321,7 +334,7 @@ def _replayed(session: SessionProxy, episode: Episode, title: str) -> dict[str, 
     return {"title": title, "duration": episode.duration, "n": episode.n, "views": views}
 
 
-@router.post("/api/sandbox/{session_id}/replay/session")
+@router.post("/api/sandbox/{session_id}/replay/session", responses=_SESSION_ANSWERS)
 def replay_session(session_id: str, runtime: SandboxDep) -> dict[str, Any]:
     """Show this session's run so far in its 3D view, with a timeline slider."""
     session = _session(runtime, session_id)
@@ -329,7 +342,11 @@ def replay_session(session_id: str, runtime: SandboxDep) -> dict[str, Any]:
     return _replayed(session, episode, f"this session: {episode.scenario.name}")
 
 
-@router.post("/api/sandbox/{session_id}/replay/upload")
+@router.post("/api/sandbox/{session_id}/replay/upload", responses={
+    **_SESSION_ANSWERS, 400: {"description": "the body is not a parsable multipart form"},
+    413: {"description": "the file is larger than the upload cap"},
+    422: {"description": "not an episode file, or one beyond the agent, sample or size limits "
+                        "(the message names the limit)"}})
 def replay_upload(session_id: str, runtime: SandboxDep,
                   file: Annotated[UploadFile, File(description="an episode .npz file")]
                   ) -> dict[str, Any]:
@@ -383,7 +400,7 @@ def _stimulus_data(row: Any) -> Optional[dict[str, Any]]:
     return data if replayable(data) else None
 
 
-@router.get("/api/sandbox/stimuli")
+@router.get("/api/sandbox/stimuli", responses=_RESEARCHER_ANSWERS)
 def list_stimuli(researcher: ResearcherDep, db: ReadSessionDep) -> dict[str, Any]:
     """Study stimuli that can be replayed (researchers only: the trajectories give the answers
     away)."""
@@ -416,7 +433,11 @@ def _stimulus_episode(study: str, data: dict[str, Any]) -> Episode:
     return episode
 
 
-@router.post("/api/sandbox/{session_id}/replay/stimulus")
+@router.post("/api/sandbox/{session_id}/replay/stimulus", responses={
+    **_SESSION_ANSWERS, **_RESEARCHER_ANSWERS,
+    404: {"description": "no sandbox session with this id, or no such stimulus"},
+    409: {"description": "the stimulus cannot be simulated again from its description"},
+    422: {"description": "the stimulus' description is not valid"}})
 def replay_stimulus(session_id: str, body: StimulusReplay, runtime: SandboxDep,
                     researcher: ResearcherDep, db: ReadSessionDep) -> dict[str, Any]:
     """Show a study stimulus (its episode, regenerated from its seed) in this session's 3D view
