@@ -5,7 +5,9 @@
 #   docker exec -it <container> socnav admin create-user alice --data-dir /data
 # The database (SQLite, unless DATABASE_URL names PostgreSQL) and the stimulus videos live in
 # the /data volume. Behind a TLS proxy, set SOCNAV_PUBLIC_URL=https://your.host so printed
-# links are right (cookies get the Secure flag when the request reaches uvicorn as https).
+# links are right, and SOCNAV_TRUSTED_PROXIES='["<the proxy's address>"]' so its
+# X-Forwarded-For / X-Forwarded-Proto are believed (the per-client limits key on the real
+# client, and cookies get the Secure flag); forwarded headers from anyone else are ignored.
 FROM python:3.11-slim
 
 ENV PYTHONDONTWRITEBYTECODE=1 \

@@ -15,7 +15,10 @@ Layout (after full-stack-fastapi-template's ``backend/app``):
 - :mod:`server.scoring` — the scoring rule, computed on the server;
 - :mod:`server.app` — :func:`~server.app.create_app`, the application factory;
   :mod:`server.api` — routers (one per resource) and dependencies;
-- :mod:`server.sandbox` — the live sandbox (sessions, protocol, viser bridge);
+- :mod:`server.api.methods` — the route class whose 405 names every method of a path;
+- :mod:`server.sandbox` — the live sandbox: page protocol, translation to the kernel, the
+  session that steps in a worker process (``worker``) behind a server-side ``proxy``, upload
+  checks, live analysis, the viser bridge;
 - :mod:`server.demo`, :mod:`server.bot`, :mod:`server.serve` (with
   :mod:`server.serve_options`), :mod:`server.loadtest` — the demo study, the synthetic
   participant, the server's entry point and ``socnav bench server``.

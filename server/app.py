@@ -168,7 +168,6 @@ def create_app(settings: Optional[Settings] = None, *, database: Optional[Databa
     app.state.answer_limiter = TokenBuckets(settings.answer_rate_per_s, settings.answer_burst)
     # Presentation reports are rate-limited like answers, in buckets of their own.
     app.state.presentation_limiter = TokenBuckets(settings.answer_rate_per_s, settings.answer_burst)
-    app.state.enrol_limiter = TokenBuckets(settings.enrol_rate_per_s, settings.enrol_burst)
     app.add_middleware(ReceivedAtMiddleware)
     app.add_middleware(SecurityHeadersMiddleware)
     # Outermost: a request naming another host (DNS rebinding) is refused before anything.

@@ -71,12 +71,7 @@ async def get_answer_limiter(request: Request) -> TokenBuckets:
     return request.app.state.answer_limiter
 
 
-async def get_enrol_limiter(request: Request) -> TokenBuckets:
-    return request.app.state.enrol_limiter
-
-
 AnswerLimiterDep = Annotated[TokenBuckets, Depends(get_answer_limiter)]
-EnrolLimiterDep = Annotated[TokenBuckets, Depends(get_enrol_limiter)]
 
 
 def rate_limited(wait_s: float) -> HTTPException:
