@@ -21,6 +21,7 @@ is the capability for that session's downloads and replays.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import logging
 import shutil
@@ -28,7 +29,7 @@ import tempfile
 import threading
 from collections import OrderedDict
 from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import Annotated, Any, Iterator, Optional
 from urllib.parse import urlsplit
 
 from fastapi import (APIRouter, Depends, File, HTTPException, Request, UploadFile, WebSocket,
@@ -255,21 +256,28 @@ async def _close_idle(websocket: WebSocket, idle_s: float) -> None:
 # ------------------------------------------------------------------------------ downloads
 
 
-def _export(runtime: SandboxRuntime, session_id: str, fmt: str, media_type: str) -> FileResponse:
-    """The run so far as a file the session's worker writes (the server never builds it)."""
-    session = _session(runtime, session_id)
-    folder = Path(tempfile.mkdtemp(prefix="socnav-sandbox-"))
+@contextlib.contextmanager
+def _download_folder(prefix: str) -> Iterator[Path]:
+    """A temporary folder for a file the worker writes: removed at once if anything fails
+    (the worker gone is 503), else left to the response's background task."""
+    folder = Path(tempfile.mkdtemp(prefix=prefix))
     try:
-        exported = session.export(fmt, str(folder))
+        yield folder
     except SandboxUnavailable as error:
         shutil.rmtree(folder, ignore_errors=True)
         raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(error)) from None
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)
         raise
-    if exported is None:
-        shutil.rmtree(folder, ignore_errors=True)
-        raise HTTPException(status.HTTP_409_CONFLICT, "this session has no scenario yet")
+
+
+def _export(runtime: SandboxRuntime, session_id: str, fmt: str, media_type: str) -> FileResponse:
+    """The run so far as a file the session's worker writes (the server never builds it)."""
+    session = _session(runtime, session_id)
+    with _download_folder("socnav-sandbox-") as folder:
+        exported = session.export(fmt, str(folder))
+        if exported is None:
+            raise HTTPException(status.HTTP_409_CONFLICT, "this session has no scenario yet")
     path, meta = exported
     name = _file_stem(meta["name"], meta["n"], meta["duration"])
     return FileResponse(path, media_type=media_type, headers={
@@ -308,19 +316,12 @@ def download_mp4(session_id: str, runtime: SandboxDep, red: Optional[int] = None
         red = session.teleop if session.teleop is not None else 0
     if blue is None:
         blue = (red + 1) % episode.n
-    folder = Path(tempfile.mkdtemp(prefix="socnav-sandbox-video-"))
-    try:
-        video = session.render_video(red=red, blue=blue, out_dir=str(folder), size=VIDEO_SIZE_PX,
-                                     fps=VIDEO_FPS)
-    except RenderRefused as error:
-        shutil.rmtree(folder, ignore_errors=True)
-        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
-    except SandboxUnavailable as error:
-        shutil.rmtree(folder, ignore_errors=True)
-        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(error)) from None
-    except BaseException:
-        shutil.rmtree(folder, ignore_errors=True)
-        raise
+    with _download_folder("socnav-sandbox-video-") as folder:
+        try:
+            video = session.render_video(red=red, blue=blue, out_dir=str(folder),
+                                         size=VIDEO_SIZE_PX, fps=VIDEO_FPS)
+        except RenderRefused as error:
+            raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
     return FileResponse(video, media_type="video/mp4", filename=f"{_filename(episode)}.mp4",
                         headers={"Cache-Control": "no-store"},
                         background=BackgroundTask(shutil.rmtree, folder, ignore_errors=True))
