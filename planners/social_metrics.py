@@ -53,6 +53,8 @@ __all__ = [
     "SocialNavigationMetrics",
     "SOCIAL_METRIC_TABLE",
     "social_navigation_metrics",
+    "CROWD_METRICS",
+    "crowd_navigation_metrics",
 ]
 
 #: Personal-space threshold of space compliance, metres between disc surfaces (Francis et al.).
@@ -363,3 +365,49 @@ def social_navigation_metrics(episode: Any, robot: int, *, others: Sequence[int]
         personal_space_violation=violation, space_compliance=1.0 - violation,
         minimum_distance_to_person=float(gaps.min()) if gaps.size else None,
         minimum_time_to_collision=ttc if math.isfinite(ttc) else None)
+
+
+#: The numbers :func:`crowd_navigation_metrics` returns, each a mean over the robots counted:
+#: every numeric field of :class:`SocialNavigationMetrics` (booleans as fractions in ``[0, 1]``,
+#: counts as means per robot) and ``agent_success``.
+CROWD_METRICS: tuple[str, ...] = tuple(
+    name for name in SocialNavigationMetrics.__dataclass_fields__) + ("agent_success", "agent_spl")
+
+
+def crowd_navigation_metrics(episode: Any, robots: Sequence[int] | None = None,
+                             **thresholds: float) -> dict[str, float | None]:
+    """The metric set of a crowd in which every agent is a robot: each agent of ``robots``
+    (default: all) is scored by :func:`social_navigation_metrics` with every other agent as the
+    people, and each metric is averaged over those robots.
+
+    Booleans become fractions of robots (``success`` 0.5: half of them succeeded), counts mean
+    counts per robot; undefined values (``time`` of a robot that never arrived, ``None``) are
+    left out of their mean, and a metric undefined for every robot is ``None``.
+
+    ``agent_success`` and ``agent_spl`` are OUR ADDITIONS, not Francis et al.'s metrics: success
+    (arrived with no collision) and SPL with collisions between agents only, walls ignored.
+    They exist for scenarios whose starts and goals lie on the workspace's boundary (the
+    thesis' antipodal circle, section 5.3.1.1), where every arrival touches the wall by
+    construction, so ``success`` and ``spl`` read 0.
+
+    ``thresholds`` pass on to :func:`social_navigation_metrics`. The loop is over robots (one
+    vectorised metric set each): a few milliseconds for six agents, a small fraction of the
+    simulation that produced the episode.
+    """
+    n = int(np.asarray(episode.positions).shape[1])
+    chosen = list(range(n)) if robots is None else [int(r) for r in robots]
+    sets = [social_navigation_metrics(episode, robot, **thresholds) for robot in chosen]
+    pos, goals = np.asarray(episode.positions, dtype=float), np.asarray(episode.goals, dtype=float)
+    shortest = np.hypot(*(goals[-1, chosen] - pos[0, chosen]).T)  # (robots,) m
+    agent_success = [m.time is not None and m.agent_collisions == 0 for m in sets]
+    means: dict[str, float | None] = {}
+    for name in CROWD_METRICS:
+        if name == "agent_success":
+            values = [float(ok) for ok in agent_success]
+        elif name == "agent_spl":
+            values = [success_weighted_path_length(ok, float(l), m.path_length)
+                      for ok, l, m in zip(agent_success, shortest, sets)]
+        else:
+            values = [float(getattr(m, name)) for m in sets if getattr(m, name) is not None]
+        means[name] = float(np.mean(values)) if values else None
+    return means

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from studies.social_momentum.records import StudyResults
 
-__all__ = ["plot_study", "plot_complexity", "plot_path_irregularity"]
+__all__ = ["plot_study", "plot_complexity", "plot_path_irregularity", "plot_community_metrics"]
 
 #: Line colours by planner label.
 COLOURS = {"SM": "#d62728", "SF": "#1f77b4", "ORCA": "#ff7f0e", "LB": "#555555"}
@@ -136,8 +136,53 @@ def plot_path_irregularity(results: StudyResults, out: Path) -> list[Path]:
                         ylabel="path irregularity (rad/m)", direction=None, lower_bound=False)
 
 
+def plot_community_metrics(results: StudyResults, out: Path) -> list[Path]:
+    """The community metric set (Francis et al. 2023) of the printed report, one panel per
+    metric: planner means per n with 95% CIs over the common scenes. ``[]`` for results that
+    predate the metric set."""
+    from studies.social_momentum.protocol import COMMUNITY_REPORTED
+
+    labels, sizes = results.labels, sorted(results.sizes)
+    if "community_agent_success" not in results.cells[labels[0]][sizes[0]].summaries:
+        return []
+    plt = _pyplot()
+    columns = 4
+    rows = math.ceil(len(COMMUNITY_REPORTED) / columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(3.2 * columns, 2.6 * rows), squeeze=False)
+    offsets = {label: (k - (len(labels) - 1) / 2) * 0.08 for k, label in enumerate(labels)}
+    for ax, (name, unit) in zip(axes.flat, COMMUNITY_REPORTED):
+        for k, label in enumerate(labels):
+            cells = [(n, results.summary(f"community_{name}", label, n)) for n in sizes]
+            cells = [(n, c) for n, c in cells if c.mean is not None]
+            ax.errorbar([n + offsets[label] for n, _ in cells], [c.mean for _, c in cells],
+                        yerr=[_ci95(c.sd, c.episodes) for _, c in cells], marker="o",
+                        markersize=3, capsize=2, linewidth=1.2, label=label,
+                        color=COLOURS.get(label, _FALLBACK[k % len(_FALLBACK)]))
+        ax.set_title(f"{name.replace('_', ' ')} ({unit})", fontsize=9)
+        ax.set_xticks(sizes)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(COMMUNITY_REPORTED):]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle("Community metric set (Francis et al. 2023) per agent, mean with 95% CI over "
+                 "the scenes every planner completed; x: number of agents\n(agent success / "
+                 "SPL are additions ignoring wall contact: antipodal goals lie on the circle)",
+                 fontsize=9)
+    fig.tight_layout()
+    paths = []
+    for suffix in (".png", ".svg"):
+        path = Path(out) / f"community_metrics{suffix}"
+        fig.savefig(path, dpi=130)
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
 def plot_study(results: StudyResults, out: Path) -> list[Path]:
-    """Both figures into ``out`` (created); returns the four paths (PNG and SVG each)."""
+    """Every figure into ``out`` (created): Figs. 5.5 and 5.6 and the community metric set;
+    returns their paths (PNG and SVG each)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    return plot_complexity(results, out) + plot_path_irregularity(results, out)
+    return (plot_complexity(results, out) + plot_path_irregularity(results, out)
+            + plot_community_metrics(results, out))

@@ -12,13 +12,15 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from planners.errors import SocnavError
+from planners.social_metrics import CROWD_METRICS
 
 __all__ = ["PLANNERS", "DEFAULT_PLANNERS", "PlannerSpec", "parse_planner_spec", "TESTED_METRICS",
            "PATH_IRREGULARITY_READINGS", "THESIS_COLUMN", "POPULATION",
            "SENSITIVITY_HORIZONS", "SENSITIVITY_NOISE", "SENSITIVITY_SCENARIOS",
            "QUICK_SCENARIOS", "ALPHA", "THESIS_LOWER_BOUND", "THESIS_TABLE_5_1",
            "THESIS_SCENARIOS", "THESIS_AGENTS", "SCENARIO", "METRICS", "FIELDS", "EXTRA_METRICS",
-           "DESCRIPTIONS", "StudyError", "scenario_seed"]
+           "DESCRIPTIONS", "COMMUNITY_FIELDS", "COMMUNITY_REPORTED", "StudyError",
+           "scenario_seed"]
 
 #: Study labels of the planners and their registry names (a bare label maps through this).
 PLANNERS: dict[str, str] = {"SM": "sm", "SM-KR": "sm-kr", "SM-THESIS": "sm-thesis", "SF": "sf",
@@ -116,13 +118,25 @@ TESTED_METRICS = ("complexity", "path_irregularity", "turning_rate", "mean_diver
 #: The Table 5.1 column each tested measure is compared with.
 THESIS_COLUMN = {"complexity": "complexity", "path_irregularity": "path_irregularity",
                  "turning_rate": "path_irregularity", "mean_divergence": "path_irregularity"}
+#: The community's metric set (Francis et al. 2023) of every episode, each agent scored as the
+#: robot among the others and averaged over agents
+#: (:func:`planners.social_metrics.crowd_navigation_metrics`): fields ``community_<metric>``.
+COMMUNITY_FIELDS = tuple(f"community_{name}" for name in CROWD_METRICS)
+#: The community metrics in the printed report's table, with their units (all are in
+#: ``results.json``).
+COMMUNITY_REPORTED = (("agent_success", "1"), ("agent_spl", "1"), ("failure_to_progress", "1"),
+                      ("stalled_time", "s"), ("time", "s"), ("path_length", "m"),
+                      ("velocity_avg", "m/s"), ("acceleration_avg", "m/s^2"),
+                      ("jerk_avg", "m/s^3"), ("personal_space_violation", "1"),
+                      ("minimum_distance_to_person", "m"), ("minimum_time_to_collision", "s"))
 #: Per-episode numbers sent back by the workers, in this order (columns of the sample arrays).
 FIELDS = ("complexity", "path_irregularity", "turning_rate", "collisions", "arrivals", "success",
           "experiment_time", "path_efficiency", "average_acceleration", "energy",
-          "minimum_clearance", "mean_time_to_goal", "mean_divergence")
+          "minimum_clearance", "mean_time_to_goal", "mean_divergence") + COMMUNITY_FIELDS
 #: Means reported under ``"metrics"`` (besides the two measures of the thesis).
 EXTRA_METRICS = ("turning_rate", "mean_divergence", "path_efficiency", "average_acceleration",
-                 "energy", "minimum_clearance", "mean_time_to_goal", "experiment_time")
+                 "energy", "minimum_clearance", "mean_time_to_goal",
+                 "experiment_time") + COMMUNITY_FIELDS
 #: The population every mean and test is computed over, per ``n``.
 POPULATION = ("the scenes in which every planner of the study completed (all agents arrived "
               "before the time limit)")
@@ -143,6 +157,11 @@ DESCRIPTIONS = {
     "effect_size": "Cohen's d_z: mean paired difference / its sample sd (ddof = 1)",
     "population": POPULATION,
     "figure_error_bars": "95% confidence interval of the mean (t distribution)",
+    "community_metrics": "Francis et al. 2023's metric set per agent (the agent as the robot, "
+                         "the others as people), averaged over the episode's agents, then over "
+                         "the common scenes; agent_success and agent_spl are additions that "
+                         "ignore wall contact, since the antipodal starts and goals lie on the "
+                         "workspace circle",
 }
 
 

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from studies.social_momentum.formatting import fmt, fmt_p
-from studies.social_momentum.protocol import (PATH_IRREGULARITY_READINGS, SENSITIVITY_HORIZONS,
+from studies.social_momentum.protocol import (COMMUNITY_REPORTED, PATH_IRREGULARITY_READINGS,
+                                              SENSITIVITY_HORIZONS,
                                               SENSITIVITY_NOISE, TESTED_METRICS,
                                               THESIS_COLUMN, THESIS_LOWER_BOUND,
                                               THESIS_TABLE_5_1)
@@ -24,6 +25,27 @@ def _thesis_pair(results: StudyResults, reference: str, other: str) -> str | Non
     if not planners[reference].planner.startswith("sm"):
         return None
     return {"sf": "SM-SF", "orca": "SM-ORCA"}.get(planners[other].planner)
+
+
+def _community_table(results: StudyResults, labels: list[str], sizes: list[int]) -> list[str]:
+    """The community metric set's means (Francis et al. 2023) over the common scenes, one row
+    per metric and ``n``, one column per planner; empty where the results predate it."""
+    first = results.cells[labels[0]][sizes[0]].summaries
+    if "community_agent_success" not in first:
+        return []
+    lines = ["Community metric set (Francis et al. 2023): each agent scored as the robot among "
+             "the others, mean over agents, then over the common scenes",
+             f"  {'metric':<28} {'unit':<6} {'n':>3}" + "".join(f"{label:>12}" for label in labels)]
+    for name, unit in COMMUNITY_REPORTED:
+        for n in sizes:
+            values = [results.summary(f"community_{name}", label, n).mean for label in labels]
+            lines.append(f"  {name if n == sizes[0] else '':<28} {unit if n == sizes[0] else '':<6}"
+                         f" {n:>3}" + "".join(f"{fmt(v):>12}" for v in values))
+    lines.append("  (agent_success / agent_spl: ADDITIONS that ignore wall contact: the antipodal "
+                 "starts and goals lie on the workspace circle, so every arrival touches it and "
+                 "Francis et al.'s success and SPL read 0; all 26 metrics are in results.json)")
+    lines.append("")
+    return lines
 
 
 def format_report(results: StudyResults) -> str:
@@ -102,6 +124,7 @@ def format_report(results: StudyResults) -> str:
             parts.append(f"{label} " + " / ".join(fmt(v, 2) for v in values))
         lines.append(f"  {n:>3}   " + ";  ".join(parts))
     lines.append("")
+    lines.extend(_community_table(results, labels, sizes))
     lines.append("Paired tests over the common scenes: Student's t (dof = scenes - 1), "
                  "Wilcoxon signed-rank p, Cohen's d_z; beside thesis Table 5.1 (N = 200)")
     pw = max([9] + [len(r.pair) for r in results.ttests])

@@ -80,6 +80,7 @@ def run_chunk(task: ChunkTask) -> ChunkResult:
     :class:`~planners.errors.SocnavError` is recorded as NaN and its error kept, never hidden.
     """
     from planners.metrics import episode_metrics
+    from planners.social_metrics import crowd_navigation_metrics
     from planners.scenarios import antipodal
     from planners.sim import simulate
 
@@ -109,6 +110,8 @@ def run_chunk(task: ChunkTask) -> ChunkResult:
                 if episodes_dir is not None:
                     episode.save(Path(episodes_dir) / f"n{n}" / f"{label}_{index:04d}.npz")
                 m = episode_metrics(episode)
+                m.update({f"community_{name}": value
+                          for name, value in crowd_navigation_metrics(episode).items()})
                 rows[label].append(tuple(math.nan if m[f] is None else float(m[f])
                                          for f in FIELDS))
             except SocnavError as error:  # recorded, never hidden: the episode counts as NaN

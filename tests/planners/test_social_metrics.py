@@ -104,3 +104,37 @@ def test_on_a_simulated_episode_and_reexported():
     names = {row[0].split("_min")[0] for row in SOCIAL_METRIC_TABLE}
     assert "minimum_time_to_collision" in names
     assert all(len(row) == 3 for row in SOCIAL_METRIC_TABLE)
+
+
+def test_crowd_metrics_average_each_agent_as_the_robot():
+    """Three agents, each scored as the robot among the other two, then averaged."""
+    from planners.social_metrics import CROWD_METRICS, crowd_navigation_metrics
+
+    episode = hand_episode(PATH, PEOPLE)
+    crowd = crowd_navigation_metrics(episode)
+    assert set(crowd) == set(CROWD_METRICS)
+    singles = [social_navigation_metrics(episode, r) for r in range(3)]
+    # the robot arrived; the two standing people never did (their arrival time is NaN)
+    assert crowd["success"] == pytest.approx(1.0 / 3.0)
+    assert crowd["timeout"] == pytest.approx(2.0 / 3.0)
+    assert crowd["time"] == pytest.approx(5.0)  # only the robot's time is defined
+    assert crowd["path_length"] == pytest.approx(4.0 / 3.0)  # the people stand still
+    assert crowd["minimum_distance_to_person"] == pytest.approx(
+        np.mean([m.minimum_distance_to_person for m in singles]))
+    # agent_success ignores walls: one of three arrived without touching another agent
+    assert crowd["agent_success"] == pytest.approx(1.0 / 3.0)
+    assert crowd["agent_spl"] == pytest.approx(1.0 / 3.0)  # its straight 4 m path: SPL 1
+    only_robot = crowd_navigation_metrics(episode, robots=[0])
+    assert only_robot["success"] == 1.0 and only_robot["stalled_time"] == pytest.approx(1.0)
+
+
+def test_crowd_metrics_on_the_antipodal_circle_touch_the_wall_at_arrival():
+    """The thesis' antipodal goals lie on the workspace circle: every arrival is a wall onset,
+    so Francis et al.'s success reads 0 and the walls-ignored addition reads the arrivals."""
+    from planners.social_metrics import crowd_navigation_metrics
+
+    episode = simulate(antipodal(3, seed=3, planner="orca"))
+    crowd = crowd_navigation_metrics(episode)
+    arrived = float(np.mean(np.isfinite(episode.arrival_times)))
+    assert crowd["success"] == 0.0 and crowd["wall_collisions"] >= arrived
+    assert crowd["agent_success"] <= arrived and crowd["agent_success"] > 0.0

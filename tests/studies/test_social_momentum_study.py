@@ -102,7 +102,7 @@ def test_quick_writes_results_json_and_figures(quick):
     assert saved == results.to_dict()
     assert list(saved) == list(results.to_dict())
     assert saved["files"][0] == str(out / "results.json")
-    for name in ("fig_5_5_complexity", "fig_5_6_path_irregularity"):
+    for name in ("fig_5_5_complexity", "fig_5_6_path_irregularity", "community_metrics"):
         for suffix in (".png", ".svg"):
             path = out / (name + suffix)
             assert path.is_file() and path.stat().st_size > 1000, path
@@ -156,6 +156,21 @@ def test_report_names_the_thesis_values_and_the_claims(quick):
     assert all("completed" in c.population for c in results.claims)
 
 
+def test_the_community_metric_set_is_reported_over_the_common_scenes(quick):
+    results, out = quick
+    report = format_report(results)
+    assert "Community metric set (Francis et al. 2023)" in report
+    assert "minimum_time_to_collision" in report and "ADDITIONS that ignore wall contact" in report
+    saved = json.loads((out / "results.json").read_text())
+    for name in ("community_agent_spl", "community_jerk_avg", "community_success"):
+        assert name in saved["metrics"]
+    cell = results.cells["SM"][4]
+    spl = cell.summaries["community_agent_spl"]
+    assert spl.episodes == results.common_scenes[4] and 0.0 < spl.mean <= 1.0
+    # Francis et al.'s success counts the wall contact every antipodal arrival makes
+    assert cell.summaries["community_success"].mean == 0.0
+
+
 def _rows(complexity, arrivals):
     rows = np.zeros((len(complexity), len(FIELDS)))
     rows[:, FIELDS.index("complexity")] = complexity
@@ -205,7 +220,7 @@ def test_same_scenarios_for_every_worker_count(tmp_path):
     seeds = one.to_dict()["config"]["scenario_seeds"]
     assert seeds["3"] == [scenario_seed(7, 3, s) for s in range(2)]
     assert len(set(seeds["3"] + seeds["4"])) == 4
-    assert one.files == () and len(two.files) == 5
+    assert one.files == () and len(two.files) == 7  # results.json + 3 figures as PNG and SVG
 
 
 def test_unregistered_planner_is_named():
