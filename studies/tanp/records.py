@@ -166,6 +166,9 @@ class TanpCell:
             agent}``.
         arrivals: ``{planner: episodes where every measured agent arrived}``.
         samples: ``{planner: {metric: per-scene values}}``.
+        community: ``{planner: {metric: Summary}}``, the community metric set (Francis et al.
+            2023, :data:`planners.social_metrics.CROWD_METRICS`) of the measured agents, each
+            scored as the robot among all others, over every scene with a value.
     """
 
     n: int
@@ -176,6 +179,7 @@ class TanpCell:
     collisions: dict[str, int]
     arrivals: dict[str, int]
     samples: dict[str, dict[str, tuple[float, ...]]] = field(repr=False, default_factory=dict)
+    community: dict[str, dict[str, Summary]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

@@ -126,6 +126,30 @@ def tanp_findings(results: TanpStudyResults) -> tuple[str, ...]:
     return tuple(out)
 
 
+#: The community metrics printed per configuration, with units (all are in results.json).
+_COMMUNITY_PRINTED = (("agent_success", ""), ("agent_spl", ""), ("time", "s"), ("jerk_avg", "m/s^3"),
+                      ("personal_space_violation", ""), ("minimum_distance_to_person", "m"),
+                      ("minimum_time_to_collision", "s"))
+
+
+def _community_lines(results: TanpStudyResults) -> list[str]:
+    """The community metric set, TANP / ORCA means per configuration."""
+    if not results.cells or not results.cells[0].community:
+        return []
+    lines = ["Community metric set (Francis et al. 2023) of the measured agents, every scene "
+             "with a value: TANP mean / ORCA mean",
+             f"  {'n':>2} {'condition':<12}" + "".join(
+                 f" {m + (' [' + u + ']' if u else ''):>26}" for m, u in _COMMUNITY_PRINTED)]
+    for c in results.cells:
+        lines.append(f"  {c.n:>2} {c.condition:<12}" + "".join(
+            f" {_f(c.community['TANP'][m].mean) + ' / ' + _f(c.community['ORCA'][m].mean):>26}"
+            for m, _ in _COMMUNITY_PRINTED))
+    lines.append("  (agent_success / agent_spl: ADDITIONS ignoring wall contact: the scenes' starts "
+                 "and goals lie on the workspace circle, so Francis et al.'s success and SPL read "
+                 "0 by construction; all metrics are in results.json)")
+    return lines
+
+
 def format_tanp_report(results: TanpStudyResults) -> str:
     """Fig. 7.6's comparisons: means (sd), paired t-tests, collisions; beside the thesis."""
     lines = [f"Fig. 7.6: TANP vs ORCA, {results.scenarios} scenes per n and condition"
@@ -146,6 +170,7 @@ def format_tanp_report(results: TanpStudyResults) -> str:
                      + f"   collisions T/O {c.collisions['TANP']}/{c.collisions['ORCA']}")
     lines.append("  each cell: TANP mean / ORCA mean, paired t-test p (* < 0.05, ** < 0.001), "
                  ">X the significantly better planner")
+    lines.extend(_community_lines(results))
     lines.append("Findings:")
     lines.extend(f"  - {f}" for f in results.findings)
     if results.errors:

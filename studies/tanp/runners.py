@@ -19,6 +19,7 @@ from typing import Any, Callable, NamedTuple, Sequence
 
 import numpy as np
 
+from planners.social_metrics import CROWD_METRICS, crowd_navigation_metrics
 from studies.tanp import protocol as P
 from studies.tanp.records import (ChompRow, ChompStudyResults, HttgRow, HttgStudyResults,
                                   PairedTest, Summary, TanpCell, TanpStudyResults)
@@ -234,7 +235,8 @@ class _TaskResult(NamedTuple):
     n: int
     condition: str
     indices: list[int]
-    rows: dict[str, list[tuple[float, ...]]]  # per planner: metrics..., collided, arrived
+    rows: dict[str, list[tuple[float, ...]]]  # per planner: metrics..., collided, arrived,
+    #                                           then CROWD_METRICS (the community metric set)
     errors: list[str]
 
 
@@ -275,6 +277,19 @@ def episode_measures(episode: Any, measured: np.ndarray, homogeneous: bool) -> t
             float(arrived.all()))
 
 
+#: Columns per episode: the six of :func:`episode_measures`, then the community metric set.
+_WIDTH = 6 + len(CROWD_METRICS)
+
+
+def community_measures(episode: Any, measured: np.ndarray) -> tuple[float, ...]:
+    """The community metric set (Francis et al. 2023) of the measured agents, each scored as the
+    robot among all the others and averaged (:func:`~planners.social_metrics.
+    crowd_navigation_metrics`), in :data:`~planners.social_metrics.CROWD_METRICS` order (NaN
+    where undefined)."""
+    values = crowd_navigation_metrics(episode, robots=[int(r) for r in measured])
+    return tuple(math.nan if values[m] is None else float(values[m]) for m in CROWD_METRICS)
+
+
 def _run_task(task: _Task) -> _TaskResult:
     from planners.errors import SocnavError
     from planners.sim import simulate
@@ -288,10 +303,12 @@ def _run_task(task: _Task) -> _TaskResult:
         for label, (name, params) in task.planners.items():
             try:
                 scenario = P.tanp_scenario(task.n, s_seed, task.condition, name, params)
-                rows[label].append(episode_measures(simulate(scenario), measured, homogeneous))
+                episode = simulate(scenario)
+                rows[label].append(episode_measures(episode, measured, homogeneous)
+                                   + community_measures(episode, measured))
             except SocnavError as error:  # recorded, never hidden
                 errors.append(f"n={task.n} {task.condition} scene={index} {label}: {error}")
-                rows[label].append((math.nan,) * 6)
+                rows[label].append((math.nan,) * _WIDTH)
     return _TaskResult(task.n, task.condition, task.indices, rows, errors)
 
 
@@ -352,7 +369,7 @@ def run_tanp_study(*, scenarios: int = P.TANP_SCENARIOS, agents: Sequence[int] =
     tasks = [_Task(n, c, list(range(s, min(scenarios, s + per_task))), int(seed), planners)
              for n in sorted(sizes, reverse=True) for c in conditions
              for s in range(0, scenarios, per_task)]
-    data = {(n, c): {label: np.full((scenarios, 6), np.nan) for label in planners}
+    data = {(n, c): {label: np.full((scenarios, _WIDTH), np.nan) for label in planners}
             for n in sizes for c in conditions}
     errors: list[str] = []
     bar = _bar(scenarios * len(sizes) * len(conditions), "tanp (Fig. 7.6)", progress)
@@ -386,6 +403,8 @@ def run_tanp_study(*, scenarios: int = P.TANP_SCENARIOS, agents: Sequence[int] =
                 n=n, condition=c, scenarios=scenarios, summaries=summaries, tests=tests,
                 collisions={label: int(np.nansum(cell[label][:, 4])) for label in planners},
                 arrivals={label: int(np.nansum(cell[label][:, 5])) for label in planners},
+                community={label: {m: _summary(cell[label][:, 6 + k])
+                                   for k, m in enumerate(CROWD_METRICS)} for label in planners},
                 samples={label: {m: tuple(float(v) for v in cell[label][:, k])
                                  for k, m in enumerate(P.TANP_METRICS)} for label in planners}))
     results = TanpStudyResults(

@@ -61,6 +61,11 @@ def test_bench_tanp_quick_writes_fig_7_6(tmp_path, capsys):
     assert len(cell["samples"]["TANP"]["safety"]) == 2
     assert data["planners"]["ORCA"]["params"]["max_speed_factor"] == 1.0
     assert (out / "fig_7_6.png").stat().st_size > 0
+    # the community metric set of the measured agents, beside Fig. 7.6's measures
+    assert "Community metric set (Francis et al. 2023)" in text
+    community = cell["community"]["TANP"]
+    assert community["path_length"]["count"] == 2 and community["path_length"]["mean"] > 0
+    assert 0.0 <= community["agent_spl"]["mean"] <= community["agent_success"]["mean"] <= 1.0
 
 
 def test_bench_tanp_rejects_bad_arguments(capsys):
