@@ -27,14 +27,15 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from planners.errors import SocnavError
 from planners.sim import Simulation
+from planners.social_metrics import CROWD_METRICS, crowd_navigation_metrics
 from planners.topology.inference import analytic_belief
 from planners.world import (DEFAULT_AGENT_DIAMETER, CircleWorkspace, PolicyAssignment, Scenario,
                             first_overlap)
@@ -119,6 +120,25 @@ def entropy_profile(positions: np.ndarray, starts: np.ndarray, goals: np.ndarray
     return out
 
 
+#: The experiments whose agent 0 (SCN in 1SCNv3SF, its SF stand-in in 4SF) is scored by the
+#: community metric set (Francis et al. 2023) as the robot among the SF agents.
+COMMUNITY_EXPERIMENTS = ("4SF", "1SCNv3SF")
+
+
+def community_means(rows: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, float | None]]:
+    """Per experiment of :data:`COMMUNITY_EXPERIMENTS`, each community metric's mean over the
+    scenes where it is defined (``None`` where it never is)."""
+    out: dict[str, dict[str, float | None]] = {}
+    for label in COMMUNITY_EXPERIMENTS:
+        means = {}
+        for name in CROWD_METRICS:
+            values = [r["community"][label][name] for r in rows
+                      if r["community"][label][name] is not None]
+            means[name] = float(np.mean(values)) if values else None
+        out[label] = means
+    return out
+
+
 def run_crowd_chunk(task: CrowdTask) -> list[dict]:
     """Run the four experiments of each scene of one task (in a worker)."""
     out = []
@@ -137,7 +157,10 @@ def run_crowd_chunk(task: CrowdTask) -> list[dict]:
                                       task.time_limit)).run()
             runs[label] = ep
         row: dict[str, Any] = {"index": s, "times": {}, "entropy": {}, "collisions": {},
-                               "arrived": {}}
+                               "arrived": {},
+                               "community": {label: crowd_navigation_metrics(runs[label],
+                                                                             robots=[0])
+                                             for label in COMMUNITY_EXPERIMENTS}}
         for label, ep in runs.items():
             arrival = ep.arrival_times
             others = arrival[1:] if label != "3SF" else arrival
@@ -177,6 +200,9 @@ class CrowdResults:
     claims: tuple[Claim, ...]
     wall_seconds: float = 0.0
     files: tuple[str, ...] = ()
+    #: ``{experiment: {metric: mean over scenes}}``: agent 0's community metric set
+    #: (:func:`community_means`).
+    community: Mapping[str, Mapping[str, float | None]] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -188,7 +214,8 @@ class CrowdResults:
             "entropy_tests": {k: [t.to_dict() for t in v] for k, v in self.entropy_tests.items()},
             "collisions": dict(self.collisions), "arrivals": dict(self.arrivals),
             "claims": [c.to_dict() for c in self.claims], "wall_seconds": self.wall_seconds,
-            "files": list(self.files)}
+            "files": list(self.files),
+            "community": {k: dict(v) for k, v in self.community.items()}}
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> "CrowdResults":
@@ -203,7 +230,8 @@ class CrowdResults:
                            for k, v in d["entropy_tests"].items()},
             collisions=dict(d["collisions"]), arrivals=dict(d["arrivals"]),
             claims=tuple(Claim.from_dict(c) for c in d["claims"]),
-            wall_seconds=d["wall_seconds"], files=tuple(d["files"]))
+            wall_seconds=d["wall_seconds"], files=tuple(d["files"]),
+            community={k: dict(v) for k, v in d.get("community", {}).items()})
 
 
 def _r(x: float | None) -> float | None:
@@ -264,7 +292,8 @@ def run_crowd_study(*, scenarios: int = 50, seed: int = 0, out: Path | None = No
         entropy_tests=entropy_tests,
         collisions={e: sum(r["collisions"][e] for r in rows) for e in EXPERIMENTS[:3]},
         arrivals={e: sum(r["arrived"][e] for r in rows) for e in EXPERIMENTS[:3]},
-        claims=tuple(claims), wall_seconds=time.perf_counter() - started)
+        claims=tuple(claims), wall_seconds=time.perf_counter() - started,
+        community=community_means(rows))
     if out is None:
         return results
     out = Path(out)
@@ -276,6 +305,13 @@ def run_crowd_study(*, scenarios: int = 50, seed: int = 0, out: Path | None = No
                       wall_seconds=time.perf_counter() - started)
     (out / "results.json").write_text(json.dumps(results.to_dict(), indent=1))
     return results
+
+
+#: The community metrics the printed report shows (all are in results.json), with units.
+_COMMUNITY_PRINTED = (("agent_success", ""), ("agent_spl", ""), ("time", "s"),
+                      ("path_length", "m"), ("jerk_avg", "m/s^3"),
+                      ("personal_space_violation", ""), ("minimum_distance_to_person", "m"),
+                      ("minimum_time_to_collision", "s"))
 
 
 def format_crowd_report(results: CrowdResults) -> str:
@@ -303,6 +339,16 @@ def format_crowd_report(results: CrowdResults) -> str:
         lines.append(f"  {e:<16} " + " ".join(f"{prof[k]:5.2f}" if k < len(prof) else "    -"
                                                for k in range(0, 31, 5)))
     lines.append("")
+    if results.community:
+        lines.append("agent 0 as the robot, community metric set (Francis et al. 2023), mean "
+                     "over scenes: " + " | ".join(COMMUNITY_EXPERIMENTS))
+        for name, unit in _COMMUNITY_PRINTED:
+            lines.append(f"  {name + (' [' + unit + ']' if unit else ''):<34} " + " | ".join(
+                "n/a" if results.community[e][name] is None else
+                f"{results.community[e][name]:.3f}" for e in COMMUNITY_EXPERIMENTS))
+        lines.append("  (agent_success / agent_spl: ADDITIONS ignoring wall contact: starts and "
+                     "goals lie on the workspace circle)")
+        lines.append("")
     lines.append("Thesis claims (section 4.5.2):")
     for c in results.claims:
         lines.append(f"  [{'reproduced' if c.reproduced else 'NOT reproduced'}] {c.text}: {c.measured}")

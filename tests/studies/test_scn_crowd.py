@@ -26,5 +26,10 @@ def test_quick_crowd_study_writes_results_and_figures(tmp_path, capsys):
     assert data["entropy_profile"]["3SF"][0] < data["entropy_profile"]["4SF"][0]
     assert data["entropy_profile"]["1SCNv3SF-1SCN"][0] == data["entropy_profile"]["3SF"][0]
     assert CrowdResults.from_dict(data).to_dict() == data
+    # agent 0 (SCN, or its SF stand-in) scored by the community metric set
+    assert "community metric set (Francis et al. 2023)" in text
+    assert set(data["community"]) == {"4SF", "1SCNv3SF"}
+    scn = data["community"]["1SCNv3SF"]
+    assert scn["path_length"] > 0 and 0 <= scn["agent_spl"] <= scn["agent_success"] <= 1
     for name in ("scn_crowd_time.png", "scn_crowd_entropy.svg"):
         assert (out / name).stat().st_size > 0
