@@ -4,6 +4,12 @@ Bounds (exit 2 with a message, never a traceback): ``--agents`` 1 .. :data:`~soc
 (and the generator's capacity check: a crowd that cannot fit the workspace is refused at once),
 ``--seed`` 0 .. 2**63 - 1, ``--params`` only for registered planners and their documented
 parameters (the known ones are listed), ``--planner`` without empty parts.
+
+Real crowds: ``--crowd FILE --replace ID[,ID...]`` replays an ETH/UCY recording with planner
+agents in place of the given pedestrians (:mod:`planners.crowd_replay`); an unknown id or an
+unreadable file is refused with a sentence. ``--out`` writes ``.npz`` (the episode) or ``.mcap``
+(Foxglove, :mod:`planners.export_mcap`), chosen by the suffix. Every run prints the community
+metric set (:mod:`planners.social_metrics`, Francis et al. 2023) besides the thesis' metrics.
 """
 
 from __future__ import annotations
@@ -99,16 +105,81 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--params", type=_json_object, default={},
                         help='planner parameters as JSON, e.g. \'{"sm": {"lam": 0.5}}\'')
     parser.add_argument("--seed", type=seed, default=0, help="scenario seed (0 .. 2**63-1)")
-    parser.add_argument("--out", type=Path, help="save the episode (.npz)")
+    parser.add_argument("--out", type=Path,
+                        help="save the episode: .npz (the episode file) or .mcap (Foxglove)")
+    parser.add_argument("--crowd", type=Path, metavar="FILE",
+                        help="an ETH/UCY recording (e.g. ../shared/data/eth_ucy/biwi_hotel.txt): "
+                             "replay its pedestrians around planner agents (needs --replace)")
+    parser.add_argument("--replace", type=_id_list, metavar="ID[,ID...]",
+                        help="with --crowd: the pedestrian ids the planner agents replace (their "
+                             "start, goal and time window)")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
     parser.add_argument("--list-planners", action="store_true",
                         help="list the registered planners and exit")
     parser.set_defaults(func=run_sim)
 
 
+def _id_list(text: str) -> list[int]:
+    """``--replace``: ``"12"`` or ``"12,40"``: at most 40 integer pedestrian ids."""
+    parts = [part.strip() for part in text.split(",")]
+    if not text.strip() or len(parts) > 40 or not all(p.lstrip("-").isdigit() and len(p) < 12
+                                                        for p in parts):
+        raise argparse.ArgumentTypeError(f"expected pedestrian ids such as 12 or 12,40, got "
+                                         f"{text[:40]!r}")
+    return [int(p) for p in parts]
+
+
+def _save(episode: Any, out: Path, **mcap: Any) -> str:
+    """Write ``episode`` to ``out`` by its suffix (``.mcap``: Foxglove, else npz)."""
+    if out.suffix.lower() == ".mcap":
+        from planners.export_mcap import write_mcap
+
+        summary = write_mcap(episode, out, **mcap)
+        return f"{summary['path']} ({sum(summary['messages'].values())} messages)"
+    return str(episode.save(out))
+
+
+def run_crowd(args: argparse.Namespace) -> int:
+    """``socnav sim --crowd FILE --replace ID``: the mixed scene, its metrics and braid."""
+    from planners.crowd_replay import CrowdError, CrowdSimulation, crowd_metrics, load_crowd
+    from planners.export_mcap import braid_summary
+
+    if not args.replace:
+        raise CrowdError("--crowd needs --replace ID (the pedestrian the planner replaces)")
+    if ":" in args.planner or "," in args.planner:
+        raise CrowdError("--crowd takes one planner for the replacing agents (e.g. --planner sm)")
+    scene = load_crowd(args.crowd, args.replace, planner=args.planner,
+                       params=args.params.get(args.planner, {}), seed=args.seed)
+    episode = CrowdSimulation(scene).run()
+    result = crowd_metrics(scene, episode)
+    if args.out:
+        braid = braid_summary(episode, result["braid"]["agents"])
+        result["saved"] = _save(episode, args.out, braid=braid)
+    if args.json:
+        print(json.dumps(result, indent=2, default=str))
+        return 0
+    b = result["braid"]
+    print(f"crowd {result['source']}: {len(scene.robots)} planner agent(s) ({args.planner}) in "
+          f"place of pedestrian(s) {', '.join(map(str, args.replace))}, "
+          f"{result['pedestrians']} recorded pedestrians, {episode.duration:.1f} s")
+    for robot in result["robots"]:
+        print(f"  agent {robot['agent']} (pedestrian {robot['id']}):")
+        for key, value in robot.items():
+            if key not in ("agent", "id"):
+                print(f"    {key:28s} {_fmt(value)}")
+    word = " ".join(f"{g:+d}" for g in b["word"]) or "(identity)"
+    print(f"  braid of the {len(b['agents'])} agents present throughout (ids "
+          f"{', '.join(map(str, b['ids']))}): {word}")
+    print(f"  {'complexity':28s} {_fmt(b['complexity']) if b['error'] is None else b['error']}")
+    if "saved" in result:
+        print(f"  saved {result['saved']}")
+    return 0
+
+
 def run_sim(args: argparse.Namespace) -> int:
     """Handler of ``socnav sim``."""
     from planners.metrics import episode_metrics
+    from planners.social_metrics import crowd_navigation_metrics
     from planners.policies import available
     from planners.scenarios import generate
     from planners.sim import simulate
@@ -118,6 +189,10 @@ def run_sim(args: argparse.Namespace) -> int:
         for name, summary in available().items():
             print(f"{name:10s} {summary}")
         return 0
+    if args.crowd is not None or args.replace:
+        if args.crowd is None:
+            raise InvalidScenario("replace", args.replace, "--replace needs --crowd FILE")
+        return run_crowd(args)
     policies = parse_population(args.planner, args.agents, args.params)
     unused = sorted(set(args.params) - {assignment.planner for assignment in policies})
     if unused:
@@ -126,12 +201,13 @@ def run_sim(args: argparse.Namespace) -> int:
     scenario = generate(args.scenario, args.agents, seed=args.seed, policies=policies)
     episode = simulate(scenario)
     metrics = episode_metrics(episode)
+    social = crowd_navigation_metrics(episode)
     braid = Braid.from_trajectories(episode.positions, episode.times, perturb_on_coincidence=True)
     if args.out:
-        path = episode.save(args.out)
-        metrics["saved"] = str(path)
+        metrics["saved"] = _save(episode, args.out)
     if args.json:
-        print(json.dumps({"metrics": metrics, "braid": list(braid.word)}, indent=2))
+        print(json.dumps({"metrics": metrics, "social_metrics": social,
+                          "braid": list(braid.word)}, indent=2))
         return 0
     print(f"scenario {scenario.name}, {scenario.n} agents, seed {scenario.seed}, "
           f"planners {args.planner}")
@@ -141,6 +217,9 @@ def run_sim(args: argparse.Namespace) -> int:
         print(f"  {key:24s} {_fmt(value)}")
     word = " ".join(f"{g:+d}" for g in braid.word) or "(identity)"
     print(f"  {'braid word':24s} {word}")
+    print("  community metric set (Francis et al. 2023), mean over the agents:")
+    for key, value in social.items():
+        print(f"    {key:28s} {_fmt(value)}")
     return 0
 
 
