@@ -382,6 +382,27 @@ def alembic_config(database_url: str) -> Any:
     return config
 
 
+@contextmanager
+def _sqlite_foreign_keys_off(connection: Any, is_sqlite: bool) -> Iterator[None]:
+    """SQLite's procedure for schema changes: foreign keys off while migrating (a batch
+    migration copies a table and drops the old one; with foreign keys on, that DROP would
+    cascade to every row referring to it), then ``PRAGMA foreign_key_check`` and on again.
+    The PRAGMA is sent on the raw connection, outside a transaction (inside one it does
+    nothing)."""
+    if not is_sqlite:
+        yield
+        return
+    raw = connection.connection.driver_connection
+    raw.execute("PRAGMA foreign_keys=OFF")
+    try:
+        yield
+        broken = raw.execute("PRAGMA foreign_key_check").fetchall()
+        if broken:
+            raise RuntimeError(f"the migration left rows with broken foreign keys: {broken[:5]}")
+    finally:
+        raw.execute("PRAGMA foreign_keys=ON")
+
+
 def upgrade(database_url: str | Database, revision: str = "head") -> None:
     """Run ``alembic upgrade <revision>`` on the database (creating it if it is a new file).
 
@@ -397,8 +418,9 @@ def upgrade(database_url: str | Database, revision: str = "head") -> None:
         config = alembic_config(database.url.render_as_string(hide_password=False))
         with database.engine.connect() as connection:
             config.attributes["connection"] = connection
-            command.upgrade(config, revision)
-            connection.commit()
+            with _sqlite_foreign_keys_off(connection, database.is_sqlite):
+                command.upgrade(config, revision)
+                connection.commit()
     finally:
         if database is not database_url:
             database.dispose()

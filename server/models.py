@@ -5,9 +5,11 @@ the participant side (studies, stimuli, participants, their session tokens, tria
 responses, consent declines) and the researcher side (users and their login sessions, used by the
 auth routes).
 
-Privacy: no table holds an IP address, a user agent or any other browser fingerprint. A
+Privacy: no table holds an IP address, a user agent string or any other browser fingerprint. A
 participant is known by the Prolific ids the recruitment platform put in the study URL (if any);
-a consent decline is a bare timestamp truncated to the hour.
+their device is kept only as a coarse class (e.g. ``"chrome/desktop"``), the window size in CSS
+pixels and the devicePixelRatio (what the window check and the exclusions need); a consent
+decline is a bare timestamp truncated to the hour.
 
 Times are stored as UTC (naive in SQLite, ``timestamptz`` in PostgreSQL) and read back as aware
 UTC :class:`datetime.datetime`. Session tokens are stored only as SHA-256 hex digests.
@@ -34,6 +36,12 @@ NAMING_CONVENTION = {
 
 STUDY_STATUSES = ("open", "closed")
 ANSWERS = ("left", "right")
+#: How a participant's trial order is drawn (:mod:`server.counterbalance`).
+COUNTERBALANCING = ("shuffle", "latin_square", "subsets")
+#: What a participant's withdrawal does to their answers.
+WITHDRAWAL_POLICIES = ("delete", "flag")
+#: A researcher's manual decision on a participant (the latest one counts).
+EXCLUSION_ACTIONS = ("exclude", "include", "auto")
 
 
 def utcnow() -> datetime:
@@ -73,15 +81,38 @@ class Base(DeclarativeBase):
 
 
 class Study(Base):
-    """A study that participants take: an ordered set of stimuli and a completion code."""
+    """A study that participants take: an ordered set of stimuli and a completion code.
+
+    Texts (Markdown, rendered and sanitised by :mod:`server.study_texts`): ``consent_md``,
+    ``instructions`` and ``debrief_md`` are the draft the researcher edits; an empty one means
+    the default text. They and the stimulus set are frozen in a :class:`StudyVersion` when the
+    study opens; editing an open study makes a new version at once.
+
+    Settings: ``counterbalancing`` (``"shuffle"``, ``"latin_square"`` or ``"subsets"`` with
+    ``subset_count`` subsets); the attention checks' rule ``catch_max_failures`` (exclude a
+    participant who fails more catch trials than this; ``None``: no rule); the exclusion
+    thresholds ``min_accuracy`` (0-1, over the scored trials), ``max_dropped_fraction`` (0-1,
+    dropped / (dropped + presented) frames) and ``max_rewatches`` (trials presented again after
+    a reload); ``None`` leaves a threshold off. ``rules_updated_by``/``_at`` record who set the
+    rules and when. ``withdrawal_policy``: a withdrawal deletes the answers (``"delete"``) or
+    keeps them flagged (``"flag"``). ``include_rewatched``: the analysis keeps re-watched
+    responses. ``design``: the stimulus design's report (warnings, planner mix) from the build.
+    """
 
     __tablename__ = "study"
-    __table_args__ = (CheckConstraint("status IN ('open', 'closed')", name="status"),)
+    __table_args__ = (
+        CheckConstraint("status IN ('open', 'closed')", name="status"),
+        CheckConstraint("counterbalancing IN ('shuffle', 'latin_square', 'subsets')",
+                        name="counterbalancing"),
+        CheckConstraint("withdrawal_policy IN ('delete', 'flag')", name="withdrawal_policy"),
+    )
 
     id: Mapped[int] = mapped_column(primary_key=True)
     slug: Mapped[str] = mapped_column(String(64), unique=True)
     title: Mapped[str] = mapped_column(String(200))
     instructions: Mapped[str] = mapped_column(Text, default="")
+    consent_md: Mapped[str] = mapped_column(Text, server_default="", default="")
+    debrief_md: Mapped[str] = mapped_column(Text, server_default="", default="")
     status: Mapped[str] = mapped_column(String(16), default="open")
     #: Shown (with ``redirect_url``) only after a participant's last answer is committed.
     completion_code: Mapped[str] = mapped_column(String(64))
@@ -89,9 +120,64 @@ class Study(Base):
     #: The seed the stimulus set was designed from (``None`` for hand-made sets).
     stimulus_seed: Mapped[Optional[int]] = mapped_column(BigInteger)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    design: Mapped[Optional[dict[str, Any]]] = mapped_column(JSON)
+    counterbalancing: Mapped[str] = mapped_column(String(16), server_default="shuffle",
+                                                  default="shuffle")
+    subset_count: Mapped[Optional[int]] = mapped_column(Integer)
+    catch_max_failures: Mapped[Optional[int]] = mapped_column(Integer)
+    min_accuracy: Mapped[Optional[float]] = mapped_column(Float)
+    max_dropped_fraction: Mapped[Optional[float]] = mapped_column(Float)
+    max_rewatches: Mapped[Optional[int]] = mapped_column(Integer)
+    rules_updated_by: Mapped[Optional[str]] = mapped_column(String(64))
+    rules_updated_at: Mapped[Optional[datetime]] = mapped_column(UTCDateTime)
+    withdrawal_policy: Mapped[str] = mapped_column(String(8), server_default="delete",
+                                                   default="delete")
+    include_rewatched: Mapped[bool] = mapped_column(Boolean, server_default="0",
+                                                    default=False)
 
     stimuli: Mapped[list["Stimulus"]] = relationship(
         back_populates="study", order_by="Stimulus.position", cascade="all, delete-orphan")
+
+
+class StudyVersion(Base):
+    """A study's texts and stimulus set as frozen when it opened (or was edited while open).
+
+    ``version`` counts from 1 per study. ``consent_md``, ``instructions_md`` and ``debrief_md``
+    are the texts participants of this version saw (defaults filled in); ``stimulus_ids`` the
+    ids of the stimuli (practice and catch trials included) participants enrolled under it are
+    assigned from, and ``stimulus_keys`` their keys (JSON lists, by position); ``settings`` the
+    study's order and check settings at that moment (JSON). ``created_by``: the researcher (or
+    ``None`` for the server, e.g. the demo study).
+    """
+
+    __tablename__ = "study_version"
+    __table_args__ = (UniqueConstraint("study_id", "version"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    study_id: Mapped[int] = mapped_column(ForeignKey("study.id", ondelete="CASCADE"), index=True)
+    version: Mapped[int] = mapped_column(Integer)
+    consent_md: Mapped[str] = mapped_column(Text)
+    instructions_md: Mapped[str] = mapped_column(Text)
+    debrief_md: Mapped[str] = mapped_column(Text)
+    stimulus_ids: Mapped[list[int]] = mapped_column(JSON)
+    stimulus_keys: Mapped[list[str]] = mapped_column(JSON)
+    settings: Mapped[dict[str, Any]] = mapped_column(JSON)
+    created_by: Mapped[Optional[str]] = mapped_column(String(64))
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+
+class StudyPreview(Base):
+    """A researcher's preview link: its token (SHA-256 hex digest) enrols a preview participant
+    (``is_preview``: never counted, allowed while the study is closed) until ``expires_at``."""
+
+    __tablename__ = "study_preview"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    study_id: Mapped[int] = mapped_column(ForeignKey("study.id", ondelete="CASCADE"), index=True)
+    token_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    created_by: Mapped[Optional[str]] = mapped_column(String(64))
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    expires_at: Mapped[datetime] = mapped_column(UTCDateTime)
 
 
 class Stimulus(Base):
@@ -100,7 +186,8 @@ class Stimulus(Base):
     ``red`` and ``blue`` are agent indices in the scene; ``truth`` is the side ("left"/"right") on
     which red passes blue; ``passing_time_s`` is when they pass and ``duration_s`` the video length
     (seconds of video time). ``file_name`` is the file in ``Settings.stimuli_dir`` (normally
-    ``<file_sha256>.mp4``). ``meta`` keeps any further design fields (JSON).
+    ``<file_sha256>.mp4``). ``is_catch`` marks an attention check (left out of the analysis,
+    scored for the exclusion rule). ``meta`` keeps any further design fields (JSON).
     """
 
     __tablename__ = "stimulus"
@@ -125,6 +212,8 @@ class Stimulus(Base):
     file_sha256: Mapped[str] = mapped_column(String(64))
     file_name: Mapped[str] = mapped_column(String(128))
     is_practice: Mapped[bool] = mapped_column(Boolean, default=False)
+    #: An attention check (catch trial): an unmistakable answer, scored apart from the others.
+    is_catch: Mapped[bool] = mapped_column(Boolean, server_default="0", default=False)
     meta: Mapped[Optional[dict[str, Any]]] = mapped_column(JSON)
 
     study: Mapped[Study] = relationship(back_populates="stimuli")
@@ -137,7 +226,13 @@ class Participant(Base):
     ``STUDY_ID`` and ``SESSION_ID`` query parameters as given (all optional); a PROLIFIC_PID takes
     a study at most once. ``order_seed`` reproduces the trial order (see
     :func:`server.crud.trial_order`). ``is_bot`` marks synthetic participants, which analyses
-    leave out unless asked.
+    leave out unless asked; ``is_pilot`` (a ``?pilot=1`` link, or set by a researcher) and
+    ``is_preview`` (a researcher's preview link) are left out of the analysis and the counts
+    always. ``study_version_id`` is the version they consented under; ``enrolment_index`` their
+    place among the study's counted enrolments (0, 1, ...: the Latin square's row, the subset).
+    ``withdrawn_at``: they withdrew (their answers deleted or flagged, per the study's policy).
+    ``device_class`` (a coarse browser/device class), ``window_w``/``window_h`` (CSS pixels)
+    and ``device_pixel_ratio`` are what the page reported at the window check.
     """
 
     __tablename__ = "participant"
@@ -160,6 +255,16 @@ class Participant(Base):
     #: Set by a researcher (dashboard): until then the next enrolment with this PROLIFIC_PID
     #: takes the participant over without proof (their older tokens are revoked).
     released_until: Mapped[Optional[datetime]] = mapped_column(UTCDateTime)
+    is_pilot: Mapped[bool] = mapped_column(Boolean, server_default="0", default=False)
+    is_preview: Mapped[bool] = mapped_column(Boolean, server_default="0", default=False)
+    study_version_id: Mapped[Optional[int]] = mapped_column(
+        ForeignKey("study_version.id", ondelete="SET NULL"))
+    enrolment_index: Mapped[Optional[int]] = mapped_column(Integer)
+    withdrawn_at: Mapped[Optional[datetime]] = mapped_column(UTCDateTime)
+    device_class: Mapped[Optional[str]] = mapped_column(String(32))
+    window_w: Mapped[Optional[int]] = mapped_column(Integer)
+    window_h: Mapped[Optional[int]] = mapped_column(Integer)
+    device_pixel_ratio: Mapped[Optional[float]] = mapped_column(Float)
 
     study: Mapped[Study] = relationship()
 
@@ -212,6 +317,8 @@ class Response(Base):
     clock when the request arrived. ``correct`` and ``points`` are computed by
     :mod:`server.scoring`. ``presentations`` is the trial assignment's count when the answer was
     committed (1 = seen once; more = re-watched after a reload; 0 = not reported).
+    ``study_version_id`` is the study version the participant consented under (``None`` for
+    answers from before versions existed).
     """
 
     __tablename__ = "response"
@@ -236,6 +343,30 @@ class Response(Base):
     client_clicked_at: Mapped[float] = mapped_column(Float)
     server_received_at: Mapped[datetime] = mapped_column(UTCDateTime)
     presentations: Mapped[int] = mapped_column(Integer, server_default="0")
+    study_version_id: Mapped[Optional[int]] = mapped_column(
+        ForeignKey("study_version.id", ondelete="SET NULL"))
+
+
+class Exclusion(Base):
+    """A researcher's decision to exclude a participant from the analysis (``"exclude"``), to
+    include one a rule excludes (``"include"``) or to leave them to the rules again
+    (``"auto"``), with the reason: the latest row of a participant counts (the rows are the
+    record). ``rule`` is
+    ``"manual"`` for a decision by hand, else the rule's name; ``by_user`` the researcher.
+    The rules themselves (thresholds on the study) are applied when the data is read
+    (:mod:`server.exclusions`), so a participant who finishes later is judged by them too."""
+
+    __tablename__ = "exclusion"
+    __table_args__ = (CheckConstraint("action IN ('exclude', 'include', 'auto')", name="action"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    participant_id: Mapped[int] = mapped_column(
+        ForeignKey("participant.id", ondelete="CASCADE"), index=True)
+    action: Mapped[str] = mapped_column(String(8))
+    rule: Mapped[str] = mapped_column(String(32), default="manual")
+    reason: Mapped[str] = mapped_column(String(500))
+    by_user: Mapped[Optional[str]] = mapped_column(String(64))
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
 
 
 class QuarantinedAnswer(Base):

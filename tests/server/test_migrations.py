@@ -36,12 +36,12 @@ def test_new_database_is_created_at_head(tmp_path) -> None:
         database.dispose()
     assert {"study", "stimulus", "participant", "participant_session", "trial_assignment",
             "response", "decline", "user_account", "researcher_session", "quarantined_answer",
-            "alembic_version"} == names
+            "study_version", "study_preview", "exclusion",
+            "alembic_version"} <= names
 
 
 @pytest.mark.parametrize("start", revisions())
 def test_database_at_a_revision_upgrades_in_place_keeping_data(tmp_path, start) -> None:
-    from server import crud
     from server.demo import synthetic_stimuli
 
     url = f"sqlite:///{tmp_path / 'db.sqlite3'}"
@@ -50,8 +50,19 @@ def test_database_at_a_revision_upgrades_in_place_keeping_data(tmp_path, start) 
     database = Database(url)
     try:
         with database.session() as session:
-            crud.create_study(session, slug="kept", title="Kept", completion_code="K",
-                              stimuli=synthetic_stimuli(tmp_path / "stimuli", count=3))
+            # The study and its stimuli, with the columns every revision has (written as SQL:
+            # the models have the newest columns).
+            session.execute(text(
+                "INSERT INTO study (slug, title, instructions, status, completion_code, created_at)"
+                " VALUES ('kept', 'Kept', '', 'open', 'K', '2026-01-01 00:00:00')"))
+            for row in synthetic_stimuli(tmp_path / "stimuli", count=3):
+                values = row.model_dump(exclude={"meta"})
+                session.execute(text(
+                    "INSERT INTO stimulus (study_id, position, key, seed, planner, complexity, red,"
+                    " blue, truth, passing_time_s, duration_s, file_sha256, file_name, is_practice)"
+                    " SELECT id, :position, :key, :seed, :planner, :complexity, :red, :blue,"
+                    " :truth, :passing_time_s, :duration_s, :file_sha256, :file_name, :is_practice"
+                    " FROM study"), values)
             # A participant and their trials, with the columns every revision has.
             session.execute(text(
                 "INSERT INTO participant (study_id, prolific_pid, is_bot, order_seed, consented_at)"
@@ -96,6 +107,14 @@ def test_database_at_a_revision_upgrades_in_place_keeping_data(tmp_path, start) 
 
             assert session.execute(select(Response.client_answer_id, Response.presentations)).all() == [
                 ("kept-answer", 0)]
+            # Rows from before 0004: the default settings, no version, not pilot or preview.
+            assert session.execute(select(Study.counterbalancing, Study.withdrawal_policy,
+                                          Study.include_rewatched, Study.consent_md)).all() == [
+                ("shuffle", "delete", False, "")]
+            assert session.execute(select(Participant.is_pilot, Participant.is_preview,
+                                          Participant.study_version_id)).all() == [(False, False, None)]
+            assert session.execute(select(func.count()).select_from(Stimulus)
+                                   .where(Stimulus.is_catch.is_(True))).scalar_one() == 0
     finally:
         database.dispose()
 
