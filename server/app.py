@@ -38,6 +38,7 @@ from server.api.main import ROUTERS, build_router
 from server.db import Database, upgrade
 from server.errors import Refused, refusal_response
 from server.models import utcnow
+from server.preparing import preparing_page
 from server.ratelimit import TokenBuckets
 from server.sandbox.runtime import start_sandbox
 from server.settings import Settings
@@ -201,6 +202,10 @@ def create_app(settings: Optional[Settings] = None, *, database: Optional[Databa
 
     @app.get("/study/{slug}", include_in_schema=False)
     def participant_page(slug: str) -> Any:
+        # a study still being built (the demo at the first start): a page that says how far
+        preparing = preparing_page(app, slug)
+        if preparing is not None:
+            return preparing
         return _page(static_dir / "participant" / "index.html", "The participant page")
 
     @app.get("/dashboard", include_in_schema=False)

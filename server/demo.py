@@ -4,9 +4,16 @@
 §5.3.2: Complexity Index spread over the whole 1.585-4.250, 6-16 s videos; candidates from
 literal SM, SF at 1 and 1.6 m/s and ORCA, the planners balanced over the range as far as the
 candidates allow: :data:`DEMO_BALANCE_PLANNERS`) and one practice trial and
-renders them (:func:`studies.legibility.pipeline.build_stimulus_videos`, with progress bars),
-copies each video into ``Settings.stimuli_dir`` as ``<sha256>.mp4`` and inserts the rows
+renders them (:func:`build_demo_stimuli`: the design in worker processes, then the videos
+rendered in parallel, one process per core: :func:`render_in_parallel`), copies each video into
+``Settings.stimuli_dir`` as ``<sha256>.mp4`` and inserts the rows
 (:func:`server.stimulus_rows.build_rows`). It is idempotent: an existing study is left as it is.
+
+``socnav serve`` does not wait for it: it starts the server at once and builds the demo in the
+background as an ordinary study build (:func:`demo_study_create` + :func:`build_demo_stimuli`
+through :func:`server.study_build.start_build`), so the dashboard lists it as being created and
+``/study/demo`` answers a page that says how far the preparation is
+(:func:`server.study_build.preparing_page`).
 
 :func:`create_synthetic_study` makes a study whose "videos" are a few random bytes (not
 playable): enough for the HTTP flow, the bot, the tests and ``socnav bench server``.
@@ -16,10 +23,10 @@ from __future__ import annotations
 
 import hashlib
 import sys
-from contextlib import nullcontext
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Callable, Iterator, Optional
 
 import numpy as np
 from sqlalchemy import select
@@ -29,7 +36,7 @@ from planners.errors import SocnavError
 from server import crud
 from server.db import Database, upgrade
 from server.models import Stimulus, Study
-from server.schemas import StimulusCreate
+from server.schemas import StimulusCreate, StudyCreate
 from server.settings import Settings
 from server.stimulus_rows import build_rows
 
@@ -69,7 +76,10 @@ class StudyInfo:
     missing_files: tuple[str, ...] = ()
 
 
-def _study_info(database: Database, settings_or_dir: Any, slug: str, created: bool) -> Optional[StudyInfo]:
+def study_info(database: Database, settings_or_dir: Any, slug: str,
+               created: bool = False) -> Optional[StudyInfo]:
+    """The study ``slug`` as :class:`StudyInfo` (its videos checked in the stimulus folder of
+    ``settings_or_dir``: settings, or the folder itself), or ``None`` when there is none."""
     stimuli_dir = Path(getattr(settings_or_dir, "stimuli_dir", settings_or_dir))
     with database.read_session() as session:
         study = session.execute(select(Study).where(Study.slug == slug)).scalar_one_or_none()
@@ -82,45 +92,199 @@ def _study_info(database: Database, settings_or_dir: Any, slug: str, created: bo
                      practice=any(p for _, p in rows), missing_files=missing)
 
 
-def _demo_rows(settings: Settings, *, progress: bool) -> list[StimulusCreate]:
-    """Design and render the demo stimuli (:func:`studies.legibility.pipeline.build_stimulus_videos`,
-    best effort) and install them: the rows, practice first."""
-    from studies.legibility.pipeline import BuildProgress, build_stimulus_videos, console_progress
+def render_workers() -> int:
+    """Processes for rendering videos on this machine: one per CPU (at most 4; 1 on one CPU)."""
+    import os
 
+    return max(1, min(4, os.cpu_count() or 1))
+
+
+def _render_one(task: tuple[Any, str, int, int]) -> tuple[str, Any]:
+    """Render one stimulus in a worker process: ``(stimulus, out_dir, size, fps) -> (id, video)``."""
+    from studies.legibility import pipeline
+
+    stimulus, out_dir, size, fps = task
+    videos = pipeline.render_stimulus_set([stimulus], out_dir, size=size, fps=fps, progress=False)
+    return stimulus.id, videos[stimulus.id]
+
+
+def render_in_parallel(stimuli: list[Any], out_dir: Path, *, size: int = 720, fps: int = 30,
+                       workers: int = 1,
+                       on_video: Optional[Callable[[int, int], None]] = None) -> dict[str, Any]:
+    """Render ``stimuli`` with ``workers`` processes; ``{stimulus id: RenderedVideo}``.
+
+    Each video is :func:`studies.legibility.pipeline.render_stimulus_set` of one stimulus (cached
+    by content, so a second build renders nothing). ``on_video(done, total)`` is called once
+    before the first video (``done = 0``) and after each finished one; ``total`` is
+    ``len(stimuli)`` throughout (a progress bar's fixed total). One worker renders in this
+    process; more use a process pool (``fork`` from the main thread, ``forkserver`` from
+    another one, as the design's pool does).
+    """
+    from studies.legibility import pipeline
+
+    total = len(stimuli)
+    report = on_video or (lambda done, total: None)
+    report(0, total)
+    if workers <= 1 or total <= 1:
+        def each(videos_done: int, videos_total: int, frames_done: int, frames_total: int) -> None:
+            if not frames_total and videos_done:
+                report(videos_done, total)
+
+        return pipeline.render_stimulus_set(stimuli, out_dir, size=size, fps=fps, progress=False,
+                                            on_progress=each)
+    import multiprocessing
+    import threading
+
+    method = "fork" if threading.current_thread() is threading.main_thread() else "forkserver"
+    videos: dict[str, Any] = {}
+    with multiprocessing.get_context(method).Pool(min(workers, total)) as pool:
+        tasks = [(stimulus, str(out_dir), size, fps) for stimulus in stimuli]
+        for stimulus_id, video in pool.imap_unordered(_render_one, tasks):
+            videos[stimulus_id] = video
+            report(len(videos), total)
+    return videos
+
+
+def build_demo_stimuli(settings: Settings, *, count: Optional[int] = None,
+                       seed: Optional[int] = None, workers: Optional[int] = None,
+                       progress: Optional[Callable[[Any], None]] = None) -> Any:
+    """Design the demo's stimuli and render their videos, the rendering in parallel.
+
+    The same set as :func:`studies.legibility.pipeline.build_stimulus_videos` of ``count``
+    (default ``settings.demo_stimulus_count``), ``seed`` (``settings.demo_stimulus_seed``),
+    best effort, the planners balanced (:data:`DEMO_BALANCE_PLANNERS`), into
+    ``settings.data_dir / "renders"``; the videos are rendered by ``workers`` processes
+    (default :func:`render_workers`). ``progress`` gets
+    :class:`~studies.legibility.pipeline.BuildProgress` records: designing (candidate episodes
+    simulated, of at most ``total``), then rendering (``done`` videos of a fixed ``total``,
+    practice included).
+
+    Returns:
+        the :class:`~studies.legibility.pipeline.StimulusBuild`.
+
+    Raises:
+        DemoStudyError: the stimuli could not be designed (a rendering failure, e.g.
+            :class:`~studies.legibility.render.RenderError`, is raised as it is).
+    """
+    import time
+
+    from studies.legibility import pipeline
+    from studies.legibility.stimuli import DEFAULT_CANDIDATES
+
+    count = settings.demo_stimulus_count if count is None else count
+    seed = settings.demo_stimulus_seed if seed is None else seed
+    report = progress or (lambda event: None)
+    report(pipeline.BuildProgress("designing", 0, DEFAULT_CANDIDATES))
+    started = time.perf_counter()
+    try:
+        design = pipeline.design_stimulus_set(
+            count, seed, candidates=DEFAULT_CANDIDATES, strict=False,
+            balance_planners=DEMO_BALANCE_PLANNERS, workers=design_workers(),
+            progress=lambda done, total: report(pipeline.BuildProgress("designing", done, total)))
+    except SocnavError as error:
+        raise DemoStudyError(f"designing the demo stimuli failed: {error}") from error
+    design_seconds = time.perf_counter() - started
+    everything = [pipeline.practice_stimulus(seed=seed), *design.stimuli]
+    rendered = time.perf_counter()
+    videos = render_in_parallel(
+        everything, settings.data_dir / "renders", workers=workers or render_workers(),
+        on_video=lambda done, total: report(pipeline.BuildProgress("rendering", done, total,
+                                                                   design=design)))
+    items = tuple(pipeline.StimulusVideo(position, stimulus, videos[stimulus.id])
+                  for position, stimulus in enumerate(everything))
+    return pipeline.StimulusBuild(design=design, items=items, design_seconds=design_seconds,
+                                  render_seconds=time.perf_counter() - rendered, rendered=True,
+                                  size=720, fps=30)
+
+
+@contextmanager
+def console_bars(file: Any = None) -> Iterator[Callable[[Any], None]]:
+    """A ``progress`` callback for :func:`build_demo_stimuli` that draws two tqdm bars, each
+    with its total fixed from the start: candidate episodes simulated while designing (the
+    design may stop before the total: every target matched), then videos rendered."""
+    from tqdm import tqdm
+
+    file = file or sys.stderr
+    bars: dict[str, Any] = {}
+
+    def show(event: Any) -> None:
+        bar = bars.get(event.stage)
+        if bar is None:
+            if event.stage == "rendering" and "designing" in bars:
+                bars.pop("designing").close()
+            unit, desc = (("episode", "demo: simulating candidates") if event.stage == "designing"
+                          else ("video", "demo: rendering videos"))
+            bar = bars[event.stage] = tqdm(total=event.total, unit=unit, desc=desc, file=file,
+                                           leave=event.stage == "rendering")
+        bar.update(event.done - bar.n)
+
+    try:
+        yield show
+    finally:
+        for bar in bars.values():
+            bar.close()
+
+
+def demo_summary(build: Any) -> str:
+    """One line on the demo set: complexity span, error, planner mix, seconds spent."""
+    mix = build.design.report()["planner_mix"]
+    text = (f"demo stimuli: complexity {min(build.design.achieved):.3f}-"
+            f"{max(build.design.achieved):.3f} (max error {build.design.max_error:.3f}), "
+            f"planners {mix['planners']}; designed in {build.design_seconds:.0f} s, "
+            f"rendered in {build.render_seconds:.0f} s")
+    if not build.design.covered:
+        text += ("\nwarning: the demo stimuli do not cover the thesis' complexity range "
+                 f"(max error {build.design.max_error:.3f})")
+    return text
+
+
+def _demo_rows(settings: Settings, *, progress: bool,
+               workers: Optional[int] = None) -> list[StimulusCreate]:
+    """Design and render the demo stimuli (:func:`build_demo_stimuli`) and install them: the
+    rows, practice first."""
     if progress:
         print(f"designing the demo stimuli ({settings.demo_stimulus_count} + 1 practice, "
               f"seed {settings.demo_stimulus_seed})...", file=sys.stderr, flush=True)
-    stage = "designing"  # a failure while designing is a DemoStudyError; one while rendering is not
-    with console_progress() if progress else nullcontext(None) as show:
-        def follow(event: BuildProgress) -> None:
-            nonlocal stage
-            stage = event.stage
-            if show is not None:
-                show(event)
-
-        try:
-            build = build_stimulus_videos(
-                count=settings.demo_stimulus_count, seed=settings.demo_stimulus_seed,
-                strict=False, balance_planners=DEMO_BALANCE_PLANNERS, workers=design_workers(),
-                out_dir=settings.data_dir / "renders", progress=follow)
-        except SocnavError as error:
-            if stage != "designing":
-                raise
-            raise DemoStudyError(f"designing the demo stimuli failed: {error}") from error
+    with console_bars() if progress else nullcontext(None) as show:
+        build = build_demo_stimuli(settings, workers=workers, progress=show)
     if progress:
-        mix = build.design.report()["planner_mix"]
-        print(f"demo stimuli: complexity {min(build.design.achieved):.3f}-"
-              f"{max(build.design.achieved):.3f} (max error {build.design.max_error:.3f}), "
-              f"planners {mix['planners']}; designed in {build.design_seconds:.0f} s, "
-              f"rendered in {build.render_seconds:.0f} s", file=sys.stderr)
-    if not build.design.covered and progress:
-        print("warning: the demo stimuli do not cover the thesis' complexity range "
-              f"(max error {build.design.max_error:.3f})", file=sys.stderr)
+        print(demo_summary(build), file=sys.stderr)
     return build_rows(build, settings.stimuli_dir, with_video=False)
 
 
+def demo_study_create(settings: Settings) -> StudyCreate:
+    """The demo study as a :class:`~server.schemas.StudyCreate` (what a background build of it
+    inserts: :func:`server.study_build.start_build` with :func:`demo_builder`)."""
+    return StudyCreate(slug=settings.demo_slug, title=DEMO_TITLE,
+                       stimulus_count=settings.demo_stimulus_count,
+                       stimulus_seed=settings.demo_stimulus_seed,
+                       completion_code=DEMO_COMPLETION_CODE, instructions=DEMO_INSTRUCTIONS)
+
+
+def demo_builder(*, console: bool = True, workers: Optional[int] = None
+                 ) -> Callable[[StudyCreate, Any, Any], list[StimulusCreate]]:
+    """A :data:`server.study_build.StimulusBuilder` for the demo: :func:`build_demo_stimuli`
+    reporting to the build's job (and to progress bars on stderr with ``console``)."""
+
+    def build(body: StudyCreate, settings: Settings, job: Any) -> list[StimulusCreate]:
+        with console_bars() if console else nullcontext(None) as show:
+            def follow(event: Any) -> None:
+                job.report(event)
+                if show is not None:
+                    show(event)
+
+            result = build_demo_stimuli(settings, count=body.stimulus_count,
+                                        seed=body.stimulus_seed, workers=workers, progress=follow)
+        if console:
+            print(demo_summary(result), file=sys.stderr, flush=True)
+        return build_rows(result, settings.stimuli_dir, with_video=False)
+
+    return build
+
+
 def ensure_demo_study(settings: Settings, *, progress: bool = True,
-                      database: Optional[Database] = None, slug: Optional[str] = None) -> StudyInfo:
+                      database: Optional[Database] = None, slug: Optional[str] = None,
+                      workers: int = 1) -> StudyInfo:
     """Create the demo study if it does not exist yet (design, render, insert); idempotent.
 
     Args:
@@ -129,6 +293,8 @@ def ensure_demo_study(settings: Settings, *, progress: bool = True,
         progress: show progress while designing and rendering (on stderr).
         database: an open :class:`Database` (default: one made from ``settings``, upgraded).
         slug: the study's slug (default ``settings.demo_slug``).
+        workers: processes rendering the videos (1: in this process; ``socnav serve`` builds
+            the demo in the background with :func:`render_workers` of them instead).
 
     Raises:
         DemoStudyError: the stimuli could not be designed (a rendering failure, e.g.
@@ -141,10 +307,10 @@ def ensure_demo_study(settings: Settings, *, progress: bool = True,
         database = Database.from_settings(settings)
         upgrade(database)
     try:
-        existing = _study_info(database, settings, slug, created=False)
+        existing = study_info(database, settings, slug, created=False)
         if existing is not None:
             return existing
-        rows = _demo_rows(settings, progress=progress)
+        rows = _demo_rows(settings, progress=progress, workers=workers)
         with database.session() as session:
             try:
                 crud.create_study(session, slug=slug, title=DEMO_TITLE,
@@ -153,8 +319,8 @@ def ensure_demo_study(settings: Settings, *, progress: bool = True,
                                   stimulus_seed=settings.demo_stimulus_seed, stimuli=rows)
             except IntegrityError:  # another process made it meanwhile
                 session.rollback()
-                return _study_info(database, settings, slug, created=False)  # type: ignore[return-value]
-        return _study_info(database, settings, slug, created=True)  # type: ignore[return-value]
+                return study_info(database, settings, slug, created=False)  # type: ignore[return-value]
+        return study_info(database, settings, slug, created=True)  # type: ignore[return-value]
     finally:
         if own:
             database.dispose()
@@ -195,7 +361,7 @@ def create_synthetic_study(database: Database, stimuli_dir: Path, *, slug: str =
                            title: str = "Synthetic study", completion_code: str = "SYNTH-CODE",
                            redirect_url: Optional[str] = None, status: str = "open") -> StudyInfo:
     """Insert a study of :func:`synthetic_stimuli` (an existing slug is left as is)."""
-    existing = _study_info(database, stimuli_dir, slug, created=False)
+    existing = study_info(database, stimuli_dir, slug, created=False)
     if existing is not None:
         return existing
     rows = synthetic_stimuli(Path(stimuli_dir), count=count, seed=seed, practice=practice)
@@ -203,4 +369,4 @@ def create_synthetic_study(database: Database, stimuli_dir: Path, *, slug: str =
         crud.create_study(session, slug=slug, title=title, completion_code=completion_code,
                           redirect_url=redirect_url, instructions="Synthetic stimuli.",
                           stimulus_seed=seed, stimuli=rows, status=status)
-    return _study_info(database, stimuli_dir, slug, created=True)  # type: ignore[return-value]
+    return study_info(database, stimuli_dir, slug, created=True)  # type: ignore[return-value]

@@ -2,9 +2,10 @@
 ``python -m server.serve`` (:func:`main`, the same options; what ``socnav bench server`` starts
 in a child process) and an in-process server for tests (:class:`BackgroundServer`).
 
-``socnav serve`` upgrades the database, ensures the demo study (designing and rendering its
-videos on the first run), prints the participant and dashboard URLs and how to create a
-researcher account, then runs uvicorn. uvicorn's access log is off by default because it
+``socnav serve`` upgrades the database, prints the participant, dashboard and sandbox URLs and
+how to create a researcher account, starts building the demo study in the background on the
+first run (its videos designed and rendered while the server already answers:
+:func:`start_demo_build`), then runs uvicorn. uvicorn's access log is off by default because it
 prints client addresses, which the study does not keep.
 """
 
@@ -106,12 +107,68 @@ class BackgroundServer:
         self.stop()
 
 
+def socnav_command() -> str:
+    """How to run ``socnav`` from here: the script next to this interpreter, relative to the
+    working folder when it is inside it (``.venv/bin/socnav`` after ``make run``: a virtual
+    environment that is not activated is not on PATH), plain ``socnav`` when PATH finds that
+    same script; ``python -m socnav`` without a script."""
+    import os
+    import shutil
+    from pathlib import Path
+
+    script = Path(sys.executable).parent / "socnav"
+    if not script.is_file():
+        return f"{sys.executable} -m socnav"
+    found = shutil.which("socnav")
+    if found and os.path.realpath(found) == os.path.realpath(script):
+        return "socnav"
+    try:
+        return str(script.relative_to(Path.cwd()))
+    except ValueError:
+        return str(script)
+
+
+def startup_lines(settings: Settings, base: str, database_url: str, *,
+                  demo_note: Optional[str]) -> list[str]:
+    """What ``socnav serve`` prints before serving: the database, the participant, dashboard
+    and sandbox URLs, how to create a researcher account, and the demo study's state."""
+    data_dir = "" if str(settings.data_dir) == "var/data" else f" --data-dir {settings.data_dir}"
+    lines = [f"socnav study server, database {database_url}",
+             f"  participant page: {base}/study/{settings.demo_slug}",
+             f"  dashboard:        {base}/dashboard",
+             f"  live sandbox:     {base}/sandbox",
+             f"  researcher login: create one with `{socnav_command()} admin create-user "
+             f"USERNAME{data_dir}`"]
+    if demo_note:
+        lines.append(f"  demo study:       {demo_note}")
+    return lines
+
+
+def start_demo_build(app: Any, settings: Settings, *, console: bool = True,
+                     build: Any = None) -> Any:
+    """Build the demo study in the background (an ordinary study build, listed on the dashboard
+    as being created; ``/study/demo`` shows a "being prepared" page until it is open).
+
+    ``build``: the :data:`server.study_build.StimulusBuilder` (default
+    :func:`server.demo.demo_builder`: the design in worker processes, the videos rendered on
+    every core). Returns the :class:`server.study_build.CreationJob`.
+    """
+    from server import study_build
+    from server.demo import demo_builder, demo_study_create
+
+    return study_build.start_build(app, demo_study_create(settings),
+                                   build=build or demo_builder(console=console),
+                                   final_status="open")
+
+
 def serve(settings: Settings, *, demo: bool = True, access_log: bool = False,
           log_level: str = "info", out: Any = None) -> int:
-    """Upgrade the database, ensure the demo study, print the URLs and run uvicorn (blocking)."""
+    """Upgrade the database, print the URLs, start building the demo study in the background
+    when it does not exist yet (:func:`start_demo_build`) and run uvicorn (blocking): the pages
+    answer at once, whatever the demo's state."""
     from server.app import create_app
     from server.db import Database, upgrade
-    from server.demo import DemoStudyError, ensure_demo_study
+    from server.demo import study_info, render_workers
 
     out = out or sys.stdout
     try:
@@ -124,25 +181,29 @@ def serve(settings: Settings, *, demo: bool = True, access_log: bool = False,
     except Exception as error:  # noqa: BLE001 - report any database failure plainly
         raise ServeError(f"cannot open or upgrade the database "
                          f"{database.url.render_as_string(hide_password=True)}: {error}") from error
+    build_demo, demo_note = False, None
     if demo:
-        try:
-            info = ensure_demo_study(settings, database=database, progress=True)
-            if info.missing_files:
-                print(f"warning: {len(info.missing_files)} demo video(s) are missing from "
-                      f"{settings.stimuli_dir}", file=sys.stderr)
-        except DemoStudyError as error:
-            print(f"warning: no demo study: {error}", file=sys.stderr)
+        info = study_info(database, settings, settings.demo_slug, created=False)
+        if info is None:
+            build_demo = True
+            workers = render_workers()
+            demo_note = (f"being prepared in the background ({settings.demo_stimulus_count} + 1 "
+                         f"videos designed, then rendered by {workers} process"
+                         f"{'es' if workers > 1 else ''}); the pages answer meanwhile and show "
+                         "how far it is")
+        elif info.missing_files:
+            print(f"warning: {len(info.missing_files)} demo video(s) are missing from "
+                  f"{settings.stimuli_dir}", file=sys.stderr)
     sock = bind_socket(settings.host, settings.port)
     port = sock.getsockname()[1]
     base = settings.public_url.rstrip("/") if settings.public_url else f"http://{settings.host}:{port}"
-    print(f"socnav study server, database {database.url.render_as_string(hide_password=True)}", file=out)
-    print(f"  participant page: {base}/study/{settings.demo_slug}", file=out)
-    print(f"  dashboard:        {base}/dashboard", file=out)
-    print(f"  researcher login: create one with `socnav admin create-user USERNAME"
-          f"{'' if str(settings.data_dir) == 'var/data' else f' --data-dir {settings.data_dir}'}`",
-          file=out)
+    for line in startup_lines(settings, base, database.url.render_as_string(hide_password=True),
+                              demo_note=demo_note):
+        print(line, file=out)
     out.flush()
     app = create_app(settings, database=database)
+    if build_demo:
+        start_demo_build(app, settings)
     config = uvicorn.Config(app, log_level=log_level, access_log=access_log, lifespan="on",
                             timeout_graceful_shutdown=10, proxy_headers=False)
     try:

@@ -35,13 +35,30 @@ from server.schemas import CreationPublic, StimulusCreate, StudyAdminPublic, Stu
 
 log = logging.getLogger(__name__)
 
-__all__ = ["CreationJob", "StimulusBuilder", "build_stimuli", "start_build", "list_studies",
-           "read_study"]
+__all__ = ["CreationJob", "StimulusBuilder", "build_stimuli", "design_warnings", "start_build",
+           "list_studies", "read_study", "running_job"]
+
+
+def design_warnings(design: Any) -> list[str]:
+    """What a researcher must know about a designed set, as sentences: a best-effort set's
+    largest miss of the complexity targets, planners asked for but not registered."""
+    warnings = []
+    if not design.covered:
+        warnings.append(f"best effort: the set misses the complexity targets by up to "
+                        f"{design.max_error:.3f} (tolerance {design.tolerance:.3f})")
+    if getattr(design, "planners_missing", ()):
+        warnings.append("planners not registered, left out: " + ", ".join(design.planners_missing))
+    return warnings
 
 
 @dataclass
 class CreationJob:
-    """A study being built in the background (kept in ``app.state.study_jobs``)."""
+    """A study being built in the background (kept in ``app.state.study_jobs``).
+
+    ``final_status``: the study's status once built (``"closed"`` for the dashboard's builds,
+    ``"open"`` for the demo). ``design``: the design's report with ``warnings`` (sentences:
+    :func:`design_warnings`), known from the first rendering report on.
+    """
 
     body: StudyCreate
     stage: str = "queued"
@@ -50,6 +67,7 @@ class CreationJob:
     message: str = ""
     error: Optional[str] = None
     design: Optional[dict[str, Any]] = None
+    final_status: str = "closed"
     finished: threading.Event = field(default_factory=threading.Event)
 
     def public(self, base_url: str) -> StudyAdminPublic:
@@ -62,18 +80,30 @@ class CreationJob:
             creation=CreationPublic(stage=self.stage, done=self.done, total=self.total,
                                     message=self.message))
 
+    def progress_text(self) -> str:
+        """Where the build stands, with what is counted: ``"rendering videos: 3 of 16 done"``."""
+        if self.error:
+            return f"failed: {self.error}"
+        if self.stage == "designing":
+            return (f"designing the set: {self.done} of at most {self.total} candidate "
+                    "episodes simulated")
+        if self.stage == "rendering":
+            return f"rendering videos: {self.done} of {self.total} done"
+        if self.stage == "saving":
+            return "saving the study"
+        return "waiting for another build to finish"
+
     def report(self, event: Any) -> None:
         """Follow a :class:`studies.legibility.pipeline.BuildProgress` (stage, done, total; the
         design's report, and a message when it is only a best effort, once it is known)."""
         self.stage, self.done, self.total = event.stage, event.done, event.total
         if event.design is not None and self.design is None:
-            self.design = event.design.report()
+            design = event.design.report()
+            design["warnings"] = design_warnings(event.design)
+            self.design = design
             mix = ", ".join(f"{name} {count}" for name, count in
-                            self.design["planner_mix"]["planners"].items())
-            self.message = f"planners: {mix}"
-            if not event.design.covered:
-                self.message = (f"best effort: the set misses the complexity targets by up to "
-                                f"{event.design.max_error:.3f}; {self.message}")
+                            design["planner_mix"]["planners"].items())
+            self.message = "; ".join([*design["warnings"], f"planners: {mix}"])
 
 
 #: ``builder(body, settings, job) -> rows``: makes the stimulus rows of a new study.
@@ -120,12 +150,13 @@ def _run_build(app: Any, job: CreationJob, build: StimulusBuilder) -> None:
             rows = build(body, settings, job)
             job.stage = "saving"
             with database.session() as session:
-                crud.create_study(session, slug=body.slug, title=body.title,
-                                  completion_code=body.completion_code,
-                                  redirect_url=body.redirect_url,
-                                  instructions=body.instructions if body.instructions is not None
-                                  else DEMO_INSTRUCTIONS,
-                                  stimulus_seed=body.stimulus_seed, stimuli=rows, status="closed")
+                study = crud.create_study(
+                    session, slug=body.slug, title=body.title,
+                    completion_code=body.completion_code, redirect_url=body.redirect_url,
+                    instructions=body.instructions if body.instructions is not None
+                    else DEMO_INSTRUCTIONS,
+                    stimulus_seed=body.stimulus_seed, stimuli=rows, status=job.final_status)
+                _keep_design(session, study, job.design)
         log.info("study %s created in %.1f s", body.slug, time.perf_counter() - started)
         with _jobs_lock:
             _jobs(app).pop(body.slug, None)
@@ -138,13 +169,22 @@ def _run_build(app: Any, job: CreationJob, build: StimulusBuilder) -> None:
         job.finished.set()
 
 
+def _keep_design(session: Session, study: Any, design: Optional[dict[str, Any]]) -> None:
+    """Store the design's report (with its warnings) with the study, where the model has the
+    column (``Study.design``); commits."""
+    if design is not None and hasattr(type(study), "design"):
+        study.design = design
+        session.commit()
+
+
 def start_build(app: Any, body: StudyCreate, *,
-                build: StimulusBuilder = build_stimuli) -> CreationJob:
+                build: StimulusBuilder = build_stimuli, final_status: str = "closed") -> CreationJob:
     """Register a build of the study ``body`` and start it in a background thread.
 
     Args:
         app: the application (its database, settings and job table).
         build: makes the stimulus rows (default :func:`build_stimuli`).
+        final_status: the study's status once built (``"open"``: participants may come).
 
     Raises:
         Conflict: a study with this slug exists, or is being built.
@@ -152,7 +192,7 @@ def start_build(app: Any, body: StudyCreate, *,
     with app.state.db.read_session() as session:
         if crud.get_study(session, body.slug) is not None:
             raise Conflict(f"a study {body.slug!r} already exists")
-    job = CreationJob(body=body)
+    job = CreationJob(body=body, final_status=final_status)
     with _jobs_lock:
         jobs = _jobs(app)
         running = jobs.get(body.slug)
@@ -189,3 +229,9 @@ def read_study(app: Any, session: Session, slug: str, base_url: str) -> StudyAdm
     if job is None:
         raise NotFound(f"no study {slug!r}")
     return job.public(base_url)
+
+
+def running_job(app: Any, slug: str) -> Optional[CreationJob]:
+    """The build of ``slug`` in this process (running, or failed), or ``None``."""
+    with _jobs_lock:
+        return _jobs(app).get(slug)

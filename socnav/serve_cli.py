@@ -3,8 +3,10 @@
     socnav serve [--host 127.0.0.1] [--port 8000] [--data-dir var/data] [--no-demo]
 
 The database is ``DATABASE_URL`` when set (e.g. ``postgresql+psycopg://...``), else an SQLite
-file in the data folder; it is upgraded in place at every start. On the first run the demo
-study is designed and its videos rendered (with a progress bar). The options are the server's
+file in the data folder; it is upgraded in place at every start. The server answers at once;
+on the first run the demo study is designed and its videos rendered in the background (progress
+bars with fixed totals here, a "being prepared" page at ``/study/demo`` and the build's progress
+on the dashboard meanwhile). The options are the server's
 own (:mod:`server.serve_options`, also ``python -m server.serve``).
 """
 

@@ -34,7 +34,8 @@ import logging
 import math
 import threading
 import time
-from typing import Any, Callable, Optional, Sequence
+from contextlib import contextmanager
+from typing import Any, Callable, Iterator, Optional, Sequence
 from urllib.parse import urlsplit
 
 import numpy as np
@@ -516,6 +517,27 @@ class BraidView:
         return np.asarray(self._strands[i].points)
 
 
+@contextmanager
+def _quiet_rich() -> Iterator[None]:
+    """Send what :func:`rich.print` prints meanwhile to nowhere: viser 1.1 prints a panel
+    advertising its own port at start, which shows nothing useful on its own (the 3D view is
+    used inside ``/sandbox``). Only rich's global console is swapped; other output is kept."""
+    import io
+
+    try:
+        import rich
+        from rich.console import Console
+    except ImportError:
+        yield
+        return
+    saved = getattr(rich, "_console", None)
+    rich._console = Console(file=io.StringIO())
+    try:
+        yield
+    finally:
+        rich._console = saved
+
+
 class ViserBridge:
     """Owns the :class:`viser.ViserServer` and pairs its clients with sandbox sessions.
 
@@ -557,8 +579,9 @@ class ViserBridge:
         except ImportError as error:  # a required dependency; say so plainly
             raise SocnavError(f"viser is not installed ({error}); pip install 'viser>=1.1.1,<1.2'"
                               ) from None
-        server = viser.ViserServer(host=self.host, port=self.requested_port,
-                                   label="socnav · space-time braid", verbose=False)
+        with _quiet_rich():  # viser prints a banner of its port whatever `verbose` says
+            server = viser.ViserServer(host=self.host, port=self.requested_port,
+                                       label="socnav · space-time braid", verbose=False)
         if getattr(getattr(server, "_websock_server", None), "_live_connections", None) is None:
             server.stop()
             raise SocnavError(f"viser {viser.__version__} does not keep its clients' websocket "
@@ -575,7 +598,8 @@ class ViserBridge:
         with self._lock:
             self._views.clear()
         if server is not None:
-            server.stop()
+            with _quiet_rich():  # viser's "(viser) Server stopped"
+                server.stop()
 
     def base_url(self, page_host: Optional[str] = None) -> Optional[str]:
         """Where browsers reach viser: ``public_url``, else ``http://<page_host>:<port>`` — the

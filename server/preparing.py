@@ -1,0 +1,72 @@
+"""The page a participant sees while their study is still being built (``GET /study/{slug}``).
+
+``socnav serve`` answers at once and builds the demo study in the background
+(:mod:`server.study_build`); a participant who arrives meanwhile gets this page instead of the
+participant page: what is being done, how far (videos rendered of a fixed total, as a progress
+bar), and a reload every few seconds (``<meta http-equiv="refresh">``: no script, so the
+Content-Security-Policy needs nothing more), until the study exists and the participant page
+itself answers. A failed build says so (503). No job for the slug: ``None``, the ordinary page.
+"""
+
+from __future__ import annotations
+
+from html import escape
+from typing import Any, Optional
+
+from fastapi.responses import HTMLResponse
+
+from server.study_build import running_job
+
+#: Seconds between the page's reloads.
+REFRESH_S = 3
+
+_PAGE = """<!doctype html>
+<html lang="en"><head><meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+{refresh}<title>{title} — being prepared</title>
+<link rel="stylesheet" href="/static/theme.css">
+<style>
+main {{ max-width: 34rem; margin: 4rem auto; padding: 0 1rem; font-family: system-ui, sans-serif;
+  line-height: 1.5; }}
+progress {{ width: 100%; height: 1.1rem; }}
+.muted {{ color: #59616c; }}
+</style></head>
+<body><main id="preparing" data-stage="{stage}" data-done="{done}" data-total="{total}">
+<h1>{heading}</h1>
+<p>{text}</p>
+{bar}
+<p class="muted">{note}</p>
+</main></body></html>
+"""
+
+
+def preparing_page(app: Any, slug: str) -> Optional[HTMLResponse]:
+    """The "being prepared" page of ``slug`` while its build runs (or after it failed), else
+    ``None``."""
+    job = running_job(app, slug)
+    if job is None or job.finished.is_set() and job.error is None:
+        return None
+    title = escape(job.body.title)
+    if job.error is not None:
+        page = _PAGE.format(
+            refresh="", title=title, stage="failed", done=job.done, total=job.total,
+            heading="This study is not available",
+            text="Its videos could not be prepared. Please come back later or contact the "
+                 "researcher.", bar="", note="")
+        return HTMLResponse(page, status_code=503, headers={"Cache-Control": "no-store"})
+    if job.stage == "rendering" and job.total:
+        text = f"Preparing the videos: {job.done} of {job.total} ready."
+        bar = (f'<progress max="{job.total}" value="{job.done}" '
+               f'aria-label="videos ready">{job.done} of {job.total}</progress>')
+    elif job.stage == "saving":
+        text, bar = "Almost ready: saving the study.", '<progress aria-label="saving"></progress>'
+    else:
+        text = "Choosing the videos for this study (this takes a little while)."
+        bar = '<progress aria-label="choosing the videos"></progress>'
+    page = _PAGE.format(
+        refresh=f'<meta http-equiv="refresh" content="{REFRESH_S}">\n', title=title,
+        stage=escape(job.stage), done=job.done, total=job.total,
+        heading=f"“{title}” is being prepared", text=text, bar=bar,
+        note=f"This page reloads itself every {REFRESH_S} seconds and starts the study as soon "
+             "as it is ready; you can leave it open.")
+    return HTMLResponse(page, headers={"Cache-Control": "no-store"})
