@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from server.api.routes import admin, auth, constants, media, sandbox, session, studies
+from server.api.routes import admin, auth, constants, interaction, media, sandbox, session, studies
 
 #: The routers, in the order their routes are matched.
 ROUTERS: tuple[APIRouter, ...] = (
@@ -22,6 +22,7 @@ ROUTERS: tuple[APIRouter, ...] = (
     admin.router,
     # Live sandbox (page, websocket, downloads, 3D replays):
     sandbox.router,
+    interaction.router,  # the online interaction session (chapter 6)
 )
 
 

@@ -13,6 +13,7 @@ import os
 from alembic import context
 
 from server.models import Base
+import server.interaction.models  # noqa: F401  (registers its tables on Base; server.models importing it would be an import cycle)
 
 config = context.config
 target_metadata = Base.metadata

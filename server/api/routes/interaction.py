@@ -1,0 +1,430 @@
+"""The online interaction session (thesis chapter 6 in browsers): pages, participant routes,
+the websocket and the researcher's routes.
+
+Participants (the session's code in the link is their capability; a seat's resume secret,
+``X-Seat-Secret``, is the seat's):
+
+- ``GET /interaction/{code}`` — the participant page (``static/interaction/index.html``);
+- ``GET /api/interaction/{code}`` — title, seats taken, trials, trial length, the Likert items;
+- ``POST /api/interaction/{code}/join`` — ``{"consent": true}`` takes the lowest free seat:
+  ``{seat, helmet, secret}`` (409 when full or closed);
+- ``POST /api/interaction/{code}/answers`` — a trial's Likert ratings, stored once;
+- ``WS /api/interaction/{code}/ws`` — first ``{"type": "hello", "secret"}`` (or ``"role":
+  "researcher"`` with the login cookie), then ``move`` (the keys as a velocity) and ``ping``;
+  the server sends ``welcome``, ``lobby``, ``trial_start``, ``frame`` (10 per second),
+  ``trial_end``, ``pong`` and ``error``.
+
+Researchers (login cookie; CSRF header on POST):
+
+- ``GET /dashboard/interaction`` — the researcher page (``static/interaction/admin.html``);
+- ``GET|POST /api/admin/interaction/sessions`` — list, create (conditions in the next
+  Latin-square row's order);
+- ``GET /api/admin/interaction/sessions/{code}`` — seats, trials, recording completeness,
+  timing, who is connected;
+- ``POST /api/admin/interaction/sessions/{code}/trials/{number}/start``, ``.../stop``;
+- ``GET /api/admin/interaction/sessions/{code}/trials/{number}/tracks.csv`` — the recording as
+  ``time,id,x,y,held`` (the form ``socnav bench lab-study --tracks`` reads);
+- ``POST /api/admin/interaction/analysis`` — the analysis of §6.3 over recorded trials, in a
+  worker process: ``{"job"}``; ``GET /api/admin/interaction/analysis/{job}`` its state and
+  result.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import itertools
+import logging
+import multiprocessing
+import time
+from concurrent.futures import Future, ProcessPoolExecutor
+from pathlib import Path
+from typing import Annotated, Any, AsyncIterator, Optional
+from urllib.parse import urlsplit
+
+from fastapi import (APIRouter, Depends, FastAPI, Header, HTTPException, Request, WebSocket,
+                     WebSocketDisconnect, status)
+from fastapi.responses import FileResponse, HTMLResponse, Response
+
+from planners.jsonsafe import json_ready
+from server import auth
+from server.api.deps import DatabaseDep, ReadSessionDep, ResearcherDep, SessionDep
+from server.interaction import records, store
+from server.interaction.design import LIMITS, ConditionError, resolve_conditions
+from server.interaction.manager import Connection, InteractionManager, TrialRefused
+from server.interaction.schemas import (AnalysisBody, AnswersBody, BadMessage, Hello, JoinBody,
+                                        Move, Ping, SessionCreate, parse_message)
+from server.sandbox.outbox import encode_message
+
+log = logging.getLogger(__name__)
+
+
+@contextlib.asynccontextmanager
+async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
+    """The interaction manager lives as long as the app; its end stops running trials (their
+    recordings kept) and closes the pages."""
+    manager = _manager_of(app)
+    try:
+        yield
+    finally:
+        await manager.shutdown()
+        app.state.interaction = None
+        pool = getattr(app.state, "interaction_analysis_pool", None)
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+
+
+router = APIRouter(tags=["interaction"], lifespan=_lifespan)
+
+SECRET_HEADER = "X-Seat-Secret"
+_MISSING = """<!doctype html><html lang="en"><meta charset="utf-8"><title>Not found</title>
+<body><h1>Not found</h1><p>The interaction page is not available on this server.</p></body></html>"""
+#: Sockets open at once on this server (all sessions), and the seconds a socket may take to
+#: say hello.
+MAX_SOCKETS = 200
+HELLO_TIMEOUT_S = 10.0
+#: A socket whose messages the rate limit dropped this many times is closed.
+MAX_DROPPED = 200
+#: Analysis jobs kept (the oldest forgotten).
+MAX_JOBS = 8
+
+
+def _manager_of(app: Any) -> InteractionManager:
+    manager = getattr(app.state, "interaction", None)
+    if manager is None:
+        manager = InteractionManager(app.state.db)
+        app.state.interaction = manager
+    return manager
+
+
+def get_manager(request: Request) -> InteractionManager:
+    return _manager_of(request.app)
+
+
+ManagerDep = Annotated[InteractionManager, Depends(get_manager)]
+
+
+def _page(request: Request, name: str) -> Any:
+    path = Path(request.app.state.settings.static_dir) / "interaction" / name
+    if path.is_file():
+        return FileResponse(path, media_type="text/html", headers={"Cache-Control": "no-cache"})
+    return HTMLResponse(_MISSING, status_code=404)
+
+
+@router.get("/interaction/{code}", include_in_schema=False)
+def participant_page(code: str, request: Request) -> Any:
+    return _page(request, "index.html")
+
+
+@router.get("/dashboard/interaction", include_in_schema=False)
+def researcher_page(request: Request) -> Any:
+    return _page(request, "admin.html")
+
+
+# ------------------------------------------------------------------------------ participants
+
+_CODE_ANSWERS: dict[int | str, dict[str, Any]] = {
+    404: {"description": "no interaction session has this code"}}
+
+
+@router.get("/api/interaction/{code}", responses=_CODE_ANSWERS)
+def session_info(code: str, db: ReadSessionDep) -> dict[str, Any]:
+    """What the participant page shows before joining (no condition names)."""
+    return store.public_info(db, code)
+
+
+@router.post("/api/interaction/{code}/join", responses={
+    **_CODE_ANSWERS, 409: {"description": "the session is closed or every seat is taken"}})
+async def join_session(code: str, body: JoinBody, request: Request,
+                       manager: ManagerDep) -> dict[str, Any]:
+    """Take the lowest free seat (after consenting): the seat, its helmet and the resume
+    secret that opens it again from any browser (the rejoin link)."""
+    db = request.app.state.db
+
+    def take() -> store.SeatGrant:
+        with db.session() as session:
+            return store.join(session, code)
+
+    grant = await asyncio.get_running_loop().run_in_executor(None, take)
+    manager.note_joined(code, grant.seat)
+    return {"seat": grant.seat, "helmet": grant.helmet, "secret": grant.secret}
+
+
+@router.post("/api/interaction/{code}/answers", responses={
+    **_CODE_ANSWERS, 401: {"description": "no seat has this X-Seat-Secret in this session"},
+    409: {"description": "the trial has not ended"},
+    422: {"description": "an unknown item or a rating outside 1-5"}})
+def post_answers(code: str, body: AnswersBody, db: SessionDep,
+                 x_seat_secret: Annotated[Optional[str], Header(max_length=128)] = None
+                 ) -> dict[str, Any]:
+    """The seat's ratings of one trial, stored once: items stored before are kept as they were
+    (``already``), so a retry or a reload never duplicates an answer."""
+    seat = store.seat_by_secret(db, code, x_seat_secret)
+    if seat is None:
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED,
+                            "this page's seat secret does not open a seat of this session")
+    return store.store_answers(db, seat, body.trial, body.ratings)
+
+
+# ------------------------------------------------------------------------------ websocket
+
+
+def _same_origin(websocket: WebSocket) -> bool:
+    origin = websocket.headers.get("origin")
+    if origin is None:
+        return True  # not a browser (tests, tools)
+    return urlsplit(origin).netloc.lower() == (websocket.headers.get("host") or "").lower()
+
+
+async def _send(websocket: WebSocket, message: dict[str, Any]) -> None:
+    await websocket.send_text(encode_message(message))
+
+
+def _socket_count(manager: InteractionManager) -> int:
+    return sum(len(s.connections()) for s in manager.sessions.values())
+
+
+async def _authenticate(websocket: WebSocket, code: str, hello: Hello) -> tuple[str, Any]:
+    """``("participant", seat row)`` or ``("researcher", None)``; raises ``PermissionError``."""
+    db = websocket.app.state.db
+
+    def check() -> tuple[str, Any]:
+        with db.read_session() as session:
+            if hello.role == "researcher":
+                if auth.resolve_session(session, websocket.cookies.get(auth.SESSION_COOKIE)) is None:
+                    raise PermissionError("log in as a researcher first")
+                return "researcher", None
+            seat = store.seat_by_secret(session, code, hello.secret)
+            if seat is None:
+                raise PermissionError("this seat secret does not open a seat of this session")
+            answered = store.answered_trials(session, seat.id)
+            numbers = {t.id: t.number for t in store.trials_of(session, seat.session_id)}
+            ended = [t.number for t in store.trials_of(session, seat.session_id)
+                     if t.status in ("done", "stopped")]
+            return "participant", {"seat": seat.seat, "helmet": seat.helmet,
+                                   "answered": sorted(numbers[i] for i in answered if i in numbers),
+                                   "ended": ended}
+
+    return await asyncio.get_running_loop().run_in_executor(None, check)
+
+
+@router.websocket("/api/interaction/{code}/ws")
+async def interaction_socket(websocket: WebSocket, code: str) -> None:
+    """A participant's seat or a researcher's view of one session (see the module docstring)."""
+    if not _same_origin(websocket):
+        await websocket.close(code=1008, reason="cross-origin connections are refused")
+        return
+    manager = _manager_of(websocket.app)
+    await websocket.accept()
+    if _socket_count(manager) >= MAX_SOCKETS:
+        await _send(websocket, {"type": "error", "code": "full",
+                                "message": "the server has too many interaction pages open"})
+        await websocket.close(code=1013)
+        return
+    try:
+        text = await asyncio.wait_for(websocket.receive_text(), timeout=HELLO_TIMEOUT_S)
+        hello = parse_message(text)
+        if not isinstance(hello, Hello):
+            raise BadMessage("the first message must be hello")
+        live = await manager.session(code)
+        role, seat = await _authenticate(websocket, code, hello)
+    except (asyncio.TimeoutError, WebSocketDisconnect):
+        with contextlib.suppress(Exception):
+            await websocket.close(code=1008, reason="no hello")
+        return
+    except (BadMessage, PermissionError, Exception) as error:  # noqa: BLE001 - say why, close
+        message = str(error) if isinstance(error, (BadMessage, PermissionError)) else \
+            "no interaction session has this link"
+        with contextlib.suppress(Exception):
+            await _send(websocket, {"type": "error", "code": "refused", "message": message})
+            await websocket.close(code=1008)
+        return
+    if role == "researcher" and len(live.researchers) >= LIMITS.max_researcher_sockets:
+        await _send(websocket, {"type": "error", "code": "full",
+                                "message": "too many researcher pages watch this session"})
+        await websocket.close(code=1013)
+        return
+    conn = Connection(websocket, role=role, seat=seat["seat"] if seat else None, limits=LIMITS)
+    welcome = {"type": "welcome", "role": role, "title": live.title, "seats": live.seats,
+               "trials": len(live.trials),
+               "trial": manager.trial_message(live, researcher=role == "researcher"),
+               "ended": [n for n, _ in live.ended.items()]}
+    if seat:
+        welcome.update(seat=seat["seat"], helmet=seat["helmet"], agent=seat["seat"],
+                       answered=seat["answered"], ended=seat["ended"])
+    else:
+        welcome["conditions"] = live.trials
+    await _send(websocket, welcome)
+    replaced = manager.attach(live, conn)
+    if replaced is not None:
+        replaced.put(encode_message({"type": "error", "code": "replaced",
+                                     "message": "this seat was opened in another page"}))
+        await replaced.close(4000, "replaced")
+    try:
+        while not conn.closed:
+            text = await websocket.receive_text()
+            if conn.bucket.take() > 0:
+                conn.dropped_in += 1
+                if conn.dropped_in > MAX_DROPPED:
+                    await _send(websocket, {"type": "error", "code": "rate",
+                                            "message": "too many messages; closed"})
+                    break
+                continue
+            try:
+                message = parse_message(text)
+            except BadMessage as error:
+                conn.put(encode_message({"type": "error", "code": "bad_message",
+                                         "message": str(error)}))
+                continue
+            if isinstance(message, Move):
+                try:
+                    manager.command(live, conn, message.vx, message.vy, message.seq)
+                except ValueError as error:
+                    conn.put(encode_message({"type": "error", "code": "bad_message",
+                                             "message": str(error)}))
+            elif isinstance(message, Ping):
+                conn.put(encode_message({"type": "pong", "t": message.t}))
+    except (WebSocketDisconnect, RuntimeError):
+        pass
+    finally:
+        manager.detach(live, conn)
+        await conn.close()
+
+
+# ------------------------------------------------------------------------------ researchers
+
+_RESEARCHER_ANSWERS: dict[int | str, dict[str, Any]] = {
+    401: {"description": "login required (the socnav_session cookie)"},
+    403: {"description": "a state-changing request without the session's X-CSRF-Token"}}
+
+
+@router.get("/api/admin/interaction/sessions", responses=_RESEARCHER_ANSWERS)
+def list_interaction_sessions(researcher: ResearcherDep, db: ReadSessionDep,
+                              manager: ManagerDep) -> dict[str, Any]:
+    """Every interaction session, newest first; how many trials run on the server now."""
+    return {"sessions": store.list_sessions(db), "live": manager.live_count(),
+            "max_live": LIMITS.max_live}
+
+
+@router.post("/api/admin/interaction/sessions", status_code=201, responses={
+    **_RESEARCHER_ANSWERS, 409: {"description": "the server keeps no more sessions"},
+    422: {"description": "a bad field or a condition that cannot be run"}})
+def create_interaction_session(body: SessionCreate, researcher: ResearcherDep,
+                               db: SessionDep) -> dict[str, Any]:
+    """A new session; its conditions in the next Latin-square row's order."""
+    try:
+        conditions = resolve_conditions(body.conditions)
+    except ConditionError as error:
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
+    row = store.create_session(db, title=body.title, seats=body.seats,
+                               trial_seconds=body.trial_seconds, conditions=conditions,
+                               created_by=researcher.username)
+    return store.session_detail(db, row.code)
+
+
+@router.get("/api/admin/interaction/sessions/{code}",
+            responses={**_RESEARCHER_ANSWERS, **_CODE_ANSWERS})
+def interaction_session_detail(code: str, researcher: ResearcherDep, db: ReadSessionDep,
+                               manager: ManagerDep) -> dict[str, Any]:
+    """Seats, trials (condition, state, recording completeness, step timing, questionnaires
+    answered) and who is connected now."""
+    detail = store.session_detail(db, code)
+    live = manager.sessions.get(code)
+    detail["connected"] = sorted(live.sockets) if live else []
+    detail["running"] = live.running.number if live and live.running else None
+    return detail
+
+
+@router.post("/api/admin/interaction/sessions/{code}/trials/{number}/start", responses={
+    **_RESEARCHER_ANSWERS, **_CODE_ANSWERS,
+    409: {"description": "a trial runs, seats are free, or the trial ran to its end"},
+    503: {"description": "the server runs as many interaction trials as it may"}})
+async def start_interaction_trial(code: str, number: int, researcher: ResearcherDep,
+                                  manager: ManagerDep) -> dict[str, Any]:
+    """Start a trial (a stopped one runs again from the start, its recording replaced)."""
+    if not 1 <= number <= LIMITS.max_conditions:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"this session has no trial {number}")
+    try:
+        return await manager.start_trial(code, number)
+    except TrialRefused as error:
+        raise HTTPException(error.status, str(error)) from None
+
+
+@router.post("/api/admin/interaction/sessions/{code}/stop", responses={
+    **_RESEARCHER_ANSWERS, 409: {"description": "no trial of this session runs"}})
+async def stop_interaction_trial(code: str, researcher: ResearcherDep,
+                                 manager: ManagerDep) -> dict[str, Any]:
+    """Stop the running trial; its recording so far is kept (status ``stopped``)."""
+    try:
+        return await manager.stop_trial(code)
+    except TrialRefused as error:
+        raise HTTPException(error.status, str(error)) from None
+
+
+@router.get("/api/admin/interaction/sessions/{code}/trials/{number}/tracks.csv",
+            responses={**_RESEARCHER_ANSWERS, **_CODE_ANSWERS})
+def trial_tracks_csv(code: str, number: int, researcher: ResearcherDep,
+                     db: ReadSessionDep) -> Response:
+    """The trial's recording as ``time,id,x,y,held`` (id 0 the robot, k seat k)."""
+    row = store.get_session(db, code)
+    trial = store.get_trial(db, row.id, number)
+    return Response(records.tracks_csv(db, row, trial), media_type="text/csv", headers={
+        "Content-Disposition": f'attachment; filename="interaction-{code}-trial{number}.csv"',
+        "Cache-Control": "no-store"})
+
+
+# ------------------------------------------------------------------------------ analysis
+
+_job_ids = itertools.count(1)
+
+
+def _analysis_pool(app: Any) -> ProcessPoolExecutor:
+    pool = getattr(app.state, "interaction_analysis_pool", None)
+    if pool is None:  # spawned, not forked: the server has threads
+        pool = ProcessPoolExecutor(max_workers=1,
+                                   mp_context=multiprocessing.get_context("spawn"))
+        app.state.interaction_analysis_pool = pool
+        app.state.interaction_jobs = {}
+    return pool
+
+
+def _job_view(job: dict[str, Any]) -> dict[str, Any]:
+    future: Future = job["future"]
+    out = {"job": job["id"], "elapsed_s": round(time.monotonic() - job["started"], 1),
+           "codes": job["codes"]}
+    if not future.done():
+        return {**out, "state": "running"}
+    error = future.exception()
+    if error is not None:
+        return {**out, "state": "failed", "error": str(error) or type(error).__name__}
+    return {**out, "state": "done", "result": json_ready(future.result()),
+            "elapsed_s": job.get("took") or out["elapsed_s"]}
+
+
+@router.post("/api/admin/interaction/analysis", status_code=202, responses=_RESEARCHER_ANSWERS)
+def start_analysis(body: AnalysisBody, request: Request, researcher: ResearcherDep,
+                   database: DatabaseDep) -> dict[str, Any]:
+    """Run the analysis of §6.3 (Tables 6.1-6.4, expected means with 95 % CIs) over the
+    recorded trials of ``codes`` (default every session) in a worker process."""
+    pool = _analysis_pool(request.app)
+    jobs: dict[int, dict[str, Any]] = request.app.state.interaction_jobs
+    url = database.url.render_as_string(hide_password=False)
+    job = {"id": next(_job_ids), "started": time.monotonic(), "codes": body.codes,
+           "future": pool.submit(records.analyse_url, url, body.codes, body.include_stopped)}
+    job["future"].add_done_callback(
+        lambda _f, job=job: job.__setitem__("took", round(time.monotonic() - job["started"], 1)))
+    jobs[job["id"]] = job
+    while len(jobs) > MAX_JOBS:
+        jobs.pop(min(jobs))
+    return _job_view(job)
+
+
+@router.get("/api/admin/interaction/analysis/{job}", responses={
+    **_RESEARCHER_ANSWERS, 404: {"description": "no such analysis job (jobs are kept a while)"}})
+def analysis_job(job: int, request: Request, researcher: ResearcherDep) -> dict[str, Any]:
+    """An analysis job: ``running``, ``failed`` (with the error) or ``done`` (with the
+    result)."""
+    jobs = getattr(request.app.state, "interaction_jobs", None) or {}
+    if job not in jobs:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, "no such analysis job")
+    return _job_view(jobs[job])

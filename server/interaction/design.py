@@ -1,0 +1,148 @@
+"""What an interaction session is made of: its conditions, their counterbalancing, its limits.
+
+**Conditions** are the robot's planner assignments (thesis §6.2.4): ``OR`` (ORCA), ``SM``
+(Social Momentum) and ``TE`` (the robot teleoperated by the researcher, planner ``"teleop"``),
+or any registered planner as ``LABEL=NAME[:key=value,...]``
+(:func:`studies.lab_study.protocol.parse_condition`).
+
+**Counterbalancing**: session ``k`` (0-based, in creation order) runs its conditions in the
+order of row ``k`` of a Williams design (:func:`latin_square_row`): for three conditions the
+cyclic Latin square ``012, 120, 201`` and its mirror ``021, 210, 102``, so every condition is
+in every position once per three sessions and follows every other equally often over six.
+
+**Limits** keep the sessions bounded beside the legibility study (the sandbox's isolation):
+seats, live sessions, sessions stored, message sizes and rates, trial lengths.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+from planners.errors import SocnavError
+from planners.lab import TRIAL_SECONDS
+from studies.lab_study.protocol import LIKERT_ITEMS, Condition, parse_condition
+
+__all__ = ["TELEOP", "DEFAULT_CONDITIONS", "LIKERT_ITEMS", "Limits", "LIMITS",
+           "latin_square_row", "session_conditions", "resolve_conditions", "ConditionError"]
+
+#: The planner name of the teleoperated robot (the TE condition).
+TELEOP = "teleop"
+#: The thesis' three conditions, as an online session runs them.
+DEFAULT_CONDITIONS: tuple[Condition, ...] = (Condition("OR", "orca", {}),
+                                             Condition("SM", "sm", {}),
+                                             Condition("TE", TELEOP, {}))
+
+
+class ConditionError(SocnavError, ValueError):
+    """A condition spec that cannot be run (unknown planner, bad parameter, duplicate label)."""
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Bounds on what participants and researchers can make the server do.
+
+    Attributes:
+        max_seats: participants per session (the protocol's six stations allow 5).
+        max_live: sessions with a trial running at once (each steps in the server's process).
+        max_sessions: sessions stored (a researcher deletes none yet; creation refuses beyond).
+        max_conditions: conditions (trials) per session.
+        min_trial_s, max_trial_s: a trial's length, seconds (thesis: 180).
+        max_message_bytes: one websocket message from a page.
+        message_rate_per_s, message_burst: each socket's token bucket (key changes are a few
+            per second; beyond the burst messages are dropped, and a socket that keeps
+            flooding is closed).
+        max_researcher_sockets: researcher pages watching one session.
+        dt: the simulation step, seconds (10 Hz, as the sandbox).
+        queue_frames: frames queued for one slow page before the oldest are dropped.
+    """
+
+    max_seats: int = 5
+    max_live: int = 4
+    max_sessions: int = 500
+    max_conditions: int = 6
+    min_trial_s: float = 2.0
+    max_trial_s: float = 600.0
+    max_message_bytes: int = 512
+    message_rate_per_s: float = 40.0
+    message_burst: int = 80
+    max_researcher_sockets: int = 4
+    dt: float = 0.1
+    queue_frames: int = 50
+
+
+LIMITS = Limits()
+DEFAULT_TRIAL_SECONDS = TRIAL_SECONDS
+
+
+def latin_square_row(index: int, count: int) -> tuple[int, ...]:
+    """Row ``index`` (any integer >= 0; rows cycle) of a Williams design of ``count``
+    conditions: ``2 * count`` rows for an odd ``count`` (the cyclic Latin square, then its
+    mirror), ``count`` rows for an even one (the balanced square ``0, 1, n-1, 2, n-2, ...``
+    shifted).
+
+    >>> [latin_square_row(k, 3) for k in range(6)]
+    [(0, 1, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0), (0, 2, 1), (1, 0, 2)]
+    """
+    if count < 1:
+        raise ValueError("need at least one condition")
+    if count % 2:
+        rows = 2 * count
+        k = index % rows
+        base = tuple((k % count + j) % count for j in range(count))
+        return base if k < count else tuple(reversed(base))
+    first = [0]
+    low, high = 1, count - 1
+    while len(first) < count:
+        first.append(low)
+        low += 1
+        if len(first) < count:
+            first.append(high)
+            high -= 1
+    k = index % count
+    return tuple((c + k) % count for c in first)
+
+
+def resolve_conditions(specs: Sequence[str] | None) -> list[Condition]:
+    """Conditions from specs (``"OR"``, ``"SM"``, ``"TE"`` or ``"LABEL=NAME[:k=v,...]"``,
+    ``NAME`` a registered planner or ``teleop``); default :data:`DEFAULT_CONDITIONS`.
+
+    Raises:
+        ConditionError: an unparsable spec, an unknown planner or parameter, a duplicate label.
+    """
+    from planners.registry import get_planner
+
+    if not specs:
+        return list(DEFAULT_CONDITIONS)
+    out: list[Condition] = []
+    for spec in specs:
+        text = str(spec).strip()
+        if text == "TE":
+            out.append(Condition("TE", TELEOP, {}))
+            continue
+        try:
+            condition = parse_condition(text)
+        except SocnavError as error:
+            raise ConditionError(str(error)) from None
+        if condition.planner != TELEOP:
+            try:
+                get_planner(condition.planner).validate_params(condition.params)
+            except SocnavError as error:
+                raise ConditionError(f"condition {condition.label}: {error}") from None
+        elif condition.params:
+            raise ConditionError(f"condition {condition.label}: teleoperation takes no "
+                                 "parameters")
+        out.append(condition)
+    labels = [c.label for c in out]
+    if len(set(labels)) != len(labels):
+        raise ConditionError(f"condition labels must differ, got {labels}")
+    if not 1 <= len(out) <= LIMITS.max_conditions:
+        raise ConditionError(f"a session has 1 to {LIMITS.max_conditions} conditions, "
+                             f"got {len(out)}")
+    return out
+
+
+def session_conditions(conditions: Sequence[Condition], index: int) -> list[dict[str, Any]]:
+    """The conditions of session ``index`` in its Latin-square order, as stored."""
+    order = latin_square_row(index, len(conditions))
+    return [conditions[i].to_dict() for i in order]

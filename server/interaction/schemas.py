@@ -1,0 +1,125 @@
+"""Bodies of the interaction routes and the messages of its websocket, validated and bounded
+(pydantic; every size and count capped by :data:`~server.interaction.design.LIMITS`)."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Annotated, Any, Literal, Optional
+
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints, ValidationError
+
+from server.interaction.design import DEFAULT_TRIAL_SECONDS, LIMITS
+from studies.lab_study.protocol import LIKERT_ITEMS
+
+__all__ = ["SessionCreate", "JoinBody", "AnswersBody", "AnalysisBody", "BadMessage",
+           "parse_message", "Hello", "Move", "Ping"]
+
+Spec = Annotated[str, StringConstraints(min_length=1, max_length=200, strip_whitespace=True)]
+Item = Annotated[str, StringConstraints(min_length=1, max_length=32)]
+Code = Annotated[str, StringConstraints(min_length=1, max_length=32)]
+
+
+class SessionCreate(BaseModel):
+    """A new session: ``seats`` participants, one trial per condition (ordered by the next
+    Latin-square row), each ``trial_seconds`` long."""
+
+    model_config = ConfigDict(extra="forbid")
+    title: Annotated[str, StringConstraints(min_length=1, max_length=200,
+                                            strip_whitespace=True)] = "Lab study session"
+    seats: int = Field(3, ge=1, le=LIMITS.max_seats)
+    trial_seconds: float = Field(DEFAULT_TRIAL_SECONDS, ge=LIMITS.min_trial_s,
+                                 le=LIMITS.max_trial_s)
+    conditions: Optional[list[Spec]] = Field(
+        None, min_length=1, max_length=LIMITS.max_conditions,
+        description="condition specs: OR, SM, TE or LABEL=PLANNER[:key=value,...]; "
+                    "default OR, SM, TE")
+
+
+class JoinBody(BaseModel):
+    """A participant takes a seat: only after consenting."""
+
+    model_config = ConfigDict(extra="forbid")
+    consent: Literal[True]
+
+
+class AnswersBody(BaseModel):
+    """A participant's Likert ratings (1 negative .. 5 positive) of one trial."""
+
+    model_config = ConfigDict(extra="forbid")
+    trial: int = Field(..., ge=1, le=LIMITS.max_conditions)
+    ratings: dict[Item, Annotated[int, Field(ge=1, le=5)]] = Field(
+        ..., min_length=1, max_length=len(LIKERT_ITEMS))
+
+
+class AnalysisBody(BaseModel):
+    """Which sessions to analyse (default all) and whether stopped trials count."""
+
+    model_config = ConfigDict(extra="forbid")
+    codes: Optional[list[Code]] = Field(None, max_length=LIMITS.max_sessions)
+    include_stopped: bool = False
+
+
+class BadMessage(ValueError):
+    """A websocket message that is not one of the protocol's."""
+
+
+class Hello(BaseModel):
+    """The first message of a socket: a participant's resume secret, or a researcher (the
+    login cookie authenticates)."""
+
+    model_config = ConfigDict(extra="forbid")
+    type: Literal["hello"]
+    role: Literal["participant", "researcher"] = "participant"
+    secret: Optional[Annotated[str, StringConstraints(max_length=128)]] = None
+
+
+class Move(BaseModel):
+    """The page's keys as a velocity (m/s, world frame, +y up); ``seq`` numbers the command
+    (the frames acknowledge the last applied)."""
+
+    model_config = ConfigDict(extra="forbid")
+    type: Literal["move"]
+    vx: float = Field(..., ge=-10, le=10)
+    vy: float = Field(..., ge=-10, le=10)
+    seq: int = Field(0, ge=0, le=2 ** 53)
+
+
+class Ping(BaseModel):
+    """Echoed as ``pong`` with the same ``t`` (the page's round trip)."""
+
+    model_config = ConfigDict(extra="forbid")
+    type: Literal["ping"]
+    t: float = 0.0
+
+
+_KINDS: dict[str, type[BaseModel]] = {"hello": Hello, "move": Move, "ping": Ping}
+
+
+def parse_message(text: Any, max_bytes: int = LIMITS.max_message_bytes) -> BaseModel:
+    """One websocket text as its message.
+
+    Raises:
+        BadMessage: not text, too long, not JSON, an unknown type or bad fields (the message
+            says which).
+    """
+    if not isinstance(text, str):
+        raise BadMessage("messages are JSON text")
+    if len(text.encode()) > max_bytes:
+        raise BadMessage(f"a message may be at most {max_bytes} bytes")
+    try:
+        data = json.loads(text)
+    except ValueError:
+        raise BadMessage("a message must be JSON") from None
+    kind = _KINDS.get(data.get("type")) if isinstance(data, dict) else None
+    if kind is None:
+        raise BadMessage(f"unknown message type; expected one of {sorted(_KINDS)}")
+    try:
+        message = kind.model_validate(data)
+    except ValidationError as error:
+        first = error.errors()[0]
+        raise BadMessage(f"{data['type']}: {'.'.join(map(str, first['loc']))}: "
+                         f"{first['msg']}") from None
+    if isinstance(message, Move) and not (math.isfinite(message.vx) and math.isfinite(message.vy)):
+        raise BadMessage("move: vx and vy must be finite (m/s)")
+    return message

@@ -1,0 +1,180 @@
+"""The interaction session's routes and websocket (server.api.routes.interaction): researcher
+auth, the Latin square across sessions, seats, the live trial over websockets with a dropped
+seat, the recording's completeness, answers stored once, bounded input."""
+
+from __future__ import annotations
+
+import json
+import time
+from typing import Any
+
+import pytest
+from argon2 import PasswordHasher
+
+from server import auth
+
+USER, PASSWORD = "ines", "interaction password 1"
+
+
+@pytest.fixture(autouse=True)
+def fast_hasher(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(auth, "_hasher", PasswordHasher(time_cost=1, memory_cost=1024, parallelism=1))
+    monkeypatch.setattr(auth, "_dummy_hash", None)
+
+
+@pytest.fixture
+def admin(client: Any, database: Any) -> Any:
+    with database.transaction() as session:
+        auth.create_user(session, USER, PASSWORD)
+    response = client.post("/api/auth/login", json={"username": USER, "password": PASSWORD})
+    assert response.status_code == 200
+    client.headers[auth.CSRF_HEADER] = response.json()["csrf_token"]
+    return client
+
+
+def _create(admin: Any, **body: Any) -> dict[str, Any]:
+    response = admin.post("/api/admin/interaction/sessions", json={"trial_seconds": 2.0, **body})
+    assert response.status_code == 201, response.text
+    return response.json()
+
+
+def _join(client: Any, code: str) -> dict[str, Any]:
+    response = client.post(f"/api/interaction/{code}/join", json={"consent": True})
+    assert response.status_code == 200, response.text
+    return response.json()
+
+
+def _until(ws: Any, kind: str, limit: int = 400) -> dict[str, Any]:
+    for _ in range(limit):
+        message = json.loads(ws.receive_text())
+        if message["type"] == kind:
+            return message
+    raise AssertionError(f"no {kind} message in {limit}")
+
+
+def test_researcher_routes_need_login_and_csrf(client: Any, admin: Any) -> None:
+    token = admin.headers.pop(auth.CSRF_HEADER)
+    assert admin.post("/api/admin/interaction/sessions", json={}).status_code == 403
+    admin.headers[auth.CSRF_HEADER] = token
+    admin.cookies.clear()
+    assert admin.get("/api/admin/interaction/sessions").status_code == 401
+
+
+def test_sessions_follow_the_latin_square_and_inputs_are_bounded(admin: Any) -> None:
+    orders = [_create(admin)["order"] for _ in range(3)]
+    assert orders == [["OR", "SM", "TE"], ["SM", "TE", "OR"], ["TE", "OR", "SM"]]
+    assert admin.post("/api/admin/interaction/sessions", json={"seats": 6}).status_code == 422
+    assert admin.post("/api/admin/interaction/sessions",
+                      json={"trial_seconds": 0.5}).status_code == 422
+    bad = admin.post("/api/admin/interaction/sessions", json={"conditions": ["X=nosuch"]})
+    assert bad.status_code == 422 and "nosuch" in bad.json()["detail"]
+    custom = _create(admin, conditions=["SF=sf", "SM"], seats=2)
+    assert sorted(custom["order"]) == ["SF", "SM"] and custom["seats"] == 2
+
+
+def test_seats_fill_and_refuse_beyond(client: Any, admin: Any) -> None:
+    code = _create(admin, seats=2)["code"]
+    assert client.post(f"/api/interaction/{code}/join", json={"consent": False}).status_code == 422
+    seats = [_join(client, code)["seat"] for _ in range(2)]
+    assert seats == [1, 2]
+    full = client.post(f"/api/interaction/{code}/join", json={"consent": True})
+    assert full.status_code == 409 and "taken" in full.json()["detail"]
+    assert client.get(f"/api/interaction/{code}").json()["filled"] == 2
+    assert client.get("/api/interaction/nosuchcode").status_code == 404
+
+
+def test_a_trial_over_websockets_records_every_step_with_a_dropped_seat_held(client: Any,
+                                                                            admin: Any) -> None:
+    code = _create(admin, seats=3, trial_seconds=2.0)["code"]
+    grants = [_join(client, code) for _ in range(3)]
+    url = f"/api/interaction/{code}/ws"
+    with client.websocket_connect(url) as a, client.websocket_connect(url) as b:
+        a.send_text(json.dumps({"type": "hello", "secret": grants[0]["secret"]}))
+        assert _until(a, "welcome")["seat"] == 1
+        b.send_text(json.dumps({"type": "hello", "secret": grants[1]["secret"]}))
+        assert _until(b, "welcome")["seat"] == 2
+        # seat 3 never connects: its disc is held for the whole trial
+        start = admin.post(f"/api/admin/interaction/sessions/{code}/trials/1/start")
+        assert start.status_code == 200, start.text
+        assert admin.post(f"/api/admin/interaction/sessions/{code}/trials/1/start").status_code == 409
+        _until(a, "trial_start")
+        a.send_text(json.dumps({"type": "move", "vx": 0.5, "vy": 0.0, "seq": 7}))
+        a.send_text("{not json")
+        assert "JSON" in _until(a, "error")["message"]
+        a.send_text(json.dumps({"type": "move", "vx": 0.5, "vy": 0.0, "seq": 7, "pad": "x" * 600}))
+        assert "512 bytes" in _until(a, "error")["message"]
+        acked = False
+        for _ in range(60):
+            frame = _until(a, "frame")
+            if frame["acks"][1] == 7:
+                acked = True
+                break
+        assert acked, "the seat's command was never applied"
+        assert frame["held"] == [False, False, False, True]
+        b.close()  # seat 2 drops mid-trial
+        end = _until(a, "trial_end")
+        assert end["status"] == "done"
+    detail = admin.get(f"/api/admin/interaction/sessions/{code}").json()
+    trial = detail["trials"][0]
+    rec = trial["recording"]
+    assert rec["steps"] == 21 and rec["expected"] == 21 * 4 and rec["stored"] == rec["expected"]
+    assert rec["complete"] and rec["missing_steps"] == []
+    assert 20 <= rec["held"] < 21 * 2  # seat 3 every step after the first; seat 2 after dropping
+    assert trial["timing"]["steps"] == 20 and trial["timing"]["rows_unwritten"] == 0
+    csv = admin.get(f"/api/admin/interaction/sessions/{code}/trials/1/tracks.csv")
+    lines = csv.text.strip().splitlines()
+    assert lines[0] == "time,id,x,y,held" and len(lines) == 1 + 21 * 4
+    # Likert answers: stored once, whatever the retries
+    head = {"X-Seat-Secret": grants[0]["secret"]}
+    body = {"trial": 1, "ratings": {"Safe": 4, "Calm": 2}}
+    assert client.post(f"/api/interaction/{code}/answers", json=body, headers=head).json() == \
+        {"stored": 2, "already": 0}
+    again = client.post(f"/api/interaction/{code}/answers",
+                        json={"trial": 1, "ratings": {"Safe": 1, "Calm": 2, "Polite": 5}},
+                        headers=head).json()
+    assert again == {"stored": 1, "already": 2}
+    assert client.post(f"/api/interaction/{code}/answers", json=body,
+                       headers={"X-Seat-Secret": "wrong"}).status_code == 401
+    early = client.post(f"/api/interaction/{code}/answers", json={**body, "trial": 2}, headers=head)
+    assert early.status_code == 409
+    unknown = client.post(f"/api/interaction/{code}/answers",
+                          json={"trial": 1, "ratings": {"Nice": 3}}, headers=head)
+    assert unknown.status_code == 422
+    detail = admin.get(f"/api/admin/interaction/sessions/{code}").json()
+    assert detail["trials"][0]["questionnaires"] == 1
+
+
+def test_a_wrong_secret_is_refused_and_a_second_page_replaces_the_first(client: Any,
+                                                                       admin: Any) -> None:
+    code = _create(admin, seats=1)["code"]
+    grant = _join(client, code)
+    url = f"/api/interaction/{code}/ws"
+    with client.websocket_connect(url) as ws:
+        ws.send_text(json.dumps({"type": "hello", "secret": "not the secret"}))
+        assert _until(ws, "error")["code"] == "refused"
+    with client.websocket_connect(url) as first:
+        first.send_text(json.dumps({"type": "hello", "secret": grant["secret"]}))
+        _until(first, "welcome")
+        with client.websocket_connect(url) as second:
+            second.send_text(json.dumps({"type": "hello", "secret": grant["secret"]}))
+            assert _until(second, "welcome")["seat"] == 1
+            assert _until(first, "error")["code"] == "replaced"
+
+
+def test_the_analysis_runs_in_a_worker_over_recorded_trials(admin: Any, database: Any) -> None:
+    from interaction_records import record_sessions
+
+    codes = record_sessions(database, sessions=2, seconds=12.0)
+    job = admin.post("/api/admin/interaction/analysis", json={"codes": codes}).json()
+    deadline = time.monotonic() + 60
+    while job["state"] == "running" and time.monotonic() < deadline:
+        time.sleep(0.3)
+        job = admin.get(f"/api/admin/interaction/analysis/{job['job']}").json()
+    assert job["state"] == "done", job
+    result = job["result"]
+    assert result["trials"] == 6 and result["sessions"] == 2 and result["levels"] == ["OR", "SM", "TE"]
+    assert {(m["dataset"], m["measure"]) for m in result["models"]} >= {("robot", "a"), ("group", "TC")}
+    tc = next(m for m in result["models"] if m["measure"] == "TC")
+    assert [m["condition"] for m in tc["means"]] == ["OR", "SM", "TE"]
+    assert all(m["low"] <= m["mean"] <= m["high"] for m in tc["means"] if m["mean"] is not None)
+    assert result["answers"] > 0 and result["likert"]
