@@ -27,9 +27,10 @@ radius, never a neighbour) and at rest. Collisions are counted between a robot a
 present (pedestrian-pedestrian overlaps in the data are the data, not the planner's).
 
 The braid of the mixed scene (:meth:`CrowdScene.braid_agents`) is over the agents present in
-every sample of the run (the robots and the pedestrians co-present throughout, as
-:meth:`planners.datasets.eth_ucy.Recording.windows` defines co-presence): a braid needs the same
-strands from start to end.
+every sample of the run's planned time (its time limit: the robots and the pedestrians
+co-present throughout, as :meth:`planners.datasets.eth_ucy.Recording.windows` defines
+co-presence): a braid needs the same strands from start to end, and the live sandbox knows
+this set before the run ends.
 
 Shapes: ``T`` samples, ``n`` agents (robots first, then pedestrians); metres, seconds, m/s.
 """
@@ -54,7 +55,7 @@ from planners.topology import DEFAULT_PROJECTION_ANGLE, Braid, complexity
 from planners.world import PolicyAssignment, RectangleWorkspace, Scenario
 
 __all__ = ["CrowdError", "CrowdScenario", "CrowdScene", "CrowdSimulation", "crowd_scene",
-           "crowd_metrics", "load_crowd", "PEDESTRIAN_RADIUS", "ROBOT_RADIUS"]
+           "crowd_metrics", "load_crowd", "load_episode", "PEDESTRIAN_RADIUS", "ROBOT_RADIUS"]
 
 #: Disc radius of a replayed pedestrian, metres.
 PEDESTRIAN_RADIUS = 0.25
@@ -139,6 +140,52 @@ class CrowdScenario(Scenario):
     def to_dict(self) -> dict[str, Any]:
         return {**super().to_dict(), "pedestrians": list(self.pedestrians),
                 "source": self.source, "ids": list(self.ids)}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "CrowdScenario":
+        """Inverse of :meth:`to_dict` (a crowd episode's ``.npz`` carries it)."""
+        base = Scenario.from_dict.__func__(_Unchecked, data)  # the fields, parsed, unvalidated
+        return cls(**{name: getattr(base, name) for name in Scenario.__dataclass_fields__},
+                   pedestrians=tuple(int(i) for i in data.get("pedestrians", ())),
+                   source=str(data.get("source", "")),
+                   ids=tuple(int(i) for i in data.get("ids", ())))
+
+
+class _Unchecked:
+    """Receives :meth:`Scenario.from_dict`'s parsed fields without validating them."""
+
+    def __init__(self, **fields: Any) -> None:
+        self.__dict__.update(fields)
+
+
+def load_episode(path: str | Path) -> Episode:
+    """An episode file (:meth:`Episode.save`) of a plain or a crowd run (whose scenario lists
+    its replayed ``pedestrians``).
+
+    Raises:
+        planners.episode.EpisodeFileError: not an episode file. InvalidScenario: a scenario
+            that does not validate.
+    """
+    import json
+
+    from planners.episode import EPISODE_FORMAT, EpisodeFileError
+
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+            arrays = {name: data[name] for name in Episode._ARRAYS}
+    except FileNotFoundError:
+        raise EpisodeFileError(f"{path}: no such file") from None
+    except (KeyError, ValueError, OSError) as error:
+        raise EpisodeFileError(f"{path}: not an episode file ({error})") from None
+    if meta.get("format") != EPISODE_FORMAT:
+        raise EpisodeFileError(f"{path}: episode format {meta.get('format')!r}, "
+                               f"expected {EPISODE_FORMAT}")
+    scenario_data = meta["scenario"]
+    kind = CrowdScenario if "pedestrians" in scenario_data else Scenario
+    return Episode(scenario=kind.from_dict(scenario_data),
+                   planner_names=tuple(meta["planner_names"]), **arrays)
 
 
 @dataclass(frozen=True, eq=False)
@@ -351,6 +398,11 @@ class CrowdSimulation(Simulation):
     def done(self) -> bool:
         return bool(self._arrived[self._robots].all()) or self.step_index + 1 >= self._times.shape[0]
 
+    @property
+    def collision_count(self) -> int:
+        """Collisions so far (onsets of a robot's disc overlapping anyone present)."""
+        return len(self._collisions)
+
     def snapshot(self) -> WorldSnapshot:
         k = self.step_index
         s = self.scenario
@@ -472,9 +524,8 @@ def crowd_metrics(scene: CrowdScene, episode: Episode) -> dict[str, Any]:
 
 
 def mixed_braid(scene: CrowdScene, episode: Episode) -> dict[str, Any]:
-    """The braid of the agents present throughout ``episode`` (see the module docstring)."""
-    T = episode.times.shape[0]
-    agents = scene.braid_agents(scene.present[:T])
+    """The braid of the agents present throughout the run's planned time (module docstring)."""
+    agents = scene.braid_agents()
     out: dict[str, Any] = {"agents": agents.tolist(),
                            "ids": [int(episode.scenario.ids[a]) for a in agents],
                            "word": [], "complexity": 0.0, "error": None}

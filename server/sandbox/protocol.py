@@ -21,8 +21,14 @@ From the page:
 ``replay``    show this session's episode so far in the 3D view, with a timeline slider
 ``live``      back to the live 3D view
 ``ping``      echoed as ``pong`` (clock and latency checks)
+``crowd``     a real crowd: an ETH/UCY scene replayed with planner agents in place of the
+              pedestrians ``replace`` (:mod:`planners.crowd_replay`)
+``cursor``    the page's timeline cursor, seconds: the 3D views mark that time slice (handled
+              by the server, never sent to the session's worker)
 
-To the page: ``hello``, ``scenario``, ``status``, ``frames``, ``error``, ``pong``, ``replay``.
+To the page: ``hello``, ``scenario``, ``status``, ``frames``, ``error``, ``pong``, ``replay``,
+``timeline`` (a replayed episode for the page's timeline), ``metrics`` (the community metric
+set of the run so far, after a pause, a step and at the end).
 """
 
 from __future__ import annotations
@@ -193,15 +199,38 @@ class PingIn(_In):
     t: float = Field(0.0, description="the page's clock, echoed back")
 
 
+#: The most pedestrians a ``crowd`` message may replace.
+MAX_REPLACED = 5
+
+
+class CrowdIn(_In):
+    """A real crowd: ``scene`` (a file name of :func:`planners.datasets.eth_ucy.default_data_dir`,
+    e.g. ``biwi_hotel.txt``) with ``planner`` agents in place of the pedestrians ``replace``."""
+
+    type: Literal["crowd"]
+    scene: str = Field(..., max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
+    replace: list[int] = Field(..., min_length=1, max_length=MAX_REPLACED)
+    planner: str = Field("sm", max_length=64)
+    params: dict[str, Any] = Field(default_factory=dict)
+    dt: float = Field(0.1, ge=MIN_DT_S, le=1.0)
+
+
+class CursorIn(_In):
+    """The page's timeline cursor (seconds): the 3D views mark this time slice."""
+
+    type: Literal["cursor"]
+    t: float = Field(..., ge=0, le=MAX_TIME_LIMIT_S * 10)
+
+
 ClientMessage = Annotated[
     Union[GenerateIn, SetupIn, PlayIn, PauseIn, StepIn, ResetIn, SpeedIn, TeleopIn, DriveIn,
-          ReplayIn, LiveIn, PingIn],
+          ReplayIn, LiveIn, PingIn, CrowdIn, CursorIn],
     Field(discriminator="type"),
 ]
 _CLIENT_MESSAGE: TypeAdapter[Any] = TypeAdapter(ClientMessage)
 #: The ``type`` values the page may send.
 CLIENT_TYPES = ("generate", "setup", "play", "pause", "step", "reset", "speed", "teleop", "drive",
-                "replay", "live", "ping")
+                "replay", "live", "ping", "crowd", "cursor")
 
 
 class BadMessage(ValueError):
@@ -230,18 +259,63 @@ def parse_client_message(text: Any) -> Any:
         raise BadMessage(_describe(error)) from None
 
 
+#: How a field path of a page message reads in a sentence (the message type is left out).
+_FIELD_WORDS = {"n": "number of agents", "dt": "time step (s)", "time_limit": "time limit (s)",
+                "diameter": "diameter (m)", "width": "width (m)", "height": "height (m)",
+                "radius": "radius (m)", "speed": "preferred speed (m/s)"}
+
+
+def _field_words(loc: tuple[Any, ...]) -> str:
+    """``("setup", "workspace", "diameter")`` -> ``"workspace diameter (m)"``;
+    ``("setup", "agents", 2, "radius")`` -> ``"agent 2's radius (m)"``."""
+    parts = [str(x) for x in loc[1:]] if len(loc) > 1 else [str(x) for x in loc]
+    words: list[str] = []
+    k = 0
+    while k < len(parts):
+        part = parts[k]
+        if part == "agents" and k + 1 < len(parts) and parts[k + 1].isdigit():
+            words.append(f"agent {parts[k + 1]}'s")
+            k += 2
+            continue
+        words.append(_FIELD_WORDS.get(part, part.replace("_", " ")))
+        k += 1
+    return " ".join(words) or "message"
+
+
+def _short(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
 def _describe(error: ValidationError) -> str:
+    """The first problem of a refused page message as a sentence with rounded numbers, e.g.
+    "The workspace diameter (m) must be greater than 0 (it was -1)."."""
     first = error.errors(include_url=False)[0]
     kind = first.get("type", "")
-    location = ".".join(str(part) for part in first.get("loc", ()))
     if kind == "json_invalid":
-        return f"not valid JSON: {first.get('msg', '')}"
+        return f"The message is not valid JSON: {first.get('msg', '')}."
     if kind in ("union_tag_invalid", "union_tag_not_found"):
-        return f"unknown or missing message type (expected one of: {', '.join(CLIENT_TYPES)})"
+        return f"Unknown or missing message type (expected one of: {', '.join(CLIENT_TYPES)})."
     if kind == "model_type" or kind == "model_attributes_type":
-        return "a message must be a JSON object with a 'type'"
-    where = f" at {location}" if location else ""
-    return f"bad message{where}: {first.get('msg', 'invalid')}"
+        return "A message must be a JSON object with a 'type'."
+    loc = tuple(first.get("loc", ()))
+    msg = str(first.get("msg", "is not valid"))
+    msg = msg.replace("Input should be", "must be").replace("Value error, ", "")
+    if kind == "extra_forbidden" and msg.startswith("Extra inputs"):
+        msg = "is not a field of this message"
+    elif kind == "extra_forbidden":  # our own refusal (a workspace's unknown fields): as worded
+        return f"The {_field_words(loc)} has {msg}."
+    elif kind == "missing":
+        msg = "is missing"
+    elif not msg.startswith("must"):
+        msg = f"is not valid: {msg[:1].lower()}{msg[1:]}"
+    got = "" if kind in ("missing", "extra_forbidden") or "input" not in first \
+        else f" (it was {_short(first['input'])})"
+    field = _field_words(loc)
+    subject = field[:1].upper() + field[1:] if field.startswith("agent ") else f"The {field}"
+    return f"{subject} {msg}{got}."
 
 
 # --------------------------------------------------------------------------- to the page
@@ -359,6 +433,41 @@ class PongOut(_Out):
     type: Literal["pong"] = "pong"
     t: float
     ts: float
+
+
+class TimelineOut(_Out):
+    """A replayed episode for the page's timeline (:func:`server.sandbox.timeline.timeline_message`):
+    ``times`` ``(K,)`` s and ``p`` ``(K, n, 2)`` m (``null``: absent) of at most
+    ``MAX_TIMELINE_SAMPLES`` samples; ``crossings`` ``[t, left, right, generator]`` with the
+    ``complexity`` after each; ``windings`` ``(K', pairs)`` revolutions at ``winding_times``."""
+
+    type: Literal["timeline"] = "timeline"
+    title: str
+    n: int
+    duration: Optional[float]
+    times: list[Optional[float]]
+    p: list[list[Optional[list[Optional[float]]]]]
+    radii: list[Optional[float]]
+    goals: list[Any]
+    planners: list[str]
+    workspace: dict[str, Any]
+    outline: list[Any]
+    crossings: list[list[Any]]
+    complexity: list[Optional[float]]
+    braid_error: Optional[str]
+    winding_times: list[Optional[float]]
+    windings: list[list[Optional[float]]]
+    highlight: Optional[list[int]]
+
+
+class MetricsOut(_Out):
+    """The community metric set (Francis et al. 2023) of the run so far at ``t`` seconds:
+    ``values`` (metric -> number) for ``scope`` (who was scored, in words)."""
+
+    type: Literal["metrics"] = "metrics"
+    t: float
+    scope: str
+    values: dict[str, Any]
 
 
 class ReplayOut(_Out):

@@ -157,6 +157,10 @@ class SessionProxy:
         self._views: list[Any] = []
         self._views_lock = threading.Lock()
         self._live: Any = None
+        #: the replay the 3D views show (episode, title, braid, highlight), for views that
+        #: connect later (a 3D view that was never drawn has not connected yet)
+        self._replay_state: Optional[tuple[Episode, str, Any, Any]] = None
+        self.cursor: Optional[float] = None
         self._requests: dict[int, list[Any]] = {}
         self._replays: dict[int, tuple[Episode, str]] = {}
         self._request_ids = itertools.count()
@@ -257,14 +261,15 @@ class SessionProxy:
 
     def export(self, fmt: str, out_dir: str, *, timeout_s: float = RENDER_TIMEOUT_S
                ) -> Optional[tuple[str, dict[str, Any]]]:
-        """Write the run so far to ``out_dir`` as ``fmt`` (``npz`` or ``json``), in the worker;
+        """Write the run so far to ``out_dir`` as ``fmt`` (``npz``, ``json`` or ``mcap``), in the
+        worker;
         ``(path, {"name", "n", "duration"})``, or ``None`` before a scenario is loaded.
 
         Raises:
             SandboxUnavailable: the worker is gone, failed, or did not finish in ``timeout_s``.
         """
-        if fmt not in ("npz", "json"):
-            raise ValueError(f"fmt must be 'npz' or 'json', got {fmt!r}")
+        if fmt not in ("npz", "json", "mcap"):
+            raise ValueError(f"fmt must be 'npz', 'json' or 'mcap', got {fmt!r}")
         request = next(self._request_ids)
         done = threading.Event()
         slot: list[Any] = [done, None]
@@ -316,6 +321,11 @@ class SessionProxy:
             view.load(self.scenario)
             if self._live is not None:
                 view.live(self._live)
+        replay = self._replay_state
+        if replay is not None:
+            self._replay_one(view, *replay)
+        if self.cursor is not None:
+            view.set_cursor(self.cursor)
         if first:
             self._send(("views", True))
         self._send(("push_views",))
@@ -333,35 +343,49 @@ class SessionProxy:
         with self._views_lock:
             return list(self._views)
 
-    def show_replay(self, episode: Episode, title: str) -> int:
-        """Show ``episode`` in this session's 3D views with a timeline slider; returns how many
-        views show it. Its braid is computed in the worker (``replay_braid``), and the views
-        draw it when the worker answers."""
+    def show_replay(self, episode: Episode, title: str,
+                    highlight: Optional[tuple[int, int]] = None) -> int:
+        """Show ``episode`` in this session's 3D views and on the page's timeline; returns how
+        many 3D views show it now. Its braid and the page's timeline are computed in the worker
+        (``replay_braid``); the views draw it when the worker answers, and a view that
+        connects later (a 3D view not yet drawn) gets it then. ``highlight``: a stimulus'
+        query pair ``(red, blue)``."""
         views = len(self.views)
-        if views:
-            replay = next(self._request_ids)
-            self._replays[replay] = (episode, title)
-            if not self._send(("replay_braid", replay, episode)):
-                self._replays.pop(replay, None)
-                views = 0
+        replay = next(self._request_ids)
+        self._replays[replay] = (episode, title, highlight)
+        if not self._send(("replay_braid", replay, episode, highlight, title)):
+            self._replays.pop(replay, None)
+            raise SandboxUnavailable("the sandbox session's simulation has ended; reload the page")
         self.put_page(p.ReplayOut(title=title, duration=episode.duration).model_dump())
         return views
 
+    def set_cursor(self, t: float) -> None:
+        """The page's timeline cursor (s): every 3D view marks that time slice."""
+        self.cursor = float(t)
+        self._each_view("set_cursor", self.cursor)
+
     def show_live(self) -> None:
         """Back to the live run (a 3D view's "Back to live" button)."""
+        self._replay_state = None
         for view in self.views:
             view.leave_replay()
         self.put_page(p.ReplayOut(title=None).model_dump())
         self._send(("push_views",))
 
-    def _replay_views(self, episode: Episode, title: str, braid: Any) -> int:
+    def _replay_views(self, episode: Episode, title: str, braid: Any,
+                      highlight: Any = None) -> int:
+        self._replay_state = (episode, title, braid, highlight)
         views = self.views
         for view in views:
-            try:
-                view.replay(episode, title, braid=braid)
-            except Exception:  # noqa: BLE001 - a broken view must not stop the others
-                log.exception("sandbox session %s: a 3D view's replay failed", self.id[:8])
+            self._replay_one(view, episode, title, braid, highlight)
         return len(views)
+
+    def _replay_one(self, view: Any, episode: Episode, title: str, braid: Any,
+                    highlight: Any) -> None:
+        try:
+            view.replay(episode, title, braid=braid, highlight=highlight)
+        except Exception:  # noqa: BLE001 - a broken view must not stop the others
+            log.exception("sandbox session %s: a 3D view's replay failed", self.id[:8])
 
     def _draw_live(self, data: Any) -> None:
         if not self._closed.is_set():
@@ -404,6 +428,10 @@ class SessionProxy:
             elif kind == "scenario":
                 self.scenario = item[1]
                 self._live = None
+                if self._replay_state is not None:  # a new scene ends the replay: titles follow
+                    self._replay_state = None
+                    self._each_view("leave_replay")
+                    self.put_page(p.ReplayOut(title=None).model_dump())
                 self._each_view("load", item[1])
             elif kind == "live":
                 self._live = item[1]
@@ -423,8 +451,9 @@ class SessionProxy:
             elif kind == "replay_braid":
                 shown = self._replays.pop(item[1], None)
                 if shown is not None:
-                    self._replay_views(shown[0], shown[1], item[2])
+                    self._replay_views(shown[0], shown[1], item[2], shown[2])
             elif kind == "leave_replay":
+                self._replay_state = None
                 self._each_view("leave_replay")
             elif kind == "episode":
                 slot = self._requests.get(item[1])

@@ -33,6 +33,7 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
+from planners.crowd_replay import CrowdScene, CrowdSimulation
 from planners.episode import Episode
 from planners.errors import InvalidScenario, SocnavError
 from planners.sim import Simulation
@@ -40,9 +41,9 @@ from planners.world import Scenario, Workspace
 from server.sandbox import protocol as p
 from server.sandbox.analysis import LiveAnalysis
 from server.sandbox.outbox import Outbox
-from server.sandbox.translate import (error_message, frame_message, rounded, scenario_from_generate,
-                                      scenario_from_setup, scenario_message,
-                                      social_momentum_summary)
+from server.sandbox.translate import (crowd_from_message, error_message, frame_message, rounded,
+                                      run_metrics, scenario_from_generate, scenario_from_setup,
+                                      scenario_message, social_momentum_summary)
 
 log = logging.getLogger(__name__)
 
@@ -113,6 +114,8 @@ class SandboxSession:
         "replay": "_on_replay",
         "live": "_on_live",
         "ping": "_on_ping",
+        "crowd": "_on_crowd",
+        "cursor": "_on_cursor",
     }
 
     def __init__(self, session_id: str, *, outbox: Optional[Outbox] = None,
@@ -132,6 +135,10 @@ class SandboxSession:
         self.scenario: Optional[Scenario] = None
         self.sim: Optional[Simulation] = None
         self.analysis: Optional[LiveAnalysis] = None
+        #: the real crowd loaded (``crowd`` message), else ``None``
+        self.crowd: Optional[CrowdScene] = None
+        #: the agents the live braid is over (a crowd's co-present ones), ``None``: all
+        self._columns: Optional[np.ndarray] = None
         self.playing = False
         self.speed = 1.0
         self.teleop: Optional[int] = None
@@ -191,7 +198,15 @@ class SandboxSession:
                 return None
             times, positions = self.sim.trajectory()
             return LiveData(times=times.copy(), positions=positions.copy(),
-                            crossings=tuple(self.analysis.state.crossings), teleop=self.teleop)
+                            crossings=tuple(self._crossings()), teleop=self.teleop)
+
+    def _crossings(self) -> list[tuple[float, int, int, int]]:
+        """The live braid's crossings with the agents' indices in the scenario."""
+        crossings = self.analysis.state.crossings
+        if self._columns is None:
+            return list(crossings)
+        cols = self._columns
+        return [(t, int(cols[a]), int(cols[b]), g) for t, a, b, g in crossings]
 
     # ------------------------------------------------------------------ 3D views
 
@@ -308,6 +323,18 @@ class SandboxSession:
     def _on_setup(self, command: p.SetupIn) -> None:
         self._load(scenario_from_setup(command))
 
+    def _on_crowd(self, command: p.CrowdIn) -> None:
+        scene = crowd_from_message(command)
+        self._load(scene.scenario, crowd=scene)
+        if scene.dropped:
+            self.outbox.put(error_message(
+                "not_ready", f"{scene.dropped} pedestrians of this stretch of the recording were "
+                             f"left out: the sandbox runs at most {p.MAX_AGENTS} agents (the ones "
+                             f"present longest are kept)"))
+
+    def _on_cursor(self, command: p.CursorIn) -> None:
+        pass  # the server moves its 3D views' time slice; nothing for the simulation
+
     def _on_reset(self, command: p.ResetIn) -> None:
         if self._require_scenario():
             with self._lock:
@@ -329,6 +356,7 @@ class SandboxSession:
     def _on_pause(self, command: p.PauseIn) -> None:
         self.playing = False
         self._emit_analysis_frame()
+        self._emit_metrics()
         self._status()
 
     def _on_step(self, command: p.StepIn) -> None:
@@ -338,6 +366,7 @@ class SandboxSession:
                 if self.sim.done:
                     break
                 self._advance(force_analysis=True)
+            self._emit_metrics()
             self._status()
 
     def _on_speed(self, command: p.SpeedIn) -> None:
@@ -350,6 +379,11 @@ class SandboxSession:
                                           or command.agent >= self.scenario.n):
             n = self.scenario.n if self.scenario else 0
             raise InvalidScenario("teleop.agent", command.agent, f"no such agent (n={n})")
+        if command.agent is not None and self.crowd is not None \
+                and command.agent in self.crowd.pedestrians:
+            raise InvalidScenario("teleop.agent", command.agent,
+                                  "a recorded pedestrian follows its recorded path; drive one of "
+                                  f"the planner agents {list(self.crowd.robots)}")
         self.teleop = command.agent
         self._drive = np.zeros(2)
         self._status()
@@ -379,18 +413,26 @@ class SandboxSession:
             return False
         return True
 
-    def _load(self, scenario: Scenario) -> None:
-        sim = Simulation(scenario, rng=np.random.default_rng(scenario.seed))
+    def _load(self, scenario: Scenario, *, crowd: Optional[CrowdScene] = None) -> None:
+        rng = np.random.default_rng(scenario.seed)
+        sim = CrowdSimulation(crowd, rng=rng) if crowd is not None else Simulation(scenario, rng=rng)
         with self._lock:
             self.scenario = scenario
             self.sim = sim
+            self.crowd = crowd
+            self._columns = crowd.braid_agents() if crowd is not None else None
             self._at_time_zero()
         self._announce()
 
     def _at_time_zero(self) -> None:
         """A fresh analysis for the simulation at time 0 (call with the lock held)."""
         scenario = self.scenario
-        self.analysis = LiveAnalysis(scenario.n, scenario.starts, scenario.radii)
+        if self._columns is not None:
+            cols = self._columns
+            self.analysis = LiveAnalysis(cols.size, self.sim.trajectory()[1][0][cols],
+                                         scenario.radii[cols])
+        else:
+            self.analysis = LiveAnalysis(scenario.n, scenario.starts, scenario.radii)
         if self.teleop is not None and self.teleop >= scenario.n:
             self.teleop = None
         self._drive = np.zeros(2)
@@ -435,7 +477,9 @@ class SandboxSession:
             if self.teleop is not None:
                 sim.override_velocity(self.teleop, self._teleop_velocity())
             snap = sim.step()
-            self.analysis.advance(snap.positions)
+            positions = sim.trajectory()[1][-1]
+            self.analysis.advance(positions if self._columns is None
+                                  else positions[self._columns])
             self.steps_total += 1
         now = time.monotonic()
         analyse = force_analysis or sim.done or now - self._last_analysis >= ANALYSIS_INTERVAL_S
@@ -445,11 +489,30 @@ class SandboxSession:
         self._push_views(force=sim.done or force_analysis)
         if sim.done:
             self.playing = False
+            self._emit_metrics()
             self._status()
 
     def _frame(self, snap: Any) -> dict[str, Any]:
-        return frame_message(self.sim.step_index, snap.time, snap.positions, snap.velocities,
+        """The frame of the current step: the record's positions (a crowd's absent pedestrians
+        are ``null``, not where the planners see them parked)."""
+        times, positions = self.sim.trajectory()
+        velocities = snap.velocities if self.crowd is None else \
+            np.where(self.crowd.present[self.sim.step_index][:, None], snap.velocities, 0.0)
+        return frame_message(self.sim.step_index, snap.time, positions[-1], velocities,
                              ts=time.time())
+
+    def _emit_metrics(self) -> None:
+        """The community metric set of the run so far (a ``metrics`` message; milliseconds)."""
+        if self.sim is None or self.sim.step_index == 0:
+            return
+        try:
+            episode = self.episode()
+            values, scope = run_metrics(episode, self.crowd)
+        except Exception:  # noqa: BLE001 - metrics must never stop the session
+            log.exception("sandbox session %s: metrics failed", self.id[:8])
+            return
+        self.outbox.put(p.MetricsOut(t=rounded(episode.duration, 6), scope=scope,
+                                     values=values).model_dump())
 
     def _emit_analysis_frame(self) -> None:
         """A frame of the current state with a fresh analysis (after load, pause)."""
@@ -463,13 +526,19 @@ class SandboxSession:
         with self._lock:
             sim, analysis = self.sim, self.analysis
             k = sim.step_index
-            state = analysis.update_braid(*sim.trajectory())
+            times, positions = sim.trajectory()
+            state = analysis.update_braid(times, positions if self._columns is None
+                                          else positions[:, self._columns])
             pairs = analysis.pairs()
+            if self._columns is not None:
+                cols = self._columns
+                pairs = [{**pair, "i": int(cols[pair["i"]]), "j": int(cols[pair["j"]])}
+                         for pair in pairs]
             arrived = sim.arrived.tolist()
             t = float(sim.time)
             social = [social_momentum_summary(planner.diagnostics()) for planner in sim.planners
                       if planner.name == "sm"]
-            collisions = analysis.collisions
+            collisions = analysis.collisions if self.crowd is None else sim.collision_count
         changes = []
         if state.complexity is not None and state.complexity != self._emitted_complexity:
             when = state.braid.crossing_times[-1] if state.braid and state.braid.crossing_times \

@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import inspect
+import re
 from typing import Any, Optional
 
 import numpy as np
@@ -135,9 +136,98 @@ def generator_catalog() -> tuple[dict[str, Any], ...]:
     for name, generator in GENERATORS.items():
         doc = (generator.__doc__ or "").strip().splitlines()
         kind = generator(1, seed=0, planner="straight").workspace.kind
-        out.append({"name": name, "summary": doc[0] if doc else "",
+        out.append({"name": name, "summary": plain_text(doc[0]) if doc else "",
                     "options": generator_options(name), "workspace": kind})
     return tuple(out)
+
+
+_ROLE = re.compile(r":[a-z]+:`~?([^`]+)`")
+_LITERAL = re.compile(r"``([^`]+)``|`([^`]+)`")
+_FLOAT = re.compile(r"-?\d+\.\d{4,}(?:e[-+]?\d+)?")
+
+
+def plain_text(text: str) -> str:
+    """reStructuredText markup of a docstring line as plain text for the page: ``x`` and `x`
+    become x, :func:`a.b` becomes b."""
+    text = _ROLE.sub(lambda m: m.group(1).rsplit(".", 1)[-1], text)
+    return _LITERAL.sub(lambda m: m.group(1) or m.group(2), text)
+
+
+def round_numbers(text: str, digits: int = 3) -> str:
+    """Every decimal number of ``text`` with more than three decimals rounded to ``digits``
+    significant decimals (``2.4999999999999996`` -> ``2.5``): refusals the page shows read as
+    sentences, not as float dumps."""
+    def short(match: "re.Match[str]") -> str:
+        value = float(match.group(0))
+        return f"{value:.{digits}g}" if abs(value) >= 1 else f"{round(value, digits):g}"
+    return _FLOAT.sub(short, text)
+
+
+@functools.lru_cache(maxsize=8)
+def _recording(path: str) -> Any:
+    from planners.datasets.eth_ucy import load_eth_ucy
+
+    return load_eth_ucy(path)
+
+
+def crowd_files() -> dict[str, Any]:
+    """The ETH/UCY recordings the sandbox offers: ``{file name: path}`` of the ``*.txt`` files
+    in :func:`planners.datasets.eth_ucy.default_data_dir` (none when it is missing)."""
+    from planners.datasets.eth_ucy import default_data_dir
+
+    folder = default_data_dir()
+    return {path.name: path for path in sorted(folder.glob("*.txt"))} if folder.is_dir() else {}
+
+
+def crowd_catalog() -> list[dict[str, Any]]:
+    """Each recording for the page: its name, pedestrian ids, duration (s) and time step."""
+    out = []
+    for name, path in crowd_files().items():
+        recording = _recording(str(path))
+        out.append({"name": name, "ids": recording.ids.tolist(),
+                    "duration": rounded(recording.duration, 3), "dt": recording.dt})
+    return out
+
+
+def crowd_from_message(message: p.CrowdIn) -> Any:
+    """The :class:`planners.crowd_replay.CrowdScene` of a ``crowd`` message (at most
+    :data:`protocol.MAX_AGENTS` agents: the pedestrians present longest are kept).
+
+    Raises:
+        InvalidScenario: an unknown scene (naming the ones there are), an unknown pedestrian
+            id, or the kernel's refusal of the planner agents.
+    """
+    from planners.crowd_replay import CrowdError, crowd_scene
+
+    files = crowd_files()
+    if message.scene not in files:
+        raise InvalidScenario("scene", message.scene,
+                              f"no such recording (available: {', '.join(files) or 'none'})")
+    try:
+        return crowd_scene(_recording(str(files[message.scene])), message.replace,
+                           planner=message.planner, params=message.params, dt=message.dt,
+                           max_agents=p.MAX_AGENTS)
+    except CrowdError as error:
+        raise InvalidScenario("replace", message.replace, str(error)) from None
+
+
+def run_metrics(episode: Any, crowd: Any = None) -> tuple[dict[str, Any], str]:
+    """The community metric set of a run (:mod:`planners.social_metrics`) for the page:
+    ``(values, scope)`` — the mean over every agent, or a crowd's first planner agent with the
+    pedestrians as the people."""
+    from planners.social_metrics import crowd_navigation_metrics
+
+    if crowd is not None:
+        from planners.crowd_replay import crowd_metrics
+
+        robot = crowd_metrics(crowd, episode)["robots"][0]
+        values = {k: v for k, v in robot.items() if k not in ("agent", "id", "planner")}
+        scope = (f"agent {robot['agent']} ({robot['planner']}, in place of pedestrian "
+                 f"{robot['id']}), the recorded pedestrians as the people")
+    else:
+        values = crowd_navigation_metrics(episode)
+        scope = f"mean over the {episode.n} agents, each scored with the others as the people"
+    return {k: (rounded(v, 4) if isinstance(v, float) else v) for k, v in values.items()}, scope
 
 
 def scenario_from_generate(message: p.GenerateIn) -> Scenario:
@@ -227,7 +317,7 @@ def error_message(code: str, message: str, *, field: Optional[str] = None,
                   value: Any = None) -> dict[str, Any]:
     """An ``error`` message (:class:`protocol.ErrorOut`); ``value`` is bounded for the page
     (:func:`bounded_error_value`)."""
-    return p.ErrorOut(code=code, message=message, field=field,
+    return p.ErrorOut(code=code, message=round_numbers(message), field=field,
                       value=bounded_error_value(value)).model_dump()
 
 
@@ -239,7 +329,7 @@ def bounded_error_value(value: Any) -> Any:
     if value is None or isinstance(value, (bool, int, str)):
         return value
     if isinstance(value, float):
-        return value if finite_or_none(value) is not None else str(value)
+        return round(value, 6) if finite_or_none(value) is not None else str(value)
     if isinstance(value, np.ndarray):
         return bounded_error_value(value.tolist())
     if isinstance(value, (list, tuple)):
@@ -257,7 +347,12 @@ __all__ = [
     "error_message",
     "explain_policy",
     "frame_message",
+    "crowd_catalog",
+    "crowd_from_message",
     "generator_options",
+    "plain_text",
+    "run_metrics",
+    "round_numbers",
     "group_policies",
     "rounded",
     "scenario_from_generate",

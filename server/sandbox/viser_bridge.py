@@ -25,7 +25,14 @@ The picture (time is the vertical axis, ``z = t * z_per_s``):
 * the camera starts on the ``-y`` side looking along ``+y``, so ``x`` runs to the right and
   time upwards: the braid reads as drawn in the thesis.
 
-Replays (a saved episode, a study stimulus, the session so far) add a timeline slider.
+Replays (a saved episode, a study stimulus, the session so far) add a timeline slider; a
+stimulus' query pair is drawn thick in red and blue, the other agents thin and grey (as the
+participants' videos show them).
+
+The page's timeline moves a *time slice* (:meth:`BraidView.set_cursor`): a frame around the
+workspace at the cursor's height and the agents' positions at that moment. The view's own
+panel has "Fit to view" (the camera frames everything drawn), layer toggles (strands,
+projection wall, crossing marks, time slice) and a legend.
 """
 
 from __future__ import annotations
@@ -66,8 +73,24 @@ NEGATIVE_COLOUR = (120, 60, 210)
 SECONDS_PER_EXTENT = 12.0
 #: Vertical field of view of the initial camera, degrees.
 CAMERA_FOV_DEG = 40.0
-#: The live view's time axis (and camera) is laid out for this many seconds.
+#: The live view's time axis (and camera) is laid out for this many seconds, and doubled
+#: whenever the run grows past it (the camera follows).
 LIVE_HEIGHT_S = 15.0
+#: Screen scale of the crossing labels (sigma_i) and of the axis labels (viser's unit: 1 is
+#: its default label size).
+CROSSING_LABEL_SCALE = 1.0
+AXIS_LABEL_SCALE = 0.9
+#: A stimulus' query pair: red and blue (RGB), and the grey of the other agents.
+QUERY_RED = (215, 40, 40)
+QUERY_BLUE = (35, 95, 215)
+QUERY_OTHERS = (150, 150, 150)
+#: The layers the viewer can toggle: name -> label.
+LAYERS = {"strands": "Strands (agents)", "wall": "Projection wall", "crossings": "Crossing marks",
+          "slice": "Time slice (the page's cursor)"}
+LEGEND = ("**Legend** · time runs upward · coloured lines: each agent's strand (x, y, t) · grey "
+          "on the back wall: the strands projected onto x, whose crossings make the braid word · "
+          "orange σᵢ / violet σᵢ⁻¹: a crossing (the two agents joined at that time) · frame and "
+          "dots: the time slice at the page's timeline cursor")
 
 
 def client_request_path(server: Any, client_id: int) -> Optional[str]:
@@ -167,11 +190,18 @@ def downsample_indices(count: int, limit: int = MAX_STRAND_POINTS) -> np.ndarray
 
 def polyline_segments(points: np.ndarray) -> np.ndarray:
     """``(k, 3)`` points -> ``(max(k - 1, 1), 2, 3)`` float32 segments of the polyline (a single
-    zero-length segment for one point)."""
+    zero-length segment for one point). A segment with a NaN end (an absent agent) becomes a
+    zero-length segment at the first finite point, so nothing is drawn for it."""
     points = np.asarray(points, dtype=np.float32)
     if points.shape[0] < 2:
-        return np.repeat(points[:1, None, :], 2, axis=1)
-    return np.stack([points[:-1], points[1:]], axis=1)
+        segments = np.repeat(points[:1, None, :], 2, axis=1)
+    else:
+        segments = np.stack([points[:-1], points[1:]], axis=1)
+    bad = ~np.isfinite(segments).all(axis=(1, 2))
+    if bad.any():
+        finite = points[np.isfinite(points).all(axis=1)]
+        segments[bad] = finite[0] if finite.shape[0] else 0.0
+    return segments
 
 
 class BraidView:
@@ -205,12 +235,65 @@ class BraidView:
         self._status: Any = None
         self._slider: Any = None
         self._replay: Optional[tuple[Episode, list[tuple[float, int, int, int]]]] = None
+        self._highlight: Optional[tuple[int, int]] = None
+        self._height_s = LIVE_HEIGHT_S
+        self._axis_labels: list[Any] = []
+        self._data: Optional[tuple[np.ndarray, np.ndarray]] = None  # (times, positions) drawn
+        self.cursor: Optional[float] = None  #: the page's timeline cursor, seconds
+        self.layers = {name: True for name in LAYERS}
+        self._layer_boxes: dict[str, Any] = {}
         self._animating = threading.Event()
         self._detached = False
         self.client_gone = False  #: set by the bridge when the viser client disconnected
         self.updates = 0  #: how many times the strands were redrawn (for tests and stats)
         with self._lock:
             self._status = client.gui.add_markdown("**socnav braid** · waiting for a scenario")
+            self._controls()
+
+    def _controls(self) -> None:
+        """The view's own panel: fit to view, layer toggles, legend (once per client)."""
+        gui = self.client.gui
+        with gui.add_folder("View"):
+            fit = gui.add_button("Fit to view")
+            fit.on_click(lambda _event: self.fit())
+            for name, label in LAYERS.items():
+                box = gui.add_checkbox(label, True)
+                box.on_update(lambda _event, name=name, box=box: self.set_layer(name, box.value))
+                self._layer_boxes[name] = box
+            self._legend = gui.add_markdown(LEGEND)
+
+    def set_layer(self, name: str, shown: bool) -> None:
+        """Show or hide one layer of :data:`LAYERS`."""
+        with self._lock:
+            self.layers[name] = bool(shown)
+            self._apply_layers()
+
+    def _apply_layers(self) -> None:
+        show = self.layers
+        groups = {"strands": [*self._strands, self._nodes.get("heads")],
+                  "wall": [self._nodes.get("shadow")],
+                  "slice": [self._nodes.get("slice"), self._nodes.get("slice_heads"),
+                            self._nodes.get("slice_label")]}
+        for name, handles in groups.items():
+            for handle in handles:
+                if handle is not None:
+                    handle.visible = show[name] and (name != "slice" or self.cursor is not None)
+        has_crossings = bool(self._label_state)
+        for key in ("crossings", "crossing_dots"):
+            node = self._nodes.get(key)
+            if node is not None:
+                node.visible = show["crossings"] and getattr(self, "_crossings_drawn", False)
+        for label in self._crossing_labels:
+            label.visible = show["crossings"] and has_crossings
+
+    def fit(self) -> None:
+        """Aim the camera so that everything drawn (the whole time axis) is in view."""
+        with self._lock:
+            if self._workspace is not None:
+                top = self._height_s
+                if self._data is not None and self._data[0].size:
+                    top = max(top, float(self._data[0][-1]))
+                self._aim_camera(self._workspace, top)
 
     # ------------------------------------------------------------------ scene building
 
@@ -221,8 +304,13 @@ class BraidView:
                 handle.remove()
             except Exception:  # noqa: BLE001 - the client may be gone
                 pass
+        for handle in self._axis_labels:
+            try:
+                handle.remove()
+            except Exception:  # noqa: BLE001 - the client may be gone
+                pass
         self._strands, self._nodes, self._labels, self._crossing_labels = [], {}, [], []
-        self._label_state = []
+        self._axis_labels, self._label_state, self._data = [], [], None
 
     def _build(self, workspace: Any, n: int, height_s: float) -> None:
         """Static geometry (workspace outline, projection line, time axis) and empty strands."""
@@ -234,6 +322,7 @@ class BraidView:
         self._wall_y = ymax + 0.25 * extent
         outline = workspace.outline()  # (k, 2), closed
         ring = np.column_stack([outline, np.zeros(outline.shape[0])])
+        self._height_s = height_s
         self._nodes["workspace"] = scene.add_line_segments(
             "/braid/workspace", polyline_segments(ring), (120, 120, 120), thickness=0.015)
         pad = 0.1 * extent
@@ -244,28 +333,28 @@ class BraidView:
             "/braid/projection_line", line, (20, 20, 20), thickness=0.03)
         self._labels.append(scene.add_label(
             "/braid/projection_label", "projection line (x): strands ordered by x",
-            position=(xmax + pad, 0.5 * (ymin + ymax), 0.0), font_screen_scale=0.7))
-        top = max(height_s, 1.0) * self._zs
-        axis_x = xmin - pad
-        ticks = [[[axis_x, self._wall_y, 0.0], [axis_x, self._wall_y, top]]]
-        step = 5.0 if height_s > 12 else 2.0
-        t = 0.0
-        while t <= height_s + 1e-9:
-            z = t * self._zs
-            ticks.append([[axis_x - 0.04 * extent, self._wall_y, z], [axis_x, self._wall_y, z]])
-            self._labels.append(scene.add_label(f"/braid/tick_{len(self._labels)}", f"{t:g} s",
-                                                position=(axis_x - 0.05 * extent, self._wall_y, z),
-                                                font_screen_scale=0.6, anchor="center-right"))
-            t += step
-        self._nodes["time_axis"] = scene.add_line_segments(
-            "/braid/time_axis", np.array(ticks, dtype=np.float32), (60, 60, 60), thickness=0.012)
-        self._labels.append(scene.add_label("/braid/time_label", "time ↑",
-                                            position=(axis_x, self._wall_y, top + 0.04 * extent),
-                                            font_screen_scale=0.7))
+            position=(xmax + pad, 0.5 * (ymin + ymax), 0.0), font_screen_scale=AXIS_LABEL_SCALE))
+        self._time_axis(height_s)
         empty = np.zeros((1, 2, 3), dtype=np.float32)
+        pair = self._highlight
         for i in range(n):
+            if pair is None:
+                colour, thickness = agent_colour(i), 0.035
+            else:
+                colour = QUERY_RED if i == pair[0] else QUERY_BLUE if i == pair[1] else QUERY_OTHERS
+                thickness = 0.08 if i in pair else 0.02
             self._strands.append(scene.add_line_segments(
-                f"/braid/agents/{i}", empty, agent_colour(i), thickness=0.035))
+                f"/braid/agents/{i}", empty, colour, thickness=thickness))
+        frame = np.column_stack([outline, np.zeros(outline.shape[0])])
+        self._nodes["slice"] = scene.add_line_segments(
+            "/braid/slice", polyline_segments(frame), (30, 30, 30), thickness=0.025,
+            visible=False)
+        self._nodes["slice_heads"] = scene.add_point_cloud(
+            "/braid/slice_heads", np.zeros((1, 3), dtype=np.float32), (30, 30, 30),
+            point_size=0.22, point_shape="circle", visible=False)
+        self._nodes["slice_label"] = scene.add_label(
+            "/braid/slice_label", "t = 0 s", position=(xmax + pad, ymin, 0.0),
+            font_screen_scale=AXIS_LABEL_SCALE, anchor="center-left", visible=False)
         self._nodes["shadow"] = scene.add_line_segments(
             "/braid/projection_wall", empty, (170, 170, 170), thickness=0.02)
         self._nodes["heads"] = scene.add_point_cloud(
@@ -278,6 +367,78 @@ class BraidView:
             "/braid/crossing_dots", np.zeros((1, 3), dtype=np.float32), POSITIVE_COLOUR,
             point_size=0.12, point_shape="diamond", visible=False)
         self._aim_camera(workspace, height_s)
+        self._apply_layers()
+
+    def _time_axis(self, height_s: float) -> None:
+        """The time axis on the wall with its ticks and labels, up to ``height_s`` seconds
+        (redrawn when a live run outgrows it)."""
+        scene = self.client.scene
+        for handle in self._axis_labels:
+            try:
+                handle.remove()
+            except Exception:  # noqa: BLE001 - the client may be gone
+                pass
+        self._axis_labels = []
+        xmin, _, _, _, extent = _extent(self._workspace)
+        top = max(height_s, 1.0) * self._zs
+        axis_x = xmin - 0.1 * extent
+        ticks = [[[axis_x, self._wall_y, 0.0], [axis_x, self._wall_y, top]]]
+        step = 2.0 if height_s <= 12 else 5.0 if height_s <= 40 else 10.0 if height_s <= 120 \
+            else 30.0
+        t = 0.0
+        while t <= height_s + 1e-9:
+            z = t * self._zs
+            ticks.append([[axis_x - 0.04 * extent, self._wall_y, z], [axis_x, self._wall_y, z]])
+            self._axis_labels.append(scene.add_label(
+                f"/braid/tick_{len(self._axis_labels)}", f"{t:g} s",
+                position=(axis_x - 0.05 * extent, self._wall_y, z),
+                font_screen_scale=AXIS_LABEL_SCALE, anchor="center-right"))
+            t += step
+        self._nodes["time_axis"] = scene.add_line_segments(
+            "/braid/time_axis", np.array(ticks, dtype=np.float32), (60, 60, 60), thickness=0.012)
+        self._axis_labels.append(scene.add_label(
+            "/braid/time_label", "time ↑", position=(axis_x, self._wall_y, top + 0.04 * extent),
+            font_screen_scale=AXIS_LABEL_SCALE))
+
+    def set_cursor(self, t: float) -> None:
+        """Mark the time slice at ``t`` seconds (the page's timeline cursor): a frame around
+        the workspace at that height and the agents' positions then; in a replay the strands
+        are drawn up to ``t`` (the slider follows)."""
+        with self._lock:
+            self.cursor = float(t)
+            if self._detached or self.client_gone or "slice" not in self._nodes:
+                return
+            if self.mode == "replay" and self._slider is not None \
+                    and abs(float(self._slider.value) - self.cursor) > 1e-6:
+                self._slider.value = min(self.cursor, float(self._slider.max))
+            self._draw_slice()
+
+    def _draw_slice(self) -> None:
+        if self.cursor is None or self._data is None or "slice" not in self._nodes:
+            return
+        times, positions = self._data
+        t = min(self.cursor, float(times[-1]))
+        z = t * self._zs
+        k = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 1))
+        here = positions[k]
+        shown = np.isfinite(here[:, 0])
+        points = np.column_stack([here[shown], np.full(int(shown.sum()), z)]).astype(np.float32)
+        colours = np.array([self._strand_colour(i) for i in np.flatnonzero(shown)],
+                           dtype=np.uint8).reshape(-1, 3)
+        self._nodes["slice"].position = (0.0, 0.0, z)
+        if points.shape[0]:
+            self._nodes["slice_heads"].points = points
+            self._nodes["slice_heads"].colors = colours
+        label = self._nodes["slice_label"]
+        label.text = f"t = {t:.1f} s"
+        label.position = (label.position[0], label.position[1], z)
+        self._apply_layers()
+
+    def _strand_colour(self, i: int) -> tuple[int, int, int]:
+        pair = self._highlight
+        if pair is None:
+            return agent_colour(i)
+        return QUERY_RED if i == pair[0] else QUERY_BLUE if i == pair[1] else QUERY_OTHERS
 
     def _aim_camera(self, workspace: Any, height_s: float) -> None:
         """From the ``-y`` side, a little to the right and above, looking at the braid's middle:
@@ -307,6 +468,7 @@ class BraidView:
         keep = int(np.searchsorted(times, until + 1e-9, side="right"))
         keep = max(1, min(keep, times.shape[0]))
         t, pos = times[:keep], positions[:keep]
+        self._data = (times, positions)
         idx = downsample_indices(keep)
         z = t[idx] * self._zs
         shadow = []
@@ -317,11 +479,16 @@ class BraidView:
             wall[:, 1] = self._wall_y
             shadow.append(polyline_segments(wall))
         self._nodes["shadow"].points = np.concatenate(shadow, axis=0)
-        heads = np.column_stack([pos[-1, :, 0], pos[-1, :, 1], np.full(self._n, t[-1] * self._zs)])
-        self._nodes["heads"].points = heads.astype(np.float32)
+        present = np.isfinite(pos[-1, :, 0])
+        heads = np.column_stack([pos[-1, present], np.full(int(present.sum()), t[-1] * self._zs)])
+        if heads.shape[0]:
+            self._nodes["heads"].points = heads.astype(np.float32)
+            self._nodes["heads"].colors = np.array(
+                [self._strand_colour(i) for i in np.flatnonzero(present)], dtype=np.uint8)
         shown = [c for c in crossings[:MAX_CROSSINGS_DRAWN]
                  if math.isfinite(c[0]) and c[0] <= until + 1e-9]
         self._draw_crossings(times, positions, shown)
+        self._draw_slice()
         self.updates += 1
 
     def _draw_crossings(self, times: np.ndarray, positions: np.ndarray,
@@ -330,6 +497,7 @@ class BraidView:
         for all crossings at once (a 40-agent run has a thousand); labels are sent only when
         they change."""
         node, dot_node = self._nodes["crossings"], self._nodes["crossing_dots"]
+        self._crossings_drawn = bool(crossings)
         if not crossings:
             node.visible = False
             dot_node.visible = False
@@ -353,10 +521,10 @@ class BraidView:
                                     np.full(tc.shape, self._wall_y - 0.01), z])
             node.points = segments.astype(np.float32)
             node.colors = np.repeat(colour[:, None, :], 2, axis=1).astype(np.uint8)
-            node.visible = True
+            node.visible = self.layers["crossings"]
             dot_node.points = dots.astype(np.float32)
             dot_node.colors = colour.astype(np.uint8)
-            dot_node.visible = True
+            dot_node.visible = self.layers["crossings"]
         wanted = min(len(crossings), MAX_CROSSING_LABELS)
         labels = self._crossing_labels
         while len(labels) > wanted:
@@ -373,7 +541,8 @@ class BraidView:
             else:
                 labels.append(self.client.scene.add_label(
                     f"/braid/crossing_labels/{k}", text, position=position,
-                    font_screen_scale=0.55, anchor="bottom-center"))
+                    font_screen_scale=CROSSING_LABEL_SCALE, anchor="bottom-center",
+                    visible=self.layers["crossings"]))
                 self._label_state.append((text, position))
 
     # ------------------------------------------------------------------ the session's calls
@@ -397,14 +566,22 @@ class BraidView:
                                                or data.positions.shape[1] != self._n):
                 self._build(self._scenario.workspace, self._scenario.n,
                             min(self._scenario.time_limit, LIVE_HEIGHT_S))
+            now = float(data.times[-1])
+            if now > self._height_s and self._workspace is not None:  # the run outgrew the view
+                self._height_s = min(max(2.0 * self._height_s, now), max(
+                    now, float(self._scenario.time_limit) if self._scenario else now))
+                self._time_axis(self._height_s)
+                self._aim_camera(self._workspace, self._height_s)
             self._draw(data.times, data.positions, data.crossings, float(data.times[-1]))
             self._status.content = (f"**Live** · t = {data.times[-1]:.1f} s · "
                                     f"{len(data.crossings)} crossings")
 
     def replay(self, episode: Episode, title: str, *,
-               braid: Optional[tuple[list[tuple[float, int, int, int]], str]] = None) -> None:
+               braid: Optional[tuple[list[tuple[float, int, int, int]], str]] = None,
+               highlight: Optional[Sequence[int]] = None) -> None:
         """Show a recorded episode with a timeline slider (the live run waits). ``braid``:
-        its :func:`replay_braid`, computed here when not given."""
+        its :func:`replay_braid`, computed here when not given; ``highlight``: a query pair
+        ``(red, blue)`` drawn thick in red and blue."""
         crossings, word = braid if braid is not None else replay_braid(episode)
         with self._lock:
             if self._detached or self.client_gone:
@@ -414,10 +591,21 @@ class BraidView:
             self.mode = "replay"
             self.replay_title = title
             self._replay = (episode, crossings)
+            pair = tuple(int(i) for i in highlight) if highlight is not None else None
+            self._highlight = pair if pair and len(pair) == 2 and max(pair) < episode.n else None
             duration = max(float(episode.duration), float(episode.scenario.dt))
             self._build(episode.scenario.workspace, episode.n, duration)
+            for name, i in zip(("red", "blue"), self._highlight or ()):
+                end = episode.positions[-1, i]
+                self._labels.append(self.client.scene.add_label(
+                    f"/braid/query_{name}", f"query pair: {name} (agent {i})",
+                    position=(float(end[0]), float(end[1]), duration * self._zs),
+                    font_screen_scale=AXIS_LABEL_SCALE, anchor="bottom-center"))
+            query = "" if self._highlight is None else (
+                f"\n\nquery pair: **red** = agent {self._highlight[0]}, **blue** = agent "
+                f"{self._highlight[1]} (the others grey)")
             self._status.content = (f"**Replay** · {title} · {episode.n} agents · "
-                                    f"{episode.duration:.1f} s\n\nbraid: {word}")
+                                    f"{episode.duration:.1f} s\n\nbraid: {word}{query}")
             gui = self.client.gui
             self._slider = gui.add_slider("time (s)", min=0.0, max=round(duration, 3),
                                           step=float(episode.scenario.dt),
@@ -485,6 +673,7 @@ class BraidView:
             self._stop_animation()
             self._remove_gui()
             self._replay = None
+            self._highlight = None
             self.replay_title = None
             if self.mode != "live":
                 self.mode = "live"

@@ -18,12 +18,14 @@ Server → worker:
 - ``("ack",)`` — the server sent one ``page`` batch to the page (one credit back);
 - ``("views", bool)`` — whether 3D views are attached (live data is sent only then);
 - ``("push_views",)`` — send the live data now; ``("episode", request_id)`` — the run so far;
-- ``("export", request_id, options)`` — write the run so far to a file (format ``npz`` or
-  ``json``, out_dir);
+- ``("export", request_id, options)`` — write the run so far to a file (format ``npz``,
+  ``json`` — the episode with its braid word, complexity, windings and the community metric
+  set — or ``mcap``, Foxglove's schemas; out_dir);
 - ``("render", request_id, options)`` — render the run so far to a video file (red, blue,
   out_dir, size, fps);
-- ``("replay_braid", replay_id, Episode)`` — the crossings and word of an episode the server
-  replays (:func:`~server.sandbox.viser_bridge.replay_braid`: CPU-heavy, so computed here);
+- ``("replay_braid", replay_id, Episode, highlight)`` — the crossings and word of an episode
+  the server replays (:func:`~server.sandbox.viser_bridge.replay_braid`: CPU-heavy, so computed
+  here); the page gets its ``timeline`` (:func:`~server.sandbox.timeline.timeline_message`);
 - ``("stop",)`` — end the session and the process.
 
 Worker → server:
@@ -52,8 +54,13 @@ import threading
 import time
 from typing import Any, Optional
 
+from planners.crowd_replay import crowd_metrics
+from planners.export_mcap import braid_summary, write_mcap
+from planners.jsonsafe import json_ready
+from server.presentation import PALETTE
 from server.sandbox.outbox import Outbox, encode_message
 from server.sandbox.session import LiveData, SandboxSession
+from server.sandbox.timeline import episode_report, timeline_message
 from server.sandbox.viser_bridge import downsample_indices, replay_braid
 
 log = logging.getLogger(__name__)
@@ -85,8 +92,9 @@ class _Link:
 class _ViewsLink:
     """The session's one 3D view in the worker: it forwards to the server's views."""
 
-    def __init__(self, link: _Link) -> None:
+    def __init__(self, link: _Link, outbox: Outbox) -> None:
         self._link = link
+        self._outbox = outbox
 
     def load(self, scenario: Any) -> None:
         pass  # the server's handle learns every scenario through the session's events
@@ -98,6 +106,7 @@ class _ViewsLink:
 
     def replay(self, episode: Any, title: str) -> None:
         self._link.send(("replay", episode, title, replay_braid(episode)))
+        self._outbox.put(timeline_message(episode, title))
 
     def leave_replay(self) -> None:
         self._link.send(("leave_replay",))
@@ -162,11 +171,21 @@ def _export(session: SandboxSession, link: _Link, lock: threading.Lock, request:
                 link.send(("export", request, None, None, "this session has no scenario yet"))
                 return
             path = Path(options["out_dir"]) / f"episode.{options['format']}"
+            crowd = session.crowd
+            crowd_report = crowd_metrics(crowd, episode) if crowd is not None else None
             if options["format"] == "npz":
                 episode.save(path)
+            elif options["format"] == "mcap":
+                report = episode_report(episode, crowd_report)
+                write_mcap(episode, path, palette=PALETTE, braid=braid_summary(
+                    episode, report["braid"]["agents"]))
             else:
+                data = {**episode.to_json(), **episode_report(episode, crowd_report)}
+                if crowd_report is not None:
+                    data["crowd"] = {k: crowd_report[k] for k in ("source", "pedestrians",
+                                                                  "dropped")}
                 with path.open("w", encoding="utf-8") as out:
-                    json.dump(episode.to_json(), out, ensure_ascii=False, allow_nan=False,
+                    json.dump(json_ready(data), out, ensure_ascii=False, allow_nan=False,
                               separators=(",", ":"))
             meta = {"name": episode.scenario.name, "n": episode.n,
                     "duration": episode.duration}
@@ -193,7 +212,7 @@ def worker_main(conn: Any, session_id: str, max_steps_per_s: Optional[float] = N
     outbox = Outbox(notify=wake.set)
     session = SandboxSession(session_id, outbox=outbox, max_steps_per_s=max_steps_per_s,
                              on_event=lambda kind, payload: link.send((kind, payload)))
-    views = _ViewsLink(link)
+    views = _ViewsLink(link, outbox)
     credits = threading.Semaphore(PAGE_CREDITS)
     stop = threading.Event()
     flusher = threading.Thread(target=_flush_loop, args=(outbox, link, wake, credits, stop),
@@ -232,6 +251,12 @@ def worker_main(conn: Any, session_id: str, max_steps_per_s: Optional[float] = N
                                  name="sandbox-render", daemon=True).start()
             elif kind == "replay_braid":  # a replay the server shows: its braid, computed here
                 link.send(("replay_braid", item[1], replay_braid(item[2])))
+                highlight = item[3] if len(item) > 3 else None
+                title = item[4] if len(item) > 4 else "replay"
+                try:
+                    outbox.put(timeline_message(item[2], title, highlight=highlight))
+                except Exception:  # noqa: BLE001 - the 3D replay goes on without the timeline
+                    log.exception("the replay's timeline failed")
             elif kind == "stop":
                 break
     finally:

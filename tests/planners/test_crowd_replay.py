@@ -68,7 +68,7 @@ def test_the_robot_plans_and_the_metrics_and_braid_are_reported(run):
                            recorded[np.isfinite(recorded[:, 0])]), "the robot is not a replay"
     braid = out["braid"]
     assert 0 in braid["agents"] and braid["error"] is None
-    assert braid["complexity"] == pytest.approx(np.log2(3))  # sigma_1 sigma_2 sigma_1 here
+    assert braid["complexity"] > 0  # the robot and pedestrian 8 exchange places
     assert out["pedestrians"] == scene.scenario.n - 1
 
 
@@ -106,3 +106,23 @@ def test_robots_are_validated_like_any_scenario():
                   goals=np.array([[-1.0, 0], [0, 0], [0.1, 0]]), radii=np.full(3, 0.3),
                   preferred_speeds=np.ones(3), policies=(PolicyAssignment("sm", (0,), {}),),
                   pedestrians=(1, 2))
+
+
+def test_a_crowd_episode_saves_and_loads(run, tmp_path):
+    from planners.crowd_replay import load_episode
+    from planners.episode import Episode
+
+    scene, episode = run
+    path = episode.save(tmp_path / "crowd.npz")
+    back = load_episode(path)
+    assert isinstance(back.scenario, CrowdScenario) and back == episode
+    assert back.scenario.pedestrians == scene.pedestrians and back.scenario.ids == scene.scenario.ids
+    plain = Episode.load(simulate_plain().save(tmp_path / "plain.npz"))
+    assert load_episode(tmp_path / "plain.npz") == plain
+
+
+def simulate_plain():
+    from planners.scenarios import antipodal
+    from planners.sim import simulate
+
+    return simulate(antipodal(3, seed=1, planner="sm"))

@@ -8,8 +8,12 @@ replays in the 3D view.
 - ``GET /api/sandbox/status`` — sessions running, the limit, the 3D view's state;
 - ``WS /api/sandbox/ws`` — one session per connection (:mod:`server.sandbox.protocol`); a
   closed connection stops and removes its session;
-- ``GET /api/sandbox/{session}/episode.npz|.json|.mp4`` — the run so far (the MP4 is rendered
-  by :func:`studies.legibility.render.render_stimulus`);
+- ``GET /api/sandbox/{session}/episode.npz|.json|.mcap|.mp4`` — the run so far (the JSON with
+  its braid word, complexity, windings and community metric set; the MCAP with Foxglove's
+  schemas, :mod:`planners.export_mcap`; the MP4 rendered by
+  :func:`studies.legibility.render.render_stimulus`);
+- ``GET /api/sandbox/crowds`` — the ETH/UCY recordings a ``crowd`` message may load, with
+  their pedestrian ids;
 - ``POST /api/sandbox/{session}/replay/session|upload|stimulus`` — show the run so far, an
   uploaded episode file, or a study stimulus (researchers only) in the session's 3D view, with
   a timeline slider; ``GET /api/sandbox/stimuli`` lists the stimuli (researchers only).
@@ -39,6 +43,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from starlette.background import BackgroundTask
 from starlette.concurrency import run_in_threadpool
 
+from planners.crowd_replay import load_episode
 from planners.episode import Episode, EpisodeFileError
 from planners.errors import SocnavError
 from server import crud
@@ -50,7 +55,7 @@ from server.sandbox.outbox import encode_message
 from server.sandbox.proxy import RenderRefused, SandboxUnavailable, SessionProxy
 from server.sandbox.runtime import SandboxRuntime
 from server.sandbox.uploads import UploadRefused, check_episode_npz
-from server.sandbox.translate import generator_catalog
+from server.sandbox.translate import crowd_catalog, generator_catalog
 from server.stimulus_rows import replayable, stimulus_description
 
 log = logging.getLogger(__name__)
@@ -149,6 +154,13 @@ def list_generators() -> dict[str, Any]:
     return {"generators": list(generator_catalog())}
 
 
+@router.get("/api/sandbox/crowds")
+def list_crowds() -> dict[str, Any]:
+    """The real crowds (ETH/UCY recordings) the sandbox can replay around planner agents: each
+    file's name, pedestrian ids, duration (s) and annotation step (s)."""
+    return {"crowds": crowd_catalog()}
+
+
 @router.get("/api/sandbox/status")
 def sandbox_status(runtime: SandboxDep) -> dict[str, Any]:
     bridge = runtime.bridge
@@ -228,6 +240,9 @@ async def sandbox_socket(websocket: WebSocket) -> None:
             except p.BadMessage as error:
                 session.put_page(p.ErrorOut(code="bad_message", message=str(error)).model_dump())
                 continue
+            if parsed.type == "cursor":  # the timeline cursor: the server's 3D views only
+                session.set_cursor(parsed.t)
+                continue
             session.submit(parsed)
             if sender.done():  # the socket is gone
                 break
@@ -294,8 +309,18 @@ def download_npz(session_id: str, runtime: SandboxDep) -> FileResponse:
 
 @router.get("/api/sandbox/{session_id}/episode.json", responses=_SESSION_ANSWERS)
 def download_json(session_id: str, runtime: SandboxDep) -> FileResponse:
-    """The run so far as JSON (:meth:`planners.episode.Episode.to_json`)."""
+    """The run so far as JSON (:meth:`planners.episode.Episode.to_json`) with its analysis:
+    ``braid`` (word, complexity, crossings), ``windings`` (``n x n``, revolutions) and
+    ``social_metrics`` (the community metric set, :mod:`planners.social_metrics`)."""
     return _export(runtime, session_id, "json", "application/json")
+
+
+@router.get("/api/sandbox/{session_id}/episode.mcap", responses=_SESSION_ANSWERS)
+def download_mcap(session_id: str, runtime: SandboxDep) -> FileResponse:
+    """The run so far as MCAP with Foxglove's schemas (opens in Foxglove Studio): scene
+    updates for the agents, goals and the space-time braid, a transform and a pose per agent
+    and sample (:func:`planners.export_mcap.write_mcap`)."""
+    return _export(runtime, session_id, "mcap", "application/octet-stream")
 
 
 @router.get("/api/sandbox/{session_id}/episode.mp4", responses={
@@ -330,9 +355,16 @@ def download_mp4(session_id: str, runtime: SandboxDep, red: Optional[int] = None
 # ------------------------------------------------------------------------------ replays
 
 
-def _replayed(session: SessionProxy, episode: Episode, title: str) -> dict[str, Any]:
-    views = session.show_replay(episode, title)
-    return {"title": title, "duration": episode.duration, "n": episode.n, "views": views}
+def _replayed(session: SessionProxy, episode: Episode, title: str,
+              highlight: Optional[tuple[int, int]] = None) -> dict[str, Any]:
+    """Show a replay in the session's 3D views and on its page's timeline. ``views``: how many
+    3D views show it now (a view that connects later gets it when it does)."""
+    try:
+        views = session.show_replay(episode, title, highlight)
+    except SandboxUnavailable as error:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(error)) from None
+    return {"title": title, "duration": episode.duration, "n": episode.n, "views": views,
+            "highlight": list(highlight) if highlight is not None else None}
 
 
 @router.post("/api/sandbox/{session_id}/replay/session", responses=_SESSION_ANSWERS)
@@ -374,7 +406,7 @@ def replay_upload(session_id: str, runtime: SandboxDep,
             raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT,
                                 f"{file.filename or 'the file'}: {error}") from None
         try:
-            episode = Episode.load(path)
+            episode = load_episode(path)  # a plain run's file, or a real crowd's
         except EpisodeFileError as error:
             message = str(error).replace(str(path), file.filename or "the file")
             raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, message) from None
@@ -457,4 +489,6 @@ def replay_stimulus(session_id: str, body: StimulusReplay, runtime: SandboxDep,
         episode = _stimulus_episode(body.study, data)
     except SocnavError as error:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
-    return _replayed(session, episode, f"stimulus {body.key} ({body.study})")
+    pair = (data.get("red"), data.get("blue"))
+    highlight = (int(pair[0]), int(pair[1])) if all(isinstance(i, int) for i in pair) else None
+    return _replayed(session, episode, f"stimulus {body.key} ({body.study})", highlight)
