@@ -133,6 +133,7 @@ def build_stimuli(body: StudyCreate, settings: Any, job: CreationJob) -> list[St
     build = build_stimulus_videos(
         count=body.stimulus_count, seed=body.stimulus_seed,
         candidates=max(body.candidates, body.stimulus_count), strict=False,
+        balance_planners=bool(getattr(body, "balance_planners", False)),
         workers=design_workers(),
         out_dir=Path(settings.data_dir) / "renders", size=body.video_size_px, fps=body.fps,
         progress=job.report)
@@ -157,6 +158,7 @@ def _run_build(app: Any, job: CreationJob, build: StimulusBuilder) -> None:
                     else DEMO_INSTRUCTIONS,
                     stimulus_seed=body.stimulus_seed, stimuli=rows, status=job.final_status)
                 _keep_design(session, study, job.design)
+                _apply_options(session, study, body)
         log.info("study %s created in %.1f s", body.slug, time.perf_counter() - started)
         with _jobs_lock:
             _jobs(app).pop(body.slug, None)
@@ -174,6 +176,19 @@ def _keep_design(session: Session, study: Any, design: Optional[dict[str, Any]])
     column (``Study.design``); commits."""
     if design is not None and hasattr(type(study), "design"):
         study.design = design
+        session.commit()
+
+
+def _apply_options(session: Session, study: Any, body: StudyCreate) -> None:
+    """The order options of the create form (``counterbalancing``, ``subset_count``: see
+    :class:`server.api.routes.admin.StudyCreateRequest`) set on the new study; commits."""
+    changed = False
+    for name in ("counterbalancing", "subset_count"):
+        value = getattr(body, name, None)
+        if value is not None and hasattr(type(study), name):
+            setattr(study, name, value)
+            changed = True
+    if changed:
         session.commit()
 
 

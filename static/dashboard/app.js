@@ -1,36 +1,38 @@
-// The researcher dashboard: login, the studies list (create / open / close, progress) and the
-// analysis page of a study (thesis Fig 5.8, drawn as SVG), with exports.
+// The researcher dashboard: login, the studies list (create / open / close, build progress)
+// and a study's pages: analysis (thesis Fig 5.8, drawn as SVG, with exports), stimuli,
+// participants, texts, run & links. Each page is a module; this one routes.
 //
-// Routes (location.hash): #/studies, #/studies/{slug}/analysis[?bots=1]
+// Routes (location.hash): #/studies, #/studies/{slug}/{analysis|stimuli|participants|texts|run}
+// (?bots=1 on the analysis).
 
 import { $, node } from "../common/dom.js";
-import { api, ApiError, errorText, setCsrf } from "../common/http.js";
-import { plot, fmt, fmtP } from "./plots.js";
+import { api, ApiError, setCsrf } from "../common/http.js";
+import { renderAnalysis } from "./analysis.js";
+import { renderParticipants } from "./participants.js";
+import { renderRun } from "./run.js";
+import { renderStimuli } from "./stimuli.js";
+import { renderTexts } from "./texts.js";
+import { clearFlash, duration, flash, setLoggedOutHandler, showError } from "./ui.js";
 
 let me = null;
 let pollTimer = null;
 
-const BLUE = "#2458c6", GREEN = "#1f9d55", RED = "#c8312b", GREY = "#6b7280";
+const PAGES = { analysis: renderAnalysis, stimuli: renderStimuli, participants: renderParticipants,
+  texts: renderTexts, run: renderRun };
 
 function showView(name) {
   for (const v of document.querySelectorAll(".view")) v.hidden = v.id !== `view-${name}`;
+  $("study-head").hidden = !(name in PAGES);
   document.body.dataset.view = name;
 }
 
-function flash(text, isError = false) {
-  const f = $("flash");
-  f.textContent = text;
-  f.className = isError ? "flash error" : "flash";
-  f.hidden = !text;
-  if (text && !isError) setTimeout(() => { if (f.textContent === text) f.hidden = true; }, 4000);
+function loggedOut() {
+  me = null;
+  setCsrf(null);
+  $("who").hidden = true;
+  showView("login");
 }
-
-function duration(seconds) {
-  if (seconds === null || seconds === undefined || !Number.isFinite(seconds)) return "–";
-  if (seconds < 90) return `${seconds.toFixed(0)} s`;
-  const m = Math.floor(seconds / 60), s = Math.round(seconds % 60);
-  return `${m} min ${String(s).padStart(2, "0")} s`;
-}
+setLoggedOutHandler(loggedOut);
 
 // ---------------------------------------------------------------- auth
 
@@ -59,6 +61,7 @@ $("login-form").addEventListener("submit", async (event) => {
     $("login-password").value = "";
     $("who").hidden = false;
     $("who-name").textContent = me.username;
+    clearFlash();
     if (!location.hash || location.hash === "#/login") location.hash = "#/studies";
     else route();
   } catch (error) {
@@ -70,16 +73,50 @@ $("login-form").addEventListener("submit", async (event) => {
 
 $("logout").addEventListener("click", async () => {
   try { await api("/api/auth/logout", { method: "POST" }); } catch { /* already logged out */ }
-  me = null;
-  setCsrf(null);
-  $("who").hidden = true;
+  loggedOut();
   location.hash = "#/login";
-  route();
 });
+
+// ---------------------------------------------------------------- the slug rule (the server's)
+
+/**
+ * The server's slug rule (a Python regular expression, GET /api/constants) as an HTML
+ * `pattern`: Chromium compiles `pattern` with the `v` flag, in which a `-` inside a class must
+ * be escaped; the anchors are implied. Returns null when it cannot be compiled (the server
+ * still checks).
+ */
+export function htmlPattern(serverPattern) {
+  const inner = serverPattern.replace(/^\^/, "").replace(/\$$/, "")
+    .replace(/\[([^\]]*)\]/g, (_, body) => `[${body.replace(/(^|[^\\])-(?=\]|$)/g, "$1\\-")}]`);
+  try {
+    new RegExp(`^(?:${inner})$`, "v");
+    return inner;
+  } catch {
+    return null;
+  }
+}
+
+async function loadSlugRule() {
+  try {
+    const constants = await api("/api/constants");
+    const pattern = constants.slug_pattern && htmlPattern(constants.slug_pattern);
+    if (pattern) $("create-slug").pattern = pattern;
+  } catch { /* the server checks the slug anyway */ }
+}
 
 // ---------------------------------------------------------------- studies
 
 let studiesRequest = 0;
+
+/** Where a build stands, saying what is counted. */
+export function creationText(creation) {
+  if (!creation) return "creating";
+  const { stage, done = 0, total = 0 } = creation;
+  if (stage === "designing") return `designing: ${done} of at most ${total} candidate episodes simulated`;
+  if (stage === "rendering") return `rendering videos: ${done} of ${total} done`;
+  if (stage === "saving") return "saving the study";
+  return "waiting for another build";
+}
 
 async function renderStudies() {
   showView("studies");
@@ -89,15 +126,16 @@ async function renderStudies() {
   try {
     studies = await api("/api/admin/studies");
   } catch (error) {
-    return handleError(error);
+    return showError(error);
   }
   if (mine !== studiesRequest) return;
   if (!Array.isArray(studies)) studies = studies.studies || [];
   $("studies-empty").hidden = studies.length > 0;
   body.replaceChildren(...studies.map(studyRow));
   clearTimeout(pollTimer);
-  if (!studies.some((s) => s.status === "creating")) $("create-status").textContent = "";
-  if (studies.some((s) => s.status === "creating")) {
+  const building = studies.some((s) => s.status === "creating");
+  if (!building) $("create-status").textContent = "";
+  if (building) {
     // A study being created: poll its status until its stimuli are rendered.
     pollTimer = setTimeout(() => { if (document.body.dataset.view === "studies") renderStudies(); }, 1500);
   }
@@ -108,11 +146,16 @@ function studyRow(study) {
   const slug = study.slug;
   const ready = study.status === "open" || study.status === "closed";
   const action = study.status === "open" ? "close" : "open";
-  const statusText = study.status === "creating" && study.creation
-    ? `creating ${study.creation.done ?? 0}/${study.creation.total ?? "?"}` : study.status;
+  const c = study.creation;
+  const statusText = study.status === "creating" ? creationText(c) : study.status;
+  const page = (name) => `#/studies/${encodeURIComponent(slug)}/${name}`;
+  const progressBar = study.status === "creating" && c && c.stage === "rendering" && c.total
+    ? node("progress", { max: c.total, value: c.done, class: "build-progress" }) : null;
   return node("tr", { dataset: { slug } },
-    node("td", {}, node("div", {}, study.title), node("div", { class: "slug" }, slug)),
-    node("td", {}, node("span", { class: `status ${study.status}`, title: study.error || "" }, statusText)),
+    node("td", {}, node("div", {}, ready ? node("a", { href: page("analysis") }, study.title) : study.title),
+      node("div", { class: "slug" }, slug)),
+    node("td", {}, node("span", { class: `status ${study.status}`, title: study.error || (c && c.message) || "" }, statusText),
+      progressBar, study.status === "failed" && study.error ? node("div", { class: "error small" }, study.error) : null),
     node("td", { class: "num" }, study.stimulus_count ?? study.trial_count ?? "–"),
     node("td", { class: "num" }, p.started ?? "–"),
     node("td", { class: "num" }, p.completed ?? "–"),
@@ -121,7 +164,9 @@ function studyRow(study) {
     node("td", { class: "actions" },
       ready ? node("button", { class: `study-${action}`, onclick: () => setStatus(slug, action) },
         action === "open" ? "Open" : "Close") : null,
-      ready ? node("a", { class: "button", href: `#/studies/${encodeURIComponent(slug)}/analysis` }, "Analysis") : null,
+      ready ? node("a", { class: "button", href: page("analysis") }, "Analysis") : null,
+      ready ? node("a", { class: "button", href: page("stimuli") }, "Stimuli") : null,
+      ready ? node("a", { class: "button", href: page("participants") }, "Participants") : null,
       ready ? node("a", { class: "button", href: `/study/${encodeURIComponent(slug)}`, target: "_blank", rel: "noopener" }, "Participant link") : null,
     ));
 }
@@ -132,270 +177,108 @@ async function setStatus(slug, action) {
     flash(`Study ${slug} is ${action === "open" ? "open" : "closed"}.`);
     renderStudies();
   } catch (error) {
-    handleError(error);
+    showError(error);
   }
 }
 
+$("create-counterbalancing").addEventListener("change", (event) => {
+  $("create-subsets-label").hidden = event.target.value !== "subsets";
+});
+
 $("create-form").addEventListener("submit", async (event) => {
   event.preventDefault();
-  const form = new FormData(event.target);
+  const formEl = event.target;
+  const error = $("create-error");
+  error.hidden = true;
+  const slug = $("create-slug");
+  if (!formEl.checkValidity()) {
+    // the browser's own checks (the slug's pattern is the server's rule), as sentences
+    const bad = [...formEl.elements].filter((e) => e.willValidate && !e.validity.valid);
+    error.textContent = bad.map((e) => {
+      const label = e.closest("label")?.firstChild?.textContent.trim() || e.name;
+      if (e === slug && e.validity.patternMismatch) {
+        return `Slug must be lower-case letters, digits, '-' and '_' only, starting with a letter or digit, at most 64 characters (“${e.value}” is not).`;
+      }
+      if (e.validity.valueMissing) return `${label} is required.`;
+      return `${label}: ${e.validationMessage}`;
+    }).join(" ");
+    error.hidden = false;
+    bad[0]?.focus();
+    return;
+  }
+  const form = new FormData(formEl);
   const body = {
     slug: form.get("slug").trim(),
     title: form.get("title").trim(),
     stimulus_count: Number(form.get("stimulus_count")),
     stimulus_seed: Number(form.get("stimulus_seed")),
     completion_code: form.get("completion_code").trim(),
+    counterbalancing: form.get("counterbalancing"),
+    catch_trials: Number(form.get("catch_trials") || 0),
+    balance_planners: form.get("balance_planners") === "on",
   };
+  if (body.counterbalancing === "subsets") body.subset_count = Number(form.get("subset_count"));
   const redirect = String(form.get("redirect_url") || "").trim();
   if (redirect) body.redirect_url = redirect;
-  $("create-status").textContent = "Creating…";
+  $("create-status").textContent = "Sending…";
   try {
     const study = await api("/api/admin/studies", { method: "POST", body });
     $("create-status").textContent = study.status === "creating"
-      ? "Designing and rendering the stimuli in the background…" : "Created.";
-    event.target.reset();
+      ? "Designing and rendering the videos in the background; the table shows how far." : "Created.";
+    clearFlash();
+    formEl.reset();
+    $("create-subsets-label").hidden = true;
     renderStudies();
-  } catch (error) {
+  } catch (err) {
     $("create-status").textContent = "";
-    handleError(error);
+    showError(err, error);
   }
 });
 
-// ---------------------------------------------------------------- analysis
+// ---------------------------------------------------------------- a study's pages
 
-let currentTab = "fits";
-for (const tab of document.querySelectorAll(".tabs a")) {
-  tab.addEventListener("click", (event) => {
-    event.preventDefault();
-    currentTab = tab.dataset.tab;
-    for (const t of document.querySelectorAll(".tabs a")) t.classList.toggle("active", t === tab);
-    for (const pane of document.querySelectorAll(".tab")) pane.hidden = pane.id !== `tab-${currentTab}`;
-  });
-}
+let headRequest = 0;
 
-$("include-bots").addEventListener("change", (event) => {
-  const [path] = location.hash.split("?");
-  location.hash = event.target.checked ? `${path}?bots=1` : path;
-});
-
-/** A fit of studies.legibility.analysis → {x, y, lower, upper} for plot(), or null. */
-function fitLine(fit) {
-  if (!fit || fit.status !== "ok" || !fit.band) return null;
-  const { x, fit: y, lower, upper } = fit.band;
-  if (!Array.isArray(x) || !Array.isArray(y)) return null;
-  return { x, y, lower, upper };
-}
-
-function fitNotes(label, fit, reference) {
-  if (!fit || fit.status !== "ok") return [`${label}: ${fit ? fit.message || fit.status : "no fit"}`];
-  const notes = [`${label}: slope = ${fmt(fit.slope, 4)}, t = ${fmt(fit.t, 2)}, ${fmtP(fit.p)}`];
-  const level = fit.band && fit.band.level ? Math.round(fit.band.level * 100) : 95;
-  notes.push(`${fit.method} · intercept = ${fmt(fit.intercept, 4)} · n = ${fit.n} videos · ${level}% band of the mean`);
-  if (reference) {
-    const p = typeof reference.p === "number" ? fmtP(reference.p) : `p ${reference.p}`;
-    notes.push(`thesis: slope = ${reference.slope}, t = ${reference.t}, ${p}`);
+/** The study's heading and tabs (title, status, the page in view). */
+async function renderHead(slug, pageName) {
+  const mine = ++headRequest;
+  $("study-slug").textContent = slug;
+  for (const a of $("study-tabs").querySelectorAll("a")) {
+    a.href = `#/studies/${encodeURIComponent(slug)}/${a.dataset.page}`;
+    a.classList.toggle("active", a.dataset.page === pageName);
+    if (a.dataset.page === pageName) a.setAttribute("aria-current", "page"); else a.removeAttribute("aria-current");
   }
-  return notes;
-}
-
-let analysisRequest = 0;
-
-async function renderAnalysis(slug, includeBots) {
-  const mine = ++analysisRequest;
-  showView("analysis");
-  $("include-bots").checked = includeBots;
-  $("analysis-title").textContent = `Analysis · ${slug}`;
-  const base = `/api/admin/studies/${encodeURIComponent(slug)}`;
-  const botsQuery = `?include_bots=${includeBots ? "true" : "false"}`;
-  $("export-csv").href = `${base}/export.csv${botsQuery}`;
-  $("export-json").href = `${base}/export.json${botsQuery}`;
-  $("analysis-error").hidden = true;
-  $("analysis-notes").hidden = true;
-  $("analysis-summary").textContent = "Computing…";
-  renderParticipantIssues(slug);
-  for (const id of ["plot-correct-time", "plot-passing-time", "plot-error-rate", "mixed-model"]) $(id).replaceChildren();
-  drawPlannerMix(base, mine);
-
-  let a;
   try {
-    a = await api(`${base}/analysis${botsQuery}`);
+    const study = await api(`/api/admin/studies/${encodeURIComponent(slug)}`);
+    if (mine !== headRequest) return null;
+    $("study-title").textContent = study.title;
+    const status = $("study-status");
+    status.textContent = study.status;
+    status.className = `status ${study.status}`;
+    return study;
   } catch (error) {
-    if (mine !== analysisRequest) return;
-    $("analysis-summary").textContent = "";
-    return handleError(error, $("analysis-error"));
+    if (mine === headRequest) showError(error);
+    return null;
   }
-  if (mine === analysisRequest) drawAnalysis(a);
-}
-
-/** The study's planner mix: which planner made how many videos over which complexities (a
- * planner confounded with complexity shows here), and each video's planner variant. */
-async function drawPlannerMix(base, mine) {
-  const box = $("planner-mix");
-  box.replaceChildren();
-  let data;
-  try { data = await api(`${base}/stimuli`); } catch { return; }
-  if (mine !== analysisRequest) return;
-  const trials = (data.stimuli || []).filter((s) => !s.practice)
-    .sort((a, b) => a.complexity - b.complexity);
-  if (!trials.length) return;
-  const variant = (s) => {
-    const params = (s.description && s.description.params) || {};
-    const keys = Object.keys(params).sort();
-    return keys.length ? `${s.planner}:${keys.map((k) => `${k}=${params[k]}`).join(",")}` : s.planner;
-  };
-  const mix = new Map();
-  for (const s of trials) {
-    const m = mix.get(s.planner) || { n: 0, lo: Infinity, hi: -Infinity };
-    m.n += 1; m.lo = Math.min(m.lo, s.complexity); m.hi = Math.max(m.hi, s.complexity);
-    mix.set(s.planner, m);
-  }
-  box.append(node("p", { class: "planner-mix-line" }, `Planner mix (${trials.length} videos): `
-    + [...mix].map(([p, m]) => `${p} ${m.n} (complexity ${fmt(m.lo)}–${fmt(m.hi)})`).join(" · ")),
-  node("details", {}, node("summary", {}, "Videos by complexity and planner"),
-    node("table", { class: "coef planner-mix-table" },
-      node("thead", {}, node("tr", {}, ...["video", "planner", "complexity", "duration"].map((h) => node("th", {}, h)))),
-      node("tbody", {}, ...trials.map((s) => node("tr", {}, node("td", {}, s.key),
-        node("td", {}, variant(s)), node("td", {}, fmt(s.complexity)), node("td", {}, duration(s.duration_s))))))));
-}
-
-/** Identity conflicts (with a release button each) and refused answers of a study. */
-async function renderParticipantIssues(slug) {
-  const base = `/api/admin/studies/${encodeURIComponent(slug)}`;
-  let conflicts, refused;
-  try {
-    [conflicts, refused] = await Promise.all([api(`${base}/participants/conflicts`), api(`${base}/quarantine`)]);
-  } catch (error) {
-    return handleError(error);
-  }
-  const when = (iso) => (iso ? new Date(iso).toLocaleString() : "–");
-  $("conflicts-empty").hidden = conflicts.length > 0;
-  $("conflicts-body").replaceChildren(...conflicts.map((c) => node("tr", { dataset: { participant: c.participant_id } },
-    node("td", {}, c.prolific_pid ?? "–"),
-    node("td", { class: "num" }, c.conflicts),
-    node("td", {}, when(c.last_conflict_at)),
-    node("td", {}, c.completed ? "completed" : c.released_until ? `released until ${when(c.released_until)}` : "in progress"),
-    node("td", { class: "actions" }, c.completed ? null : node("button", {
-      class: "release",
-      onclick: async () => {
-        try {
-          await api(`${base}/participants/${c.participant_id}/release`, { method: "POST" });
-          flash(`Released ${c.prolific_pid}: their next visit continues their session.`);
-        } catch (error) {
-          handleError(error);
-        }
-        renderParticipantIssues(slug);
-      },
-    }, "Release")))));
-  $("quarantine-empty").hidden = refused.length > 0;
-  $("quarantine-body").replaceChildren(...refused.map((q) => node("tr", {},
-    node("td", {}, q.prolific_pid ?? `#${q.participant_id}`),
-    node("td", { class: "num" }, q.trial_index ?? "–"),
-    node("td", { class: "num" }, q.status),
-    node("td", { title: JSON.stringify(q.body) }, q.detail),
-    node("td", {}, when(q.reported_at)))));
-}
-
-function drawAnalysis(a) {
-  const ref = a.reference || {};
-  $("analysis-summary").textContent = [
-    `${a.n_rows ?? 0} responses`, `${a.n_participants ?? 0} participants`, `${a.n_stimuli ?? 0} videos`,
-    a.include_bots ? "bots included" : "bots excluded",
-  ].join(" · ");
-  const messages = a.messages || [];
-  const notes = $("analysis-notes");
-  notes.hidden = messages.length === 0;
-  notes.querySelector("summary").textContent = `${messages.length} note${messages.length === 1 ? "" : "s"} from the analysis`;
-  notes.querySelector("ul").replaceChildren(...messages.map((m) => node("li", {}, m)));
-
-  const per = a.stimuli || [];
-  const label = (s) => `${s.stimulus_id}: complexity ${fmt(s.complexity)}, ${s.n_responses} answers`;
-  plot($("plot-correct-time"), {
-    title: "(a) Median time of a correct answer vs complexity",
-    xLabel: "Complexity Index",
-    yLabel: "median correct time / video length",
-    series: [{ name: "videos (median correct time)", color: BLUE, marker: "cross",
-      points: per.map((s) => ({ x: s.complexity, y: s.median_correct_time_norm, title: label(s) })) }],
-    fits: [{ ...(fitLine(a.correct_time_fit) || {}), color: BLUE, name: "robust fit, 95% band" }],
-    notes: fitNotes("Robust linear fit", a.correct_time_fit, ref.correct_time_fit),
-  });
-  plot($("plot-passing-time"), {
-    title: "(b) Time of passing vs complexity",
-    xLabel: "Complexity Index",
-    yLabel: "passing time / video length",
-    series: [{ name: "videos (red-blue passing)", color: GREEN, marker: "circle",
-      points: per.map((s) => ({ x: s.complexity, y: s.passing_time_norm, title: label(s) })) }],
-    fits: [{ ...(fitLine(a.passing_time_fit) || {}), color: GREEN, name: "robust fit, 95% band" }],
-    notes: [...fitNotes("Robust linear fit", a.passing_time_fit, ref.passing_time_fit),
-      ...(a.passing_time_fit && a.passing_time_fit.ols && Number.isFinite(a.passing_time_fit.ols.slope)
-        ? [`OLS for comparison: slope = ${fmt(a.passing_time_fit.ols.slope, 4)}, t = ${fmt(a.passing_time_fit.ols.t, 2)}, ${fmtP(a.passing_time_fit.ols.p)}`]
-        : [])],
-  });
-  const e = a.error_rate || {};
-  const refE = ref.error_rate || {};
-  plot($("plot-error-rate"), {
-    title: "(c) Error rate vs complexity",
-    xLabel: "Complexity Index",
-    yLabel: "share of wrong answers",
-    yDomain: [-0.04, 1.04],
-    series: [{ name: "videos", color: RED, marker: "square",
-      points: per.map((s) => ({ x: s.complexity, y: s.error_rate, title: label(s) })) }],
-    notes: e.status === "ok" ? [
-      `Pearson r = ${fmt(e.pearson_r, 3)} (r² = ${fmt(e.pearson_r2, 4)}), ${fmtP(e.pearson_p)}`,
-      `Spearman ρ = ${fmt(e.spearman_rho, 3)}, ${fmtP(e.spearman_p)} · n = ${e.n} videos`,
-      refE.pearson_r2 !== undefined ? `thesis: "r² = ${refE.pearson_r2}", p = ${refE.p}` : null,
-    ].filter(Boolean) : [`Error rate: ${e.message || e.status || "not computed"}`],
-  });
-  drawMixed(a.mixed_model);
-}
-
-function drawMixed(m) {
-  const box = $("mixed-model");
-  box.replaceChildren(node("h2", {}, "(d) Mixed model: normalised time of correct answers"));
-  if (!m) { box.append(node("p", { class: "muted" }, "No mixed model.")); return; }
-  box.append(node("p", {}, node("code", {}, "response_s / duration_s ~ complexity + (1 | participant)"),
-    " ", node("span", { class: "muted" }, m.method || "")));
-  if (m.status !== "ok") box.append(node("p", { class: "muted" }, `${m.status}: ${m.message || ""}`));
-  const pooled = m.pooled_ols_cluster;
-  if (Number.isFinite(m.slope)) {
-    box.append(node("table", { class: "coef" },
-      node("thead", {}, node("tr", {}, ...["term", "estimate", "std. error", "z", "p"].map((h) => node("th", {}, h)))),
-      node("tbody", {},
-        node("tr", {}, node("td", {}, "intercept"), node("td", {}, fmt(m.intercept, 4)), node("td", {}, "–"), node("td", {}, "–"), node("td", {}, "–")),
-        node("tr", { class: "slope" }, node("td", {}, "complexity (slope)"), node("td", {}, fmt(m.slope, 4)),
-          node("td", {}, fmt(m.slope_se, 4)), node("td", {}, fmt(m.z, 2)), node("td", {}, fmtP(m.p))),
-        ...(pooled && pooled.status === "ok" ? [node("tr", { class: "pooled" },
-          node("td", {}, "slope, pooled OLS (participant-clustered SE)"), node("td", {}, fmt(pooled.slope, 4)),
-          node("td", {}, fmt(pooled.slope_se, 4)), node("td", {}, fmt(pooled.z, 2)), node("td", {}, fmtP(pooled.p)))] : []))));
-  }
-  const facts = [["participants (groups)", m.n_groups], ["correct answers", m.n_obs],
-    ["participant variance", fmt(m.group_variance, 5)], ["residual variance", fmt(m.residual_variance, 5)],
-    ["converged", m.converged === undefined ? "–" : String(m.converged)]];
-  if (m.status === "ok" && m.message) facts.push(["notes", m.message]);
-  box.append(node("dl", { class: "kv" }, ...facts.flatMap(([k, v]) => [node("dt", {}, k), node("dd", {}, v ?? "–")])));
 }
 
 // ---------------------------------------------------------------- routing
-
-function handleError(error, where) {
-  if (error instanceof ApiError && error.status === 401) {
-    me = null;
-    $("who").hidden = true;
-    showView("login");
-    return;
-  }
-  const text = error instanceof ApiError ? `Error ${error.status}: ${errorText(error)}` : errorText(error);
-  if (where) { where.textContent = text; where.hidden = false; } else flash(text, true);
-}
 
 async function route() {
   clearTimeout(pollTimer);
   if (!me) { showView("login"); $("login-username").focus(); return; }
   const [path, queryString] = (location.hash.replace(/^#/, "") || "/studies").split("?");
   const query = new URLSearchParams(queryString || "");
-  const m = path.match(/^\/studies\/([^/]+)\/analysis$/);
-  if (m) return renderAnalysis(decodeURIComponent(m[1]), query.get("bots") === "1");
+  const m = path.match(/^\/studies\/([^/]+)\/([a-z]+)$/);
+  if (m && m[2] in PAGES) {
+    const slug = decodeURIComponent(m[1]);
+    showView(m[2]);
+    const study = renderHead(slug, m[2]);
+    return PAGES[m[2]](slug, { query, study });
+  }
   return renderStudies();
 }
 
 window.addEventListener("hashchange", route);
-loadMe().then(route).catch((error) => flash(errorText(error), true));
+loadSlugRule();
+loadMe().then(route).catch((error) => showError(error));

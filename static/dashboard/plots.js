@@ -7,12 +7,15 @@
 //     fits:   [{name, color, x: [...], y: [...], lower?: [...], upper?: [...]}],  // line + band
 //     notes:  ["slope = …", …],   // shown as the figure caption
 //     xDomain?, yDomain?: [min, max],
+//     yFloor?: a value nothing is drawn below (bands clipped to it; e.g. 0 for times),
+//     yTicks?: [{value, label}],  // named ticks instead of numbers (a categorical axis)
+//     width?, height?, margin?: {left, ...}   // the SVG's size (default 640 x 400)
 //   }
 // Elements carry classes for tests and styling: .point, .fit-line, .ci-band, .axis.
 
 const SVG = "http://www.w3.org/2000/svg";
-const W = 640, H = 400;
-const M = { top: 50, right: 22, bottom: 52, left: 66 };
+const WIDTH = 640, HEIGHT = 400;
+const MARGIN = { top: 50, right: 22, bottom: 52, left: 66 };
 
 function el(name, attrs = {}, text) {
   const node = document.createElementNS(SVG, name);
@@ -72,13 +75,19 @@ function marker(kind, x, y, color, title, cls = "point") {
 
 export function plot(figure, spec) {
   figure.replaceChildren();
+  const W = spec.width || WIDTH, H = spec.height || HEIGHT;
+  const M = { ...MARGIN, ...(spec.margin || {}) };
   const series = spec.series || [];
-  const fits = (spec.fits || []).filter((f) => f && Array.isArray(f.x) && f.x.length >= 2);
+  const floor = Number.isFinite(spec.yFloor) ? spec.yFloor : null;
+  const clipToFloor = (values) => (floor === null || !Array.isArray(values) ? values : values.map((v) => Math.max(floor, v)));
+  const fits = (spec.fits || []).filter((f) => f && Array.isArray(f.x) && f.x.length >= 2)
+    .map((f) => ({ ...f, lower: clipToFloor(f.lower), upper: clipToFloor(f.upper) }));
   const xs = [], ys = [];
   for (const s of series) for (const p of s.points) { xs.push(p.x); ys.push(p.y); }
   for (const f of fits) { xs.push(...f.x); ys.push(...f.y, ...(f.lower || []), ...(f.upper || [])); }
   const [x0, x1] = spec.xDomain || extent(xs);
-  const [y0, y1] = spec.yDomain || extent(ys, 0.08);
+  let [y0, y1] = spec.yDomain || extent(ys, 0.08);
+  if (floor !== null && !spec.yDomain && y0 < floor) y0 = floor - (y1 - floor) * 0.03;
   const px = (x) => M.left + ((x - x0) / (x1 - x0)) * (W - M.left - M.right);
   const py = (y) => H - M.bottom - ((y - y0) / (y1 - y0)) * (H - M.top - M.bottom);
 
@@ -100,10 +109,11 @@ export function plot(figure, spec) {
     axis.append(el("line", { x1: px(t), x2: px(t), y1: M.top, y2: H - M.bottom, class: "grid" }));
     axis.append(el("text", { x: px(t), y: H - M.bottom + 18, "text-anchor": "middle" }, fmt(t, 2)));
   }
-  for (const t of ticks(y0, y1, 5)) {
+  const yTicks = spec.yTicks || ticks(y0, y1, 5).map((t) => ({ value: t, label: fmt(t, 3) }));
+  for (const { value: t, label } of yTicks) {
     if (t < y0 || t > y1) continue;
     axis.append(el("line", { x1: M.left, x2: W - M.right, y1: py(t), y2: py(t), class: "grid" }));
-    axis.append(el("text", { x: M.left - 8, y: py(t) + 4, "text-anchor": "end" }, fmt(t, 3)));
+    axis.append(el("text", { x: M.left - 8, y: py(t) + 4, "text-anchor": "end" }, label));
   }
   axis.append(el("rect", { x: M.left, y: M.top, width: W - M.left - M.right, height: H - M.top - M.bottom, class: "frame" }));
   if (spec.xLabel) axis.append(el("text", { x: (M.left + W - M.right) / 2, y: H - 12, "text-anchor": "middle", class: "label" }, spec.xLabel));

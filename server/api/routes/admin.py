@@ -7,6 +7,16 @@ state-changing request without the CSRF header. A missing study is 404, a slug t
 
 Creating a study (``POST /api/admin/studies``) starts a background build
 (:mod:`server.study_build`) and answers 202 at once with ``status: "creating"``; poll the list.
+Its body may also set the order (``counterbalancing``, ``subset_count``), the attention checks
+(``catch_trials``) and ``balance_planners`` (:class:`StudyCreateRequest`).
+
+``GET /studies/{slug}/stimuli.zip`` streams the whole stimulus set: ``manifest.json`` (the study,
+its design report with warnings, every stimulus as ``GET .../stimuli`` lists it, with its file
+in the archive) and ``videos/NN-KEY.mp4``; at most :data:`ZIP_MAX_BYTES` of videos.
+
+The analysis' per-video entries name their video (``key``, ``planner``), and
+``stimulus_set`` gives the passing time of every scored video with its robust fit: it depends
+on the videos only, so it is drawn before anyone answers.
 
 Bots (participants enrolled with ``bot: true``) are left out of progress and analysis unless
 ``include_bots=true``; exports include them unless ``include_bots=false``, with an ``is_bot``
@@ -20,15 +30,23 @@ from __future__ import annotations
 import logging
 from typing import Annotated
 
+import io
+import json
+import zipfile
+from pathlib import Path
+from typing import Any, Iterator, Literal, Optional
+
 from fastapi import APIRouter, Path as PathParam, Query, Request, status
 from fastapi.responses import JSONResponse, StreamingResponse
+from pydantic import Field
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from server.api.methods import AllowAllMethodsRoute
 from server import crud, export, study_build
 from server.api.deps import ReadSessionDep, ResearcherDep, SessionDep, SettingsDep
-from server.errors import NotFound
-from server.models import Study, utcnow
+from server.errors import NotFound, Unprocessable
+from server.models import Stimulus, Study, utcnow
 from server.schemas import (IdentityConflictPublic, ProgressPublic, QuarantinedAnswerPublic,
                             ReleasePublic, StudyAdminPublic, StudyCreate, StudyStimuliPublic)
 
@@ -49,9 +67,26 @@ class CSVResponse(StreamingResponse):
 
 Slug = Annotated[str, PathParam(pattern=r"^[A-Za-z0-9_-]{1,64}$")]
 IncludeBots = Annotated[bool, Query(description="count synthetic participants too")]
-IncludeRewatched = Annotated[bool, Query(
+IncludeRewatched = Annotated[Optional[bool], Query(
     description="keep responses whose video was presented again after a reload "
-                "(presentations > 1)")]
+                "(presentations > 1); default: the study's include_rewatched setting")]
+
+#: The most video bytes one ``stimuli.zip`` carries (a study of 200 720p videos is ~150 MB).
+ZIP_MAX_BYTES = 2 * 1024**3
+
+
+class StudyCreateRequest(StudyCreate):
+    """``POST /api/admin/studies``: :class:`~server.schemas.StudyCreate` plus the options the
+    build applies to the new study (the same as ``PUT .../settings`` and
+    ``POST .../catch-trials`` later)."""
+
+    counterbalancing: Literal["shuffle", "latin_square", "subsets"] = "shuffle"
+    subset_count: Optional[int] = Field(None, ge=2, le=50, strict=True,
+                                        description="with counterbalancing 'subsets'")
+    catch_trials: int = Field(0, ge=0, le=6, strict=True,
+                              description="attention checks (catch trials) added to the set")
+    balance_planners: bool = Field(True, strict=True,
+                                   description="spread the planners over the complexity range")
 
 
 def _study(session: Session, slug: str) -> Study:
@@ -71,10 +106,15 @@ def list_studies(researcher: ResearcherDep, request: Request, session: ReadSessi
 @router.post("/studies", response_model=StudyAdminPublic, status_code=status.HTTP_202_ACCEPTED,
              responses={400: {"description": "the body is not parsable JSON"},
                         409: {"description": "the slug is taken (or being built)"}})
-def create_study(body: StudyCreate, researcher: ResearcherDep, request: Request,
+def create_study(body: StudyCreateRequest, researcher: ResearcherDep, request: Request,
                  settings: SettingsDep) -> StudyAdminPublic:
     """Start building a study in the background: 202 with ``status: "creating"`` (poll the list)."""
     # looked up at request time, so a test can swap study_build.build_stimuli for a fast one
+    if body.counterbalancing == "subsets" and body.subset_count is None:
+        raise Unprocessable("Subsets: give how many (2 to 50) with counterbalancing 'subsets'.")
+    if body.subset_count is not None and body.subset_count > body.stimulus_count:
+        raise Unprocessable(f"Subsets: at most one per video ({body.stimulus_count}), "
+                      f"not {body.subset_count}.")
     job = study_build.start_build(request.app, body, build=study_build.build_stimuli)
     log.info("researcher %s started building study %s", researcher.username, body.slug)
     return job.public(settings.base_url)
@@ -125,6 +165,92 @@ def stimuli(slug: Slug, researcher: ResearcherDep, session: ReadSessionDep) -> S
     return result
 
 
+class ZipResponse(StreamingResponse):
+    """A zip download (documented as ``application/zip``)."""
+
+    media_type = "application/zip"
+
+
+class _Sink(io.RawIOBase):
+    """A write-only, non-seekable file that keeps what is written until it is drained (a zip
+    written through it streams: :mod:`zipfile` then uses data descriptors)."""
+
+    def __init__(self) -> None:
+        self.chunks: list[bytes] = []
+        self.offset = 0
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, data: Any) -> int:
+        chunk = bytes(data)
+        self.chunks.append(chunk)
+        self.offset += len(chunk)
+        return len(chunk)
+
+    def tell(self) -> int:
+        return self.offset
+
+    def drain(self) -> bytes:
+        out, self.chunks = b"".join(self.chunks), []
+        return out
+
+
+def _zip_chunks(manifest: dict[str, Any], files: list[tuple[str, Path]],
+                chunk_size: int = 1 << 20) -> Iterator[bytes]:
+    """A zip of ``manifest.json`` then ``files`` (``(name in the archive, path)``), stored (the
+    videos are compressed already), yielded as it is written, ``chunk_size`` bytes at a time."""
+    sink = _Sink()
+    with zipfile.ZipFile(sink, "w", compression=zipfile.ZIP_STORED) as archive:
+        archive.writestr("manifest.json", json.dumps(manifest, indent=2, sort_keys=True))
+        yield sink.drain()
+        for name, path in files:
+            with path.open("rb") as source, archive.open(name, "w", force_zip64=True) as target:
+                while chunk := source.read(chunk_size):
+                    target.write(chunk)
+                    yield sink.drain()
+    yield sink.drain()
+
+
+@router.get("/studies/{slug}/stimuli.zip", response_class=ZipResponse, responses={
+    **_NOT_FOUND, 200: {"description": "manifest.json and every video (videos/NN-KEY.mp4)",
+                        "content": {"application/zip": {"schema": {"type": "string",
+                                                                   "format": "binary"}}}},
+    409: {"description": "a video file is missing, or the set is larger than the zip allows"}})
+def stimuli_zip(slug: Slug, researcher: ResearcherDep, session: ReadSessionDep,
+                settings: SettingsDep) -> ZipResponse:
+    """The study's whole stimulus set as one zip, streamed: ``manifest.json`` (the study, its
+    design report and warnings, every stimulus with its ground truth and its file here) and the
+    videos."""
+    from server.errors import Conflict
+
+    listing = crud.study_stimuli_public(session, slug)
+    if listing is None:
+        raise NotFound(f"no study {slug!r}")
+    study = _study(session, slug)
+    stimuli_dir = Path(settings.stimuli_dir)
+    files, entries, total = [], [], 0
+    for item in listing.stimuli:
+        path = stimuli_dir / item.file_name
+        if not path.is_file():
+            raise Conflict(f"the video of stimulus {item.key!r} ({item.file_name}) is missing "
+                           f"from the stimulus folder")
+        total += path.stat().st_size
+        if total > ZIP_MAX_BYTES:
+            raise Conflict(f"the stimulus set is larger than {ZIP_MAX_BYTES // 1024**2} MB; "
+                           "copy the stimulus folder instead")
+        safe_key = "".join(c if c.isalnum() or c in "-_." else "_" for c in item.key)[:80]
+        name = f"videos/{item.position:03d}-{safe_key}.mp4"
+        files.append((name, path))
+        entries.append({**item.model_dump(mode="json"), "file_in_zip": name})
+    manifest = {"study": study.slug, "title": study.title, "exported_at": utcnow().isoformat(),
+                "stimulus_seed": study.stimulus_seed, "design": study.design,
+                "stimuli": entries}
+    return ZipResponse(_zip_chunks(manifest, files), headers={
+        "Cache-Control": "no-store",
+        "Content-Disposition": f'attachment; filename="{study.slug}-stimuli.zip"'})
+
+
 @router.get("/studies/{slug}/analysis", responses=_NOT_FOUND)
 def analysis(slug: Slug, researcher: ResearcherDep, session: ReadSessionDep,
              include_bots: IncludeBots = False,
@@ -136,10 +262,58 @@ def analysis(slug: Slug, researcher: ResearcherDep, session: ReadSessionDep,
     ``include_rewatched=true``; ``n_rewatched_excluded`` and a message say how many.
     """
     study = _study(session, slug)
+    if include_rewatched is None:
+        include_rewatched = bool(study.include_rewatched)
     rows = crud.response_rows(session, study, include_bots=include_bots)
     payload = export.analysis_body(study.slug, rows, include_bots=include_bots,
                                    include_rewatched=include_rewatched)
+    if isinstance(payload, dict):
+        _name_the_videos(session, study, payload)
     return JSONResponse(payload, headers={"Cache-Control": "no-store"})
+
+
+def _scored_stimuli(session: Session, study: Study) -> list[Stimulus]:
+    """The study's scored stimuli (no practice, no attention checks), by position."""
+    query = select(Stimulus).where(Stimulus.study_id == study.id,
+                                   Stimulus.is_practice.is_(False)).order_by(Stimulus.position)
+    if hasattr(Stimulus, "is_catch"):
+        query = query.where(Stimulus.is_catch.is_(False))
+    return list(session.execute(query).scalars())
+
+
+def _planner_variant(row: Stimulus) -> str:
+    from studies.legibility.stimuli import planner_label
+
+    params = (row.meta or {}).get("params") or {}
+    return planner_label(row.planner, params) if isinstance(params, dict) else row.planner
+
+
+def _name_the_videos(session: Session, study: Study, payload: dict[str, Any]) -> None:
+    """Add each analysed video's ``key`` and ``planner`` to ``payload["stimuli"]`` (hover
+    labels), and ``stimulus_set``: every scored video's normalised passing time with the robust
+    fit over them (:func:`studies.legibility.analysis.robust_fit`, RLM; and OLS), which needs
+    no answers."""
+    from planners.jsonsafe import json_ready
+    from studies.legibility.analysis import robust_fit
+
+    rows = _scored_stimuli(session, study)
+    by_id = {row.id: row for row in rows}
+    for entry in payload.get("stimuli") or []:
+        row = by_id.get(entry.get("stimulus_id"))
+        if row is not None:
+            entry["key"], entry["planner"] = row.key, _planner_variant(row)
+    videos = [{"key": row.key, "planner": _planner_variant(row), "complexity": row.complexity,
+               "duration_s": row.duration_s, "passing_time_s": row.passing_time_s,
+               "passing_time_norm": row.passing_time_s / row.duration_s if row.duration_s else None}
+              for row in rows]
+    x = [v["complexity"] for v in videos if v["passing_time_norm"] is not None]
+    y = [v["passing_time_norm"] for v in videos if v["passing_time_norm"] is not None]
+    fit = robust_fit(x, y, method="rlm")
+    if fit.get("status") == "ok":
+        ols = robust_fit(x, y, method="ols")
+        fit["ols"] = {k: ols.get(k) for k in ("slope", "intercept", "slope_se", "t", "p", "df")}
+    payload["stimulus_set"] = json_ready({"n": len(videos), "stimuli": videos,
+                                          "passing_time_fit": fit})
 
 
 @router.get("/studies/{slug}/export.json", responses=_NOT_FOUND)
