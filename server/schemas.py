@@ -52,6 +52,10 @@ class EnrolmentCreate(_Request):
     resume_secret: Optional[str] = Field(
         None, pattern=r"^[A-Za-z0-9_-]{20,64}$",
         description="the secret the page was given at enrolment: resumes this PROLIFIC_PID")
+    pilot: bool = Field(False, strict=True, description="a pilot participant (the ?pilot=1 link)")
+    preview_token: Optional[str] = Field(
+        None, pattern=r"^[A-Za-z0-9_-]{20,64}$",
+        description="a researcher's preview link token: a preview participant, never counted")
 
     @field_validator("consent")
     @classmethod
@@ -119,7 +123,10 @@ class CompletionPublic(BaseModel):
 
 
 class SessionState(BaseModel):
-    """``GET /api/session``: where a participant stands; a reload resumes at ``next_index``."""
+    """``GET /api/session``: where a participant stands; a reload resumes at ``next_index``.
+
+    ``score`` is the running total, never below 0 (:meth:`server.scoring.ScoringRule.total`);
+    ``version`` the study version the participant enrolled under."""
 
     study_slug: str
     trials: list[TrialPublic]
@@ -128,6 +135,9 @@ class SessionState(BaseModel):
     score: int
     completed: bool
     completion: Optional[CompletionPublic]
+    trial_count: int = 0
+    version: Optional[int] = None
+    is_preview: bool = False
 
 
 class EnrolmentPublic(BaseModel):
@@ -193,7 +203,9 @@ class PracticePublic(BaseModel):
 
 
 class StudyPublic(BaseModel):
-    """``GET /api/studies/{slug}``."""
+    """``GET /api/studies/{slug}``: the texts are Markdown rendered and sanitised on the
+    server (:mod:`server.study_texts`); ``instructions`` is their Markdown. ``trial_count``
+    counts every trial a participant answers (catch trials included)."""
 
     slug: str
     title: str
@@ -202,6 +214,48 @@ class StudyPublic(BaseModel):
     instructions: str
     scoring: dict[str, Any]
     practice: Optional[PracticePublic]
+    consent_html: str = ""
+    instructions_html: str = ""
+    debrief_html: str = ""
+    version: Optional[int] = None
+    withdrawal_policy: Literal["delete", "flag"] = "delete"
+    catch_count: int = 0
+    preview: bool = False
+
+
+class DeviceCreate(_Request):
+    """``POST /api/session/device``: the window check's report (CSS pixels)."""
+
+    window_w: JsonInt = Field(..., strict=True, ge=1, le=20_000)
+    window_h: JsonInt = Field(..., strict=True, ge=1, le=20_000)
+    device_pixel_ratio: float = Field(..., strict=True, ge=0.1, le=10)
+    fits: bool = Field(..., strict=True, description="video and answer buttons fitted at once")
+
+
+class DevicePublic(BaseModel):
+    recorded: bool = True
+    device_class: str
+
+
+class WithdrawCreate(_Request):
+    """``POST /api/session/withdraw``: the participant confirmed that they withdraw."""
+
+    confirm: bool = Field(..., strict=True, json_schema_extra={"const": True})
+
+    @field_validator("confirm")
+    @classmethod
+    def _confirmed(cls, value: bool) -> bool:
+        if value is not True:
+            raise ValueError("confirm must be true to withdraw")
+        return value
+
+
+class WithdrawPublic(BaseModel):
+    """The withdrawal: ``policy`` says what happened to the answers."""
+
+    withdrawn: bool = True
+    policy: Literal["delete", "flag"]
+    answers_deleted: int
 
 
 class DeclinePublic(BaseModel):
@@ -318,6 +372,7 @@ class StimulusAdminPublic(BaseModel):
     key: str
     position: int
     practice: bool
+    catch: bool = False
     file_name: str
     video_url: str
     planner: str
@@ -369,3 +424,217 @@ class QuarantinedAnswerPublic(BaseModel):
     detail: str
     body: dict[str, Any]
     reported_at: datetime
+
+
+# ---------------------------------------------------------------------- issue 12: texts, versions, settings
+
+_TEXT = Field(None, max_length=20_000, description="Markdown; \"\" = the default text")
+Threshold = Optional[float]
+
+
+class TextsUpdate(_Request):
+    """``PUT /api/admin/studies/{slug}/texts``: any of the three texts (Markdown)."""
+
+    consent_md: Optional[str] = _TEXT
+    instructions_md: Optional[str] = _TEXT
+    debrief_md: Optional[str] = _TEXT
+
+
+class TextsPublic(BaseModel):
+    """A study's texts as stored (``""`` = default) and as participants see them (HTML)."""
+
+    consent_md: str
+    instructions_md: str
+    debrief_md: str
+    consent_html: str
+    instructions_html: str
+    debrief_html: str
+    defaults: dict[str, str]
+    placeholders: dict[str, int]
+    max_chars: int
+    version: Optional[int]
+    status: str
+    new_version: Optional[int] = None
+
+
+class TextPreviewCreate(_Request):
+    """``POST /api/admin/studies/{slug}/texts/preview``."""
+
+    markdown: str = Field(..., max_length=20_000)
+
+
+class TextPreviewPublic(BaseModel):
+    html: str
+    placeholders: int
+
+
+class VersionSummaryPublic(BaseModel):
+    version: int
+    created_at: datetime
+    created_by: Optional[str]
+    stimulus_count: int
+    practice_count: int
+    catch_count: int
+    settings: dict[str, Any]
+    participants: int
+    responses: int
+
+
+class VersionDetailPublic(BaseModel):
+    version: int
+    created_at: datetime
+    created_by: Optional[str]
+    consent_md: str
+    instructions_md: str
+    debrief_md: str
+    consent_html: str
+    instructions_html: str
+    debrief_html: str
+    stimulus_keys: list[str]
+    settings: dict[str, Any]
+
+
+class SettingsUpdate(_Request):
+    """``PUT /api/admin/studies/{slug}/settings``: any subset; ``null`` turns a threshold off."""
+
+    counterbalancing: Optional[Literal["shuffle", "latin_square", "subsets"]] = None
+    subset_count: Optional[JsonInt] = Field(None, strict=True, ge=2, le=50)
+    catch_max_failures: Optional[JsonInt] = Field(None, strict=True, ge=0, le=50)
+    min_accuracy: Threshold = Field(None, ge=0, le=1)
+    max_dropped_fraction: Threshold = Field(None, ge=0, le=1)
+    max_rewatches: Optional[JsonInt] = Field(None, strict=True, ge=0, le=10_000)
+    withdrawal_policy: Optional[Literal["delete", "flag"]] = None
+    include_rewatched: Optional[bool] = Field(None, strict=True)
+    completion_code: Optional[str] = Field(None, pattern=r"^[A-Za-z0-9_-]{1,64}$")
+    redirect_url: Optional[str] = Field(None, max_length=500, pattern=r"^https?://[^\s]+$")
+
+
+class SettingsPublic(BaseModel):
+    counterbalancing: Literal["shuffle", "latin_square", "subsets"]
+    subset_count: Optional[int]
+    catch_max_failures: Optional[int]
+    min_accuracy: Optional[float]
+    max_dropped_fraction: Optional[float]
+    max_rewatches: Optional[int]
+    rules_updated_by: Optional[str]
+    rules_updated_at: Optional[datetime]
+    withdrawal_policy: Literal["delete", "flag"]
+    include_rewatched: bool
+    completion_code: str
+    redirect_url: Optional[str]
+    catch_trials: int
+    trials: int
+    status: str
+    new_version: Optional[int] = None
+
+
+class CatchTrialsCreate(_Request):
+    """``POST /api/admin/studies/{slug}/catch-trials``: replace the attention checks."""
+
+    count: JsonInt = Field(..., strict=True, ge=0, le=6)
+
+
+class LinksPublic(BaseModel):
+    participant_url: str
+    prolific_url: str
+    pilot_url: str
+
+
+class PreviewLinkPublic(BaseModel):
+    url: str
+    token: str
+    expires_at: datetime
+
+
+# ---------------------------------------------------------------------- issue 12: participants
+
+
+class ExclusionStatePublic(BaseModel):
+    rule: Optional[str]
+    reason: Optional[str]
+    by: Optional[str] = None
+    at: Optional[datetime] = None
+
+
+class ManualDecisionPublic(BaseModel):
+    action: Literal["exclude", "include", "auto"]
+    reason: str
+    by: Optional[str]
+    at: datetime
+
+
+class ParticipantRowPublic(BaseModel):
+    """One participant as the researcher's table shows them."""
+
+    participant_id: int
+    prolific_pid: Optional[str]
+    prolific_study_id: Optional[str]
+    prolific_session_id: Optional[str]
+    status: Literal["in_progress", "completed", "withdrawn"]
+    is_bot: bool
+    is_pilot: bool
+    is_preview: bool
+    version: Optional[int]
+    enrolled_at: datetime
+    completed_at: Optional[datetime]
+    withdrawn_at: Optional[datetime]
+    duration_s: Optional[float]
+    trials: int
+    answered: int
+    accuracy: Optional[float]
+    catch_correct: int
+    catch_total: int
+    median_rt_ms: Optional[float]
+    dropped_frames: int
+    presented_frames: int
+    dropped_fraction: Optional[float]
+    rewatches: int
+    device_class: Optional[str]
+    window_w: Optional[int]
+    window_h: Optional[int]
+    device_pixel_ratio: Optional[float]
+    analysed: bool
+    excluded: bool
+    exclusion: Optional[ExclusionStatePublic]
+    manual: Optional[ManualDecisionPublic]
+
+
+class ParticipantsPublic(BaseModel):
+    study: str
+    rules: dict[str, Any]
+    summary: dict[str, int]
+    participants: list[ParticipantRowPublic]
+
+
+class ExclusionCreate(_Request):
+    """A researcher's decision on one participant, with the reason (recorded)."""
+
+    action: Literal["exclude", "include", "auto"]
+    reason: str = Field(..., min_length=1, max_length=500)
+
+    @field_validator("reason")
+    @classmethod
+    def _not_blank(cls, value: str) -> str:
+        if not value.strip():
+            raise ValueError("give a reason (it is recorded with the decision)")
+        return value.strip()
+
+
+class ExclusionRecordPublic(BaseModel):
+    action: str
+    rule: str
+    reason: str
+    by: Optional[str]
+    at: datetime
+
+
+class ParticipantUpdate(_Request):
+    """``PATCH /api/admin/studies/{slug}/participants/{id}``."""
+
+    is_pilot: bool = Field(..., strict=True)
+
+
+class ParticipantDeletedPublic(BaseModel):
+    participant_id: int
+    deleted: bool = True
+    responses_deleted: int

@@ -12,7 +12,11 @@ the video's first frame to the click, and ``duration_s`` the length of the video
   after the video ended: ``points = -slow_penalty``.
 
 With the defaults: 100 points at most, 10 at least for a correct answer, -50 for a wrong one and
--20 for a slow one. A participant's score is the sum of their points (it can be negative).
+-20 for a slow one. A participant's score is the running total of their points in trial order,
+never below ``score_floor`` (default 0: ``score = max(0, score + points)`` answer by answer), so
+a participant is never shown a negative score (issue 12; the thesis does not say how the total
+is shown — ``score_floor=None`` is the plain sum, which can be negative). The points of each
+answer are the thesis rule's either way, and the exports keep them.
 ``round`` is Python's (half to even). The rule is returned to the browser in
 ``GET /api/studies/{slug}`` as ``scoring`` so the page can explain it.
 """
@@ -20,7 +24,7 @@ With the defaults: 100 points at most, 10 at least for a correct answer, -50 for
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Any, Optional
+from typing import Any, Iterable, Optional
 
 
 @dataclass(frozen=True)
@@ -31,6 +35,18 @@ class ScoringRule:
     min_points: int = 10
     wrong_penalty: int = 50
     slow_penalty: int = 20
+    #: The least the running score can be (``None``: the plain sum).
+    score_floor: Optional[int] = 0
+
+    def total(self, points: Iterable[int]) -> int:
+        """The score after answers worth ``points`` (in trial order): the running total,
+        floored at :attr:`score_floor` after each answer."""
+        score = 0
+        for value in points:
+            score += int(value)
+            if self.score_floor is not None and score < self.score_floor:
+                score = self.score_floor
+        return score
 
     def score(self, *, answer: Optional[str], truth: str, response_s: float,
               duration_s: float) -> tuple[bool, int]:
@@ -61,7 +77,8 @@ class ScoringRule:
             "wrong": -self.wrong_penalty,
             "slow": -self.slow_penalty,
             "slow_means": "no answer before the time ran out, or a correct answer after the video ended",
-            "score": "sum of points over the trials",
+            "score": ("sum of points over the trials" if self.score_floor is None else
+                      f"running total of the points, never below {self.score_floor}"),
         }
 
 

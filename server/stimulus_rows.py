@@ -144,7 +144,8 @@ def stimulus_public(row: "StimulusModel") -> StimulusAdminPublic:
     """What researchers see of a stimulus row, ground truth included."""
     description = stimulus_description(row)
     return StimulusAdminPublic(
-        key=row.key, position=row.position, practice=row.is_practice, file_name=row.file_name,
+        key=row.key, position=row.position, practice=row.is_practice, catch=bool(row.is_catch),
+        file_name=row.file_name,
         video_url=video_url(row.file_name), planner=row.planner, complexity=row.complexity,
         truth=row.truth, passing_time_s=row.passing_time_s, duration_s=row.duration_s,
         replayable=replayable(description), description=description)

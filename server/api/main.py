@@ -10,6 +10,7 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from server.api.routes import admin, auth, constants, interaction, media, sandbox, session, studies
+from server.api.routes import participants_admin, study_texts
 
 #: The routers, in the order their routes are matched.
 ROUTERS: tuple[APIRouter, ...] = (
@@ -20,6 +21,8 @@ ROUTERS: tuple[APIRouter, ...] = (
     # Researcher side:
     auth.router,
     admin.router,
+    study_texts.router,
+    participants_admin.router,  # after admin: its /participants/conflicts matches first
     # Live sandbox (page, websocket, downloads, 3D replays):
     sandbox.router,
     interaction.router,  # the online interaction session (chapter 6)

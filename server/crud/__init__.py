@@ -6,7 +6,11 @@
   session token and their state;
 - :mod:`server.crud.answers` — answers and trial presentations (the hot path);
 - :mod:`server.crud.quarantine` — refused answers the page reported (kept, never dropped);
-- :mod:`server.crud.responses` — stored responses as researchers read them (export rows, counts).
+- :mod:`server.crud.responses` — stored responses as researchers read them (export rows, counts);
+- :mod:`server.crud.versions` — study versions (texts, stimuli and settings frozen on open);
+- :mod:`server.crud.texts` — a study's texts and settings as researchers edit them;
+- :mod:`server.crud.participant_admin` — the participants table, exclusions, pilot flag,
+  deleting a participant's data.
 
 Functions take a :class:`~sqlalchemy.orm.Session` (from :meth:`server.db.Database.session` when
 they write — they commit, except the batched ``add_*`` — or
@@ -20,9 +24,11 @@ Researcher accounts and their sessions live in :mod:`server.auth`.
 
 from server.crud.answers import add_answer, add_presentation, get_answer, record_answer
 from server.crud.participants import (IDENTITY_CONFLICT_MESSAGE, CurrentParticipant, Enrolment,
-                                      IdentityConflict, enrol, hash_token, identity_conflicts,
-                                      new_token, participant_by_token, release_participant,
-                                      session_state, trial_order)
+                                      IdentityConflict, PreviewRefused, Withdrawn,
+                                      create_preview, enrol, hash_token, identity_conflicts,
+                                      new_token, participant_by_token, preview_valid,
+                                      record_device, release_participant, session_state,
+                                      trial_order, withdraw)
 from server.crud.quarantine import quarantine_answer, quarantined_answers
 from server.crud.responses import response_counts, response_rows
 from server.crud.studies import (create_study, get_study, list_studies, record_decline,
@@ -40,7 +46,8 @@ __all__ = [
     # participants
     "CurrentParticipant", "Enrolment", "new_token", "hash_token", "trial_order", "enrol",
     "participant_by_token", "session_state", "IdentityConflict", "IDENTITY_CONFLICT_MESSAGE",
-    "release_participant", "identity_conflicts",
+    "release_participant", "identity_conflicts", "Withdrawn", "PreviewRefused", "withdraw",
+    "record_device", "create_preview", "preview_valid",
     # refused answers kept
     "quarantine_answer", "quarantined_answers",
     # answers

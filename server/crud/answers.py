@@ -43,32 +43,32 @@ def _public(current: CurrentParticipant, *, client_answer_id: str, trial_index: 
 
 
 def _replay(session: Session, current: CurrentParticipant, stored: Response,
-            body: AnswerCreate) -> AnswerPublic:
+            body: AnswerCreate, rule: ScoringRule = DEFAULT_RULE) -> AnswerPublic:
     if stored.participant_id != current.participant_id:
         raise AnswerConflict("client_answer_id was already used by another participant")
     if stored.trial_index != body.trial_index or stored.answer != body.answer:
         raise AnswerConflict(
             f"client_answer_id was already used for trial {stored.trial_index} "
             f"with answer {stored.answer!r}")
-    score, trial_count = session.execute(
-        select(
-            select(func.coalesce(func.sum(Response.points), 0))
-            .where(Response.participant_id == current.participant_id,
-                   Response.trial_index <= stored.trial_index).scalar_subquery(),
-            select(func.count()).select_from(TrialAssignment)
-            .where(TrialAssignment.participant_id == current.participant_id).scalar_subquery())
-    ).one()
+    points = session.execute(
+        select(Response.points).where(Response.participant_id == current.participant_id,
+                                      Response.trial_index <= stored.trial_index)
+        .order_by(Response.trial_index)).scalars().all()
+    trial_count = session.execute(
+        select(func.count()).select_from(TrialAssignment)
+        .where(TrialAssignment.participant_id == current.participant_id)).scalar_one()
     return _public(current, client_answer_id=stored.client_answer_id,
                    trial_index=stored.trial_index, answer=stored.answer, correct=stored.correct,
-                   points=stored.points, score=int(score), trial_count=int(trial_count))
+                   points=stored.points, score=rule.total(points), trial_count=int(trial_count))
 
 
-def get_answer(session: Session, current: CurrentParticipant, body: AnswerCreate) -> Optional[AnswerPublic]:
+def get_answer(session: Session, current: CurrentParticipant, body: AnswerCreate, *,
+               rule: ScoringRule = DEFAULT_RULE) -> Optional[AnswerPublic]:
     """The stored answer with ``body.client_answer_id`` (as :func:`record_answer` returned it)."""
     stored = session.execute(
         select(Response).where(Response.client_answer_id == str(body.client_answer_id))
     ).scalar_one_or_none()
-    return None if stored is None else _replay(session, current, stored, body)
+    return None if stored is None else _replay(session, current, stored, body, rule)
 
 
 # The answer path's statements, built once (the hot path runs them on the session's connection,
@@ -127,7 +127,8 @@ def add_answer(session: Session, current: CurrentParticipant, body: AnswerCreate
                     f"with answer {row.answer!r}")
             return _public(current, client_answer_id=client_answer_id, trial_index=row.trial_index,
                            answer=row.answer, correct=row.correct, points=row.points,
-                           score=sum(r.points for r in answered if r.trial_index <= row.trial_index),
+                           score=rule.total(r.points for r in sorted(answered, key=_by_trial)
+                                            if r.trial_index <= row.trial_index),
                            trial_count=len(trials))
     by_index = {t.order_index: t for t in trials}
     trial = by_index.get(body.trial_index)
@@ -156,20 +157,26 @@ def add_answer(session: Session, current: CurrentParticipant, body: AnswerCreate
                 "dropped_frames": body.dropped_frames, "presented_frames": body.presented_frames,
                 "client_first_frame_at": body.client_first_frame_at,
                 "client_clicked_at": body.client_clicked_at, "server_received_at": received_at,
-                "presentations": trial.presentations})
+                "presentations": trial.presentations,
+                "study_version_id": current.study_version_id})
             if len(done) + 1 == len(trials):
                 connection.execute(_MARK_COMPLETED, {"pid": pid, "done_at": received_at})
     except IntegrityError:
         # A concurrent duplicate committed first (PostgreSQL: the INSERT waited for it and then
         # hit the constraint), or the id belongs to someone else: return the stored row.
-        result = get_answer(session, current, body)
+        result = get_answer(session, current, body, rule=rule)
         if result is None:
             raise AnswerConflict(
                 f"trial {body.trial_index} is already answered (with another client_answer_id)") from None
         return result
     return _public(current, client_answer_id=client_answer_id, trial_index=body.trial_index,
                    answer=body.answer, correct=correct, points=points,
-                   score=sum(row.points for row in answered) + points, trial_count=len(trials))
+                   score=rule.total([r.points for r in sorted(answered, key=_by_trial)] + [points]),
+                   trial_count=len(trials))
+
+
+def _by_trial(row) -> int:
+    return row.trial_index
 
 
 # ---------------------------------------------------------------------- presentations

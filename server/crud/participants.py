@@ -8,21 +8,25 @@ from __future__ import annotations
 
 import hashlib
 import hmac
-import random
 import secrets
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Optional, Sequence
 
-from sqlalchemy import bindparam, delete, insert, select
+from sqlalchemy import bindparam, delete, func, insert, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from server.crud.studies import get_study
-from server.errors import AlreadyCompleted, Conflict, NotFound, StudyClosed
-from server.models import (Participant, ParticipantSession, Response, Stimulus, Study,
+from server import counterbalance
+from server.crud import versions
+from server.errors import AlreadyCompleted, Conflict, Forbidden, NotFound, StudyClosed
+from server.models import (Exclusion, Participant, ParticipantSession, QuarantinedAnswer,
+                           Response, Stimulus, Study, StudyPreview, StudyVersion,
                            TrialAssignment, utcnow)
-from server.schemas import CompletionPublic, EnrolmentCreate, SessionState, TrialPublic
+from server.schemas import (CompletionPublic, DeviceCreate, EnrolmentCreate, SessionState,
+                            TrialPublic)
+from server.scoring import DEFAULT_RULE, ScoringRule
 from server.stimulus_rows import video_url
 
 
@@ -37,14 +41,14 @@ def hash_token(token: str) -> str:
 
 
 def trial_order(stimulus_ids: Sequence[int], seed: int) -> list[int]:
-    """The order in which a participant sees the stimuli: a shuffle seeded by ``seed``.
+    """The order in which a participant of a ``"shuffle"`` study without catch trials sees the
+    stimuli: a shuffle seeded by ``seed``.
 
     Reproducible: ``trial_order(ids, participant.order_seed)`` gives back the stored assignment
-    (the ids are sorted first, so the input order does not matter).
+    (the ids are sorted first, so the input order does not matter). The other modes and the
+    catch trials: :func:`server.counterbalance.assign_order`.
     """
-    order = sorted(stimulus_ids)
-    random.Random(seed).shuffle(order)
-    return order
+    return counterbalance.shuffled(stimulus_ids, seed)
 
 
 @dataclass(frozen=True)
@@ -57,6 +61,8 @@ class CurrentParticipant:
     completion_code: str
     redirect_url: Optional[str]
     is_bot: bool
+    study_version_id: Optional[int] = None
+    is_preview: bool = False
 
     def completion(self) -> CompletionPublic:
         return CompletionPublic(code=self.completion_code, redirect_url=self.redirect_url)
@@ -75,6 +81,14 @@ class Enrolment:
 
 class IdentityConflict(Conflict):
     """A known PROLIFIC_PID enrolled again without its Prolific SESSION_ID or resume secret."""
+
+
+class Withdrawn(Conflict):
+    """The participant withdrew from the study: they do not take it again."""
+
+
+class PreviewRefused(Forbidden):
+    """The preview link's token is unknown, expired, or of another study."""
 
 
 #: What a participant refused for :class:`IdentityConflict` reads (the page shows it as is).
@@ -137,6 +151,9 @@ def _resume(session: Session, body: EnrolmentCreate, existing: Participant, *, t
                      and hmac.compare_digest(body.session_id, existing.session_id_param))
     by_secret = _secret_matches(existing.resume_secret_hash, body.resume_secret)
     released = (existing.released_until is not None and existing.released_until > now)
+    if existing.withdrawn_at is not None:
+        raise Withdrawn("you have withdrawn from this study, so it cannot be taken again; "
+                        "thank you for your time")
     if not (by_session_id or by_secret or released):
         if existing.completed_at is not None:
             raise AlreadyCompleted("this PROLIFIC_PID has already completed the study")
@@ -182,27 +199,76 @@ def _enrol_once(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: fl
         ).scalar_one_or_none()
         if existing is not None:
             return _resume(session, body, existing, ttl_s=ttl_s, now=now)
-    if study.status != "open":
+    preview = body.preview_token is not None and _valid_preview(session, study, body.preview_token, now)
+    if body.preview_token is not None and not preview:
+        raise PreviewRefused("this preview link is unknown or has expired; make a new one in "
+                             "the dashboard")
+    if study.status != "open" and not preview:
         raise StudyClosed(f"study {slug!r} is closed")
-    stimulus_ids = session.execute(
-        select(Stimulus.id).where(Stimulus.study_id == study.id, Stimulus.is_practice.is_(False))
-    ).scalars().all()
-    if not stimulus_ids:
+    # Participants enrol under the latest version (its stimulus set); a preview of a study
+    # that is closed runs the draft (what the researcher is editing).
+    version = versions.ensure_open_version(session, study) if study.status == "open" else None
+    stimuli = select(Stimulus.id, Stimulus.is_catch).where(
+        Stimulus.study_id == study.id, Stimulus.is_practice.is_(False)).order_by(Stimulus.position)
+    if version is not None:
+        stimuli = stimuli.where(Stimulus.id.in_(version.stimulus_ids))
+    rows = session.execute(stimuli).all()
+    scored = [row.id for row in rows if not row.is_catch]
+    catch = [row.id for row in rows if row.is_catch]
+    if not scored:
         raise StudyClosed(f"study {slug!r} has no stimuli")
     order_seed = secrets.randbits(63) if seed is None else seed
+    index = None if preview else _next_enrolment_index(session, study.id)
+    order = counterbalance.assign_order(
+        scored, catch, mode=study.counterbalancing or "shuffle", seed=order_seed,
+        enrolment_index=index, subset_count=study.subset_count)
     secret = new_token()
     participant = Participant(
         study_id=study.id, prolific_pid=body.prolific_pid, study_id_param=body.study_id,
         session_id_param=body.session_id, is_bot=body.bot, order_seed=order_seed,
-        consented_at=now, resume_secret_hash=hash_token(secret))
+        consented_at=now, resume_secret_hash=hash_token(secret), is_pilot=body.pilot,
+        is_preview=preview, study_version_id=None if version is None else version.id,
+        enrolment_index=index)
     session.add(participant)
     session.flush()
     session.execute(insert(TrialAssignment), [
-        {"participant_id": participant.id, "order_index": index, "stimulus_id": stimulus_id}
-        for index, stimulus_id in enumerate(trial_order(stimulus_ids, order_seed))])
+        {"participant_id": participant.id, "order_index": position, "stimulus_id": stimulus_id}
+        for position, stimulus_id in enumerate(order)])
     token = _issue_token(session, participant.id, ttl_s=ttl_s, now=now)
     session.commit()
     return Enrolment(participant.id, token, created=True, resume_secret=secret)
+
+
+def _valid_preview(session: Session, study: Study, token: str, now: datetime) -> bool:
+    return session.execute(select(StudyPreview.id).where(
+        StudyPreview.study_id == study.id, StudyPreview.token_hash == hash_token(token),
+        StudyPreview.expires_at > now)).first() is not None
+
+
+def _next_enrolment_index(session: Session, study_id: int) -> int:
+    """One more than the study's highest enrolment index (previews have none), so a deleted
+    participant's index is not given again."""
+    highest = session.execute(select(func.max(Participant.enrolment_index))
+                              .where(Participant.study_id == study_id)).scalar_one()
+    return 0 if highest is None else int(highest) + 1
+
+
+def create_preview(session: Session, study: Study, *, by: Optional[str], ttl_s: float,
+                   now: Optional[datetime] = None) -> tuple[str, datetime]:
+    """A new preview token for ``study`` (only its hash is stored) and its expiry. Commits."""
+    now = now or utcnow()
+    token = new_token()
+    expires = now + timedelta(seconds=ttl_s)
+    session.add(StudyPreview(study_id=study.id, token_hash=hash_token(token), created_by=by,
+                             created_at=now, expires_at=expires))
+    session.commit()
+    return token, expires
+
+
+def preview_valid(session: Session, slug: str, token: str) -> bool:
+    """Whether ``token`` is a live preview token of the study ``slug``."""
+    study = get_study(session, slug)
+    return study is not None and _valid_preview(session, study, token, utcnow())
 
 
 def release_participant(session: Session, slug: str, participant_id: int, *, ttl_s: float,
@@ -243,7 +309,8 @@ def identity_conflicts(session: Session, slug: str) -> Optional[list[dict]]:
 
 _SELECT_BY_TOKEN = (
     select(Participant.id, Participant.study_id, Study.slug, Study.completion_code,
-           Study.redirect_url, Participant.is_bot)
+           Study.redirect_url, Participant.is_bot, Participant.study_version_id,
+           Participant.is_preview)
     .select_from(ParticipantSession)
     .join(Participant, Participant.id == ParticipantSession.participant_id)
     .join(Study, Study.id == Participant.study_id)
@@ -261,8 +328,10 @@ def participant_by_token(session: Session, token: str, *,
     return CurrentParticipant(*row)
 
 
-def session_state(session: Session, current: CurrentParticipant) -> SessionState:
-    """The participant's trials, what is answered, the score and (when done) the debrief."""
+def session_state(session: Session, current: CurrentParticipant, *,
+                  rule: ScoringRule = DEFAULT_RULE) -> SessionState:
+    """The participant's trials, what is answered, the score (floored: ``rule.total``), the
+    version they enrolled under and (when done) the debrief."""
     trials = session.execute(
         select(TrialAssignment.order_index, Stimulus.id, Stimulus.file_name, Stimulus.duration_s)
         .join(Stimulus, Stimulus.id == TrialAssignment.stimulus_id)
@@ -272,6 +341,8 @@ def session_state(session: Session, current: CurrentParticipant) -> SessionState
         select(Response.trial_index, Response.points)
         .where(Response.participant_id == current.participant_id)
         .order_by(Response.trial_index)).all()
+    version = None if current.study_version_id is None else session.execute(
+        select(StudyVersion.version).where(StudyVersion.id == current.study_version_id)).scalar()
     done = {row.trial_index for row in answered}
     next_index = next((t.order_index for t in trials if t.order_index not in done), None)
     completed = bool(trials) and next_index is None
@@ -281,6 +352,48 @@ def session_state(session: Session, current: CurrentParticipant) -> SessionState
                             duration_s=t.duration_s) for t in trials],
         answered=[row.trial_index for row in answered],
         next_index=next_index,
-        score=sum(row.points for row in answered),
+        score=rule.total(row.points for row in answered),
         completed=completed,
-        completion=current.completion() if completed else None)
+        completion=current.completion() if completed else None,
+        trial_count=len(trials), version=version, is_preview=current.is_preview)
+
+
+def record_device(session: Session, current: CurrentParticipant, body: DeviceCreate,
+                  device_class: str) -> None:
+    """Keep the window check's report (the last one counts); the caller commits."""
+    session.execute(
+        Participant.__table__.update().where(Participant.id == current.participant_id).values(
+            window_w=body.window_w, window_h=body.window_h,
+            device_pixel_ratio=body.device_pixel_ratio, device_class=device_class))
+
+
+def withdraw(session: Session, current: CurrentParticipant, *,
+             now: Optional[datetime] = None) -> tuple[str, int]:
+    """The participant withdraws: ``(policy, answers deleted)``. Commits.
+
+    Under the study's ``"delete"`` policy their answers, trial assignments, refused answers,
+    exclusion records and device report are deleted (the row keeps the Prolific ids, the
+    enrolment and withdrawal times, so the study is not offered again); under ``"flag"`` the
+    answers stay, marked by ``withdrawn_at`` (never analysed). Either way their session tokens
+    are revoked.
+    """
+    now = now or utcnow()
+    participant = session.get(Participant, current.participant_id)
+    policy = session.execute(select(Study.withdrawal_policy)
+                             .where(Study.id == participant.study_id)).scalar_one()
+    deleted = 0
+    if participant.withdrawn_at is None:
+        participant.withdrawn_at = now
+        if policy == "delete":
+            deleted = session.execute(delete(Response).where(
+                Response.participant_id == participant.id)).rowcount or 0
+            for table in (TrialAssignment, QuarantinedAnswer, Exclusion):
+                session.execute(delete(table).where(table.participant_id == participant.id))
+            participant.window_w = participant.window_h = None
+            participant.device_pixel_ratio = None
+            participant.device_class = None
+            participant.completed_at = None
+    session.execute(delete(ParticipantSession)
+                    .where(ParticipantSession.participant_id == participant.id))
+    session.commit()
+    return policy, deleted

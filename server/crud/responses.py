@@ -2,36 +2,53 @@
 
 from __future__ import annotations
 
+from collections import defaultdict
 from typing import Any
 
 from sqlalchemy import BigInteger, cast, func, select
 from sqlalchemy.orm import Session
 
-from server.models import Participant, Response, Stimulus, Study
+from server.crud.participant_admin import ANSWER_FIELDS, decisions
+from server.models import Participant, Response, Stimulus, Study, StudyVersion
 
 
 def response_rows(session: Session, study: Study, *, include_bots: bool) -> list[dict[str, Any]]:
     """One dict per stored response of the study (the export rows, :data:`server.export.EXPORT_COLUMNS`),
-    in participant/trial order; synthetic participants left out unless ``include_bots``."""
+    in participant/trial order; synthetic participants left out unless ``include_bots``,
+    researchers' previews always.
+
+    Each row says whether its participant is ``analysed`` and, if not, why
+    (``exclusion_rule``, ``exclusion_reason``: :func:`server.crud.participant_admin.decisions`),
+    the ``study_version`` it was answered under, ``is_catch``, ``is_pilot`` and ``withdrawn``.
+    """
     query = (select(Response, Participant, Stimulus)
              .join(Participant, Participant.id == Response.participant_id)
              .join(Stimulus, Stimulus.id == Response.stimulus_id)
-             .where(Participant.study_id == study.id)
+             .where(Participant.study_id == study.id, Participant.is_preview.is_(False))
              .order_by(Participant.id, Response.trial_index))
     if not include_bots:
         query = query.where(Participant.is_bot.is_(False))
+    numbers = dict(session.execute(select(StudyVersion.id, StudyVersion.version)
+                                   .where(StudyVersion.study_id == study.id)).all())
     rows = []
+    people: dict[int, Participant] = {}
+    answers: dict[int, list[dict[str, Any]]] = defaultdict(list)
     for response, participant, stimulus in session.execute(query).all():
-        rows.append({
+        people[participant.id] = participant
+        row = {
             "study": study.slug,
+            "study_version": numbers.get(response.study_version_id),
             "participant_id": participant.id,
             "prolific_pid": participant.prolific_pid,
             "prolific_study_id": participant.study_id_param,
             "prolific_session_id": participant.session_id_param,
             "is_bot": participant.is_bot,
+            "is_pilot": participant.is_pilot,
+            "withdrawn": participant.withdrawn_at is not None,
             "trial_index": response.trial_index,
             "stimulus_id": stimulus.id,
             "stimulus_key": stimulus.key,
+            "is_catch": stimulus.is_catch,
             "planner": stimulus.planner,
             "complexity": stimulus.complexity,
             "duration_s": stimulus.duration_s,
@@ -49,7 +66,15 @@ def response_rows(session: Session, study: Study, *, include_bots: bool) -> list
             "server_received_at": response.server_received_at.isoformat(),
             "client_answer_id": response.client_answer_id,
             "presentations": response.presentations,
-        })
+        }
+        rows.append(row)
+        answers[participant.id].append({key: row[key] for key in ANSWER_FIELDS})
+    decided = decisions(session, study, people.values(), answers, include_bots=include_bots)
+    for row in rows:
+        decision = decided[row["participant_id"]]
+        row["analysed"] = decision.analysed
+        row["exclusion_rule"] = decision.rule
+        row["exclusion_reason"] = decision.reason
     return rows
 
 

@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import statistics
 from datetime import datetime
-from typing import Iterable, Optional
+from typing import Any, Iterable, Optional
 
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from server.models import Decline, Participant, Stimulus, Study, utcnow
+from server import study_texts
+from server.crud import versions
+from server.models import Decline, Participant, Stimulus, Study, StudyVersion, utcnow
 from server.schemas import (PracticePublic, ProgressPublic, StimulusCreate, StudyAdminPublic,
                             StudyPublic, StudyStimuliPublic)
 from server.scoring import DEFAULT_RULE, ScoringRule
@@ -29,46 +31,84 @@ def get_study(session: Session, slug: str) -> Optional[Study]:
 def create_study(session: Session, *, slug: str, title: str, completion_code: str,
                  stimuli: Iterable[StimulusCreate], redirect_url: Optional[str] = None,
                  instructions: str = "", stimulus_seed: Optional[int] = None,
-                 status: str = "open") -> Study:
-    """Insert a study and its stimuli; commits and returns the study."""
+                 status: str = "open", consent_md: str = "", debrief_md: str = "",
+                 design: Optional[dict[str, Any]] = None, **settings: Any) -> Study:
+    """Insert a study and its stimuli; commits and returns the study.
+
+    Empty texts mean the defaults (:mod:`server.study_texts`); ``design`` is the stimulus
+    design's report (kept with the study); ``settings`` are further :class:`Study` columns
+    (``counterbalancing``, ``withdrawal_policy``...). An open study gets its first version
+    at once (:func:`server.crud.versions.freeze`).
+    """
     study = Study(slug=slug, title=title, completion_code=completion_code,
                   redirect_url=redirect_url, instructions=instructions,
-                  stimulus_seed=stimulus_seed, status=status)
+                  stimulus_seed=stimulus_seed, status=status, consent_md=consent_md,
+                  debrief_md=debrief_md, design=design, **settings)
     study.stimuli = [Stimulus(**item.model_dump()) for item in stimuli]
     session.add(study)
+    session.flush()
+    if status == "open":
+        versions.freeze(session, study)
     session.commit()
     return study
 
 
-def set_study_status(session: Session, slug: str, status: str) -> Optional[Study]:
-    """Open or close a study; commits; ``None`` if there is no such study."""
+def set_study_status(session: Session, slug: str, status: str, *,
+                     by: Optional[str] = None) -> Optional[Study]:
+    """Open or close a study; commits; ``None`` if there is no such study. Opening freezes
+    the study's texts and stimuli as a new version when they changed (``by``: the researcher)."""
     if status not in ("open", "closed"):
         raise ValueError(f"status must be 'open' or 'closed', got {status!r}")
     study = get_study(session, slug)
     if study is None:
         return None
     study.status = status
+    if status == "open":
+        versions.freeze(session, study, by=by)
     session.commit()
     return study
 
 
-def study_public(session: Session, slug: str, *, rule: ScoringRule = DEFAULT_RULE) -> Optional[StudyPublic]:
-    """What ``GET /api/studies/{slug}`` shows, or ``None`` if there is no such study."""
+def _scored_and_catch(session: Session, study: Study,
+                      version: Optional[StudyVersion]) -> tuple[int, int]:
+    """``(trials, catch trials)`` a participant of ``version`` (``None``: the draft) answers."""
+    query = select(Stimulus.is_catch).where(Stimulus.study_id == study.id,
+                                            Stimulus.is_practice.is_(False))
+    if version is not None:
+        query = query.where(Stimulus.id.in_(version.stimulus_ids))
+    flags = session.execute(query).scalars().all()
+    return len(flags), sum(1 for flag in flags if flag)
+
+
+def study_public(session: Session, slug: str, *, rule: ScoringRule = DEFAULT_RULE,
+                 preview: bool = False) -> Optional[StudyPublic]:
+    """What ``GET /api/studies/{slug}`` shows, or ``None`` if there is no such study.
+
+    The texts (rendered, sanitised) and the trial count are the latest version's; with
+    ``preview`` (a valid preview token), or before the study has a version, the draft's.
+    """
     study = get_study(session, slug)
     if study is None:
         return None
-    trial_count = session.execute(
-        select(func.count()).select_from(Stimulus)
-        .where(Stimulus.study_id == study.id, Stimulus.is_practice.is_(False))).scalar_one()
+    version = None if preview else versions.latest(session, study.id)
+    texts = versions.draft(session, study) if version is None else {
+        "consent_md": version.consent_md, "instructions_md": version.instructions_md,
+        "debrief_md": version.debrief_md}
+    trial_count, catch_count = _scored_and_catch(session, study, version)
     practice = session.execute(
         select(Stimulus).where(Stimulus.study_id == study.id, Stimulus.is_practice.is_(True))
         .order_by(Stimulus.position).limit(1)).scalar_one_or_none()
     return StudyPublic(
         slug=study.slug, title=study.title, status=study.status, trial_count=trial_count,
-        instructions=study.instructions, scoring=rule.describe(),
+        instructions=texts["instructions_md"], scoring=rule.describe(),
         practice=None if practice is None else PracticePublic(
             video_url=video_url(practice.file_name), duration_s=practice.duration_s,
-            truth=practice.truth))
+            truth=practice.truth),
+        consent_html=study_texts.render(texts["consent_md"]),
+        instructions_html=study_texts.render(texts["instructions_md"]),
+        debrief_html=study_texts.render(texts["debrief_md"]),
+        version=None if version is None else version.version,
+        withdrawal_policy=study.withdrawal_policy, catch_count=catch_count, preview=preview)
 
 
 def record_decline(session: Session, slug: str, *, now: Optional[datetime] = None) -> Optional[bool]:
@@ -90,9 +130,11 @@ def list_studies(session: Session) -> list[Study]:
 
 def study_progress(session: Session, study_id: int, *, include_bots: bool = False) -> ProgressPublic:
     """Participants who started (consented), completed, declines, median completion time (s);
-    synthetic participants (bots) left out unless ``include_bots``."""
+    synthetic participants (bots) left out unless ``include_bots``; previews and pilots never
+    counted (withdrawn participants count as started)."""
     people = select(Participant.consented_at, Participant.completed_at).where(
-        Participant.study_id == study_id)
+        Participant.study_id == study_id, Participant.is_preview.is_(False),
+        Participant.is_pilot.is_(False))
     if not include_bots:
         people = people.where(Participant.is_bot.is_(False))
     rows = session.execute(people).all()
@@ -112,7 +154,7 @@ def study_admin_public(session: Session, study: Study, base_url: str) -> StudyAd
         stimulus_seed=study.stimulus_seed, completion_code=study.completion_code,
         redirect_url=study.redirect_url, created_at=study.created_at,
         participant_url=f"{base_url}/study/{study.slug}",
-        progress=study_progress(session, study.id))
+        progress=study_progress(session, study.id), design=study.design)
 
 
 def study_stimuli(session: Session, study: Optional[str] = None,

@@ -15,6 +15,8 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from server.scoring import DEFAULT_RULE
+
 LiveServer = Any  # tests/browser/conftest.py: LiveServer
 DEMO_SLUG, DEMO_CODE, DEMO_TRIALS = "demo", "TEST-DONE-42", 3  # as the live_server fixture makes them
 
@@ -124,7 +126,7 @@ def test_participant_does_the_whole_study(page: Any, live_server: LiveServer, sc
 
     rows = _export_rows(live_server, pid)
     _check_rows(rows, started_ms)
-    assert str(sum(r["points"] for r in rows)) == final
+    assert str(DEFAULT_RULE.total(r["points"] for r in rows)) == final
     assert {r["prolific_study_id"] for r in rows} == {"STUDY1"}
     # Every video was presented once (no reload): the page reported each first frame.
     assert [r["presentations"] for r in rows] == [1] * DEMO_TRIALS

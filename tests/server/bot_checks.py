@@ -11,6 +11,7 @@ from server.aio import run_coroutine
 from server.bot import Faults, run_bots
 from server.loadtest import observer_stimuli_from_database
 from server.models import Response
+from server.scoring import DEFAULT_RULE
 
 
 def run_faulty_bots(url: str, database: Any, bots: int, *, faults: Faults, seed: int,
@@ -45,4 +46,4 @@ def assert_every_answer_stored_once(results: list, database: Any, *, bots: int, 
         stored = set(session.execute(select(Response.client_answer_id)).scalars().all())
     assert stored == acked and len(acked) == expected
     for result in results:
-        assert result.answers[-1].score == sum(a.points for a in result.answers)
+        assert result.answers[-1].score == DEFAULT_RULE.total(a.points for a in result.answers)

@@ -21,6 +21,7 @@ from server.bot import (Bot, Faults, FaultyTransport, SimpleObserver, default_ob
                         run_coroutine)
 from server.loadtest import observer_stimuli_from_database
 from server.models import Participant, Response
+from server.scoring import DEFAULT_RULE
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -32,7 +33,7 @@ def test_bot_takes_the_study_and_is_flagged(live_server, fake_study, database) -
     assert result.error is None and result.completed
     assert result.completion == {"code": "TEST-CODE", "redirect_url": fake_study.redirect_url}
     assert [a.trial_index for a in result.answers] == list(range(15))
-    assert result.answers[-1].score == sum(a.points for a in result.answers)
+    assert result.answers[-1].score == DEFAULT_RULE.total(a.points for a in result.answers)
     with database.read_session() as session:
         participant = session.execute(select(Participant)).scalar_one()
         assert participant.is_bot is True and participant.completed_at is not None

@@ -170,7 +170,7 @@ def test_full_session_scores_and_debrief_only_after_the_last_answer(client, fake
                                                                     answer_body, database) -> None:
     token, state = enrol(client)
     by_file = fake_study.by_file()
-    total = 0
+    total, earned = 0, []
     for trial in state["trials"]:
         stimulus = by_file[trial["video_url"].rsplit("/", 1)[-1]]
         answer = stimulus.truth if trial["index"] % 3 else ("left" if stimulus.truth == "right" else "right")
@@ -181,7 +181,8 @@ def test_full_session_scores_and_debrief_only_after_the_last_answer(client, fake
         data = response.json()
         correct, points = DEFAULT_RULE.score(answer=answer, truth=stimulus.truth,
                                              response_s=response_ms / 1000, duration_s=stimulus.duration_s)
-        total += points
+        earned.append(points)
+        total = DEFAULT_RULE.total(earned)  # the running score, floored at 0
         assert (data["correct"], data["points"], data["score"]) == (correct, points, total)
         last = trial["index"] == 14
         assert data["completed"] is last
@@ -199,7 +200,8 @@ def test_full_session_scores_and_debrief_only_after_the_last_answer(client, fake
     with database.read_session() as session:
         participant = session.execute(select(Participant)).scalar_one()
         assert participant.completed_at is not None
-        assert session.execute(select(func.sum(Response.points))).scalar_one() == total
+        # The stored points are the thesis rule's; only the shown score is floored.
+        assert session.execute(select(func.sum(Response.points))).scalar_one() == sum(earned)
 
 
 def test_timeout_answer_is_scored_slow(client, fake_study, enrol, answer_body) -> None:

@@ -149,7 +149,7 @@ def test_participant_flow(client: Any, fake_study: Any, enrol: Any, answer_body:
     assert state["completion"] is None and state["next_index"] == 0
     assert len(state["trials"]) == fake_study.trial_count
     by_file = fake_study.by_file()
-    total, sent, first_reply = 0, [], None
+    total, sent, first_reply, earned = 0, [], None, []
     for trial in state["trials"]:
         index = trial["index"]
         stimulus = by_file[trial["video_url"].rsplit("/", 1)[-1]]
@@ -164,7 +164,8 @@ def test_participant_flow(client: Any, fake_study: Any, enrol: Any, answer_body:
         correct, points = DEFAULT_RULE.score(answer=answer, truth=stimulus.truth,
                                              response_s=body["response_ms"] / 1000,
                                              duration_s=stimulus.duration_s)
-        total += points
+        earned.append(points)
+        total = DEFAULT_RULE.total(earned)  # the running score, floored at 0
         assert (data["correct"], data["points"], data["score"]) == (correct, points, total)
         last = index == fake_study.trial_count - 1
         assert data["completed"] is last
@@ -211,7 +212,7 @@ def test_participant_flow(client: Any, fake_study: Any, enrol: Any, answer_body:
     assert [r.client_answer_id for r in rows] == [b["client_answer_id"] for b in sent]
     assert [r.response_ms for r in rows] == [b["response_ms"] for b in sent]
     assert all(r.server_received_at.tzinfo is not None for r in rows)
-    assert sum(r.points for r in rows) == total
+    assert sum(r.points for r in rows) == sum(earned)
 
 
 # ---------------------------------------------------------------------- concurrency

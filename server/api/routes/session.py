@@ -1,6 +1,6 @@
-"""A participant's session: the state to resume from, answer submission, and the reports of
-when a trial's video was presented (a reload presents it again: counted, so the export can flag
-re-watched videos).
+"""A participant's session: the state to resume from, answer submission, the reports of when a
+trial's video was presented (a reload presents it again: counted, so the export can flag
+re-watched videos), the window check's device report, and withdrawal.
 
 The answer route is the hot path: an ``async`` route that hands one function to the database's
 writer (:meth:`server.db.Database.run_batched`), which looks the token up, applies the rate
@@ -26,8 +26,10 @@ from server import crud
 from server.api.deps import ParticipantDep, ReadSessionDep, rate_limited
 from server.models import utcnow
 from server.ratelimit import TokenBuckets
-from server.schemas import (AnswerCreate, AnswerPublic, PresentationCreate, PresentationPublic,
-                            QuarantineCreate, QuarantinePublic, SessionState)
+from server.device_class import device_class
+from server.schemas import (AnswerCreate, AnswerPublic, DeviceCreate, DevicePublic,
+                            PresentationCreate, PresentationPublic, QuarantineCreate,
+                            QuarantinePublic, SessionState, WithdrawCreate, WithdrawPublic)
 
 router = APIRouter(prefix="/api/session", tags=["session"], route_class=AllowAllMethodsRoute)
 
@@ -132,3 +134,49 @@ async def quarantine_answer(body: QuarantineCreate, request: Request,
     state = request.app.state
     return await state.db.run_batched(_quarantine, state.presentation_limiter, x_session_token,
                                       body)
+
+
+def _device(session: Session, limiter: TokenBuckets, token: str, body: DeviceCreate,
+            kind: str) -> DevicePublic:
+    current = _rate_limited_participant(session, limiter, token)
+    crud.record_device(session, current, body, kind)
+    return DevicePublic(device_class=kind)
+
+
+@router.post("/device", response_model=DevicePublic,
+             responses={**_UNPARSABLE, **_TOKEN, 422: {"description": "invalid body"},
+                        429: {"description": "too many reports; retry after Retry-After seconds"}})
+async def report_device(body: DeviceCreate, request: Request,
+                        x_session_token: TokenHeader = None) -> DevicePublic:
+    """The window check's report: the window size (CSS pixels), devicePixelRatio and whether
+    the video and the answer buttons fitted; stored with a coarse class of the User-Agent
+    header (e.g. ``"chrome/desktop"``), never the header itself."""
+    if not x_session_token:
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "missing X-Session-Token header")
+    state = request.app.state
+    kind = device_class(request.headers.get("user-agent"))
+    return await state.db.run_batched(_device, state.presentation_limiter, x_session_token,
+                                      body, kind)
+
+
+def _withdraw(db, token: str) -> WithdrawPublic:
+    with db.session() as session:
+        current = crud.participant_by_token(session, token)
+        if current is None:
+            raise HTTPException(status.HTTP_401_UNAUTHORIZED, "unknown or expired session token")
+        policy, deleted = crud.withdraw(session, current)
+    return WithdrawPublic(policy=policy, answers_deleted=deleted)
+
+
+@router.post("/withdraw", response_model=WithdrawPublic,
+             responses={**_UNPARSABLE, **_TOKEN,
+                        422: {"description": "confirm is not true, or an invalid body"}})
+async def withdraw(body: WithdrawCreate, request: Request,
+                   x_session_token: TokenHeader = None) -> WithdrawPublic:
+    """Withdraw from the study: under the study's ``delete`` policy the answers are deleted,
+    under ``flag`` they are kept marked withdrawn (never analysed); the session's tokens stop
+    working and this PROLIFIC_PID cannot take the study again."""
+    if not x_session_token:
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "missing X-Session-Token header")
+    db = request.app.state.db
+    return await db.run_write(_withdraw, db, x_session_token)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import Annotated, Optional
 
-from fastapi import APIRouter, Path, Request, Response, status
+from fastapi import APIRouter, Path, Query, Request, Response, status
 
 from server.api.methods import AllowAllMethodsRoute
 from server import crud
@@ -33,10 +33,22 @@ _NOT_FOUND = {404: {"description": "no such study"}}
 _UNPARSABLE = {400: {"description": "the body is not parsable JSON"}}
 
 
-@router.get("/{slug}", response_model=StudyPublic, responses=_NOT_FOUND)
-def read_study(slug: Slug, session: ReadSessionDep) -> StudyPublic:
-    """The study's title, status, number of trials, instructions, scoring rule and practice video."""
-    study = crud.study_public(session, slug)
+PreviewToken = Annotated[Optional[str], Query(
+    pattern=r"^[A-Za-z0-9_-]{20,64}$", description="a researcher's preview link token")]
+
+
+@router.get("/{slug}", response_model=StudyPublic,
+            responses={**_NOT_FOUND, 403: {"description": "an unknown or expired preview token"}})
+def read_study(slug: Slug, session: ReadSessionDep, preview: PreviewToken = None) -> StudyPublic:
+    """The study's title, status, number of trials, texts (consent, instructions, debrief:
+    rendered and sanitised), scoring rule, withdrawal policy and practice video. With a valid
+    preview token: the draft's texts (what the researcher is editing)."""
+    if preview is not None and not crud.preview_valid(session, slug, preview):
+        if crud.get_study(session, slug) is None:
+            raise NotFound(f"no study {slug!r}")
+        raise crud.PreviewRefused("this preview link is unknown or has expired; make a new one "
+                                  "in the dashboard")
+    study = crud.study_public(session, slug, preview=preview is not None)
     if study is None:
         raise NotFound(f"no study {slug!r}")
     return study
@@ -72,9 +84,10 @@ def _limits(state) -> tuple[TokenBuckets, EnrolmentQueue]:
                         **_UNPARSABLE,
                         403: {"description": "the study is closed"},
                         **_NOT_FOUND,
-                        409: {"description": "this PROLIFIC_PID already completed the study, or "
-                                             "is taking part elsewhere (no SESSION_ID or resume "
-                                             "secret to prove it is the same person)"},
+                        409: {"description": "this PROLIFIC_PID already completed the study, "
+                                             "withdrew from it, or is taking part elsewhere (no "
+                                             "SESSION_ID or resume secret to prove it is the "
+                                             "same person)"},
                         429: {"description": "too many enrolments from this client, or the queue "
                                              "is full; retry after Retry-After seconds"}})
 async def enrol(slug: Slug, body: EnrolmentCreate, request: Request, response: Response) -> EnrolmentPublic:

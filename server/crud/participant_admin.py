@@ -1,0 +1,217 @@
+"""A study's participants as researchers see and manage them: the table (status, accuracy,
+response times, dropped frames, re-watches, device, window, Prolific ids, flags, exclusion),
+manual exclusions (recorded), the pilot flag and deleting a participant's data.
+
+Who is analysed is decided by :func:`server.exclusions.decide` from the answers, the study's
+rules, the participant's flags and the latest manual decision; :func:`decisions` does it for
+a whole study (the analysis and the exports use it too, :mod:`server.crud.responses`).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from typing import Any, Iterable, Optional
+
+from sqlalchemy import delete, func, select
+from sqlalchemy.orm import Session
+
+from server.errors import NotFound
+from server.exclusions import Decision, Rules, decide, stats_from_answers
+from server.models import (Exclusion, Participant, Response, Stimulus, Study, StudyVersion,
+                           TrialAssignment, utcnow)
+from server.schemas import ExclusionCreate
+
+__all__ = ["ANSWER_FIELDS", "latest_decisions", "decisions", "participants_table",
+           "participant_row", "record_exclusion", "exclusion_history", "set_pilot",
+           "delete_participant", "get_participant"]
+
+#: The most participants the table lists.
+MAX_LISTED = 5000
+
+#: What :func:`server.exclusions.stats_from_answers` reads of each answer.
+ANSWER_FIELDS = ("correct", "is_catch", "answer", "response_ms", "dropped_frames",
+                 "presented_frames", "presentations")
+
+
+def latest_decisions(session: Session, participant_ids: Iterable[int]) -> dict[int, Exclusion]:
+    """The latest manual decision of each participant that has one."""
+    ids = list(participant_ids)
+    latest: dict[int, Exclusion] = {}
+    for start in range(0, len(ids), 500):
+        rows = session.execute(select(Exclusion).where(
+            Exclusion.participant_id.in_(ids[start:start + 500])).order_by(Exclusion.id)).scalars()
+        for row in rows:
+            latest[row.participant_id] = row
+    return latest
+
+
+def _manual(row: Optional[Exclusion]) -> Optional[dict[str, Any]]:
+    if row is None:
+        return None
+    return {"action": row.action, "reason": row.reason, "by": row.by_user, "at": row.created_at}
+
+
+def _decide(participant: Participant, answers: list[dict[str, Any]], rules: Rules,
+            manual: Optional[Exclusion], include_bots: bool) -> tuple[Any, Decision]:
+    stats = stats_from_answers(answers)
+    return stats, decide(stats, rules, is_preview=participant.is_preview,
+                         withdrawn=participant.withdrawn_at is not None,
+                         is_pilot=participant.is_pilot, is_bot=participant.is_bot,
+                         include_bots=include_bots, manual=_manual(manual))
+
+
+def _answers(session: Session, participant_ids: list[int]) -> dict[int, list[dict[str, Any]]]:
+    by_participant: dict[int, list[dict[str, Any]]] = defaultdict(list)
+    for start in range(0, len(participant_ids), 500):
+        rows = session.execute(
+            select(Response.participant_id, Response.correct, Stimulus.is_catch, Response.answer,
+                   Response.response_ms, Response.dropped_frames, Response.presented_frames,
+                   Response.presentations)
+            .join(Stimulus, Stimulus.id == Response.stimulus_id)
+            .where(Response.participant_id.in_(participant_ids[start:start + 500]))
+            .order_by(Response.participant_id, Response.trial_index)).all()
+        for row in rows:
+            by_participant[row.participant_id].append(dict(zip(ANSWER_FIELDS, row[1:])))
+    return by_participant
+
+
+def decisions(session: Session, study: Study, participants: Iterable[Participant],
+              answers: dict[int, list[dict[str, Any]]], *, include_bots: bool) -> dict[int, Decision]:
+    """Each participant's :class:`~server.exclusions.Decision` (``answers``: their answers as
+    dicts with :data:`ANSWER_FIELDS`)."""
+    people = list(participants)
+    rules = Rules.of(study)
+    manual = latest_decisions(session, [p.id for p in people])
+    return {p.id: _decide(p, answers.get(p.id, []), rules, manual.get(p.id), include_bots)[1]
+            for p in people}
+
+
+def get_participant(session: Session, study: Study, participant_id: int) -> Participant:
+    """The study's participant ``participant_id``.
+
+    Raises:
+        NotFound: the study has no such participant.
+    """
+    participant = session.execute(select(Participant).where(
+        Participant.study_id == study.id, Participant.id == participant_id)).scalar_one_or_none()
+    if participant is None:
+        raise NotFound(f"no participant {participant_id} in study {study.slug!r}")
+    return participant
+
+
+def _row(participant: Participant, answers: list[dict[str, Any]], trials: int,
+         version: Optional[int], rules: Rules, manual: Optional[Exclusion],
+         include_bots: bool) -> dict[str, Any]:
+    stats, decision = _decide(participant, answers, rules, manual, include_bots)
+    status = ("withdrawn" if participant.withdrawn_at is not None else
+              "completed" if participant.completed_at is not None else "in_progress")
+    duration = None if participant.completed_at is None else \
+        (participant.completed_at - participant.consented_at).total_seconds()
+    exclusion = None
+    if decision.rule is not None:
+        by = at = None
+        if decision.rule == "manual" and manual is not None:
+            by, at = manual.by_user, manual.created_at
+        exclusion = {"rule": decision.rule, "reason": decision.reason, "by": by, "at": at}
+    return {
+        "participant_id": participant.id, "prolific_pid": participant.prolific_pid,
+        "prolific_study_id": participant.study_id_param,
+        "prolific_session_id": participant.session_id_param, "status": status,
+        "is_bot": participant.is_bot, "is_pilot": participant.is_pilot,
+        "is_preview": participant.is_preview, "version": version,
+        "enrolled_at": participant.consented_at, "completed_at": participant.completed_at,
+        "withdrawn_at": participant.withdrawn_at, "duration_s": duration, "trials": trials,
+        "answered": stats.answered, "accuracy": stats.accuracy,
+        "catch_correct": stats.catch_correct, "catch_total": stats.catch_total,
+        "median_rt_ms": stats.median_rt_ms, "dropped_frames": stats.dropped,
+        "presented_frames": stats.presented, "dropped_fraction": stats.dropped_fraction,
+        "rewatches": stats.rewatches, "device_class": participant.device_class,
+        "window_w": participant.window_w, "window_h": participant.window_h,
+        "device_pixel_ratio": participant.device_pixel_ratio, "analysed": decision.analysed,
+        "excluded": decision.excluded, "exclusion": exclusion, "manual": _manual(manual),
+    }
+
+
+def _rows(session: Session, study: Study, people: list[Participant], *,
+          include_bots: bool) -> list[dict[str, Any]]:
+    ids = [p.id for p in people]
+    answers = _answers(session, ids)
+    trials: dict[int, int] = {}
+    for start in range(0, len(ids), 500):
+        trials.update(session.execute(
+            select(TrialAssignment.participant_id, func.count())
+            .where(TrialAssignment.participant_id.in_(ids[start:start + 500]))
+            .group_by(TrialAssignment.participant_id)).all())
+    numbers = dict(session.execute(select(StudyVersion.id, StudyVersion.version)
+                                   .where(StudyVersion.study_id == study.id)).all())
+    rules = Rules.of(study)
+    manual = latest_decisions(session, ids)
+    return [_row(p, answers.get(p.id, []), int(trials.get(p.id, 0)),
+                 numbers.get(p.study_version_id), rules, manual.get(p.id), include_bots)
+            for p in people]
+
+
+def participants_table(session: Session, study: Study, *, include_bots: bool) -> dict[str, Any]:
+    """``{study, rules, summary, participants}``: every participant (bots only with
+    ``include_bots``) in enrolment order, at most :data:`MAX_LISTED`."""
+    query = select(Participant).where(Participant.study_id == study.id) \
+        .order_by(Participant.id).limit(MAX_LISTED)
+    if not include_bots:
+        query = query.where(Participant.is_bot.is_(False))
+    people = list(session.execute(query).scalars())
+    rows = _rows(session, study, people, include_bots=include_bots)
+    summary = {"listed": len(rows),
+               "completed": sum(r["status"] == "completed" for r in rows),
+               "in_progress": sum(r["status"] == "in_progress" for r in rows),
+               "withdrawn": sum(r["status"] == "withdrawn" for r in rows),
+               "pilot": sum(r["is_pilot"] for r in rows),
+               "preview": sum(r["is_preview"] for r in rows),
+               "excluded": sum(r["excluded"] for r in rows),
+               "analysed": sum(r["analysed"] for r in rows)}
+    return {"study": study.slug, "rules": Rules.of(study).as_dict(), "summary": summary,
+            "participants": rows}
+
+
+def participant_row(session: Session, study: Study, participant_id: int) -> dict[str, Any]:
+    """One participant's row of :func:`participants_table` (bots judged as analysed would be)."""
+    participant = get_participant(session, study, participant_id)
+    return _rows(session, study, [participant], include_bots=participant.is_bot)[0]
+
+
+def record_exclusion(session: Session, study: Study, participant_id: int, body: ExclusionCreate,
+                     *, by: Optional[str]) -> dict[str, Any]:
+    """Record a researcher's decision (the latest counts); commits; returns the row."""
+    participant = get_participant(session, study, participant_id)
+    session.add(Exclusion(participant_id=participant.id, action=body.action, rule="manual",
+                          reason=body.reason, by_user=by, created_at=utcnow()))
+    session.commit()
+    return participant_row(session, study, participant_id)
+
+
+def exclusion_history(session: Session, study: Study, participant_id: int) -> list[dict[str, Any]]:
+    """The participant's recorded decisions, newest first."""
+    participant = get_participant(session, study, participant_id)
+    rows = session.execute(select(Exclusion).where(Exclusion.participant_id == participant.id)
+                           .order_by(Exclusion.id.desc())).scalars().all()
+    return [{"action": r.action, "rule": r.rule, "reason": r.reason, "by": r.by_user,
+             "at": r.created_at} for r in rows]
+
+
+def set_pilot(session: Session, study: Study, participant_id: int, is_pilot: bool) -> dict[str, Any]:
+    """Mark (or unmark) a participant as a pilot; commits; returns the row."""
+    participant = get_participant(session, study, participant_id)
+    participant.is_pilot = is_pilot
+    session.commit()
+    return participant_row(session, study, participant_id)
+
+
+def delete_participant(session: Session, study: Study, participant_id: int) -> int:
+    """Delete the participant and everything of theirs (the foreign keys cascade: answers,
+    trials, tokens, refused answers, exclusion records); commits; returns how many answers
+    were deleted."""
+    participant = get_participant(session, study, participant_id)
+    answers = session.execute(select(func.count()).select_from(Response)
+                              .where(Response.participant_id == participant.id)).scalar_one()
+    session.execute(delete(Participant).where(Participant.id == participant.id))
+    session.commit()
+    return int(answers)

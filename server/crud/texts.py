@@ -1,0 +1,114 @@
+"""A study's texts and settings as researchers read and edit them.
+
+Editing an open study's texts, or the settings a version freezes (counterbalancing, subsets,
+withdrawal policy, the catch-trial rule), makes a new version at once
+(:func:`server.crud.versions.freeze`); a closed study's edits wait for the next opening.
+Changing an exclusion threshold records who did it and when (``rules_updated_by``/``_at``).
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from server import study_texts
+from server.crud import versions
+from server.errors import Unprocessable
+from server.models import Stimulus, Study, utcnow
+from server.schemas import SettingsPublic, SettingsUpdate, TextsPublic, TextsUpdate
+
+__all__ = ["texts_public", "update_texts", "settings_public", "update_settings"]
+
+_TEXT_COLUMNS = {"consent": "consent_md", "instructions": "instructions", "debrief": "debrief_md"}
+_RULES = ("min_accuracy", "max_dropped_fraction", "max_rewatches", "catch_max_failures")
+
+
+def texts_public(session: Session, study: Study, *, new_version: Optional[int] = None) -> TextsPublic:
+    """The study's texts as stored and as participants of the draft see them."""
+    draft = versions.draft(session, study)
+    current = versions.latest(session, study.id)
+    stored = {kind: getattr(study, column) or "" for kind, column in _TEXT_COLUMNS.items()}
+    effective = {"consent": draft["consent_md"], "instructions": draft["instructions_md"],
+                 "debrief": draft["debrief_md"]}
+    return TextsPublic(
+        consent_md=stored["consent"], instructions_md=stored["instructions"],
+        debrief_md=stored["debrief"],
+        consent_html=study_texts.render(effective["consent"]),
+        instructions_html=study_texts.render(effective["instructions"]),
+        debrief_html=study_texts.render(effective["debrief"]),
+        defaults={f"{kind}_md": study_texts.effective(kind, "", withdrawal_policy=study.withdrawal_policy)
+                  for kind in study_texts.TEXT_KINDS},
+        placeholders={kind: study_texts.placeholders(text) for kind, text in effective.items()},
+        max_chars=study_texts.MAX_CHARS, version=None if current is None else current.version,
+        status=study.status, new_version=new_version)
+
+
+def _freeze_if_open(session: Session, study: Study, by: Optional[str]) -> Optional[int]:
+    if study.status != "open":
+        return None
+    version, created = versions.freeze(session, study, by=by)
+    return version.version if created else None
+
+
+def update_texts(session: Session, study: Study, body: TextsUpdate, *, by: Optional[str]) -> TextsPublic:
+    """Store the given texts (``""`` = the default); an open study gets a new version. Commits."""
+    for kind, column in _TEXT_COLUMNS.items():
+        value = getattr(body, f"{kind}_md")
+        if value is not None:
+            setattr(study, column, value)
+    session.flush()
+    made = _freeze_if_open(session, study, by)
+    session.commit()
+    return texts_public(session, study, new_version=made)
+
+
+def settings_public(session: Session, study: Study, *,
+                    new_version: Optional[int] = None) -> SettingsPublic:
+    """The study's order, check, exclusion, withdrawal and completion settings."""
+    flags = session.execute(select(Stimulus.is_catch).where(
+        Stimulus.study_id == study.id, Stimulus.is_practice.is_(False))).scalars().all()
+    catch = sum(1 for flag in flags if flag)
+    return SettingsPublic(
+        counterbalancing=study.counterbalancing, subset_count=study.subset_count,
+        catch_max_failures=study.catch_max_failures, min_accuracy=study.min_accuracy,
+        max_dropped_fraction=study.max_dropped_fraction, max_rewatches=study.max_rewatches,
+        rules_updated_by=study.rules_updated_by, rules_updated_at=study.rules_updated_at,
+        withdrawal_policy=study.withdrawal_policy, include_rewatched=bool(study.include_rewatched),
+        completion_code=study.completion_code, redirect_url=study.redirect_url,
+        catch_trials=catch, trials=len(flags) - catch, status=study.status,
+        new_version=new_version)
+
+
+def update_settings(session: Session, study: Study, body: SettingsUpdate, *,
+                    by: Optional[str]) -> SettingsPublic:
+    """Apply the fields the body sets (``null`` turns a threshold off or clears the redirect
+    URL). Commits.
+
+    Raises:
+        Unprocessable: ``"subsets"`` without a subset count, or more subsets than trials.
+    """
+    given = body.model_fields_set
+    for field in given:
+        value = getattr(body, field)
+        if value is None and field in ("counterbalancing", "withdrawal_policy",
+                                       "include_rewatched", "completion_code"):
+            raise Unprocessable(f"{field} cannot be null")
+        setattr(study, field, value)
+    if study.counterbalancing == "subsets":
+        trials = session.execute(select(Stimulus.id).where(
+            Stimulus.study_id == study.id, Stimulus.is_practice.is_(False),
+            Stimulus.is_catch.is_(False))).scalars().all()
+        if not study.subset_count:
+            raise Unprocessable("counterbalancing by subsets needs subset_count (2 to 50)")
+        if study.subset_count > len(trials):
+            raise Unprocessable(f"subset_count {study.subset_count} is more than the study's "
+                                f"{len(trials)} trials")
+    if given & set(_RULES):
+        study.rules_updated_by = by
+        study.rules_updated_at = utcnow()
+    session.flush()
+    made = _freeze_if_open(session, study, by)
+    session.commit()
+    return settings_public(session, study, new_version=made)

@@ -1,0 +1,125 @@
+"""Study versions: a study's texts, stimulus set and order settings, frozen.
+
+:func:`freeze` makes a new :class:`~server.models.StudyVersion` from the study's draft (its
+text columns with the defaults filled in, its stimuli, its settings) unless the draft equals
+the latest version. It is called when a study opens (:func:`server.crud.set_study_status`),
+when an open study's texts or order settings are edited, and at enrolment into an open study
+that has none yet (a database from before versions). Participants enrol under
+:func:`latest`; their answers record it.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Optional
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from server import study_texts
+from server.models import Participant, Response, Stimulus, Study, StudyVersion, utcnow
+
+__all__ = ["settings_snapshot", "draft", "latest", "freeze", "ensure_open_version",
+           "version_summaries", "version_detail"]
+
+
+def settings_snapshot(study: Study) -> dict[str, Any]:
+    """The study's settings that a version freezes (what a participant's assignment and
+    consent depend on)."""
+    return {"counterbalancing": study.counterbalancing, "subset_count": study.subset_count,
+            "withdrawal_policy": study.withdrawal_policy,
+            "catch_max_failures": study.catch_max_failures}
+
+
+def draft(session: Session, study: Study) -> dict[str, Any]:
+    """What a version made now would hold: the effective texts, the stimuli (ids and keys by
+    position) and :func:`settings_snapshot`."""
+    rows = session.execute(select(Stimulus.id, Stimulus.key).where(Stimulus.study_id == study.id)
+                           .order_by(Stimulus.position)).all()
+    policy = study.withdrawal_policy or "delete"
+    return {
+        "consent_md": study_texts.effective("consent", study.consent_md or "",
+                                            withdrawal_policy=policy),
+        "instructions_md": study_texts.effective("instructions", study.instructions or ""),
+        "debrief_md": study_texts.effective("debrief", study.debrief_md or ""),
+        "stimulus_ids": [row.id for row in rows],
+        "stimulus_keys": [row.key for row in rows],
+        "settings": settings_snapshot(study),
+    }
+
+
+def latest(session: Session, study_id: int) -> Optional[StudyVersion]:
+    """The study's newest version, or ``None``."""
+    return session.execute(select(StudyVersion).where(StudyVersion.study_id == study_id)
+                           .order_by(StudyVersion.version.desc()).limit(1)).scalar_one_or_none()
+
+
+def _same(version: StudyVersion, snapshot: dict[str, Any]) -> bool:
+    return all(getattr(version, key) == value for key, value in snapshot.items())
+
+
+def freeze(session: Session, study: Study, *, by: Optional[str] = None) -> tuple[StudyVersion, bool]:
+    """The study's latest version, made from the draft when the draft differs from it (or
+    there is none): ``(version, created)``. Flushes; the caller commits."""
+    snapshot = draft(session, study)
+    current = latest(session, study.id)
+    if current is not None and _same(current, snapshot):
+        return current, False
+    version = StudyVersion(study_id=study.id, version=(current.version + 1) if current else 1,
+                           created_by=by, created_at=utcnow(), **snapshot)
+    session.add(version)
+    session.flush()
+    return version, True
+
+
+def ensure_open_version(session: Session, study: Study) -> Optional[StudyVersion]:
+    """The version an enrolment into ``study`` gets: the latest, made now for an open study
+    that has none (``None`` for a closed study without one)."""
+    current = latest(session, study.id)
+    if current is None and study.status == "open":
+        current, _ = freeze(session, study)
+    return current
+
+
+def version_summaries(session: Session, study: Study) -> list[dict[str, Any]]:
+    """Every version of the study, the newest first, with its counts: ``{version, created_at,
+    created_by, stimulus_count, practice_count, catch_count, settings, participants,
+    responses}`` (participants and responses: all of them, previews included)."""
+    versions = session.execute(select(StudyVersion).where(StudyVersion.study_id == study.id)
+                               .order_by(StudyVersion.version.desc())).scalars().all()
+    kinds = {row.id: (row.is_practice, row.is_catch) for row in session.execute(
+        select(Stimulus.id, Stimulus.is_practice, Stimulus.is_catch)
+        .where(Stimulus.study_id == study.id)).all()}
+    people = dict(session.execute(
+        select(Participant.study_version_id, func.count()).where(Participant.study_id == study.id)
+        .group_by(Participant.study_version_id)).all())
+    answers = dict(session.execute(
+        select(Response.study_version_id, func.count())
+        .join(Participant, Participant.id == Response.participant_id)
+        .where(Participant.study_id == study.id).group_by(Response.study_version_id)).all())
+    out = []
+    for version in versions:
+        flags = [kinds.get(i, (False, False)) for i in version.stimulus_ids]
+        practice = sum(1 for p, _ in flags if p)
+        catch = sum(1 for p, c in flags if c and not p)
+        out.append({"version": version.version, "created_at": version.created_at,
+                    "created_by": version.created_by,
+                    "stimulus_count": len(flags) - practice - catch, "practice_count": practice,
+                    "catch_count": catch, "settings": version.settings,
+                    "participants": int(people.get(version.id, 0)),
+                    "responses": int(answers.get(version.id, 0))})
+    return out
+
+
+def version_detail(session: Session, study: Study, number: int) -> Optional[dict[str, Any]]:
+    """One version with its texts (Markdown and sanitised HTML), or ``None``."""
+    version = session.execute(select(StudyVersion).where(
+        StudyVersion.study_id == study.id, StudyVersion.version == number)).scalar_one_or_none()
+    if version is None:
+        return None
+    return {"version": version.version, "created_at": version.created_at,
+            "created_by": version.created_by, "consent_md": version.consent_md,
+            "instructions_md": version.instructions_md, "debrief_md": version.debrief_md,
+            "consent_html": study_texts.render(version.consent_md),
+            "instructions_html": study_texts.render(version.instructions_md),
+            "debrief_html": study_texts.render(version.debrief_md),
+            "stimulus_keys": list(version.stimulus_keys), "settings": version.settings}
