@@ -1,0 +1,171 @@
+"""The online interaction session in real browsers: three Chromium participants join one
+session, one drops (its browser context closed) and rejoins with its rejoin link while the
+trial runs, the researcher's page starts the trials, the recording is complete (every step has
+every agent's state; the dropped disc's states are marked held) and the Likert answers are
+stored once across a retry and a reload. Input-to-screen latency is measured in the page."""
+
+from __future__ import annotations
+
+import statistics
+import time
+from typing import Any
+
+from sqlalchemy import func, select
+
+from conftest import CHROMIUM_ARGS, RESEARCHER  # noqa: F401  (the fixtures' module)
+
+TRIAL_S = 4.5
+
+
+def _participant(browser: Any, url: str) -> tuple[Any, Any]:
+    context = browser.new_context(viewport={"width": 900, "height": 900})
+    page = context.new_page()
+    page.set_default_timeout(30_000)
+    page.js_errors = []
+    page.on("pageerror", lambda error: page.js_errors.append(str(error)))
+    page.goto(url)
+    return context, page
+
+
+def _answer_all(page: Any, rating: int) -> None:
+    page.locator('section[data-screen="questionnaire"]').wait_for(state="visible")
+    for box in page.locator("#q-form input[type=radio][value='%d']" % rating).all():
+        box.check()
+    page.click("#q-submit")
+
+
+def _rows(server: Any, code: str) -> dict[str, Any]:
+    from server.interaction.models import (InteractionAnswer, InteractionSeat,
+                                           InteractionSession, InteractionState,
+                                           InteractionTrial)
+
+    with server.database.read_session() as db:
+        session = db.scalar(select(InteractionSession).where(InteractionSession.code == code))
+        trials = db.scalars(select(InteractionTrial).where(InteractionTrial.session_id == session.id)
+                            .order_by(InteractionTrial.number)).all()
+        out = {}
+        for t in trials:
+            stored = db.scalar(select(func.count()).select_from(InteractionState)
+                               .where(InteractionState.trial_id == t.id))
+            held = db.execute(select(InteractionState.disc, func.count())
+                              .where(InteractionState.trial_id == t.id, InteractionState.held)
+                              .group_by(InteractionState.disc)).all()
+            per_step = set(db.scalars(select(func.count()).select_from(InteractionState)
+                                      .where(InteractionState.trial_id == t.id)
+                                      .group_by(InteractionState.step)).all())
+            answers = db.execute(select(InteractionSeat.seat, func.count())
+                                 .select_from(InteractionAnswer).join(InteractionSeat, InteractionSeat.id == InteractionAnswer.seat_id)
+                                 .where(InteractionAnswer.trial_id == t.id)
+                                 .group_by(InteractionSeat.seat)).all()
+            out[t.number] = {"status": t.status, "last_step": t.last_step, "stored": stored,
+                             "held": dict(held), "per_step": per_step, "answers": dict(answers),
+                             "timing": t.timing}
+        return out
+
+
+def test_three_browsers_one_drops_and_rejoins(browser: Any, live_server: Any,
+                                             screenshots_dir: Any) -> None:
+    with live_server.admin_client() as admin:
+        created = admin.post("/api/admin/interaction/sessions",
+                             json={"title": "Three-browser test", "seats": 3,
+                                   "trial_seconds": TRIAL_S})
+        assert created.status_code == 201, created.text
+    code = created.json()["code"]
+    link = f"{live_server.url}/interaction/{code}"
+    contexts, pages = [], []
+    for _ in range(3):
+        context, page = _participant(browser, link)
+        page.click("#consent-yes")
+        page.click("#join")
+        page.locator('section[data-screen="lobby"]').wait_for(state="visible")
+        contexts.append(context)
+        pages.append(page)
+    pages[0].locator("#seats li.joined.connected").nth(2).wait_for()
+    pages[0].screenshot(path=str(screenshots_dir / "interaction-lobby.png"))
+    helmets = [p.inner_text("#who-helmet") for p in pages]
+    assert helmets == ["H1", "H2", "H3"]
+
+    # Seat 3's browser goes away (context closed: its localStorage with it); its rejoin link
+    # is what the participant kept.
+    rejoin = pages[2].get_attribute("#rejoin-link", "href")
+    assert "#rejoin=" in rejoin
+    contexts[2].close()
+    pages[0].locator('#seats li[data-seat="3"]:not(.connected)').wait_for()
+
+    # The researcher's page starts trial 1.
+    researcher = browser.new_context(viewport={"width": 1200, "height": 1000})
+    rpage = researcher.new_page()
+    rpage.set_default_timeout(30_000)
+    rpage.goto(f"{live_server.url}/dashboard/interaction#/s/{code}")
+    rpage.fill("#login-username", RESEARCHER[0])
+    rpage.fill("#login-password", RESEARCHER[1])
+    rpage.click("#login-form button[type=submit]")
+    rpage.locator('#trials-body tr[data-trial="1"] button[data-start="1"]').click()
+    for page in pages[:2]:
+        page.locator('section[data-screen="trial"]').wait_for(state="visible")
+
+    # Seat 1 steers while the trial runs (the page measures input-to-screen latency);
+    # seat 3 comes back through its rejoin link in a new browser context.
+    page = pages[0]
+    page.wait_for_timeout(200)
+    page.screenshot(path=str(screenshots_dir / "interaction-trial.png"))
+    rpage.screenshot(path=str(screenshots_dir / "interaction-researcher-live.png"))
+    page.locator("#room").focus()
+    for key in ("KeyD", "KeyW", "ArrowLeft", "KeyS"):
+        page.keyboard.down(key)
+        page.wait_for_timeout(140)
+        page.keyboard.up(key)
+        page.wait_for_timeout(90)
+    contexts[2], pages[2] = _participant(browser, f"{live_server.url}{rejoin}")
+    pages[2].locator('section[data-screen="trial"]').wait_for(state="visible")
+    assert pages[2].inner_text("#who-helmet") == "H3"
+    pages[2].wait_for_timeout(150)
+    pages[2].screenshot(path=str(screenshots_dir / "interaction-trial-rejoined.png"))
+    latency = page.evaluate("window.__interactionLatency")
+
+    # The trial ends: every page shows the questionnaire.
+    _answer_all(pages[0], 4)
+    pages[0].locator('section[data-screen="lobby"]').wait_for(state="visible")
+    pages[1].locator('section[data-screen="questionnaire"]').wait_for(state="visible")
+    pages[1].screenshot(path=str(screenshots_dir / "interaction-questionnaire.png"))
+    _answer_all(pages[1], 2)
+    _answer_all(pages[2], 5)
+    pages[0].reload()  # a reload resumes in the lobby, never asks again
+    pages[0].locator('section[data-screen="lobby"]').wait_for(state="visible")
+    # a retry of the same answers (e.g. the acknowledgement was lost) stores nothing new
+    secret = pages[0].evaluate(f"JSON.parse(localStorage.getItem('socnav-interaction-{code}')).secret")
+    retry = pages[0].evaluate("""async ([code, secret]) => (await fetch(`/api/interaction/${code}/answers`, {
+        method: "POST", headers: {"Content-Type": "application/json", "X-Seat-Secret": secret},
+        body: JSON.stringify({trial: 1, ratings: {Safe: 1}})})).json()""", [code, secret])
+    assert retry == {"stored": 0, "already": 1}
+
+    # Trials 2 and 3, straight through.
+    for number, rating in ((2, 3), (3, 1)):
+        rpage.locator(f'#trials-body tr[data-trial="{number}"] button[data-start="{number}"]').click()
+        for page in pages:
+            _answer_all(page, rating)
+    for page in pages:
+        page.locator('section[data-screen="done"]').wait_for(state="visible")
+    rpage.locator('#trials-body tr[data-trial="3"][data-status="done"]').wait_for()
+    rpage.wait_for_timeout(300)
+    rpage.screenshot(path=str(screenshots_dir / "interaction-researcher-done.png"), full_page=True)
+
+    rows = _rows(live_server, code)
+    first = rows[1]
+    assert first["status"] == "done" and first["last_step"] == round(TRIAL_S / 0.1)
+    steps = first["last_step"] + 1
+    assert first["stored"] == steps * 4 and first["per_step"] == {4}
+    assert 0 < first["held"].get(3, 0) < steps  # held while away, not after rejoining
+    assert set(first["held"]) == {3}
+    for number in (1, 2, 3):
+        assert rows[number]["answers"] == {1: 20, 2: 20, 3: 20}, rows[number]["answers"]
+    assert all(rows[n]["stored"] == (rows[n]["last_step"] + 1) * 4 for n in rows)
+    assert len(latency) >= 4 and all(0 <= v < 2000 for v in latency)
+    timing = first["timing"]
+    print(f"\nlatency ms: n={len(latency)} median={statistics.median(latency):.1f} "
+          f"max={max(latency):.1f}; steps/s {timing['steps_per_s']} "
+          f"(step {timing['step_ms_median']} ms median); held rows {first['held']}")
+    for page in pages:
+        assert page.js_errors == []
+    for context in (*contexts, researcher):
+        context.close()
