@@ -8,7 +8,7 @@ from seconds to many minutes, so it always runs in a background thread:
 :func:`start_build` registers a :class:`CreationJob` and returns at once.
 
 While it runs, the study is listed (:func:`list_studies`, :func:`read_study`) with ``status``
-``"creating"`` and ``creation`` ``{stage: "queued"|"designing"|"rendering"|"saving", done,
+``"creating"`` and ``creation`` ``{stage: "queued"|"designing"|"rendering"|"checks"|"saving", done,
 total, message}``; on success it is an ordinary study (status ``closed``); on failure its status
 is ``"failed"`` with ``error`` (the slug may then be reused). Builds run one at a time (a lock);
 the job table lives in memory (``app.state.study_jobs``): a server restart forgets unfinished
@@ -89,6 +89,8 @@ class CreationJob:
                     "episodes simulated")
         if self.stage == "rendering":
             return f"rendering videos: {self.done} of {self.total} done"
+        if self.stage == "checks":
+            return f"rendering the attention checks: {self.total}"
         if self.stage == "saving":
             return "saving the study"
         return "waiting for another build to finish"
@@ -149,6 +151,7 @@ def _run_build(app: Any, job: CreationJob, build: StimulusBuilder) -> None:
     try:
         with _build_lock:
             rows = build(body, settings, job)
+            checks = _catch_rows(app, body, rows, job)
             job.stage = "saving"
             with database.session() as session:
                 study = crud.create_study(
@@ -156,7 +159,9 @@ def _run_build(app: Any, job: CreationJob, build: StimulusBuilder) -> None:
                     completion_code=body.completion_code, redirect_url=body.redirect_url,
                     instructions=body.instructions if body.instructions is not None
                     else DEMO_INSTRUCTIONS,
-                    stimulus_seed=body.stimulus_seed, stimuli=rows, status=job.final_status)
+                    stimulus_seed=body.stimulus_seed, stimuli=rows + checks,
+                    status=job.final_status)
+                _mark_catch(session, study, checks)
                 _keep_design(session, study, job.design)
                 _apply_options(session, study, body)
         log.info("study %s created in %.1f s", body.slug, time.perf_counter() - started)
@@ -169,6 +174,37 @@ def _run_build(app: Any, job: CreationJob, build: StimulusBuilder) -> None:
         log.error("building study %s failed:\n%s", body.slug, traceback.format_exc())
     finally:
         job.finished.set()
+
+
+def _catch_rows(app: Any, body: StudyCreate, rows: list[StimulusCreate],
+                job: CreationJob) -> list[StimulusCreate]:
+    """The create form's attention checks (``catch_trials``): rendered like the study's videos
+    (:func:`server.catch_trials.build_catch_rows`, or ``app.state.catch_builder``), positioned
+    after its stimuli, inserted with them in one transaction."""
+    count = int(getattr(body, "catch_trials", 0) or 0)
+    if count <= 0:
+        return []
+    from server import catch_trials
+
+    job.stage, job.done, job.total = "checks", 0, count
+    build = getattr(app.state, "catch_builder", None) or catch_trials.build_catch_rows
+    first = max((row.position for row in rows), default=0) + 1
+    made = build(count, first, int(body.stimulus_seed), body.video_size_px, body.fps,
+                 app.state.settings)
+    job.done = count
+    return list(made)
+
+
+def _mark_catch(session: Session, study: Any, checks: list[StimulusCreate]) -> None:
+    """Flag the attention checks' rows ``is_catch`` (by position: the rows' model carries no
+    such field); commits."""
+    positions = {row.position for row in checks}
+    if not positions:
+        return
+    for stimulus in study.stimuli:
+        if stimulus.position in positions:
+            stimulus.is_catch = True
+    session.commit()
 
 
 def _keep_design(session: Session, study: Any, design: Optional[dict[str, Any]]) -> None:

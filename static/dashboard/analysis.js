@@ -240,7 +240,9 @@ export function mixedExplanation(m) {
       + "This happens when they barely differ (the participant variance is near zero) or when there are few of them; "
       + "its slope below is the optimiser's last estimate, not a result." + fallback;
   }
-  if (m.status === "insufficient_data") return `Not enough data for the mixed model yet: it ${m.message.replace(/^need/, "needs")}.`;
+  if (m.status === "insufficient_data") {
+    return `Not enough data for the mixed model yet: it ${m.message.replace(/^need/, "needs").replace(/>= /g, "at least ")}.`;
+  }
   if (m.status === "failed") return `The mixed model could not be fitted (${m.message}).${fallback}`;
   return null;
 }
@@ -272,7 +274,7 @@ function drawMixed(m) {
     ["participant variance", fmt(m.group_variance, 5)], ["residual variance", fmt(m.residual_variance, 5)],
     ["converged", m.converged === undefined ? "–" : String(m.converged)]];
   box.append(node("dl", { class: "kv" }, ...facts.flatMap(([k, v]) => [node("dt", {}, k), node("dd", {}, v ?? "–")])));
-  if (m.message) {
+  if (m.message && m.status !== "insufficient_data") {
     box.append(node("details", { class: "notes" }, node("summary", {}, "statsmodels' own words"),
       node("p", {}, m.message)));
   }

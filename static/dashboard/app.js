@@ -114,6 +114,7 @@ export function creationText(creation) {
   const { stage, done = 0, total = 0 } = creation;
   if (stage === "designing") return `designing: ${done} of at most ${total} candidate episodes simulated`;
   if (stage === "rendering") return `rendering videos: ${done} of ${total} done`;
+  if (stage === "checks") return `rendering ${total} attention check${total === 1 ? "" : "s"}`;
   if (stage === "saving") return "saving the study";
   return "waiting for another build";
 }
@@ -165,8 +166,6 @@ function studyRow(study) {
       ready ? node("button", { class: `study-${action}`, onclick: () => setStatus(slug, action) },
         action === "open" ? "Open" : "Close") : null,
       ready ? node("a", { class: "button", href: page("analysis") }, "Analysis") : null,
-      ready ? node("a", { class: "button", href: page("stimuli") }, "Stimuli") : null,
-      ready ? node("a", { class: "button", href: page("participants") }, "Participants") : null,
       ready ? node("a", { class: "button", href: `/study/${encodeURIComponent(slug)}`, target: "_blank", rel: "noopener" }, "Participant link") : null,
     ));
 }

@@ -64,7 +64,10 @@ function statusCell(p) {
   if (p.is_pilot) badges.push(node("span", { class: "badge pilot" }, "pilot"));
   if (p.is_preview) badges.push(node("span", { class: "badge preview" }, "preview"));
   if (p.is_bot) badges.push(node("span", { class: "badge bot" }, "bot"));
-  return node("td", {}, ...badges, node("div", { class: "small muted" }, `v${p.version ?? "–"} · ${when(p.enrolled_at)}`));
+  const enrolled = p.enrolled_at ? new Date(p.enrolled_at) : null;
+  const short = enrolled ? enrolled.toLocaleString([], { month: "short", day: "numeric", hour: "2-digit", minute: "2-digit" }) : "–";
+  return node("td", { class: "status-cell" }, ...badges,
+    node("div", { class: "small muted", title: `enrolled ${when(p.enrolled_at)}` }, `version ${p.version ?? "–"} · ${short}`));
 }
 
 function analysisCell(p) {
@@ -134,13 +137,13 @@ function row(p) {
     node("td", {}, node("div", {}, p.device_class || "–"), node("div", { class: "small muted" }, window)),
     node("td", { class: "num" }, duration(p.duration_s)),
     analysisCell(p),
-    node("td", { class: "actions" },
+    node("td", { class: "actions" }, node("div", { class: "stack" },
       p.excluded || !p.analysed
         ? node("button", { class: "include", type: "button", onclick: () => decide(p, "include") }, "Include…")
         : node("button", { class: "exclude", type: "button", onclick: () => decide(p, "exclude") }, "Exclude…"),
       p.manual ? node("button", { class: "auto link dark", type: "button", onclick: () => decide(p, "auto") }, "rules decide") : null,
       node("button", { class: "pilot-toggle link dark", type: "button", onclick: () => togglePilot(p) }, p.is_pilot ? "not pilot" : "mark pilot"),
-      node("button", { class: "delete danger-link", type: "button", onclick: () => remove(p) }, "Delete data…")));
+      node("button", { class: "delete danger-link", type: "button", onclick: () => remove(p) }, "Delete data…"))));
 }
 
 async function load() {

@@ -123,9 +123,14 @@ def test_create_options_are_checked_and_applied_with_the_design_report(admin: An
     bad = admin.post("/api/admin/studies", json={"slug": "s1", "title": "t", "completion_code": "C",
                                                  "stimulus_count": 3, "counterbalancing": "subsets"})
     assert bad.status_code == 422 and "Subsets" in bad.json()["detail"]
+    app.state.catch_builder = lambda count, first, seed, size, fps, settings: [
+        row.model_copy(update={"position": first + k, "is_catch": True, "key": f"catch-{k}",
+                               "is_practice": False})
+        for k, row in enumerate(synthetic_stimuli(settings.stimuli_dir, count=count, seed=9,
+                                                  practice=False))]
     response = admin.post("/api/admin/studies", json={
         "slug": "s1", "title": "t", "completion_code": "C", "stimulus_count": 3,
-        "counterbalancing": "latin_square", "balance_planners": False})
+        "counterbalancing": "latin_square", "balance_planners": False, "catch_trials": 2})
     assert response.status_code == 202, response.text
     job = study_build.running_job(app, "s1")
     assert job is None or job.finished.wait(30)
@@ -140,3 +145,6 @@ def test_create_options_are_checked_and_applied_with_the_design_report(admin: An
     with app.state.db.read_session() as session:
         row = session.execute(select(Study).where(Study.slug == "s1")).scalar_one()
         assert row.counterbalancing == "latin_square"
+    stimuli = admin.get("/api/admin/studies/s1/stimuli").json()["stimuli"]
+    assert [s["position"] for s in stimuli] == [0, 1, 2, 3, 4, 5]
+    assert [s.get("catch", False) for s in stimuli] == [False] * 4 + [True] * 2

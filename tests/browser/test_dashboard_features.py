@@ -1,0 +1,335 @@
+"""The dashboard's study pages in a real browser (Chromium): the slug rule and errors as
+sentences in the create form, a build's progress with its unit, the stimuli page (table,
+player, planner mix, design warnings), the analysis before anyone answers, the texts editor
+with the server's preview, the participants table with an exclusion and a deletion, and the
+run page's links. Screenshots at 1280x800 and 1600x1000 go to var/screenshots/."""
+
+from __future__ import annotations
+
+import threading
+from typing import Any
+
+import pytest
+
+SIZES = {"1280": {"width": 1280, "height": 800}, "1600": {"width": 1600, "height": 1000}}
+
+
+def _login(page: Any, server: Any) -> None:
+    page.goto(f"{server.url}/dashboard")
+    page.locator("#view-login").wait_for(state="visible")
+    page.fill("#login-username", "researcher")
+    page.fill("#login-password", "a long enough test password")
+    page.click("#login-form button[type=submit]")
+    page.locator("#view-studies").wait_for(state="visible")
+
+
+def _shots(page: Any, screenshots_dir: Any, name: str) -> None:
+    """Screenshots of the page at both sizes (looked at by a person, not asserted)."""
+    for label, size in SIZES.items():
+        page.set_viewport_size(size)
+        page.wait_for_timeout(120)
+        page.screenshot(path=str(screenshots_dir / f"dash12-{name}-{label}.png"), full_page=True)
+    page.set_viewport_size(SIZES["1280"])
+
+
+def test_slug_rule_and_errors_as_sentences(page: Any, live_server: Any, screenshots_dir: Any) -> None:
+    _login(page, live_server)
+    slug = page.locator("#create-slug")
+    # the server's rule compiles in Chromium (the `v` flag): a bad slug is flagged, `_` is fine
+    page.wait_for_function("document.getElementById('create-slug').pattern !== ''")
+    slug.fill("Bad Slug!")
+    assert page.evaluate("document.getElementById('create-slug').validity.patternMismatch") is True
+    slug.fill("ok_slug-2")
+    assert page.evaluate("document.getElementById('create-slug').validity.valid") is True
+
+    slug.fill("Bad Slug!")
+    page.fill("#create-form input[name=title]", "A title")
+    page.fill("#create-form input[name=completion_code]", "CODE-1")
+    page.click("#create-form button[type=submit]")
+    error = page.locator("#create-error")
+    error.wait_for(state="visible")
+    assert error.inner_text().startswith("Slug must be lower-case letters, digits"), error.inner_text()
+
+    # a 422 from the server (a completion code the form does not check) as a sentence
+    slug.fill("sentence-study")
+    page.fill("#create-form input[name=completion_code]", "bad code!")
+    page.click("#create-form button[type=submit]")
+    page.locator("#create-error", has_text="Completion code must be").wait_for()
+    text = error.inner_text()
+    assert "{" not in text and "string_pattern_mismatch" not in text, text
+    assert text == "Completion code must be letters, digits, '-' and '_' only, 1 to 64 characters.", text
+    _shots(page, screenshots_dir, "create-error")
+
+    # a 409 (the slug is taken) as the server's sentence, then cleared by a later success
+    slug.fill("demo")
+    page.fill("#create-form input[name=completion_code]", "CODE-1")
+    page.click("#create-form button[type=submit]")
+    page.locator("#create-error", has_text="already exists").wait_for()
+    page.locator("tr[data-slug=demo] button.study-close").click()
+    page.locator("#flash", has_text="is closed").wait_for()
+    page.locator("tr[data-slug=demo] button.study-open").click()
+    page.locator("tr[data-slug=demo] .status.open").wait_for()
+    # the studies table says that bots are not counted
+    assert "bots not counted" in page.locator("table.studies thead").inner_text()
+    assert not page.js_errors, page.js_errors
+
+
+def test_a_build_shows_what_it_counts(page: Any, live_server: Any, monkeypatch: pytest.MonkeyPatch,
+                                      screenshots_dir: Any) -> None:
+    from server import study_build
+    from server.demo import synthetic_stimuli
+    from studies.legibility.pipeline import BuildProgress
+
+    release = threading.Event()
+
+    def slow_build(body: Any, settings: Any, job: Any) -> list:
+        job.report(BuildProgress("designing", 74, 600))
+        release.wait(30)
+        job.report(BuildProgress("rendering", 2, 6))
+        release.clear()
+        release.wait(30)
+        return synthetic_stimuli(settings.stimuli_dir, count=body.stimulus_count, seed=4)
+
+    monkeypatch.setattr(study_build, "build_stimuli", slow_build)
+    _login(page, live_server)
+    page.fill("#create-slug", "counting")
+    page.fill("#create-form input[name=title]", "Counting")
+    page.fill("#create-form input[name=stimulus_count]", "5")
+    page.fill("#create-form input[name=completion_code]", "COUNT-1")
+    page.select_option("#create-counterbalancing", "latin_square")
+    page.click("#create-form button[type=submit]")
+    row = page.locator("tr[data-slug=counting]")
+    row.locator(".status", has_text="designing: 74 of at most 600 candidate episodes simulated").wait_for()
+    release.set()
+    row.locator(".status", has_text="rendering videos: 2 of 6 done").wait_for()
+    assert row.locator("progress").get_attribute("max") == "6"
+    _shots(page, screenshots_dir, "studies-building")
+    release.set()
+    row.locator(".status.closed").wait_for(timeout=30_000)
+    assert not page.js_errors, page.js_errors
+
+
+def test_stimuli_page_table_player_and_mix(page: Any, live_server: Any, screenshots_dir: Any) -> None:
+    _login(page, live_server)
+    page.goto(f"{live_server.url}/dashboard#/studies/demo/stimuli")
+    rows = page.locator("#stimuli-body tr")
+    rows.first.wait_for()
+    assert rows.count() == 1 + live_server.trials
+    first = live_server.stimuli[1]
+    cells = page.locator(f"#stimuli-body tr[data-key='{first.key}'] td").all_inner_texts()
+    assert cells[1].startswith(first.key) and cells[2] == first.planner and cells[4] == first.truth, cells
+    assert "practice" in page.locator("#stimuli-body tr").first.inner_text()
+    # no design report for a hand-made study: said, not hidden
+    assert "No design report" in page.locator("#design-warnings").inner_text()
+    assert page.locator("#plot-planner-mix svg .point").count() == live_server.trials
+    assert page.get_attribute("#stimuli-zip", "href").endswith("/api/admin/studies/demo/stimuli.zip")
+
+    page.locator(f"#stimuli-body tr[data-key='{first.key}'] button.play").click()
+    page.locator("#player-box").wait_for(state="visible")
+    page.wait_for_function("document.getElementById('player').readyState >= 2", timeout=20_000)
+    assert page.evaluate("document.getElementById('player').videoWidth") > 0
+    assert first.key in page.locator("#player-title").inner_text()
+    _shots(page, screenshots_dir, "stimuli")
+    page.click("#player-close")
+    assert page.locator("#player-box").is_hidden()
+    assert not page.js_errors, page.js_errors
+
+
+def test_the_analysis_draws_passing_time_before_anyone_answers(page: Any, live_server: Any,
+                                                               screenshots_dir: Any) -> None:
+    from server import crud
+    from server.demo import synthetic_stimuli
+
+    rows = synthetic_stimuli(live_server.settings.stimuli_dir, count=8, seed=21)
+    with live_server.database.session() as session:
+        crud.create_study(session, slug="unanswered", title="Nobody answered yet",
+                          completion_code="NONE-YET", stimuli=rows)
+    _login(page, live_server)
+    page.goto(f"{live_server.url}/dashboard#/studies/unanswered/analysis")
+    page.locator("#analysis-summary", has_text="0 responses").wait_for()
+    passing = page.locator("#plot-passing-time")
+    passing.locator("svg .fit-line").wait_for()
+    assert passing.locator("svg .point").count() == 8
+    title = passing.locator("svg .point title").first.text_content()
+    assert title.startswith("synthetic-21-1 · planner synthetic · complexity"), title
+    assert "From all 8 videos" in passing.locator("figcaption").inner_text()
+    assert page.locator("#plot-correct-time svg .point").count() == 0
+    _shots(page, screenshots_dir, "analysis-fits-unanswered")
+    page.click(".tabs a[data-tab=mixed]")
+    assert "Not enough data for the mixed model yet" in page.locator("#mixed-model").inner_text()
+    _shots(page, screenshots_dir, "analysis-unanswered")
+    assert not page.js_errors, page.js_errors
+
+
+def test_texts_edit_with_the_servers_preview_and_a_new_version(page: Any, live_server: Any,
+                                                               screenshots_dir: Any) -> None:
+    import httpx
+
+    _login(page, live_server)
+    page.goto(f"{live_server.url}/dashboard#/studies/demo/texts")
+    preview = page.locator("#text-preview")
+    # the default consent (stored as "") is previewed, with its placeholders counted
+    preview.locator("mark.placeholder").first.wait_for()
+    assert "placeholder" in page.locator("#preview-placeholders").inner_text()
+    assert page.locator("#texts-open-note").is_visible()  # an open study: saving makes a version
+    _shots(page, screenshots_dir, "texts-default")
+
+    editor = page.locator("#text-editor")
+    editor.fill("# Consent\n\nWe keep your answers for **5 years**.\n\n<script>window.pwned = 1</script>")
+    preview.locator("strong", has_text="5 years").wait_for()
+    assert preview.locator("script").count() == 0 and page.evaluate("window.pwned") is None
+    assert page.locator("#texts-tabs a.dirty").inner_text().startswith("Consent")
+    versions_before = page.locator("#versions-body tr").count()
+    page.click("#texts-save")
+    page.locator("#flash", has_text="made version").wait_for()
+    page.locator(f"#versions-body tr:nth-child({versions_before + 1})").wait_for()
+    assert page.locator("#texts-status").inner_text() == "saved"
+    _shots(page, screenshots_dir, "texts-saved")
+    # participants get the new text
+    study = httpx.get(f"{live_server.url}/api/studies/demo", timeout=30).json()
+    assert "<strong>5 years</strong>" in study["consent_html"] and "<script" not in study["consent_html"]
+    # back to the default for the other tests
+    page.click("#texts-default")
+    editor.fill("")
+    page.click("#texts-save")
+    page.locator("#flash", has_text="Saved").wait_for()
+    assert not page.js_errors, page.js_errors
+
+
+def _take_part(url: str, slug: str, pid: str, answers: list[str] | None) -> int:
+    """Enrol ``pid`` and give ``answers`` (None: enrol only); returns the participant's id."""
+    import uuid
+
+    import httpx
+
+    with httpx.Client(base_url=url, timeout=30) as client:
+        enrolled = client.post(f"/api/studies/{slug}/sessions",
+                               json={"consent": True, "prolific_pid": pid, "session_id": f"S-{pid}"})
+        assert enrolled.status_code == 201, enrolled.text
+        token = enrolled.json()["session_token"]
+        headers = {"X-Session-Token": token}
+        state = client.get("/api/session", headers=headers).json()
+        for index, answer in enumerate(answers or []):
+            trial = state["trials"][index]
+            body = {"client_answer_id": str(uuid.uuid4()), "trial_index": trial["index"],
+                    "answer": answer, "response_ms": 1200.0 + 100 * index, "media_time_s": 1.2,
+                    "dropped_frames": 2 if pid.endswith("2") else 0, "presented_frames": 40,
+                    "client_first_frame_at": 1_700_000_000_000.0,
+                    "client_clicked_at": 1_700_000_001_200.0}
+            response = client.post("/api/session/answers", json=body, headers=headers)
+            assert response.status_code in (200, 201), response.text
+        return enrolled.json()["state"].get("participant_id") or 0
+
+
+def test_participants_table_rules_manual_exclusion_and_deletion(page: Any, live_server: Any,
+                                                                screenshots_dir: Any) -> None:
+    from server import crud
+    from server.demo import synthetic_stimuli
+
+    rows = synthetic_stimuli(live_server.settings.stimuli_dir, count=3, seed=31)
+    with live_server.database.session() as session:
+        crud.create_study(session, slug="people", title="People study", completion_code="PEOPLE-1",
+                          stimuli=rows)
+    truth = {row.file_name: row.truth for row in rows}
+
+    import httpx
+
+    def answers_for(pid: str, right: bool) -> list[str]:
+        with httpx.Client(base_url=live_server.url, timeout=30) as client:
+            token = client.post("/api/studies/people/sessions", json={
+                "consent": True, "prolific_pid": pid, "session_id": f"S-{pid}"}).json()["session_token"]
+            trials = client.get("/api/session", headers={"X-Session-Token": token}).json()["trials"]
+        out = []
+        for trial in trials:
+            t = truth[trial["video_url"].rsplit("/", 1)[1]]
+            out.append(t if right else ("left" if t == "right" else "right"))
+        return out
+
+    # P1 right every time, P2 wrong every time, P3 only enrols (their answers: resumed by the same ids)
+    for pid, right in (("PID-GOOD-1", True), ("PID-BAD-2", False)):
+        _resume_and_answer(live_server.url, pid, answers_for(pid, right))
+    _take_part(live_server.url, "people", "PID-AWAY-3", None)
+
+    _login(page, live_server)
+    page.goto(f"{live_server.url}/dashboard#/studies/people/participants")
+    body = page.locator("#participants-body")
+    body.locator("tr").nth(2).wait_for()
+    assert body.locator("tr").count() == 3
+    good = body.locator("tr", has_text="PID-GOOD-1")
+    bad = body.locator("tr", has_text="PID-BAD-2")
+    assert "100%" in good.inner_text() and "0%" in bad.inner_text()
+    assert "completed" in good.inner_text() and "analysed" in good.inner_text()
+
+    # a rule: at least 50% correct -> PID-BAD-2 is excluded, with the rule as its reason
+    page.fill("#rules-form input[name=min_accuracy]", "50")
+    page.click("#rules-form button[type=submit]")
+    bad.locator("td.excluded").wait_for()
+    assert "accuracy" in bad.locator("td.excluded").inner_text().lower()
+    assert "rules set by researcher" in page.locator("#rules-status").inner_text()
+
+    # a manual exclusion with a reason
+    good.locator("button.exclude").click()
+    page.locator("#ask").wait_for(state="visible")
+    page.fill("#ask-reason", "took part in the pilot already")
+    page.click("#ask-ok")
+    good.locator("td.excluded", has_text="took part in the pilot already").wait_for()
+    _shots(page, screenshots_dir, "participants")
+
+    # delete the data of the one who left (confirmed)
+    away = body.locator("tr", has_text="PID-AWAY-3")
+    away.locator("button.delete").click()
+    page.locator("#ask", has_text="cannot be undone").wait_for(state="visible")
+    page.click("#ask-ok")
+    page.locator("#flash", has_text="Deleted participant").wait_for()
+    away.wait_for(state="detached")
+    assert body.locator("tr").count() == 2
+
+    # the analysis follows: both completed participants are left out now
+    page.goto(f"{live_server.url}/dashboard#/studies/people/analysis")
+    page.locator("#analysis-summary", has_text="0 participants").wait_for()
+    assert "left out" in page.locator("#analysis-summary").inner_text()
+    assert not page.js_errors, page.js_errors
+
+
+def _resume_and_answer(url: str, pid: str, answers: list[str]) -> None:
+    """Resume ``pid``'s session (same Prolific session id) and answer every trial."""
+    import uuid
+
+    import httpx
+
+    with httpx.Client(base_url=url, timeout=30) as client:
+        resumed = client.post("/api/studies/people/sessions",
+                              json={"consent": True, "prolific_pid": pid, "session_id": f"S-{pid}"})
+        assert resumed.status_code in (200, 201), resumed.text
+        headers = {"X-Session-Token": resumed.json()["session_token"]}
+        trials = client.get("/api/session", headers=headers).json()["trials"]
+        for trial, answer in zip(trials, answers):
+            body = {"client_answer_id": str(uuid.uuid4()), "trial_index": trial["index"],
+                    "answer": answer, "response_ms": 1300.0, "media_time_s": 1.3,
+                    "dropped_frames": 0, "presented_frames": 40,
+                    "client_first_frame_at": 1_700_000_000_000.0,
+                    "client_clicked_at": 1_700_000_001_300.0}
+            response = client.post("/api/session/answers", json=body, headers=headers)
+            assert response.status_code in (200, 201), response.text
+
+
+def test_run_page_links_preview_and_completion_url(page: Any, live_server: Any,
+                                                   screenshots_dir: Any) -> None:
+    _login(page, live_server)
+    page.goto(f"{live_server.url}/dashboard#/studies/demo/run")
+    prolific = page.locator("#link-prolific")
+    prolific.wait_for()
+    value = prolific.input_value()
+    assert value.endswith("/study/demo?PROLIFIC_PID={{%PROLIFIC_PID%}}&STUDY_ID={{%STUDY_ID%}}"
+                          "&SESSION_ID={{%SESSION_ID%}}"), value
+    assert page.locator("#link-pilot").input_value().endswith("/study/demo?pilot=1")
+    assert page.locator("#completion-form input[name=completion_code]").input_value() == live_server.completion_code
+    _shots(page, screenshots_dir, "run")
+    with page.context.expect_page() as opened:
+        page.click("#preview-button")
+    preview = opened.value
+    preview.wait_for_url("**/study/demo?preview=*")
+    preview.wait_for_load_state()
+    assert "/study/demo?preview=" in preview.url
+    preview.close()
+    assert not page.js_errors, page.js_errors
