@@ -282,6 +282,7 @@ class StimulusCreate(BaseModel):
     file_sha256: str = Field(..., pattern=r"^[0-9a-f]{64}$")
     file_name: str = Field(..., pattern=r"^[0-9a-f]{64}\.mp4$")
     is_practice: bool = False
+    is_catch: bool = False
     meta: Optional[dict[str, Any]] = None
 
 
