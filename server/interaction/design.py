@@ -2,8 +2,8 @@
 
 **Conditions** are the robot's planner assignments (thesis §6.2.4): ``OR`` (ORCA), ``SM``
 (Social Momentum) and ``TE`` (the robot teleoperated by the researcher, planner ``"teleop"``),
-or any registered planner as ``LABEL=NAME[:key=value,...]``
-(:func:`studies.lab_study.protocol.parse_condition`).
+or any registered planner by its name (with its default parameters; labelled by the name in
+capitals).
 
 **Counterbalancing**: session ``k`` (0-based, in creation order) runs its conditions in the
 order of row ``k`` of a Williams design (:func:`latin_square_row`): for three conditions the
@@ -21,10 +21,11 @@ from typing import Any, Sequence
 
 from planners.errors import SocnavError
 from planners.lab import TRIAL_SECONDS
-from studies.lab_study.protocol import LIKERT_ITEMS, Condition, parse_condition
+from studies.lab_study.protocol import LIKERT_ITEMS, Condition
 
-__all__ = ["TELEOP", "DEFAULT_CONDITIONS", "LIKERT_ITEMS", "Limits", "LIMITS",
-           "latin_square_row", "session_conditions", "resolve_conditions", "ConditionError"]
+__all__ = ["TELEOP", "DEFAULT_CONDITIONS", "THESIS_LABELS", "LIKERT_ITEMS", "Limits", "LIMITS",
+           "latin_square_row", "session_conditions", "condition_names", "resolve_conditions",
+           "ConditionError"]
 
 #: The planner name of the teleoperated robot (the TE condition).
 TELEOP = "teleop"
@@ -103,43 +104,36 @@ def latin_square_row(index: int, count: int) -> tuple[int, ...]:
     return tuple((c + k) % count for c in first)
 
 
-def resolve_conditions(specs: Sequence[str] | None) -> list[Condition]:
-    """Conditions from specs (``"OR"``, ``"SM"``, ``"TE"`` or ``"LABEL=NAME[:k=v,...]"``,
-    ``NAME`` a registered planner or ``teleop``); default :data:`DEFAULT_CONDITIONS`.
+#: The labels of the thesis' conditions; any other planner is labelled by its name in capitals.
+THESIS_LABELS = {"orca": "OR", "sm": "SM", TELEOP: "TE"}
+
+
+def condition_names() -> tuple[str, ...]:
+    """What a session's condition may be: every registered planner, and ``teleop``."""
+    from planners.registry import available
+
+    return (*available(), TELEOP)
+
+
+def resolve_conditions(names: Sequence[str] | None) -> list[Condition]:
+    """Conditions from planner names (``orca``, ``sm``, ``teleop`` or any registered planner,
+    with its default parameters), labelled ``OR``, ``SM``, ``TE`` or the name in capitals;
+    default :data:`DEFAULT_CONDITIONS`.
 
     Raises:
-        ConditionError: an unparsable spec, an unknown planner or parameter, a duplicate label.
+        ConditionError: an unknown name, a repeated one, too many.
     """
-    from planners.registry import get_planner
-
-    if not specs:
+    if not names:
         return list(DEFAULT_CONDITIONS)
-    out: list[Condition] = []
-    for spec in specs:
-        text = str(spec).strip()
-        if text == "TE":
-            out.append(Condition("TE", TELEOP, {}))
-            continue
-        try:
-            condition = parse_condition(text)
-        except SocnavError as error:
-            raise ConditionError(str(error)) from None
-        if condition.planner != TELEOP:
-            try:
-                get_planner(condition.planner).validate_params(condition.params)
-            except SocnavError as error:
-                raise ConditionError(f"condition {condition.label}: {error}") from None
-        elif condition.params:
-            raise ConditionError(f"condition {condition.label}: teleoperation takes no "
-                                 "parameters")
-        out.append(condition)
-    labels = [c.label for c in out]
-    if len(set(labels)) != len(labels):
-        raise ConditionError(f"condition labels must differ, got {labels}")
-    if not 1 <= len(out) <= LIMITS.max_conditions:
-        raise ConditionError(f"a session has 1 to {LIMITS.max_conditions} conditions, "
-                             f"got {len(out)}")
-    return out
+    known = condition_names()
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ConditionError(f"unknown planner(s) {unknown}; known: {', '.join(known)}")
+    if len(set(names)) != len(names):
+        raise ConditionError(f"each condition once, got {list(names)}")
+    if len(names) > LIMITS.max_conditions:
+        raise ConditionError(f"a session has at most {LIMITS.max_conditions} conditions")
+    return [Condition(THESIS_LABELS.get(n, n.upper()), n, {}) for n in names]
 
 
 def session_conditions(conditions: Sequence[Condition], index: int) -> list[dict[str, Any]]:

@@ -7,15 +7,16 @@ import json
 import math
 from typing import Annotated, Any, Literal, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints, ValidationError
+from pydantic import (BaseModel, ConfigDict, Field, StringConstraints, ValidationError,
+                      field_validator)
 
-from server.interaction.design import DEFAULT_TRIAL_SECONDS, LIMITS
+from server.interaction.design import DEFAULT_TRIAL_SECONDS, LIMITS, condition_names
 from studies.lab_study.protocol import LIKERT_ITEMS
 
 __all__ = ["SessionCreate", "JoinBody", "AnswersBody", "AnalysisBody", "BadMessage",
            "parse_message", "Hello", "Move", "Ping"]
 
-Spec = Annotated[str, StringConstraints(min_length=1, max_length=200, strip_whitespace=True)]
+ConditionName = Literal[condition_names()]  # type: ignore[valid-type]  (the registry's, at import)
 Item = Annotated[str, StringConstraints(min_length=1, max_length=32)]
 Code = Annotated[str, StringConstraints(min_length=1, max_length=32)]
 
@@ -25,15 +26,23 @@ class SessionCreate(BaseModel):
     Latin-square row), each ``trial_seconds`` long."""
 
     model_config = ConfigDict(extra="forbid")
-    title: Annotated[str, StringConstraints(min_length=1, max_length=200,
-                                            strip_whitespace=True)] = "Lab study session"
+    title: Annotated[str, StringConstraints(min_length=1, max_length=200)] = "Lab study session"
     seats: int = Field(3, ge=1, le=LIMITS.max_seats)
     trial_seconds: float = Field(DEFAULT_TRIAL_SECONDS, ge=LIMITS.min_trial_s,
                                  le=LIMITS.max_trial_s)
-    conditions: Optional[list[Spec]] = Field(
+    conditions: Optional[list[ConditionName]] = Field(
         None, min_length=1, max_length=LIMITS.max_conditions,
-        description="condition specs: OR, SM, TE or LABEL=PLANNER[:key=value,...]; "
-                    "default OR, SM, TE")
+        json_schema_extra={"uniqueItems": True},
+        description="the robot's planner per condition (registered planners, with their "
+                    "default parameters, or teleop: the researcher drives it); default orca, "
+                    "sm, teleop (labelled OR, SM, TE)")
+
+    @field_validator("conditions")
+    @classmethod
+    def _once_each(cls, value: Optional[list[str]]) -> Optional[list[str]]:
+        if value is not None and len(set(value)) != len(value):
+            raise ValueError("each condition once")
+        return value
 
 
 class JoinBody(BaseModel):

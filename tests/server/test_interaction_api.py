@@ -66,9 +66,11 @@ def test_sessions_follow_the_latin_square_and_inputs_are_bounded(admin: Any) -> 
     assert admin.post("/api/admin/interaction/sessions", json={"seats": 6}).status_code == 422
     assert admin.post("/api/admin/interaction/sessions",
                       json={"trial_seconds": 0.5}).status_code == 422
-    bad = admin.post("/api/admin/interaction/sessions", json={"conditions": ["X=nosuch"]})
-    assert bad.status_code == 422 and "nosuch" in bad.json()["detail"]
-    custom = _create(admin, conditions=["SF=sf", "SM"], seats=2)
+    bad = admin.post("/api/admin/interaction/sessions", json={"conditions": ["nosuch"]})
+    assert bad.status_code == 422 and "nosuch" in str(bad.json()["detail"])
+    assert admin.post("/api/admin/interaction/sessions",
+                      json={"conditions": ["sm", "sm"]}).status_code == 422
+    custom = _create(admin, conditions=["sf", "sm"], seats=2)
     assert sorted(custom["order"]) == ["SF", "SM"] and custom["seats"] == 2
 
 

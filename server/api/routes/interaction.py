@@ -49,6 +49,7 @@ from fastapi.responses import FileResponse, HTMLResponse, Response
 from planners.jsonsafe import json_ready
 from server import auth
 from server.api.deps import DatabaseDep, ReadSessionDep, ResearcherDep, SessionDep
+from server.api.methods import AllowAllMethodsRoute
 from server.interaction import records, store
 from server.interaction.design import LIMITS, ConditionError, resolve_conditions
 from server.interaction.manager import Connection, InteractionManager, TrialRefused
@@ -74,7 +75,7 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
             pool.shutdown(wait=False, cancel_futures=True)
 
 
-router = APIRouter(tags=["interaction"], lifespan=_lifespan)
+router = APIRouter(tags=["interaction"], lifespan=_lifespan, route_class=AllowAllMethodsRoute)
 
 SECRET_HEADER = "X-Seat-Secret"
 _MISSING = """<!doctype html><html lang="en"><meta charset="utf-8"><title>Not found</title>
@@ -133,8 +134,11 @@ def session_info(code: str, db: ReadSessionDep) -> dict[str, Any]:
     return store.public_info(db, code)
 
 
+_BAD_JSON: dict[int | str, dict[str, Any]] = {400: {"description": "the body is not parsable JSON"}}
+
+
 @router.post("/api/interaction/{code}/join", responses={
-    **_CODE_ANSWERS, 409: {"description": "the session is closed or every seat is taken"}})
+    **_CODE_ANSWERS, **_BAD_JSON, 409: {"description": "the session is closed or every seat is taken"}})
 async def join_session(code: str, body: JoinBody, request: Request,
                        manager: ManagerDep) -> dict[str, Any]:
     """Take the lowest free seat (after consenting): the seat, its helmet and the resume
@@ -151,7 +155,7 @@ async def join_session(code: str, body: JoinBody, request: Request,
 
 
 @router.post("/api/interaction/{code}/answers", responses={
-    **_CODE_ANSWERS, 401: {"description": "no seat has this X-Seat-Secret in this session"},
+    **_CODE_ANSWERS, **_BAD_JSON, 401: {"description": "no seat has this X-Seat-Secret in this session"},
     409: {"description": "the trial has not ended"},
     422: {"description": "an unknown item or a rating outside 1-5"}})
 def post_answers(code: str, body: AnswersBody, db: SessionDep,
@@ -307,8 +311,8 @@ def list_interaction_sessions(researcher: ResearcherDep, db: ReadSessionDep,
 
 
 @router.post("/api/admin/interaction/sessions", status_code=201, responses={
-    **_RESEARCHER_ANSWERS, 409: {"description": "the server keeps no more sessions"},
-    422: {"description": "a bad field or a condition that cannot be run"}})
+    **_RESEARCHER_ANSWERS, **_BAD_JSON, 409: {"description": "the server keeps no more sessions"},
+    422: {"description": "a bad field (the message names it)"}})
 def create_interaction_session(body: SessionCreate, researcher: ResearcherDep,
                                db: SessionDep) -> dict[str, Any]:
     """A new session; its conditions in the next Latin-square row's order."""
@@ -362,7 +366,9 @@ async def stop_interaction_trial(code: str, researcher: ResearcherDep,
 
 
 @router.get("/api/admin/interaction/sessions/{code}/trials/{number}/tracks.csv",
-            responses={**_RESEARCHER_ANSWERS, **_CODE_ANSWERS})
+            response_class=Response,
+            responses={200: {"description": "the recording", "content": {"text/csv": {}}},
+                       **_RESEARCHER_ANSWERS, **_CODE_ANSWERS})
 def trial_tracks_csv(code: str, number: int, researcher: ResearcherDep,
                      db: ReadSessionDep) -> Response:
     """The trial's recording as ``time,id,x,y,held`` (id 0 the robot, k seat k)."""
@@ -401,7 +407,8 @@ def _job_view(job: dict[str, Any]) -> dict[str, Any]:
             "elapsed_s": job.get("took") or out["elapsed_s"]}
 
 
-@router.post("/api/admin/interaction/analysis", status_code=202, responses=_RESEARCHER_ANSWERS)
+@router.post("/api/admin/interaction/analysis", status_code=202,
+             responses={**_RESEARCHER_ANSWERS, **_BAD_JSON})
 def start_analysis(body: AnalysisBody, request: Request, researcher: ResearcherDep,
                    database: DatabaseDep) -> dict[str, Any]:
     """Run the analysis of §6.3 (Tables 6.1-6.4, expected means with 95 % CIs) over the
