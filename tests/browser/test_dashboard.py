@@ -130,7 +130,8 @@ def test_analysis_page_draws_the_fig_5_8_plots(page: Any, live_server: Any, bot_
     href = page.get_attribute("#export-csv", "href")
     assert href.endswith(f"/api/admin/studies/{bot_study}/export.csv?include_bots=true")
     csv_text = page.request.get(live_server.url + href).text()
-    assert csv_text.splitlines()[0].startswith("study,participant_id,prolific_pid")
+    header = csv_text.splitlines()[0].split(",")
+    assert header[0] == "study" and {"participant_id", "prolific_pid", "answer"} <= set(header), header
     assert len(csv_text.strip().splitlines()) == 1 + BOTS * 10
     json_href = page.get_attribute("#export-json", "href")
     assert len(page.request.get(live_server.url + json_href).json()["rows"]) == BOTS * 10
