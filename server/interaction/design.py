@@ -7,7 +7,7 @@ capitals).
 
 **Counterbalancing**: session ``k`` (0-based, in creation order) runs its conditions in the
 order of row ``k`` of a Williams design (:func:`latin_square_row`): for three conditions the
-cyclic Latin square ``012, 120, 201`` and its mirror ``021, 210, 102``, so every condition is
+cyclic Latin square ``012, 120, 201`` and its mirror ``210, 021, 102``, so every condition is
 in every position once per three sessions and follows every other equally often over six.
 
 **Limits** keep the sessions bounded beside the legibility study (the sandbox's isolation):
@@ -77,31 +77,16 @@ DEFAULT_TRIAL_SECONDS = TRIAL_SECONDS
 
 
 def latin_square_row(index: int, count: int) -> tuple[int, ...]:
-    """Row ``index`` (any integer >= 0; rows cycle) of a Williams design of ``count``
-    conditions: ``2 * count`` rows for an odd ``count`` (the cyclic Latin square, then its
-    mirror), ``count`` rows for an even one (the balanced square ``0, 1, n-1, 2, n-2, ...``
-    shifted).
+    """Row ``index`` (rows cycle) of the Williams design of ``count`` conditions
+    (:func:`server.counterbalance.williams_square`, the legibility study's too): for an odd
+    ``count`` the cyclic square and its mirror, ``2 * count`` rows.
 
     >>> [latin_square_row(k, 3) for k in range(6)]
     [(0, 1, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0), (0, 2, 1), (1, 0, 2)]
     """
-    if count < 1:
-        raise ValueError("need at least one condition")
-    if count % 2:
-        rows = 2 * count
-        k = index % rows
-        base = tuple((k % count + j) % count for j in range(count))
-        return base if k < count else tuple(reversed(base))
-    first = [0]
-    low, high = 1, count - 1
-    while len(first) < count:
-        first.append(low)
-        low += 1
-        if len(first) < count:
-            first.append(high)
-            high -= 1
-    k = index % count
-    return tuple((c + k) % count for c in first)
+    from server.counterbalance import latin_square_row as row
+
+    return tuple(row(list(range(count)), index))
 
 
 #: The labels of the thesis' conditions; any other planner is labelled by its name in capitals.
