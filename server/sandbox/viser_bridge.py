@@ -253,7 +253,12 @@ class BraidView:
     def _controls(self) -> None:
         """The view's own panel: fit to view, layer toggles, legend (once per client)."""
         gui = self.client.gui
-        with gui.add_folder("View"):
+        try:  # a small panel that folds away: the braid keeps the view
+            gui.configure_theme(control_width="small",
+                                show_share_button=False)
+        except Exception:  # noqa: BLE001 - an older client API: its default panel
+            pass
+        with gui.add_folder("View", expand_by_default=False):
             fit = gui.add_button("Fit to view")
             fit.on_click(lambda _event: self.fit())
             for name, label in LAYERS.items():

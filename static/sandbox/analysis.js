@@ -1,5 +1,6 @@
-// The live analysis panel: braid word, complexity index and its chart, pairwise windings and
-// passing sides, Social Momentum's momenta and chosen actions.
+// The analysis panel at the timeline's cursor: braid word, complexity index and its chart (with
+// the cursor), pairwise windings and passing sides, Social Momentum's momenta and chosen
+// actions, and the community metric set of the run (Francis et al. 2023).
 
 import { generatorText, wordText } from "../common/format.js";
 
@@ -29,7 +30,11 @@ export class AnalysisPanel {
     this.pairs = document.getElementById("pairs-body");
     this.sm = document.getElementById("sm-panel");
     this.chart = document.getElementById("complexity-chart");
+    this.metricsBody = document.getElementById("metrics-body");
+    this.metricsScope = document.getElementById("metrics-scope");
+    this.at = document.getElementById("analysis-at");
     this.series = [[0, 0]];
+    this.cursor = null;
     this.now = 0;
     this.timeLimit = 30;
     this.lastWordKey = "";
@@ -38,15 +43,38 @@ export class AnalysisPanel {
     this.latest = null;
   }
 
+  /** A new scene or a reset: nothing of the previous run stays on the panel. */
   reset(timeLimit) {
     this.series = [[0, 0]];
     this.now = 0;
+    this.cursor = null;
     this.timeLimit = timeLimit || 30;
     this.lastWordKey = "";
+    this.latest = null;
+    clearTimeout(this.tableTimer);
+    this.tableTimer = null;
+    this.word.replaceChildren(document.createTextNode("e"));
+    this.word.title = "e";
+    this.length.textContent = "0 generators";
+    this.complexity.textContent = "0";
+    this.collisions.textContent = "0";
+    this.pairs.replaceChildren();
+    this.drawSocialMomentum([]);
+    this.setMetrics(null);
+    this.at.textContent = "";
     this.drawChart();
   }
 
-  update(a) {
+  /**
+   * Show the analysis `a` (a source's analysisAt, timeline.js) at time `t` (s) with the
+   * complexity steps `series` ([t, c] pairs) and the end of the time axis `now` (s).
+   */
+  show(a, { series, t, now, live }) {
+    this.series = series;
+    this.now = now;
+    this.cursor = live ? null : t;
+    this.at.textContent = live ? "· live" : `· at t = ${t.toFixed(1)} s`;
+    if (!a) { this.drawChart(); return; }
     const key = a.word.join(",");
     if (key !== this.lastWordKey) {
       this.lastWordKey = key;
@@ -55,9 +83,7 @@ export class AnalysisPanel {
     }
     this.length.textContent = a.braid_error ? `(${a.braid_error})` : `${a.word.length} generators`;
     this.complexity.textContent = a.complexity === null ? "undefined" : a.complexity.toFixed(3);
-    this.collisions.textContent = String(a.collisions);
-    for (const change of a.complexity_changes) this.series.push(change);
-    this.now = a.t;
+    this.collisions.textContent = a.collisions === null || a.collisions === undefined ? "—" : String(a.collisions);
     this.drawChart();
     // the tables can be long (n(n-1)/2 pairs): rebuilt at most every TABLE_INTERVAL_MS
     this.latest = a;
@@ -72,7 +98,36 @@ export class AnalysisPanel {
     this.lastTables = performance.now();
     if (!this.latest) return;
     this.drawPairs(this.latest.pairs);
-    this.drawSocialMomentum(this.latest.social_momentum);
+    if (this.latest.sm === null) this.smNote("Social Momentum's reasoning is not recorded in a replay.");
+    else this.drawSocialMomentum(this.latest.sm || []);
+  }
+
+  smNote(text) {
+    const p = document.createElement("p");
+    p.className = "muted small";
+    p.textContent = text;
+    this.sm.replaceChildren(p);
+  }
+
+  /** The community metric set (a protocol.MetricsOut), or null to clear it. */
+  setMetrics(m) {
+    if (!m) {
+      this.metricsBody.replaceChildren();
+      this.metricsScope.textContent = "Shown when the run pauses, steps or ends.";
+      return;
+    }
+    this.metricsScope.textContent = `At t = ${m.t.toFixed(1)} s: ${m.scope}.`;
+    const rows = Object.entries(m.values).map(([name, value]) => {
+      const tr = document.createElement("tr");
+      const text = value === null ? "—" : typeof value === "number" ? String(Number(value.toFixed(3)))
+        : String(value);
+      tr.innerHTML = `<td></td><td class="num"></td>`;
+      tr.firstChild.textContent = name.replaceAll("_", " ");
+      tr.lastChild.textContent = text;
+      tr.dataset.metric = name;
+      return tr;
+    });
+    this.metricsBody.replaceChildren(...rows);
   }
 
   drawPairs(pairs) {
@@ -128,8 +183,12 @@ export class AnalysisPanel {
     for (let v = 0; v <= cMax; v += Math.max(1, Math.round(cMax / 4))) {
       ctx.fillText(v.toFixed(0), 6, y(v) + 3);
     }
-    const tStep = tMax > 40 ? 10 : 5;
+    const tStep = tMax > 120 ? 30 : tMax > 40 ? 10 : 5;
     for (let t = 0; t <= tMax; t += tStep) ctx.fillText(`${t}s`, x(t) - 6, h - 6);
+    if (this.cursor !== null) {  // the timeline's cursor
+      ctx.strokeStyle = "#b3261e"; ctx.lineWidth = 1.5;
+      ctx.beginPath(); ctx.moveTo(x(this.cursor), top); ctx.lineTo(x(this.cursor), h - bottom); ctx.stroke();
+    }
     ctx.fillText("complexity", left + 4, top + 8);
     // step function of the complexity over time
     ctx.strokeStyle = "#2458c6"; ctx.lineWidth = 2;
@@ -143,5 +202,6 @@ export class AnalysisPanel {
     }
     ctx.lineTo(x(Math.max(this.now, this.series[this.series.length - 1][0])), y(v0));
     ctx.stroke();
+    this.drawn = (this.drawn || 0) + 1;
   }
 }

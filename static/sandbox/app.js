@@ -1,10 +1,19 @@
 // The live sandbox page: one websocket = one simulation on the server (its own thread).
 // Everything the page shows comes from the server's messages (server/sandbox/protocol.py).
+// One timeline (timeline.js) holds the cursor over the live run or a replayed episode; the
+// 2D top view, the analysis panel and the 3D view's time slice follow it.
 
 import { $ } from "../common/dom.js";
 import { api, errorText, setCsrf } from "../common/http.js";
 import { AnalysisPanel } from "./analysis.js";
+import { LiveSource, ReplaySource, Timeline } from "./timeline.js";
 import { TopView, bounds } from "./topview.js";
+
+/** The 3D view's time slice follows the cursor at most this often, ms. */
+const CURSOR_INTERVAL_MS = 80;
+/** Below this width of the centre card, the 2D and 3D views are tabs rather than side by side. */
+const SPLIT_MIN_PX = 760;
+const DEFAULT_3D_TITLE = "Space-time braid (3D, time upward)";
 
 const state = {
   ws: null,
@@ -18,10 +27,82 @@ const state = {
   drive: [0, 0],
   latencies: [],
   clockOffset: 0,
+  crowds: [],
+  metrics: null,           // the live run's latest metrics message
+  viewMode: null,
 };
 
 const view = new TopView($("topview"), { onEdit: (agents) => sendSetup(agents), onPlace: placeAgent });
 const panel = new AnalysisPanel();
+const live = new LiveSource();
+const timeline = new Timeline({ onRender: renderAt, onState: timelineState });
+
+// ------------------------------------------------------------------ the timeline
+
+let cursorSent = -1, cursorTimer = null, lastCursorAt = 0, drawPending = false;
+
+/** Draw sample k of the timeline's source: top view, analysis, clock, 3D time slice. */
+function renderAt(k) {
+  const source = timeline.source;
+  const t = source.time(k);
+  const following = source === live && timeline.following;
+  view.showAt(source, k);
+  const a = source.analysisAt(k);
+  if (a && a.arrived) view.arrived = a.arrived;
+  panel.show(a, { series: source.series, t, now: source.duration(), live: following });
+  const range = $("tl-range");
+  range.max = String(Math.max(0, source.count() - 1));
+  range.value = String(k);
+  $("tl-time").textContent = `${t.toFixed(1)} / ${source.duration().toFixed(1)} s`;
+  if (source === live) {
+    const frame = live.frames[k];
+    $("clock").textContent = `t = ${t.toFixed(1)} s · step ${frame ? frame.k : 0}` +
+      (state.status.done ? " · finished" : "") + (following ? "" : " · reviewing");
+  }
+  sendCursor(t);
+}
+
+/** Redraw the following cursor at the next animation frame (many frames a second: one draw). */
+function scheduleRender() {
+  if (drawPending) return;
+  drawPending = true;
+  requestAnimationFrame(() => { drawPending = false; if (timeline.source) timeline.render(); });
+}
+
+function sendCursor(t) {
+  if (Math.abs(t - cursorSent) < 1e-6) return;
+  const now = performance.now();
+  clearTimeout(cursorTimer);
+  const go = () => { cursorSent = t; lastCursorAt = performance.now(); send({ type: "cursor", t: Math.max(0, t) }); };
+  if (now - lastCursorAt >= CURSOR_INTERVAL_MS) go();
+  else cursorTimer = setTimeout(go, CURSOR_INTERVAL_MS - (now - lastCursorAt));
+}
+
+function timelineState() {
+  const source = timeline.source;
+  $("tl-play").textContent = timeline.playing ? "❚❚" : "▶︎";
+  $("tl-play").setAttribute("aria-label", timeline.playing ? "pause timeline" : "play timeline");
+  $("tl-live").setAttribute("aria-pressed", String(source === live && timeline.following));
+  $("tl-live").disabled = source !== live;
+  $("tl-source").textContent = source ? (source === live ? "live run" : `replay: ${source.title}`) : "";
+  const range = $("tl-range");
+  if (source) range.max = String(Math.max(0, source.count() - 1));
+}
+
+/** Back to the live run on the timeline (after a replay). */
+function showLive() {
+  if (timeline.source === live) return;
+  view.highlight = null;
+  if (state.scenario) applyScene(state.scenario);
+  timeline.setSource(live, { follow: true });
+  if (state.metrics) panel.setMetrics(state.metrics);
+}
+
+/** The top view's scene: workspace, agents (and a crowd's recorded pedestrians). */
+function applyScene(m) {
+  view.setScenario({ ...m.workspace, outline: m.outline }, m.agents);
+  view.hideGoals = m.agents.map((a) => a.planner === "");
+}
 
 // ------------------------------------------------------------------ messages
 
@@ -68,6 +149,8 @@ function handle(m) {
     case "frames": return onFrames(m);
     case "error": return onError(m);
     case "replay": return onReplay(m);
+    case "timeline": return onTimeline(m);
+    case "metrics": return onMetrics(m);
     case "pong": return undefined;
     default: return undefined;
   }
@@ -78,13 +161,14 @@ function onHello(m) {
   const base = `/api/sandbox/${encodeURIComponent(m.session)}`;
   $("dl-npz").href = `${base}/episode.npz`;
   $("dl-json").href = `${base}/episode.json`;
+  $("dl-mcap").href = `${base}/episode.mcap`;
   $("dl-mp4").href = `${base}/episode.mp4`;
   const frame = $("viser-frame");
   if (m.viser_url) {
     frame.src = m.viser_url;
     frame.hidden = false;
-    $("braid3d-note").textContent = "Drag to orbit, scroll to zoom. x runs to the right, time upward; " +
-      "the grey strands on the back wall are the projection whose crossings (orange σᵢ, violet σᵢ⁻¹) make the braid word.";
+    $("braid3d-note").textContent = "Drag to orbit, scroll to zoom; the panel in the view has Fit to view, " +
+      "the layers and a legend. The frame marks the timeline's cursor.";
   } else {
     $("braid3d-note").textContent = m.viser_error || "The 3D view is not available on this server.";
   }
@@ -95,10 +179,18 @@ function onHello(m) {
 
 function onScenario(m) {
   state.scenario = m;
+  state.crowd = m.agents.some((a) => a.planner === "");
   state.draft = { workspace: m.workspace, agents: m.agents.map((a) => ({ ...a, params: { ...a.params } })),
     dt: m.dt, time_limit: m.time_limit, seed: m.seed, name: m.name };
-  view.setScenario(m.workspace, m.agents);
+  state.metrics = null;
+  view.highlight = null;
+  applyScene(m);
   panel.reset(m.time_limit);
+  live.reset();
+  timeline.pause();
+  timeline.setSource(live, { follow: true });
+  $("braid3d-title").textContent = DEFAULT_3D_TITLE;
+  $("back-live").disabled = true;
   syncWorkspaceForm(m.workspace);
   renderAgents();
   renderTeleopOptions();
@@ -111,9 +203,11 @@ function onStatus(m) {
   $("play").textContent = m.playing ? "Pause" : "Play";
   $("play").disabled = !state.scenario || (m.done && !m.playing);
   view.teleop = m.teleop;
-  view.editable = m.step === 0 && !m.playing;
+  view.editable = m.step === 0 && !m.playing && !state.crowd && timeline.source === live;
   $("teleop").value = m.teleop === null ? "" : String(m.teleop);
-  $("clock").textContent = `t = ${m.t.toFixed(1)} s · step ${m.step}${m.done ? " · finished" : ""}`;
+  if (timeline.source === live && timeline.following) {
+    $("clock").textContent = `t = ${m.t.toFixed(1)} s · step ${m.step}${m.done ? " · finished" : ""}`;
+  }
   if (m.done) showMessage("The run is over (every agent arrived or the time limit passed). Reset to run it again.", "info");
   view.draw();
 }
@@ -125,12 +219,10 @@ function onFrames(m) {
   if (state.latencies.length > 60) state.latencies.splice(0, state.latencies.length - 60);
   const last = m.frames[m.frames.length - 1];
   if (last.k > 0) view.editable = false;
-  view.addFrames(m.frames);
-  $("clock").textContent = `t = ${last.t.toFixed(1)} s · step ${last.k}`;
-  if (m.analysis) {
-    view.arrived = m.analysis.arrived;
-    panel.update(m.analysis);
-  }
+  live.addFrames(m.frames);
+  if (m.analysis) live.addAnalysis(m.analysis);
+  timeline.grew();
+  if (timeline.source === live && timeline.following) scheduleRender();
   const sorted = [...state.latencies].sort((a, b) => a - b);
   $("latency").textContent = `step → page ${sorted[Math.floor(sorted.length / 2)].toFixed(0)} ms (median)`;
   const t = state.status.teleop;
@@ -156,8 +248,29 @@ function onError(m) {
 
 function onReplay(m) {
   $("back-live").disabled = m.title === null;
-  $("braid3d-title").textContent = m.title === null ? "Space-time braid (3D, time upward)"
+  $("braid3d-title").textContent = m.title === null ? DEFAULT_3D_TITLE
     : `Space-time braid — replay: ${m.title}`;
+  if (m.title === null) showLive();
+}
+
+/** A replayed episode for the timeline: the top view and the analysis follow it. */
+function onTimeline(m) {
+  const source = new ReplaySource(m);
+  timeline.pause();
+  view.highlight = m.highlight;
+  view.setScenario({ ...m.workspace, outline: m.outline },
+    m.radii.map((r, i) => ({ start: m.p[0][i] || m.goals[i], goal: m.goals[i], radius: r, planner: m.planners[i] })));
+  view.hideGoals = m.planners.map((name) => name === "");
+  view.editable = false;
+  panel.reset(m.duration);
+  timeline.setSource(source, { follow: false, start: 0 });
+  $("back-live").disabled = false;
+  timeline.play();
+}
+
+function onMetrics(m) {
+  state.metrics = m;
+  if (timeline.source === live) panel.setMetrics(m);
 }
 
 // ------------------------------------------------------------------ set-up
@@ -312,8 +425,18 @@ function renderAgents() {
     const radio = document.createElement("input");
     radio.type = "radio"; radio.name = "teleop-radio"; radio.checked = state.status.teleop === i;
     radio.setAttribute("aria-label", `teleoperate agent ${i}`);
-    radio.addEventListener("change", () => send({ type: "teleop", agent: i }));
+    // the keys drive the agent, not the radio group: focus goes to the top view at once
+    radio.addEventListener("change", () => { send({ type: "teleop", agent: i }); $("topview").focus(); });
     teleCell.append(radio);
+    if (agent.planner === "") {  // a real crowd's recorded pedestrian: nothing to set
+      const id = state.crowdIds ? state.crowdIds[i] : null;
+      plannerCell.replaceChildren(document.createTextNode("recorded"));
+      plannerCell.className = "muted small";
+      paramsCell.innerHTML = `<span class="muted small">${id === null ? "" : "pedestrian"}</span>`;
+      teleCell.replaceChildren();
+      tr.append(idx, plannerCell, paramsCell, teleCell, document.createElement("td"));
+      return tr;
+    }
     const rmCell = document.createElement("td");
     const rm = document.createElement("button");
     rm.type = "button"; rm.className = "remove"; rm.textContent = "×"; rm.title = `remove agent ${i}`;
@@ -327,9 +450,10 @@ function renderAgents() {
 
 function renderTeleopOptions() {
   const select = $("teleop");
-  const n = state.scenario ? state.scenario.agents.length : 0;
+  const agents = state.scenario ? state.scenario.agents : [];
+  const n = agents.length;
   const options = [new Option("nobody", "")];
-  for (let i = 0; i < n; i++) options.push(new Option(`agent ${i}`, String(i)));
+  for (let i = 0; i < n; i++) if (agents[i].planner !== "") options.push(new Option(`agent ${i}`, String(i)));
   select.replaceChildren(...options);
   select.value = state.status.teleop === null || state.status.teleop >= n ? "" : String(state.status.teleop);
 }
@@ -401,8 +525,9 @@ async function replay(kind, body) {
   try {
     const result = await api(`/api/sandbox/${encodeURIComponent(state.session)}/replay/${kind}`, { method: "POST", body });
     showMessage(result.views
-      ? `3D view: replaying ${result.title} (${result.duration.toFixed(1)} s) — drag the timeline slider in the 3D view.`
-      : `No 3D view is connected to this session, so there is nothing to show the replay in.`, "info");
+      ? `Now replaying ${result.title} (${result.duration.toFixed(1)} s) on the timeline and in the 3D view.`
+      : `Now replaying ${result.title} (${result.duration.toFixed(1)} s) on the timeline; the 3D view ` +
+        `shows it as soon as it is open (it connects when it is first drawn).`, "info");
   } catch (error) {
     showMessage(`Replay refused: ${errorText(error)}`);
   }
@@ -453,7 +578,68 @@ $("replay-stimulus").addEventListener("click", () => {
   const v = $("stimulus-select").value;
   if (v) replay("stimulus", JSON.parse(v));
 });
-$("back-live").addEventListener("click", () => send({ type: "live" }));
+$("back-live").addEventListener("click", () => { send({ type: "live" }); showLive(); });
+
+// the timeline
+$("tl-range").addEventListener("input", () => timeline.scrub(Number($("tl-range").value)));
+$("tl-back").addEventListener("click", () => timeline.step(-1));
+$("tl-fwd").addEventListener("click", () => timeline.step(1));
+$("tl-play").addEventListener("click", () => timeline.toggle());
+$("tl-live").addEventListener("click", () => timeline.follow());
+$("tl-loop").addEventListener("change", () => { timeline.loop = $("tl-loop").checked; });
+$("tl-speed").addEventListener("change", () => {
+  const playing = timeline.playing;
+  timeline.pause();
+  timeline.speed = Number($("tl-speed").value);
+  if (playing) timeline.play();
+});
+
+// the views: 2D, 3D, or both side by side
+function setViewMode(mode) {
+  state.viewMode = mode;
+  const card = $("view");
+  card.classList.remove("mode-2d", "mode-3d", "mode-split");
+  card.classList.add(`mode-${mode}`);
+  for (const tab of document.querySelectorAll(".tabs .tab")) tab.setAttribute("aria-pressed", String(tab.dataset.mode === mode));
+  fitCanvas();
+}
+for (const tab of document.querySelectorAll(".tabs .tab")) tab.addEventListener("click", () => setViewMode(tab.dataset.mode));
+
+/** The top view's canvas: the largest square its pane holds, at the screen's pixel density. */
+function fitCanvas() {
+  const pane = $("pane-2d"), canvas = $("topview");
+  const side = Math.max(200, Math.floor(Math.min(pane.clientWidth, pane.clientHeight)));
+  canvas.style.width = `${side}px`;
+  canvas.style.height = `${side}px`;
+  const pixels = Math.round(side * Math.min(2, window.devicePixelRatio || 1));
+  if (canvas.width !== pixels) { canvas.width = pixels; canvas.height = pixels; view.draw(); }
+}
+new ResizeObserver(fitCanvas).observe($("pane-2d"));
+
+// real crowds
+async function loadCrowds() {
+  try {
+    const data = await api("/api/sandbox/crowds");
+    state.crowds = data.crowds;
+    $("crowd-scene").replaceChildren(...data.crowds.map((c) => new Option(`${c.name} (${c.ids.length} people)`, c.name)));
+    crowdHint();
+  } catch (error) {
+    $("crowd-hint").textContent = `No recordings: ${errorText(error)}`;
+  }
+  $("crowd-load").disabled = !state.crowds.length;
+}
+function crowdHint() {
+  const c = state.crowds.find((x) => x.name === $("crowd-scene").value);
+  if (c) $("crowd-hint").textContent = `Pedestrian ids ${c.ids[0]}–${c.ids[c.ids.length - 1]} ` +
+    `(${c.duration.toFixed(0)} s recorded). A planner agent (the planner above) takes the pedestrian's ` +
+    `start, goal and time window; everyone else follows the recording.`;
+}
+$("crowd-scene").addEventListener("change", crowdHint);
+$("crowd-form").addEventListener("submit", (e) => {
+  e.preventDefault();
+  send({ type: "crowd", scene: $("crowd-scene").value, replace: [Number($("crowd-id").value)],
+    planner: $("gen-planner").value });
+});
 
 async function main() {
   $("generate").disabled = true;
@@ -470,11 +656,13 @@ async function main() {
   $("generator").replaceChildren(...state.generators.map((g) => new Option(g.name, g.name)));
   plannerOptions($("gen-planner"), state.planners.some((p) => p.name === "sm") ? "sm" : state.planners[0].name);
   renderGeneratorOptions();
+  setViewMode($("view").clientWidth >= SPLIT_MIN_PX ? "split" : "2d");
   view.draw();
   connect();
   loadStimuli();
+  loadCrowds();
 }
 
 // exposed for debugging in the console and for tests
-window.sandbox = { state, view, panel, send, bounds };
+window.sandbox = { state, view, panel, send, bounds, timeline, live };
 main();

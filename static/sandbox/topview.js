@@ -51,6 +51,7 @@ export class TopView {
     this.placing = false;
     this.drag = null;
     this.invalid = false;
+    this.highlight = null;      // a query pair [red, blue] (stimulus replays): the others grey
     canvas.addEventListener("pointerdown", (e) => this._down(e));
     canvas.addEventListener("pointermove", (e) => this._move(e));
     canvas.addEventListener("pointerup", (e) => this._up(e));
@@ -88,9 +89,33 @@ export class TopView {
     this.requestDraw();
   }
 
-  /** Agent `i`'s colour as CSS (see colour()). */
+  /** Agent `i`'s colour as CSS (see colour()); a query pair's red and blue when one is set. */
   colour(i, alpha = 1) {
+    if (this.highlight) {
+      const [r, g, b] = i === this.highlight[0] ? [215, 40, 40] : i === this.highlight[1]
+        ? [35, 95, 215] : [150, 150, 150];
+      return `rgba(${r},${g},${b},${alpha})`;
+    }
     return colour(this.palette, i, alpha);
+  }
+
+  /**
+   * Show sample `k` of a timeline source (timeline.js): its positions and each agent's trail up
+   * to k (at most `maxTrail` points per agent, evenly spread), drawn at the next frame.
+   */
+  showAt(source, k, maxTrail = 600) {
+    const stride = Math.max(1, Math.ceil((k + 1) / maxTrail));
+    const now = source.positions(k);
+    const trails = now.map(() => []);
+    for (let s = 0; s <= k; s += stride) {
+      const p = source.positions(s);
+      for (let i = 0; i < trails.length; i++) trails[i].push(p[i] || null);
+    }
+    if (k % stride) now.forEach((p, i) => trails[i].push(p || null));
+    this.trails = trails;
+    this.positions = now;
+    this.velocities = source.velocities ? source.velocities(k) : null;
+    this.requestDraw();
   }
 
   /** Draw at the next animation frame (many batches a second become one redraw). */
@@ -190,6 +215,7 @@ export class TopView {
     if (this.editable) {
       ctx.setLineDash([3, 4]); ctx.lineWidth = 1;
       for (let i = 0; i < n; i++) {
+        if (this.hideGoals && this.hideGoals[i]) continue;
         ctx.strokeStyle = this.colour(i, 0.45);
         ctx.beginPath(); ctx.moveTo(...toPx(this.agents[i].start)); ctx.lineTo(...toPx(this.agents[i].goal)); ctx.stroke();
       }
@@ -197,24 +223,31 @@ export class TopView {
     }
     // goals
     for (let i = 0; i < n; i++) {
+      if (this.hideGoals && this.hideGoals[i]) continue;
       const [gx, gy] = toPx(this.agents[i].goal);
       ctx.strokeStyle = this.colour(i); ctx.lineWidth = 2.5;
       const s = 6;
       ctx.beginPath(); ctx.moveTo(gx - s, gy - s); ctx.lineTo(gx + s, gy + s);
       ctx.moveTo(gx - s, gy + s); ctx.lineTo(gx + s, gy - s); ctx.stroke();
     }
-    // trails
+    // trails (a null point: the agent was absent, e.g. a pedestrian not yet in the scene)
     ctx.lineWidth = 1.6;
     this.trails.forEach((trail, i) => {
       if (trail.length < 2) return;
       ctx.strokeStyle = this.colour(i, 0.6);
-      ctx.beginPath(); ctx.moveTo(...toPx(trail[0]));
-      for (let k = 1; k < trail.length; k++) ctx.lineTo(...toPx(trail[k]));
+      ctx.beginPath();
+      let pen = false;
+      for (const point of trail) {
+        if (!point || point[0] === null) { pen = false; continue; }
+        if (pen) ctx.lineTo(...toPx(point)); else ctx.moveTo(...toPx(point));
+        pen = true;
+      }
       ctx.stroke();
     });
     // agents
     const positions = this.positions || [];
     positions.forEach((p, i) => {
+      if (!p || p[0] === null) return;
       const [px, py] = toPx(p);
       const r = (this.agents[i] ? this.agents[i].radius : 0.3) * scale;
       ctx.fillStyle = this.colour(i, this.arrived[i] ? 0.45 : 0.9);

@@ -35,7 +35,7 @@ def test_schemas_channels_and_counts(tmp_path, episode):
     names = {schema.name for schema in summary.schemas.values()}
     assert names == {"foxglove.SceneUpdate", "foxglove.FrameTransform", "foxglove.PoseInFrame"}
     assert all(s.encoding == "jsonschema" for s in summary.schemas.values())
-    counts = {c.topic: summary.statistics.channel_message_counts[cid]
+    counts = {c.topic: summary.statistics.channel_message_counts.get(cid, 0)
               for cid, c in summary.channels.items()}
     T, n = episode.times.size, episode.n
     assert counts["/agents"] == T and counts["/tf"] == T * n
@@ -64,7 +64,7 @@ def test_absent_agents_get_no_messages(tmp_path, episode):
     gappy = replace(episode, positions=positions)
     write_mcap(gappy, tmp_path / "gap.mcap", braid=braid_summary(gappy, [0, 2, 3]))
     summary, _, messages = _read(tmp_path / "gap.mcap")
-    counts = {c.topic: summary.statistics.channel_message_counts[cid]
+    counts = {c.topic: summary.statistics.channel_message_counts.get(cid, 0)
               for cid, c in summary.channels.items()}
     assert counts["/agent_1/pose"] == episode.times.size - 5
     first = [m for topic, _, m, _ in messages if topic == "/agents"][0]
