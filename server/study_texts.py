@@ -72,9 +72,8 @@ it goes:
 
 - press **←** or **A** (or the *Left* button) for left, **→** or **D** (or the *Right* button)
   for right;
-- each video plays **once**, and you answer once, as soon as it starts;
-- a quick correct answer earns more points; a wrong answer, or no answer before the time runs
-  out, costs points (your score never goes below 0).
+- each video plays **once**, and you answer once, as soon as it starts (the points for quick
+  and slow answers are below).
 
 The study's videos show five agents. First comes one practice video with three agents, so
 that you can try the buttons; it does not count. A few videos are easy checks that you are
@@ -82,7 +81,7 @@ paying attention: answer them like the others.
 """
 
 DEFAULT_DEBRIEF = """\
-Thank you for taking part!
+## Thank you for taking part!
 
 The study compares how quickly people can read the intent of agents moving with different
 degrees of entanglement: we expect the passing side of more entangled motions to take longer

@@ -1,16 +1,22 @@
 // The participant flow of the legibility study (thesis §5.3.2, Fig 5.7):
-// landing → consent (declining ends it) → instructions + one practice trial → the trials, one
-// answer each, score after each → debrief with the completion code once the last answer is
-// committed. A reload resumes at the next unanswered trial: the session token is kept in
+// landing → consent (the study's text; declining ends it) → window check (only shown when the
+// video and the answer buttons would not fit together) → instructions + one practice trial →
+// the trials, one answer each, score after each, a progress bar → debrief with the completion
+// code once the last answer is committed, and with a completion URL an automatic return after a
+// short countdown (the code shown again to a returning participant). A "Withdraw" button at the
+// bottom of every page after consent ends the participation (answers deleted or flagged, as the
+// study's policy — stated in its consent — says). `?preview=<token>` runs the flow as a
+// researcher's preview (never counted), `?pilot=1` marks a pilot participant. A reload resumes at the next unanswered trial: the session token is kept in
 // localStorage under the study slug, and unacknowledged answers are re-sent with their ids.
 // The resume secret the server gives at enrolment is kept too: when the token has expired
 // (401) the page re-enrols with it (and the Prolific ids) and carries on, resending what was
 // pending. Enrolment is retried while the server is busy (429), saying so.
 
-import { $, node } from "../common/dom.js";
-import { api, ApiError } from "../common/http.js";
+import { $ } from "../common/dom.js";
+import { api, ApiError, errorText } from "../common/http.js";
 import { StudyStore, enrolWithRetry, flushPending, sendAnswer, sendPresented, uuid4 } from "./outbox.js";
 import { runTrial, keyAnswer } from "./trial.js";
+import { ensureFits, fullscreenAvailable, toggleFullscreen } from "./fit.js";
 
 const slug = decodeURIComponent(location.pathname.replace(/\/+$/, "").split("/").pop() || "");
 const query = new URLSearchParams(location.search);
@@ -19,7 +25,12 @@ const prolific = {
   study_id: query.get("STUDY_ID"),
   session_id: query.get("SESSION_ID"),
 };
-const store = new StudyStore(slug);
+const previewToken = /^[A-Za-z0-9_-]{20,64}$/.test(query.get("preview") || "") ? query.get("preview") : null;
+const pilot = query.get("pilot") === "1";
+// A preview keeps its own storage, so it never mixes with a real participation in this browser.
+const store = new StudyStore(previewToken ? `${slug}:preview` : slug);
+//: Seconds shown before the automatic return to the completion URL.
+const REDIRECT_COUNTDOWN_S = 5;
 
 let study = null;     // GET /api/studies/{slug}
 let state = null;     // the session state from the server
@@ -36,6 +47,8 @@ function prolificIds() {
 function enrolmentBody() {
   const body = { consent: true, ...prolificIds() };
   if (store.resumeSecret) body.resume_secret = store.resumeSecret;
+  if (previewToken) body.preview_token = previewToken;
+  if (pilot) body.pilot = true;
   return body;
 }
 
@@ -72,9 +85,20 @@ const session = {
   },
 };
 
+let withdrawn = false;  // once withdrawn, nothing but the closing message is shown
+
 function show(name) {
+  if (withdrawn && name !== "message") return;
   for (const screen of document.querySelectorAll(".screen")) screen.hidden = screen.dataset.screen !== name;
   document.body.dataset.screen = name;
+}
+
+/** Say `text` to screen readers (a polite live region outside the screens). */
+function announce(text) {
+  const region = $("sr-announce");
+  region.textContent = "";
+  // A new text node after a tick, so the same verdict twice is announced twice.
+  setTimeout(() => { region.textContent = text; }, 50);
 }
 
 function message(title, text) {
@@ -85,11 +109,19 @@ function message(title, text) {
 
 function updateStats() {
   if (!state) return;
+  const total = state.trials.length;
+  const done = Math.min(state.answered.length, total);
   $("stats").hidden = false;
-  $("stat-total").textContent = state.trials.length;
-  $("stat-trial").textContent = Math.min(state.answered.length + (state.completed ? 0 : 1), state.trials.length);
   $("stat-score").textContent = formatPoints(state.score);
   $("stat-correct").textContent = correctCount;
+  const bar = $("progress");
+  bar.hidden = false;
+  bar.setAttribute("aria-valuemax", String(total));
+  bar.setAttribute("aria-valuenow", String(done));
+  $("progress-fill").style.width = total ? `${(100 * done) / total}%` : "0%";
+  const text = state.completed ? `All ${total} videos done` : `Video ${done + 1} of ${total}`;
+  $("progress-text").textContent = text;
+  bar.setAttribute("aria-valuetext", text);
 }
 
 function formatPoints(x) {
@@ -121,11 +153,48 @@ function describeScoring(scoring) {
   const parts = [];
   if (scoring.max_points !== undefined) {
     parts.push(`a correct answer earns up to ${scoring.max_points} points, fewer the later it comes` +
-      (scoring.min_points !== undefined ? ` (at least ${scoring.min_points} before the video ends)` : ""));
+      (scoring.min_points !== undefined ? ` (at least ${scoring.min_points} while the video plays)` : ""));
   }
-  if (scoring.wrong_penalty !== undefined) parts.push(`a wrong answer costs ${scoring.wrong_penalty} points`);
-  if (scoring.slow_penalty !== undefined) parts.push(`no answer, or an answer after the video ended, costs ${scoring.slow_penalty} points`);
-  return parts.length ? `Scoring: ${parts.join("; ")}.` : null;
+  if (scoring.wrong_penalty !== undefined) parts.push(`a wrong answer costs ${scoring.wrong_penalty}`);
+  if (scoring.slow_penalty !== undefined) parts.push(`no answer, or a correct one after the video ended, costs ${scoring.slow_penalty}`);
+  if (!parts.length) return null;
+  const floor = scoring.score_floor === 0 ? " Your score never goes below 0." : "";
+  return `Points: ${parts.join("; ")}.${floor}`;
+}
+
+/** A signed number of points with a real minus sign: "+87", "−20", "0". */
+function signedPoints(points) {
+  const n = Number(points) || 0;
+  return n > 0 ? `+${formatPoints(n)}` : n < 0 ? `\u2212${formatPoints(-n)}` : "0";
+}
+
+/** The feedback heading of an acknowledged answer (never "Correct: −20 points"). */
+function verdict(ack, answered) {
+  const points = `${signedPoints(ack.points)} points`;
+  if (ack.correct && Number(ack.points) < 0) return `Correct, but after the video ended: ${points}`;
+  if (ack.correct) return `Correct: ${points}`;
+  if (!answered) return `No answer in time: ${points}`;
+  return `Wrong: ${points}`;
+}
+
+// ------------------------------------------------------------------ window check, device
+
+let reported = null;
+/** Report the window check's result (once per distinct result) for the researcher's table. */
+function reportDevice(result) {
+  if (!token || !result) return;
+  const body = { window_w: Math.max(1, Math.round(result.window.w)), window_h: Math.max(1, Math.round(result.window.h)),
+    device_pixel_ratio: Math.min(10, Math.max(0.1, Number(result.dpr) || 1)), fits: result.fits };
+  const key = JSON.stringify(body);
+  if (key === reported) return;
+  reported = key;
+  api("/api/session/device", { method: "POST", body, sessionToken: token }).catch((error) => {
+    console.warn("the window report was not stored", error);
+  });
+}
+
+function windowCheck() {
+  return ensureFits(show, reportDevice);
 }
 
 function answerButtons() {
@@ -142,6 +211,7 @@ async function practice() {
   if (!p || !p.video_url) return;
   $("ready-title").textContent = "Practice video";
   show("ready");
+  await windowCheck();
   await waitGo($("ready-go"));
   const result = await playOne(p.video_url);
   $("feedback-title").textContent = "Practice done";
@@ -151,6 +221,7 @@ async function practice() {
     : "You did not answer in time.";
   if (truth) text += result.answer === truth ? " That was correct." : ` The blue agent passed on red's ${truth}.`;
   $("feedback-text").textContent = `${text} The practice does not count. Now the study begins.`;
+  announce(`Practice done. ${text}`);
   $("save-status").textContent = "";
   $("feedback-next").textContent = "Start the study";
   $("feedback-next").disabled = false;
@@ -193,6 +264,7 @@ async function trials() {
     $("ready-title").textContent = `Video ${position} of ${state.trials.length}`;
     updateStats();
     show("ready");
+    await windowCheck();
     await waitGo($("ready-go"));
 
     // The server counts the page loads that presented this trial's video (a reload shows it
@@ -242,11 +314,12 @@ async function trials() {
     } else {
       applyAck(ack);
       updateStats();
-      const verdict = ack.correct ? "Correct" : result.answer ? "Wrong" : "Too slow";
-      const pts = Number(ack.points) || 0;
-      $("feedback-title").textContent = `${verdict}: ${pts >= 0 ? "+" : ""}${formatPoints(pts)} points`;
-      $("feedback-text").textContent = `${said} Your score: ${formatPoints(ack.score)}.`;
+      const heading = verdict(ack, Boolean(result.answer));
+      const floored = Number(ack.score) === 0 && Number(ack.points) < 0 ? " (it never goes below 0)" : "";
+      $("feedback-title").textContent = heading;
+      $("feedback-text").textContent = `${said} Your score: ${formatPoints(ack.score)}${floored}.`;
       $("save-status").textContent = "Saved ✓";
+      announce(`${heading}. Your score: ${formatPoints(ack.score)}.`);
     }
     $("save-status").className = "save-status saved";
     $("feedback-next").textContent = state.completed ? "See your results" : "Next";
@@ -255,8 +328,10 @@ async function trials() {
   }
 }
 
-function debrief() {
+function debrief({ fresh = false } = {}) {
   updateStats();
+  $("withdraw-open").hidden = true;  // nothing left to withdraw from the page: ask the researcher
+  $("debrief-text").innerHTML = study.debrief_html || "<h1>Thank you!</h1>";
   $("final-score").textContent = formatPoints(state.score);
   $("final-correct").textContent = `${correctCount} of ${state.trials.length}`;
   const completion = state.completion;
@@ -265,16 +340,85 @@ function debrief() {
     if (completion.redirect_url) {
       $("completion-link").href = completion.redirect_url;
       $("completion-link").hidden = false;
+      if (fresh && !previewToken) countdown(completion.redirect_url);
     }
     $("completion").hidden = false;
   }
   show("debrief");
+  announce(completion && completion.code ? `Thank you. Your completion code is ${completion.code}.` : "Thank you.");
+}
+
+/** Count down REDIRECT_COUNTDOWN_S seconds (visible), then go to the completion URL. */
+function countdown(url) {
+  const line = $("redirect-countdown");
+  let left = REDIRECT_COUNTDOWN_S;
+  const tick = () => {
+    line.textContent = `Returning you to Prolific in ${left} s… (keep the code above in case the page does not open)`;
+    if (left <= 0) {
+      line.textContent = "Returning you to Prolific…";
+      location.assign(url);
+      return;
+    }
+    left -= 1;
+    setTimeout(tick, 1000);
+  };
+  line.hidden = false;
+  tick();
+}
+
+// ------------------------------------------------------------------ withdrawal
+
+const POLICY_WORDS = {
+  delete: "All your answers will be deleted. We keep only your Prolific ID (if you came from Prolific) and the time you withdrew, so that the study is not offered to you again.",
+  flag: "Your answers will be kept but marked as withdrawn, and left out of every analysis.",
+};
+
+function setUpWithdrawal() {
+  const dialog = $("withdraw-dialog");
+  $("withdraw-policy").textContent = POLICY_WORDS[study.withdrawal_policy] || POLICY_WORDS.delete;
+  $("withdraw-open").addEventListener("click", () => {
+    $("withdraw-confirm").disabled = false;
+    dialog.showModal();
+    $("withdraw-cancel").focus();
+  });
+  $("withdraw-cancel").addEventListener("click", () => dialog.close());
+  $("withdraw-confirm").addEventListener("click", async () => {
+    $("withdraw-confirm").disabled = true;
+    try {
+      let reply;
+      try {
+        reply = await api("/api/session/withdraw", { method: "POST", body: { confirm: true }, sessionToken: token });
+      } catch (error) {
+        if (!(error instanceof ApiError && error.status === 401)) throw error;
+        await session.renew();
+        reply = await api("/api/session/withdraw", { method: "POST", body: { confirm: true }, sessionToken: token });
+      }
+      dialog.close();
+      store.clearAll();
+      location.replace(`${location.pathname}?withdrawn=${encodeURIComponent(reply.policy)}`);
+    } catch (error) {
+      $("withdraw-confirm").disabled = false;
+      $("withdraw-policy").textContent = `Withdrawing failed (${errorText(error)}). Please try again in a moment.`;
+    }
+  });
+}
+
+function withdrawnMessage(policy) {
+  const what = policy === "flag"
+    ? "Your answers are kept but marked as withdrawn; they are left out of every analysis."
+    : "Your answers have been deleted.";
+  message("You have withdrawn from the study",
+    `${what} Thank you for your time. If you came from Prolific, please return the study there ` +
+    "(\u201cReturn submission\u201d). You can close this tab.");
+  withdrawn = true;
 }
 
 async function resume() {
   token = store.token;
   const pending = Object.keys(store.pending()).length;
-  if (!token && !(pending && (store.resumeSecret || prolificIds().prolific_pid))) return false;
+  // Without a token, the resume secret of an earlier enrolment in this browser (the person
+  // consented then) or pending answers with the Prolific ids resume silently.
+  if (!token && !store.resumeSecret && !(pending && prolificIds().prolific_pid)) return false;
   try {
     if (!token) await session.renew();
     await flushPending(store, session,
@@ -294,6 +438,7 @@ async function resume() {
 }
 
 async function enrol() {
+  $("consent-text").innerHTML = study.consent_html || "<h1>Consent to take part</h1><p>Do you consent to take part?</p>";
   show("consent");
   const consent = await new Promise((resolve) => {
     $("consent-yes").addEventListener("click", () => resolve(true), { once: true });
@@ -312,6 +457,8 @@ async function enrol() {
     if (error instanceof ApiError && error.status === 409) {
       if (/already completed/i.test(error.detail)) {
         message("Already completed", "You have already completed this study. Thank you!");
+      } else if (/withdrawn/i.test(error.detail)) {
+        message("You have withdrawn from this study", "You withdrew from this study earlier, so it cannot be taken again. Thank you for your time.");
       } else {
         message("We cannot continue here", error.detail);
       }
@@ -323,15 +470,15 @@ async function enrol() {
     }
     throw error;
   }
+  $("withdraw-open").hidden = false;
   // A returning participant (same PROLIFIC_PID with proof) resumes where they were.
   if (state.completed || (state.answered && state.answered.length > 0)) return true;
 
-  $("instructions-text").replaceChildren(
-    ...String(study.instructions || "").split(/\n\s*\n/).filter(Boolean).map((para) => node("p", {}, para)),
-  );
+  $("instructions-text").innerHTML = study.instructions_html || "";
   const scoring = describeScoring(study.scoring);
-  if (scoring) $("scoring-text").textContent = scoring;
+  $("scoring-text").textContent = scoring || "";
   show("instructions");
+  await windowCheck();
   await waitGo($("start-practice"));
   await practice();
   return true;
@@ -339,28 +486,41 @@ async function enrol() {
 
 async function main() {
   if (!slug) { message("Study not found", "This link does not name a study."); return; }
+  if (query.has("withdrawn")) { withdrawnMessage(query.get("withdrawn")); return; }
+  const studyPath = `/api/studies/${encodeURIComponent(slug)}` +
+    (previewToken ? `?preview=${encodeURIComponent(previewToken)}` : "");
   try {
-    study = await api(`/api/studies/${encodeURIComponent(slug)}`);
+    study = await api(studyPath);
   } catch (error) {
     if (error instanceof ApiError && error.status === 404) message("Study not found", "Please check the link.");
+    else if (error instanceof ApiError && error.status === 403) message("This preview link has expired", error.detail);
     else message("Cannot reach the study server", "Please reload the page in a moment.");
     return;
   }
   document.title = study.title || document.title;
   $("study-title").textContent = study.title || "Study";
+  $("preview-banner").hidden = !study.preview;
+  if (fullscreenAvailable()) {
+    $("fullscreen").hidden = false;
+    $("fullscreen").addEventListener("click", toggleFullscreen);
+    $("check-fullscreen").addEventListener("click", toggleFullscreen);
+  }
+  setUpWithdrawal();
 
   let resumed = await resume();
   if (!resumed) {
-    if (study.status !== "open") {
+    if (study.status !== "open" && !previewToken) {
       message("This study is closed", "It is not taking new participants at the moment.");
       return;
     }
     if (!(await enrol())) return;
   }
+  $("withdraw-open").hidden = false;
   updateStats();
+  const fresh = !state.completed;
   if (!state.completed) await trials();
   if (!state.completed) await refreshState();
-  debrief();
+  debrief({ fresh });
 }
 
 // Keep arrow keys and space from scrolling the page during the study.
@@ -372,8 +532,13 @@ document.addEventListener("keydown", (event) => {
 
 main().catch((error) => {
   console.error(error);
+  if (withdrawn) return;
   if (error instanceof ApiError && error.status === 409) {
-    message("We cannot continue here", error.detail);
+    if (/withdrawn/i.test(error.detail)) {
+      message("You have withdrawn from this study", "You withdrew from this study earlier, so it cannot be taken again. Thank you for your time.");
+    } else {
+      message("We cannot continue here", error.detail);
+    }
     return;
   }
   message("Something went wrong", `${error.message || error}. Reload the page to continue where you were.`);

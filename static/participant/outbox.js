@@ -82,6 +82,12 @@ export class StudyStore {
   clear() {
     for (const key of ["token", "outcomes"]) storageSet(this.prefix + key, null);
   }
+  /** Forget everything of this study (after withdrawing: nothing of it is to be sent). */
+  clearAll() {
+    for (const key of ["token", "outcomes", "resume", "prolific", "pending", "refused"]) {
+      storageSet(this.prefix + key, null);
+    }
+  }
 }
 
 const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));

@@ -7,6 +7,8 @@
 // turns them into client epoch milliseconds. media_time_s is `video.currentTime` at the answer;
 // dropped/presented frames come from `getVideoPlaybackQuality()` (presented = total - dropped).
 // Answers before the first frame is presented are ignored (the buttons are disabled until then).
+// When the video ends it is hidden (the box stays, blank, with "answer now"), so its last frame
+// never shows the outcome while answers are still taken.
 
 const KEYS = { ArrowLeft: "left", ArrowRight: "right", a: "left", A: "left", d: "right", D: "right" };
 
@@ -62,6 +64,7 @@ function waitPlayable(video, timeoutMs) {
  */
 export async function runTrial({ box, url, buttons, loadTimeoutMs = 30000, graceMs = 3000, onPresented = null }) {
   box.replaceChildren();
+  box.classList.remove("ended");
   const video = makeVideo(url);
   box.append(video);
   for (const b of buttons) b.disabled = true;
@@ -102,6 +105,7 @@ export async function runTrial({ box, url, buttons, loadTimeoutMs = 30000, grace
       video.pause();
       cleanup();
       box.replaceChildren();
+      box.classList.remove("ended");
       resolve({
         answer,
         response_ms: Math.max(0, clicked - firstFrame.display),
@@ -115,6 +119,7 @@ export async function runTrial({ box, url, buttons, loadTimeoutMs = 30000, grace
     };
 
     const onKey = (event) => {
+      if (document.querySelector("dialog[open]")) return;  // the withdraw dialog has the keys
       const answer = keyAnswer(event);
       if (!answer) return;
       event.preventDefault();
@@ -128,8 +133,15 @@ export async function runTrial({ box, url, buttons, loadTimeoutMs = 30000, grace
 
     document.addEventListener("keydown", onKey);
     for (const b of buttons) b.addEventListener("click", onClick);
-    // No answer by `graceMs` after the last frame: the time ran out (answer null, scored slow).
+    // When the video ends it is blanked at once (its last frame would show where the agents
+    // went while answers are still taken); no answer by `graceMs` later: the time ran out
+    // (answer null, scored slow).
     video.addEventListener("ended", () => {
+      if (answered) return;
+      video.style.visibility = "hidden";
+      box.classList.add("ended");
+      box.append(Object.assign(document.createElement("p"), {
+        className: "ended-note", textContent: "The video has ended: answer now." }));
       timeout = setTimeout(() => finish(null, performance.now()), graceMs);
     });
     video.addEventListener("error", () => {
