@@ -158,6 +158,19 @@ async function renderParticipantIssues(slug) {
     node("td", {}, when(q.reported_at)))));
 }
 
+const PARTS = { correct_time_fit: "(a) the correct-time fit", passing_time_fit: "(b) the passing-time fit",
+  error_rate: "(c) the error rate", mixed_model: "(d) the mixed model" };
+
+/** An analysis note ("mixed_model: not_converged: <statsmodels' text>") in words. */
+export function noteText(message) {
+  const m = /^(\w+): (not_converged|insufficient_data|failed): (.*)$/s.exec(message);
+  if (!m || !(m[1] in PARTS)) return message;
+  const rest = m[3].replace(/>= /g, "at least ");
+  if (m[2] === "not_converged") return `${PARTS[m[1]]} did not converge (the Mixed model tab explains it).`;
+  if (m[2] === "insufficient_data") return `${PARTS[m[1]]}: not enough data yet (${rest}).`;
+  return `${PARTS[m[1]]} failed: ${rest}.`;
+}
+
 function drawAnalysis(a) {
   const ref = a.reference || {};
   const excluded = a.excluded_participants || {};
@@ -174,7 +187,7 @@ function drawAnalysis(a) {
   const notes = $("analysis-notes");
   notes.hidden = messages.length === 0;
   notes.querySelector("summary").textContent = `${messages.length} note${messages.length === 1 ? "" : "s"} from the analysis`;
-  notes.querySelector("ul").replaceChildren(...messages.map((m) => node("li", {}, m)));
+  notes.querySelector("ul").replaceChildren(...messages.map((m) => node("li", { title: m }, noteText(m))));
 
   const per = a.stimuli || [];
   const band = fitLine(a.correct_time_fit);

@@ -196,8 +196,10 @@ def test_texts_edit_with_the_servers_preview_and_a_new_version(page: Any, live_s
     assert not page.js_errors, page.js_errors
 
 
-def _take_part(url: str, slug: str, pid: str, answers: list[str] | None) -> int:
-    """Enrol ``pid`` and give ``answers`` (None: enrol only); returns the participant's id."""
+def _take_part(url: str, slug: str, pid: str, truth: dict[str, str] | None, *, right: bool = True,
+               response_ms: float = 1300.0) -> None:
+    """Enrol ``pid`` in ``slug`` and answer every trial (``truth``: video file -> side; the
+    truth when ``right``, else the other side); ``truth=None`` enrols only."""
     import uuid
 
     import httpx
@@ -206,48 +208,38 @@ def _take_part(url: str, slug: str, pid: str, answers: list[str] | None) -> int:
         enrolled = client.post(f"/api/studies/{slug}/sessions",
                                json={"consent": True, "prolific_pid": pid, "session_id": f"S-{pid}"})
         assert enrolled.status_code == 201, enrolled.text
-        token = enrolled.json()["session_token"]
-        headers = {"X-Session-Token": token}
-        state = client.get("/api/session", headers=headers).json()
-        for index, answer in enumerate(answers or []):
-            trial = state["trials"][index]
+        headers = {"X-Session-Token": enrolled.json()["session_token"]}
+        trials = client.get("/api/session", headers=headers).json()["trials"]
+        for trial in trials if truth is not None else []:
+            side = truth[trial["video_url"].rsplit("/", 1)[1]]
+            answer = side if right else ("left" if side == "right" else "right")
             body = {"client_answer_id": str(uuid.uuid4()), "trial_index": trial["index"],
-                    "answer": answer, "response_ms": 1200.0 + 100 * index, "media_time_s": 1.2,
-                    "dropped_frames": 2 if pid.endswith("2") else 0, "presented_frames": 40,
+                    "answer": answer, "response_ms": response_ms, "media_time_s": response_ms / 1000,
+                    "dropped_frames": 0, "presented_frames": 40,
                     "client_first_frame_at": 1_700_000_000_000.0,
-                    "client_clicked_at": 1_700_000_001_200.0}
+                    "client_clicked_at": 1_700_000_000_000.0 + response_ms}
             response = client.post("/api/session/answers", json=body, headers=headers)
             assert response.status_code in (200, 201), response.text
-        return enrolled.json()["state"].get("participant_id") or 0
+
+
+def _study(server: Any, slug: str, count: int, seed: int) -> dict[str, str]:
+    """A study of ``count`` synthetic videos; returns video file -> truth."""
+    from server import crud
+    from server.demo import synthetic_stimuli
+
+    rows = synthetic_stimuli(server.settings.stimuli_dir, count=count, seed=seed)
+    with server.database.session() as session:
+        crud.create_study(session, slug=slug, title=f"{slug.title()} study",
+                          completion_code="DONE-1", stimuli=rows)
+    return {row.file_name: row.truth for row in rows}
 
 
 def test_participants_table_rules_manual_exclusion_and_deletion(page: Any, live_server: Any,
                                                                 screenshots_dir: Any) -> None:
-    from server import crud
-    from server.demo import synthetic_stimuli
-
-    rows = synthetic_stimuli(live_server.settings.stimuli_dir, count=3, seed=31)
-    with live_server.database.session() as session:
-        crud.create_study(session, slug="people", title="People study", completion_code="PEOPLE-1",
-                          stimuli=rows)
-    truth = {row.file_name: row.truth for row in rows}
-
-    import httpx
-
-    def answers_for(pid: str, right: bool) -> list[str]:
-        with httpx.Client(base_url=live_server.url, timeout=30) as client:
-            token = client.post("/api/studies/people/sessions", json={
-                "consent": True, "prolific_pid": pid, "session_id": f"S-{pid}"}).json()["session_token"]
-            trials = client.get("/api/session", headers={"X-Session-Token": token}).json()["trials"]
-        out = []
-        for trial in trials:
-            t = truth[trial["video_url"].rsplit("/", 1)[1]]
-            out.append(t if right else ("left" if t == "right" else "right"))
-        return out
-
-    # P1 right every time, P2 wrong every time, P3 only enrols (their answers: resumed by the same ids)
-    for pid, right in (("PID-GOOD-1", True), ("PID-BAD-2", False)):
-        _resume_and_answer(live_server.url, pid, answers_for(pid, right))
+    truth = _study(live_server, "people", 3, 31)
+    # right every time, wrong every time, enrolled only
+    _take_part(live_server.url, "people", "PID-GOOD-1", truth, right=True)
+    _take_part(live_server.url, "people", "PID-BAD-2", truth, right=False)
     _take_part(live_server.url, "people", "PID-AWAY-3", None)
 
     _login(page, live_server)
@@ -291,28 +283,6 @@ def test_participants_table_rules_manual_exclusion_and_deletion(page: Any, live_
     assert not page.js_errors, page.js_errors
 
 
-def _resume_and_answer(url: str, pid: str, answers: list[str]) -> None:
-    """Resume ``pid``'s session (same Prolific session id) and answer every trial."""
-    import uuid
-
-    import httpx
-
-    with httpx.Client(base_url=url, timeout=30) as client:
-        resumed = client.post("/api/studies/people/sessions",
-                              json={"consent": True, "prolific_pid": pid, "session_id": f"S-{pid}"})
-        assert resumed.status_code in (200, 201), resumed.text
-        headers = {"X-Session-Token": resumed.json()["session_token"]}
-        trials = client.get("/api/session", headers=headers).json()["trials"]
-        for trial, answer in zip(trials, answers):
-            body = {"client_answer_id": str(uuid.uuid4()), "trial_index": trial["index"],
-                    "answer": answer, "response_ms": 1300.0, "media_time_s": 1.3,
-                    "dropped_frames": 0, "presented_frames": 40,
-                    "client_first_frame_at": 1_700_000_000_000.0,
-                    "client_clicked_at": 1_700_000_001_300.0}
-            response = client.post("/api/session/answers", json=body, headers=headers)
-            assert response.status_code in (200, 201), response.text
-
-
 def test_run_page_links_preview_and_completion_url(page: Any, live_server: Any,
                                                    screenshots_dir: Any) -> None:
     _login(page, live_server)
@@ -332,4 +302,30 @@ def test_run_page_links_preview_and_completion_url(page: Any, live_server: Any,
     preview.wait_for_load_state()
     assert "/study/demo?preview=" in preview.url
     preview.close()
+    assert not page.js_errors, page.js_errors
+
+
+def test_a_mixed_model_that_does_not_converge_is_explained(page: Any, live_server: Any,
+                                                           screenshots_dir: Any) -> None:
+    """Every participant answers every video after exactly 2 s: no variance between
+    participants, so MixedLM does not converge; the page says so in words and points to the
+    pooled fit that did succeed."""
+    truth = _study(live_server, "flat", 4, 41)
+    for k in range(3):
+        _take_part(live_server.url, "flat", f"PID-FLAT-{k}", truth, response_ms=2000.0)
+    _login(page, live_server)
+    page.goto(f"{live_server.url}/dashboard#/studies/flat/analysis")
+    page.locator("#analysis-summary", has_text="3 participants").wait_for()
+    page.click(".tabs a[data-tab=mixed]")
+    box = page.locator("#mixed-model")
+    explanation = box.locator(".mixed-explanation")
+    explanation.wait_for()
+    text = explanation.inner_text()
+    assert text.startswith("The mixed model did not converge"), text
+    assert "pooled fit with participant-clustered standard errors" in text
+    assert "Maximum Likelihood" not in text  # statsmodels' words only in the details
+    assert box.locator("tr.pooled").count() == 1 and box.locator("tr.slope.unreliable").count() == 1
+    notes = page.locator("#analysis-notes li").all_text_contents()
+    assert "(d) the mixed model did not converge (the Mixed model tab explains it)." in notes, notes
+    _shots(page, screenshots_dir, "mixed-not-converged")
     assert not page.js_errors, page.js_errors
