@@ -54,14 +54,16 @@ def preparing_page(app: Any, slug: str) -> Optional[HTMLResponse]:
             text="Its videos could not be prepared. Please come back later or contact the "
                  "researcher.", bar="", note="")
         return HTMLResponse(page, status_code=503, headers={"Cache-Control": "no-store"})
+    videos = job.body.stimulus_count + 1  # the practice video too
     if job.stage == "rendering" and job.total:
-        text = f"Preparing the videos: {job.done} of {job.total} ready."
+        text = f"Step 2 of 2, preparing the videos: {job.done} of {job.total} ready."
         bar = (f'<progress max="{job.total}" value="{job.done}" '
                f'aria-label="videos ready">{job.done} of {job.total}</progress>')
-    elif job.stage == "saving":
+    elif job.stage in ("saving", "checks"):
         text, bar = "Almost ready: saving the study.", '<progress aria-label="saving"></progress>'
     else:
-        text = "Choosing the videos for this study (this takes a little while)."
+        text = (f"Step 1 of 2, choosing the {videos} videos of this study (this takes a little "
+                "while); step 2 prepares them.")
         bar = '<progress aria-label="choosing the videos"></progress>'
     page = _PAGE.format(
         refresh=f'<meta http-equiv="refresh" content="{REFRESH_S}">\n', title=title,

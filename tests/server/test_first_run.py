@@ -34,7 +34,7 @@ def test_the_server_answers_while_the_demo_is_prepared_then_the_study_opens(sett
         job = start_demo_build(app, settings, build=held_builder)
         page = client.get("/study/demo")
         assert page.status_code == 200 and "no-store" in page.headers["cache-control"]
-        assert "is being prepared" in page.text and "3 of 16 ready" in page.text
+        assert "is being prepared" in page.text and "preparing the videos: 3 of 16 ready" in page.text
         assert '<meta http-equiv="refresh"' in page.text and 'value="3"' in page.text
         seen.append("preparing")
         # the participant API has no study yet; the dashboard's list shows the build
