@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import re
 from functools import lru_cache
-from typing import Literal
+from typing import Literal, Optional
 
 import nh3
 from markdown_it import MarkdownIt
 
 __all__ = ["MAX_CHARS", "TEXT_KINDS", "DEFAULTS", "PLACEHOLDER", "render", "placeholders",
-           "effective", "withdrawal_sentence"]
+           "effective", "withdrawal_sentence", "agents_sentence"]
 
 #: The longest text a researcher may store (characters of Markdown).
 MAX_CHARS = 20_000
@@ -75,9 +75,7 @@ it goes:
 - each video plays **once**, and you answer once, as soon as it starts (the points for quick
   and slow answers are below).
 
-The study's videos show five agents. First comes one practice video with three agents, so
-that you can try the buttons; it does not count. A few videos are easy checks that you are
-paying attention: answer them like the others.
+{agents} {checks}
 """
 
 DEFAULT_DEBRIEF = """\
@@ -113,12 +111,47 @@ def withdrawal_sentence(policy: str) -> str:
     return _WITHDRAWAL[policy]
 
 
-def effective(kind: TextKind, stored: str, *, withdrawal_policy: str = "delete") -> str:
+_NUMBERS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten",
+            "eleven", "twelve")
+
+
+def _agents(n: Optional[int]) -> str:
+    if n is None or n < 1:
+        return "several agents"
+    return f"{_NUMBERS[n] if n < len(_NUMBERS) else n} agent{'s' if n != 1 else ''}"
+
+
+def agents_sentence(agents: Optional[int], practice_agents: Optional[int], *,
+                    practice: bool = True) -> str:
+    """What the default instructions say of the videos, from the study's own stimuli (their
+    agent counts, ``None`` when unknown), so the words and the practice agree."""
+    main = f"The study's videos show {_agents(agents)}."
+    if not practice:
+        return main
+    if practice_agents is not None and practice_agents == agents:
+        return (f"{main} First comes one practice video, so that you can try the buttons; "
+                f"it does not count.")
+    return (f"{main} First comes one practice video with {_agents(practice_agents)}, so that "
+            f"you can try the buttons; it does not count.")
+
+
+def effective(kind: TextKind, stored: str, *, withdrawal_policy: str = "delete",
+              agents: Optional[int] = None, practice_agents: Optional[int] = None,
+              practice: bool = True, catch_trials: int = 0) -> str:
     """The Markdown participants see: ``stored``, or the default when it is empty. The default
-    consent states the study's withdrawal policy."""
-    text = stored if stored.strip() else DEFAULTS[kind]
-    if "{withdrawal}" in text and not stored.strip():
+    consent states the study's withdrawal policy; the default instructions say how many agents
+    the videos and the practice video show and whether there are attention checks."""
+    if stored.strip():
+        return stored
+    text = DEFAULTS[kind]
+    if kind == "consent":
         text = text.replace("{withdrawal}", withdrawal_sentence(withdrawal_policy))
+    elif kind == "instructions":
+        checks = ("A few videos are easy checks that you are paying attention: answer them like "
+                  "the others." if catch_trials else "")
+        text = text.replace("{agents}", agents_sentence(agents, practice_agents,
+                                                        practice=practice))
+        text = text.replace("{checks}", checks).replace(" \n", "\n")
     return text
 
 

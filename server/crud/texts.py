@@ -38,11 +38,16 @@ def texts_public(session: Session, study: Study, *, new_version: Optional[int] =
         consent_html=study_texts.render(effective["consent"]),
         instructions_html=study_texts.render(effective["instructions"]),
         debrief_html=study_texts.render(effective["debrief"]),
-        defaults={f"{kind}_md": study_texts.effective(kind, "", withdrawal_policy=study.withdrawal_policy)
-                  for kind in study_texts.TEXT_KINDS},
+        defaults=_defaults(session, study),
         placeholders={kind: study_texts.placeholders(text) for kind, text in effective.items()},
         max_chars=study_texts.MAX_CHARS, version=None if current is None else current.version,
         status=study.status, new_version=new_version)
+
+
+def _defaults(session: Session, study: Study) -> dict[str, str]:
+    """The default texts as this study would show them (its policy, agent counts, checks)."""
+    snapshot = versions.draft(session, study, defaults=True)
+    return {key: snapshot[key] for key in ("consent_md", "instructions_md", "debrief_md")}
 
 
 def _freeze_if_open(session: Session, study: Study, by: Optional[str]) -> Optional[int]:

@@ -10,6 +10,7 @@ that has none yet (a database from before versions). Participants enrol under
 
 from __future__ import annotations
 
+from collections import Counter
 from typing import Any, Optional
 
 from sqlalchemy import func, select
@@ -30,21 +31,39 @@ def settings_snapshot(study: Study) -> dict[str, Any]:
             "catch_max_failures": study.catch_max_failures}
 
 
-def draft(session: Session, study: Study) -> dict[str, Any]:
+def draft(session: Session, study: Study, *, defaults: bool = False) -> dict[str, Any]:
     """What a version made now would hold: the effective texts, the stimuli (ids and keys by
-    position) and :func:`settings_snapshot`."""
-    rows = session.execute(select(Stimulus.id, Stimulus.key).where(Stimulus.study_id == study.id)
+    position) and :func:`settings_snapshot`. ``defaults``: the default texts as this study
+    would show them, whatever is stored."""
+    rows = session.execute(select(Stimulus.id, Stimulus.key, Stimulus.is_practice,
+                                  Stimulus.is_catch, Stimulus.meta)
+                           .where(Stimulus.study_id == study.id)
                            .order_by(Stimulus.position)).all()
     policy = study.withdrawal_policy or "delete"
+    scored = [r for r in rows if not r.is_practice and not r.is_catch]
+    practice = [r for r in rows if r.is_practice]
+    stored = {"consent": "", "instructions": "", "debrief": ""} if defaults else {
+        "consent": study.consent_md or "", "instructions": study.instructions or "",
+        "debrief": study.debrief_md or ""}
     return {
-        "consent_md": study_texts.effective("consent", study.consent_md or "",
+        "consent_md": study_texts.effective("consent", stored["consent"],
                                             withdrawal_policy=policy),
-        "instructions_md": study_texts.effective("instructions", study.instructions or ""),
-        "debrief_md": study_texts.effective("debrief", study.debrief_md or ""),
+        "instructions_md": study_texts.effective(
+            "instructions", stored["instructions"], agents=_agent_count(scored),
+            practice_agents=_agent_count(practice), practice=bool(practice),
+            catch_trials=sum(1 for r in rows if r.is_catch and not r.is_practice)),
+        "debrief_md": study_texts.effective("debrief", stored["debrief"]),
         "stimulus_ids": [row.id for row in rows],
         "stimulus_keys": [row.key for row in rows],
         "settings": settings_snapshot(study),
     }
+
+
+def _agent_count(rows: list[Any]) -> Optional[int]:
+    """The agent count most of these stimuli have (``meta["n"]``), or ``None`` if unknown."""
+    counts = Counter(int(r.meta["n"]) for r in rows
+                     if isinstance(r.meta, dict) and isinstance(r.meta.get("n"), int))
+    return counts.most_common(1)[0][0] if counts else None
 
 
 def latest(session: Session, study_id: int) -> Optional[StudyVersion]:

@@ -12,7 +12,7 @@
 // (401) the page re-enrols with it (and the Prolific ids) and carries on, resending what was
 // pending. Enrolment is retried while the server is busy (429), saying so.
 
-import { $ } from "../common/dom.js";
+import { $, node } from "../common/dom.js";
 import { api, ApiError, errorText } from "../common/http.js";
 import { StudyStore, enrolWithRetry, flushPending, sendAnswer, sendPresented, uuid4 } from "./outbox.js";
 import { runTrial, keyAnswer } from "./trial.js";
@@ -476,7 +476,7 @@ async function enrol() {
 
   $("instructions-text").innerHTML = study.instructions_html || "";
   const scoring = describeScoring(study.scoring);
-  $("scoring-text").textContent = scoring || "";
+  $("scoring-text").replaceChildren(...(scoring ? [node("b", {}, "Points:"), scoring.replace(/^Points:/, "")] : []));
   show("instructions");
   await windowCheck();
   await waitGo($("start-practice"));

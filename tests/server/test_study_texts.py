@@ -46,9 +46,17 @@ def test_default_consent_has_the_ethics_fields_as_marked_placeholders(admin: Any
     assert "all your answers are deleted" in consent
     assert texts["placeholders"]["consent"] >= 6
     assert texts["consent_html"].count('<mark class="placeholder">') == texts["placeholders"]["consent"]
-    # The instructions say the rules once, and the practice's three agents truthfully.
+    # The instructions say what the study's own videos show (synthetic rows say no agent
+    # count), and mention attention checks only when there are some.
     instructions = texts["defaults"]["instructions_md"]
-    assert "practice video with three agents" in instructions and "five agents" in instructions
+    assert "videos show several agents" in instructions and "checks" not in instructions
+    from server.study_texts import agents_sentence, effective
+
+    assert agents_sentence(5, 3) == ("The study's videos show five agents. First comes one practice "
+                                     "video with three agents, so that you can try the buttons; "
+                                     "it does not count.")
+    assert "easy checks" in effective("instructions", "", agents=5, catch_trials=2)
+    assert effective("instructions", "Mine.", agents=5) == "Mine."
 
 
 def test_edited_consent_is_sanitised_versioned_and_shown(admin: Any, client: Any, fake_study: Any,
