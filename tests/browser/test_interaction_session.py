@@ -14,7 +14,7 @@ from sqlalchemy import func, select
 
 from conftest import CHROMIUM_ARGS, RESEARCHER  # noqa: F401  (the fixtures' module)
 
-TRIAL_S = 4.5
+TRIAL_S = 6.0
 
 
 def _participant(browser: Any, url: str) -> tuple[Any, Any]:
@@ -29,8 +29,9 @@ def _participant(browser: Any, url: str) -> tuple[Any, Any]:
 
 def _answer_all(page: Any, rating: int) -> None:
     page.locator('section[data-screen="questionnaire"]').wait_for(state="visible")
-    for box in page.locator("#q-form input[type=radio][value='%d']" % rating).all():
-        box.check()
+    page.check("#q-form input[type=radio][value='%d']" % rating)  # one by hand, the rest at once
+    page.evaluate("(v) => document.querySelectorAll(`#q-form input[type=radio][value='${v}']`)"
+                  ".forEach((box) => box.click())", rating)
     page.click("#q-submit")
 
 
@@ -57,7 +58,9 @@ def _rows(server: Any, code: str) -> dict[str, Any]:
                                  .select_from(InteractionAnswer).join(InteractionSeat, InteractionSeat.id == InteractionAnswer.seat_id)
                                  .where(InteractionAnswer.trial_id == t.id)
                                  .group_by(InteractionSeat.seat)).all()
-            out[t.number] = {"status": t.status, "last_step": t.last_step, "stored": stored,
+            robot = db.execute(select(InteractionState.y).where(
+                InteractionState.trial_id == t.id, InteractionState.disc == 0)).scalars().all()
+            out[t.number] = {"status": t.status, "robot_dy": max(robot) - min(robot), "last_step": t.last_step, "stored": stored,
                              "held": dict(held), "per_step": per_step, "answers": dict(answers),
                              "timing": t.timing}
         return out
@@ -110,16 +113,15 @@ def test_three_browsers_one_drops_and_rejoins(browser: Any, live_server: Any,
     page.wait_for_timeout(200)
     page.screenshot(path=str(screenshots_dir / "interaction-trial.png"))
     rpage.screenshot(path=str(screenshots_dir / "interaction-researcher-live.png"))
+    contexts[2], pages[2] = _participant(browser, f"{live_server.url}{rejoin}")
+    pages[2].locator('section[data-screen="trial"]').wait_for(state="visible")
+    assert pages[2].inner_text("#who-helmet") == "H3"
     page.locator("#room").focus()
     for key in ("KeyD", "KeyW", "ArrowLeft", "KeyS"):
         page.keyboard.down(key)
         page.wait_for_timeout(140)
         page.keyboard.up(key)
         page.wait_for_timeout(90)
-    contexts[2], pages[2] = _participant(browser, f"{live_server.url}{rejoin}")
-    pages[2].locator('section[data-screen="trial"]').wait_for(state="visible")
-    assert pages[2].inner_text("#who-helmet") == "H3"
-    pages[2].wait_for_timeout(150)
     pages[2].screenshot(path=str(screenshots_dir / "interaction-trial-rejoined.png"))
     latency = page.evaluate("window.__interactionLatency")
 
@@ -142,6 +144,12 @@ def test_three_browsers_one_drops_and_rejoins(browser: Any, live_server: Any,
     # Trials 2 and 3, straight through.
     for number, rating in ((2, 3), (3, 1)):
         rpage.locator(f'#trials-body tr[data-trial="{number}"] button[data-start="{number}"]').click()
+        if number == 3:  # TE: the researcher drives the robot from the live view
+            rpage.locator("#teleop-note").wait_for(state="visible")
+            rpage.click("#live-room")
+            rpage.keyboard.down("KeyW")
+            rpage.wait_for_timeout(500)
+            rpage.keyboard.up("KeyW")
         for page in pages:
             _answer_all(page, rating)
     for page in pages:
@@ -160,6 +168,7 @@ def test_three_browsers_one_drops_and_rejoins(browser: Any, live_server: Any,
     for number in (1, 2, 3):
         assert rows[number]["answers"] == {1: 20, 2: 20, 3: 20}, rows[number]["answers"]
     assert all(rows[n]["stored"] == (rows[n]["last_step"] + 1) * 4 for n in rows)
+    assert rows[3]["held"] == {} and rows[3]["robot_dy"] > 0.2  # teleoperated, never held
     assert len(latency) >= 4 and all(0 <= v < 2000 for v in latency)
     timing = first["timing"]
     print(f"\nlatency ms: n={len(latency)} median={statistics.median(latency):.1f} "

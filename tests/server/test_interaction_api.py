@@ -180,3 +180,26 @@ def test_the_analysis_runs_in_a_worker_over_recorded_trials(admin: Any, database
     assert [m["condition"] for m in tc["means"]] == ["OR", "SM", "TE"]
     assert all(m["low"] <= m["mean"] <= m["high"] for m in tc["means"] if m["mean"] is not None)
     assert result["answers"] > 0 and result["likert"]
+
+
+def test_the_server_stopping_keeps_a_running_trials_recording(app: Any, database: Any) -> None:
+    from fastapi.testclient import TestClient
+
+    from server.interaction import store
+
+    with database.transaction() as session:
+        auth.create_user(session, USER, PASSWORD)
+    with TestClient(app) as client:
+        login = client.post("/api/auth/login", json={"username": USER, "password": PASSWORD})
+        client.headers[auth.CSRF_HEADER] = login.json()["csrf_token"]
+        code = _create(client, seats=1, trial_seconds=60.0)["code"]
+        _join(client, code)
+        assert client.post(f"/api/admin/interaction/sessions/{code}/trials/1/start").status_code == 200
+        time.sleep(0.6)
+    with database.read_session() as db:  # the app's end stopped the trial and stored it
+        row = store.get_session(db, code)
+        trial = store.trials_of(db, row.id)[0]
+        recording = store.completeness(db, trial, agents=2)
+    assert trial.status == "stopped" and trial.last_step >= 3
+    assert recording["complete"] and recording["stored"] == (trial.last_step + 1) * 2
+    assert recording["held"] == trial.last_step  # the seat never connected
