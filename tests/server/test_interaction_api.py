@@ -166,7 +166,7 @@ def test_a_wrong_secret_is_refused_and_a_second_page_replaces_the_first(client: 
 def test_the_analysis_runs_in_a_worker_over_recorded_trials(admin: Any, database: Any) -> None:
     from interaction_records import record_sessions
 
-    codes = record_sessions(database, sessions=2, seconds=12.0)
+    codes = record_sessions(database, sessions=2, seconds=8.0)
     job = admin.post("/api/admin/interaction/analysis", json={"codes": codes}).json()
     deadline = time.monotonic() + 60
     while job["state"] == "running" and time.monotonic() < deadline:
@@ -203,3 +203,34 @@ def test_the_server_stopping_keeps_a_running_trials_recording(app: Any, database
     assert trial.status == "stopped" and trial.last_step >= 3
     assert recording["complete"] and recording["stored"] == (trial.last_step + 1) * 2
     assert recording["held"] == trial.last_step  # the seat never connected
+
+
+def test_floods_are_closed_and_live_trials_are_bounded(app: Any, database: Any) -> None:
+    from fastapi.testclient import TestClient
+    from starlette.websockets import WebSocketDisconnect
+
+    from server.interaction.design import Limits
+    from server.interaction.manager import InteractionManager
+
+    app.state.interaction = InteractionManager(database, Limits(max_live=1))
+    with database.transaction() as session:
+        auth.create_user(session, USER, PASSWORD)
+    with TestClient(app) as client:
+        login = client.post("/api/auth/login", json={"username": USER, "password": PASSWORD})
+        client.headers[auth.CSRF_HEADER] = login.json()["csrf_token"]
+        first, second = (_create(client, seats=1, trial_seconds=60.0)["code"] for _ in range(2))
+        grant = _join(client, first)
+        _join(client, second)
+        assert client.post(f"/api/admin/interaction/sessions/{first}/trials/1/start").status_code == 200
+        busy = client.post(f"/api/admin/interaction/sessions/{second}/trials/1/start")
+        assert busy.status_code == 503 and "running on this server" in busy.json()["detail"]
+        with client.websocket_connect(f"/api/interaction/{first}/ws") as ws:
+            ws.send_text(json.dumps({"type": "hello", "secret": grant["secret"]}))
+            move = json.dumps({"type": "move", "vx": 0.1, "vy": 0.0, "seq": 1})
+            for _ in range(400):  # far past the burst of 80
+                ws.send_text(move)
+            with pytest.raises(WebSocketDisconnect):
+                _until(ws, "never", limit=2000)
+        stopped = client.post(f"/api/admin/interaction/sessions/{first}/stop").json()
+        assert stopped["status"] == "stopped"
+        assert client.post(f"/api/admin/interaction/sessions/{second}/trials/1/start").status_code == 200

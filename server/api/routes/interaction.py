@@ -36,6 +36,7 @@ import contextlib
 import itertools
 import logging
 import multiprocessing
+import os
 import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
@@ -386,9 +387,10 @@ _job_ids = itertools.count(1)
 
 def _analysis_pool(app: Any) -> ProcessPoolExecutor:
     pool = getattr(app.state, "interaction_analysis_pool", None)
-    if pool is None:  # spawned, not forked: the server has threads
-        pool = ProcessPoolExecutor(max_workers=1,
-                                   mp_context=multiprocessing.get_context("spawn"))
+    if pool is None:  # spawned, not forked: the server has threads; at nice 19 (the
+        # sandbox workers' priority): the models' CPU goes to the participants first
+        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=os.nice, initargs=(19,))
         app.state.interaction_analysis_pool = pool
         app.state.interaction_jobs = {}
     return pool
