@@ -221,17 +221,40 @@ function anovaTable(models, levels) {
       node("td", { class: "muted" }, m.model)))));
 }
 
+/** A link that saves `text` as a file named `name` (built in the page: nothing is uploaded). */
+function saveLink(label, name, type, text) {
+  const url = URL.createObjectURL(new Blob([text], { type }));
+  return node("a", { class: "button", href: url, download: name }, label);
+}
+
+/** One figure's panels side by side as a standalone SVG document. */
+function figureSvg(figures) {
+  const panels = [...figures.querySelectorAll("svg")];
+  const width = panels.reduce((w, p) => w + Number(p.getAttribute("width")) + 8, 0);
+  const height = Math.max(...panels.map((p) => Number(p.getAttribute("height"))));
+  let x = 0;
+  const inner = panels.map((p) => {
+    const g = `<g transform="translate(${x},0)">${p.innerHTML}</g>`;
+    x += Number(p.getAttribute("width")) + 8;
+    return g;
+  }).join("");
+  return `<svg xmlns="http://www.w3.org/2000/svg" width="${width}" height="${height}" font-family="sans-serif"><rect width="100%" height="100%" fill="#fff"/>${inner}</svg>`;
+}
+
 function drawAnalysis(out, r) {
   out.replaceChildren(node("p", { class: "summary" },
     `${r.trials} trials of ${r.sessions} sessions; close-interaction segments (robot within 1 m of a human): robot ${r.segments.robot}, humans ${r.segments.human}; ` +
     `held states ${r.held_states} of ${r.states}; questionnaire answers ${r.answers}.` + (r.skipped.length ? ` Left out: ${r.skipped.map((s) => s.why).join("; ")}.` : "")));
+  out.append(node("p", {}, saveLink("Save the results (JSON)", "interaction-analysis.json", "application/json", JSON.stringify(r, null, 1))));
   if (r.levels.length < 2) { out.append(node("p", { class: "muted" }, "The models need trials of at least two conditions.")); return; }
   for (const dataset of ["robot", "human", "group"]) {
     const models = r.models.filter((m) => m.dataset === dataset);
     if (!models.length) continue;
     const figures = node("div", { class: "figures" });
     models.forEach((m) => figures.append(meanPanel(m)));
-    out.append(node("h3", {}, TITLES[dataset]), anovaTable(models, r.levels), figures);
+    const file = { robot: "fig_6_4_robot.svg", human: "fig_6_5_humans.svg", group: "table_6_3_group.svg" }[dataset];
+    out.append(node("h3", {}, TITLES[dataset]), anovaTable(models, r.levels), figures,
+      node("p", {}, saveLink(`Save the figure (${file})`, file, "image/svg+xml", figureSvg(figures))));
   }
   if (r.directions.length) {
     out.append(node("h3", {}, "The thesis' directions of effects"), node("ul", {}, ...r.directions.map((d) =>

@@ -99,6 +99,8 @@ def test_three_browsers_one_drops_and_rejoins(browser: Any, live_server: Any,
     researcher = browser.new_context(viewport={"width": 1200, "height": 1000})
     rpage = researcher.new_page()
     rpage.set_default_timeout(30_000)
+    rpage.js_errors = []
+    rpage.on("pageerror", lambda error: rpage.js_errors.append(str(error)))
     rpage.goto(f"{live_server.url}/dashboard/interaction#/s/{code}")
     rpage.fill("#login-username", RESEARCHER[0])
     rpage.fill("#login-password", RESEARCHER[1])
@@ -174,7 +176,7 @@ def test_three_browsers_one_drops_and_rejoins(browser: Any, live_server: Any,
     print(f"\nlatency ms: n={len(latency)} median={statistics.median(latency):.1f} "
           f"max={max(latency):.1f}; steps/s {timing['steps_per_s']} "
           f"(step {timing['step_ms_median']} ms median); held rows {first['held']}")
-    for page in pages:
+    for page in (*pages, rpage):
         assert page.js_errors == []
     for context in (*contexts, researcher):
         context.close()
