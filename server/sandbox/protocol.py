@@ -359,6 +359,9 @@ class ScenarioOut(_Out):
     time_limit: float
     seed: int
     projection: str = Field(..., description="the braid's projection line, in words")
+    braid_agents: Optional[list[int]] = Field(
+        None, description="a real crowd's agents the live braid is over (present throughout "
+                          "the run); None: every agent")
 
 
 class StatusOut(_Out):

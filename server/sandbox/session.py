@@ -41,8 +41,8 @@ from planners.world import Scenario, Workspace
 from server.sandbox import protocol as p
 from server.sandbox.analysis import LiveAnalysis
 from server.sandbox.outbox import Outbox
-from server.sandbox.translate import (crowd_from_message, error_message, frame_message, rounded,
-                                      run_metrics, scenario_from_generate, scenario_from_setup,
+from server.sandbox.translate import (crowd_from_message, error_message, frame_message,
+                                      refusal_sentence, rounded, run_metrics, scenario_from_generate, scenario_from_setup,
                                       scenario_message, social_momentum_summary)
 
 log = logging.getLogger(__name__)
@@ -298,8 +298,8 @@ class SandboxSession:
         try:
             self._handle(command)
         except InvalidScenario as error:
-            self.outbox.put(error_message("invalid_scenario", str(error), field=error.field,
-                                          value=error.value))
+            self.outbox.put(error_message("invalid_scenario", refusal_sentence(error),
+                                          field=error.field, value=error.value))
         except SocnavError as error:
             self.outbox.put(error_message("invalid_scenario", str(error)))
         except Exception as error:  # noqa: BLE001 - the session goes on
@@ -442,7 +442,10 @@ class SandboxSession:
         scenario = self.scenario
         self.playing = False
         self._emitted_complexity = 0.0
-        self.outbox.put(scenario_message(scenario))
+        message = scenario_message(scenario)
+        if self._columns is not None:
+            message["braid_agents"] = self._columns.tolist()
+        self.outbox.put(message)
         if self._on_event is not None:
             self._on_event("scenario", scenario)
         for view in self.views:

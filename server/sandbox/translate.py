@@ -230,6 +230,33 @@ def run_metrics(episode: Any, crowd: Any = None) -> tuple[dict[str, Any], str]:
     return {k: (rounded(v, 4) if isinstance(v, float) else v) for k, v in values.items()}, scope
 
 
+_SUBJECTS = ((re.compile(r"^starts\[(\d+)\]$"), "Agent {0}'s start"),
+             (re.compile(r"^goals\[(\d+)\]$"), "Agent {0}'s goal"),
+             (re.compile(r"^teleop\.agent$"), "The teleoperated agent"),
+             (re.compile(r"^replace$"), "The pedestrian to replace"),
+             (re.compile(r"^scene$"), "The crowd recording"),
+             (re.compile(r"^workspace\.(\w+)$"), "The workspace {0}"),
+             (re.compile(r"^generator$"), "The generator"),
+             (re.compile(r"^policies\[\d+\]\.params\.(\w+)$"), "Parameter {0}"),
+             (re.compile(r"^policies\[\d+\]\.planner$"), "The planner"))
+
+
+def refusal_sentence(error: InvalidScenario) -> str:
+    """The kernel's refusal as a sentence for the page, its field kept for reference:
+    ``invalid starts[0]=[1.96, 1.55]: outside ...`` -> ``Agent 0's start (starts[0] =
+    [1.96, 1.55]): outside ...``; numbers rounded (:func:`round_numbers`)."""
+    text = str(error)
+    prefix = f"invalid {error.field}="
+    if not text.startswith(prefix) or f": {error.reason}" not in text:
+        return text
+    value = text[len(prefix):text.rindex(f": {error.reason}")]
+    for pattern, subject in _SUBJECTS:
+        match = pattern.match(error.field)
+        if match:
+            return f"{subject.format(*match.groups())} ({error.field} = {value}): {error.reason}."
+    return f"The {error.field} ({value}): {error.reason}."
+
+
 def scenario_from_generate(message: p.GenerateIn) -> Scenario:
     """The validated scenario of a ``generate`` message.
 
@@ -351,6 +378,7 @@ __all__ = [
     "crowd_from_message",
     "generator_options",
     "plain_text",
+    "refusal_sentence",
     "run_metrics",
     "round_numbers",
     "group_policies",

@@ -58,6 +58,8 @@ function renderAt(k) {
     const frame = live.frames[k];
     $("clock").textContent = `t = ${t.toFixed(1)} s · step ${frame ? frame.k : 0}` +
       (state.status.done ? " · finished" : "") + (following ? "" : " · reviewing");
+  } else {
+    $("clock").textContent = `replay · t = ${t.toFixed(1)} s of ${source.duration().toFixed(1)} s`;
   }
   sendCursor(t);
 }
@@ -191,6 +193,10 @@ function onScenario(m) {
   timeline.setSource(live, { follow: true });
   $("braid3d-title").textContent = DEFAULT_3D_TITLE;
   $("back-live").disabled = true;
+  $("projection-note").textContent = m.braid_agents
+    ? `Real crowd: the braid is over the ${m.braid_agents.length} agents present throughout the run ` +
+      `(${m.braid_agents.join(", ")}; a braid needs the same strands from start to end). Projection onto x.`
+    : "Projection onto the x axis; σᵢ: the left strand passes on the +y side.";
   syncWorkspaceForm(m.workspace);
   renderAgents();
   renderTeleopOptions();
