@@ -41,7 +41,9 @@ from server.scoring import DEFAULT_RULE
 
 TABLES = {"study", "stimulus", "participant", "participant_session", "trial_assignment",
           "response", "decline", "user_account", "researcher_session", "quarantined_answer",
-          "alembic_version"}
+          "study_version", "study_preview", "exclusion",
+          "interaction_session", "interaction_seat", "interaction_trial", "interaction_state",
+          "interaction_answer", "alembic_version"}
 USER, PASSWORD = "pgresearcher", "researcher password 1"
 
 
@@ -117,7 +119,8 @@ def test_postgres_migration_from_empty_to_head_and_models_agree(postgres_server:
             # Integer primary keys autoincrement (a sequence behind each).
             assert connection.execute(text(
                 "SELECT count(*) FROM information_schema.columns WHERE column_name = 'id' "
-                "AND table_schema = 'public' AND column_default LIKE 'nextval(%'")).scalar_one() == 10
+                "AND table_schema = 'public' AND column_default LIKE 'nextval(%'")).scalar_one() \
+                == len(TABLES - {"alembic_version", "interaction_state"})  # (the latter: no id)
     except BaseException:
         database.dispose()
         raise
