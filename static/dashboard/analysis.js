@@ -35,7 +35,7 @@ function fitLine(fit) {
 /** Why a fit is missing, in words. */
 function missingFit(label, fit) {
   if (!fit) return `${label}: not computed.`;
-  if (fit.status === "insufficient_data") return `${label}: not enough data yet (${fit.message}).`;
+  if (fit.status === "insufficient_data") return `${label}: not enough data yet (${fit.message.replace(/>= /g, "at least ")}).`;
   return `${label} failed: ${fit.message || fit.status}.`;
 }
 
@@ -197,6 +197,7 @@ function drawAnalysis(a) {
     xLabel: "Complexity Index",
     yLabel: "median correct time / video length",
     yFloor: 0,
+    emptyText: "no correct answers yet",
     series: [{ name: "videos (median correct time)", color: BLUE, marker: "cross",
       points: per.map((s) => ({ x: s.complexity, y: s.median_correct_time_norm,
         title: videoLabel(s, `median correct time ${fmt(s.median_correct_time_norm)} of the video`) })) }],

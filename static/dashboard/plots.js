@@ -9,7 +9,8 @@
 //     xDomain?, yDomain?: [min, max],
 //     yFloor?: a value nothing is drawn below (bands clipped to it; e.g. 0 for times),
 //     yTicks?: [{value, label}],  // named ticks instead of numbers (a categorical axis)
-//     width?, height?, margin?: {left, ...}   // the SVG's size (default 640 x 400)
+//     width?, height?, margin?: {left, ...},  // the SVG's size (default 640 x 400)
+//     emptyText?: what the plot area says when there is no point (e.g. "no answers yet")
 //   }
 // Elements carry classes for tests and styling: .point, .fit-line, .ci-band, .axis.
 
@@ -142,6 +143,10 @@ export function plot(figure, spec) {
     body.append(g);
   }
   svg.append(body);
+  if (spec.emptyText && !xs.some(Number.isFinite)) {
+    svg.append(el("text", { x: (M.left + W - M.right) / 2, y: (M.top + H - M.bottom) / 2, "text-anchor": "middle",
+      class: "empty-text" }, spec.emptyText));
+  }
 
   // Legend.
   const entries = [...series.map((s) => ({ name: s.name, color: s.color, marker: s.marker })),

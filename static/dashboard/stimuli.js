@@ -37,8 +37,8 @@ function play(s) {
   $("player-box").hidden = false;
   $("player-title").textContent = `#${s.position} ${s.key}`;
   $("player-facts").textContent = [plannerVariant(s), `complexity ${fmt(s.complexity)}`,
-    `truth: blue passes on the ${s.truth}`, `passing at ${fmt(s.passing_time_s, 2)} s of ${fmt(s.duration_s, 2)} s`,
-    s.file_name].join(" · ");
+    `truth: blue passes on the ${s.truth}`, `passing at ${fmt(s.passing_time_s, 2)} s of ${fmt(s.duration_s, 2)} s`].join(" · ");
+  $("player-file").textContent = s.file_name;
   player.src = s.video_url;
   player.play().catch(() => { /* the researcher presses play */ });
   for (const row of document.querySelectorAll("#stimuli-body tr")) row.classList.toggle("playing", row.dataset.key === s.key);
@@ -86,6 +86,10 @@ export async function renderStimuli(slug, { study }) {
   if (warnings.length) {
     $("design-warnings").append(node("div", { class: "notice design-warnings" },
       node("b", {}, "The design says: "), node("ul", {}, ...warnings.map((w) => node("li", {}, w)))));
+  } else if (design && design.covered !== false && design.max_error !== undefined) {
+    $("design-warnings").append(node("p", { class: "muted design-ok" },
+      `The design matched every complexity target within its tolerance (largest miss ${fmt(design.max_error)}`
+      + `${design.tolerance !== undefined ? ` of ${fmt(design.tolerance)} allowed` : ""}).`));
   }
   const scored = stimuli.filter((s) => !s.practice && !s.catch);
   const checks = stimuli.filter((s) => s.catch).length;

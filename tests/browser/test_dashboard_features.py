@@ -14,6 +14,17 @@ import pytest
 SIZES = {"1280": {"width": 1280, "height": 800}, "1600": {"width": 1600, "height": 1000}}
 
 
+def _wait_js(page: Any, expression: str, timeout_s: float = 20.0) -> None:
+    """Wait until the page's ``expression`` is truthy (``page.evaluate``: the pages' CSP refuses
+    the ``eval`` that Playwright's ``wait_for_function`` uses)."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while not page.evaluate(f"() => Boolean({expression})"):
+        assert time.monotonic() < deadline, f"timed out waiting for {expression}"
+        time.sleep(0.05)
+
+
 def _login(page: Any, server: Any) -> None:
     page.goto(f"{server.url}/dashboard")
     page.locator("#view-login").wait_for(state="visible")
@@ -36,7 +47,7 @@ def test_slug_rule_and_errors_as_sentences(page: Any, live_server: Any, screensh
     _login(page, live_server)
     slug = page.locator("#create-slug")
     # the server's rule compiles in Chromium (the `v` flag): a bad slug is flagged, `_` is fine
-    page.wait_for_function("document.getElementById('create-slug').pattern !== ''")
+    _wait_js(page, "document.getElementById('create-slug').pattern !== ''")
     slug.fill("Bad Slug!")
     assert page.evaluate("document.getElementById('create-slug').validity.patternMismatch") is True
     slug.fill("ok_slug-2")
@@ -126,7 +137,7 @@ def test_stimuli_page_table_player_and_mix(page: Any, live_server: Any, screensh
 
     page.locator(f"#stimuli-body tr[data-key='{first.key}'] button.play").click()
     page.locator("#player-box").wait_for(state="visible")
-    page.wait_for_function("document.getElementById('player').readyState >= 2", timeout=20_000)
+    _wait_js(page, "document.getElementById('player').readyState >= 2")
     assert page.evaluate("document.getElementById('player').videoWidth") > 0
     assert first.key in page.locator("#player-title").inner_text()
     _shots(page, screenshots_dir, "stimuli")
