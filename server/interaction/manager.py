@@ -492,6 +492,23 @@ class InteractionManager:
                            researchers_only=True)
             self._forget_if_idle(live)
 
+    async def forget(self, code: str) -> None:
+        """A session is being deleted: close its pages (refused while a trial runs).
+
+        Raises:
+            TrialRefused: a trial of the session is running.
+        """
+        live = self.sessions.get(code)
+        if live is None:
+            return
+        if live.running is not None:
+            raise TrialRefused(f"trial {live.running.number} is running; stop it first")
+        for conn in live.connections():
+            conn.put(encode_message({"type": "error", "code": "refused",
+                                     "message": "this session was deleted by the researcher"}))
+            await conn.close(1000, "deleted")
+        self.sessions.pop(code, None)
+
     async def shutdown(self) -> None:
         """Stop every running trial (recording kept) and close every page."""
         for live in list(self.sessions.values()):

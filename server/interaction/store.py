@@ -25,7 +25,7 @@ from server.interaction.models import (InteractionAnswer, InteractionSeat, Inter
 from server.models import utcnow
 from studies.lab_study.protocol import LIKERT_ITEMS, Condition
 
-__all__ = ["SeatGrant", "create_session", "get_session", "list_sessions", "public_info",
+__all__ = ["SeatGrant", "create_session", "delete_session", "get_session", "list_sessions", "public_info",
            "join", "seat_by_secret", "seats_of", "trials_of", "get_trial", "begin_trial",
            "finish_trial", "insert_states", "completeness", "store_answers", "answered_trials",
            "session_detail", "hash_secret", "states_of"]
@@ -70,6 +70,22 @@ def create_session(db: Session, *, title: str, seats: int, trial_seconds: float,
                                 seed=(row.seed * 31 + number) % (2 ** 62), status="pending"))
     db.commit()
     return row
+
+
+def delete_session(db: Session, code: str) -> int:
+    """Delete a session with its seats, trials, recordings and answers (the database's
+    cascades); the number of recorded states deleted.
+
+    Raises:
+        NotFound: no session has this code.
+    """
+    row = get_session(db, code)
+    trial_ids = [t.id for t in trials_of(db, row.id)]
+    states = (db.scalar(select(func.count()).select_from(InteractionState)
+                        .where(InteractionState.trial_id.in_(trial_ids))) or 0) if trial_ids else 0
+    db.execute(delete(InteractionSession).where(InteractionSession.id == row.id))
+    db.commit()
+    return int(states)
 
 
 def get_session(db: Session, code: str) -> InteractionSession:

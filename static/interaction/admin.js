@@ -94,6 +94,11 @@ function drawDetail(d) {
   $("s-title").textContent = d.title;
   $("s-link").href = joinLink(d.code);
   $("s-link").textContent = joinLink(d.code);
+  $("s-delete").onclick = async () => {
+    if (!confirm(`Delete "${d.title}" with its recordings and answers?`)) return;
+    try { await api(`/api/admin/interaction/sessions/${d.code}`, { method: "DELETE" }); location.hash = "#/"; }
+    catch (error) { flash(errorText(error), true); }
+  };
   $("s-order").textContent = `Conditions in this session's order (Latin-square row ${d.order_index + 1}): ${d.order.join(" → ")}; trials of ${d.trial_seconds} s at ${1 / d.dt} steps/s.`;
   const filled = new Map(d.filled.map((s) => [s.seat, s]));
   $("s-seats").replaceChildren(...Array.from({ length: d.seats }, (_, k) => k + 1).map((n) => node("li", {

@@ -85,8 +85,8 @@ def test_seats_fill_and_refuse_beyond(client: Any, admin: Any) -> None:
     assert client.get("/api/interaction/nosuchcode").status_code == 404
 
 
-def test_a_trial_over_websockets_records_every_step_with_a_dropped_seat_held(client: Any,
-                                                                            admin: Any) -> None:
+def test_a_trial_over_websockets_records_every_step_with_a_dropped_seat_held(
+        client: Any, admin: Any, database: Any) -> None:
     code = _create(admin, seats=3, trial_seconds=2.0)["code"]
     grants = [_join(client, code) for _ in range(3)]
     url = f"/api/interaction/{code}/ws"
@@ -144,6 +144,16 @@ def test_a_trial_over_websockets_records_every_step_with_a_dropped_seat_held(cli
     assert unknown.status_code == 422
     detail = admin.get(f"/api/admin/interaction/sessions/{code}").json()
     assert detail["trials"][0]["questionnaires"] == 1
+    gone = admin.delete(f"/api/admin/interaction/sessions/{code}")
+    assert gone.json() == {"deleted": code, "states": 21 * 4}
+    assert admin.get(f"/api/admin/interaction/sessions/{code}").status_code == 404
+    assert client.post(f"/api/interaction/{code}/answers", json=body, headers=head).status_code == 401
+    from sqlalchemy import func, select
+
+    from server.interaction.models import InteractionAnswer, InteractionState
+    with database.read_session() as db:  # the cascades removed the recording and answers
+        assert db.scalar(select(func.count()).select_from(InteractionState)) == 0
+        assert db.scalar(select(func.count()).select_from(InteractionAnswer)) == 0
 
 
 def test_a_wrong_secret_is_refused_and_a_second_page_replaces_the_first(client: Any,

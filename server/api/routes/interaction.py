@@ -19,8 +19,9 @@ Researchers (login cookie; CSRF header on POST):
 - ``GET /dashboard/interaction`` — the researcher page (``static/interaction/admin.html``);
 - ``GET|POST /api/admin/interaction/sessions`` — list, create (conditions in the next
   Latin-square row's order);
-- ``GET /api/admin/interaction/sessions/{code}`` — seats, trials, recording completeness,
-  timing, who is connected;
+- ``GET|DELETE /api/admin/interaction/sessions/{code}`` — seats, trials, recording
+  completeness, timing, who is connected; delete it with everything recorded (409 while a trial
+  runs);
 - ``POST /api/admin/interaction/sessions/{code}/trials/{number}/start``, ``.../stop``;
 - ``GET /api/admin/interaction/sessions/{code}/trials/{number}/tracks.csv`` — the recording as
   ``time,id,x,y,held`` (the form ``socnav bench lab-study --tracks`` reads);
@@ -338,6 +339,25 @@ def interaction_session_detail(code: str, researcher: ResearcherDep, db: ReadSes
     detail["connected"] = sorted(live.sockets) if live else []
     detail["running"] = live.running.number if live and live.running else None
     return detail
+
+
+@router.delete("/api/admin/interaction/sessions/{code}", responses={
+    **_RESEARCHER_ANSWERS, **_CODE_ANSWERS, 409: {"description": "a trial of it is running"}})
+async def delete_interaction_session(code: str, request: Request, researcher: ResearcherDep,
+                                     manager: ManagerDep) -> dict[str, Any]:
+    """Delete a session: its seats, trials, recordings and answers (its pages are closed)."""
+    try:
+        await manager.forget(code)
+    except TrialRefused as error:
+        raise HTTPException(error.status, str(error)) from None
+    db = request.app.state.db
+
+    def remove() -> int:
+        with db.session() as session:
+            return store.delete_session(session, code)
+
+    states = await asyncio.get_running_loop().run_in_executor(None, remove)
+    return {"deleted": code, "states": states}
 
 
 @router.post("/api/admin/interaction/sessions/{code}/trials/{number}/start", responses={
