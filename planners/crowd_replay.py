@@ -159,32 +159,26 @@ class _Unchecked:
 
 
 def load_episode(path: str | Path) -> Episode:
-    """An episode file (:meth:`Episode.save`) of a plain or a crowd run (whose scenario lists
-    its replayed ``pedestrians``).
+    """An episode file (:meth:`Episode.save`) of a plain run or of a crowd run (whose scenario
+    lists its replayed ``pedestrians`` and does not validate as a plain :class:`Scenario`).
 
     Raises:
-        planners.episode.EpisodeFileError: not an episode file. InvalidScenario: a scenario
-            that does not validate.
+        planners.episode.EpisodeFileError: not an episode file (:meth:`Episode.load`'s
+            refusal). InvalidScenario: a scenario that does not validate, as a plain or a
+            crowd scenario.
     """
     import json
 
-    from planners.episode import EPISODE_FORMAT, EpisodeFileError
-
-    path = Path(path)
     try:
-        with np.load(path, allow_pickle=False) as data:
-            meta = json.loads(str(data["meta"]))
-            arrays = {name: data[name] for name in Episode._ARRAYS}
-    except FileNotFoundError:
-        raise EpisodeFileError(f"{path}: no such file") from None
-    except (KeyError, ValueError, OSError) as error:
-        raise EpisodeFileError(f"{path}: not an episode file ({error})") from None
-    if meta.get("format") != EPISODE_FORMAT:
-        raise EpisodeFileError(f"{path}: episode format {meta.get('format')!r}, "
-                               f"expected {EPISODE_FORMAT}")
-    scenario_data = meta["scenario"]
-    kind = CrowdScenario if "pedestrians" in scenario_data else Scenario
-    return Episode(scenario=kind.from_dict(scenario_data),
+        return Episode.load(path)
+    except InvalidScenario as error:  # maybe a crowd's: validated below as one
+        refusal = error
+    with np.load(Path(path), allow_pickle=False) as data:
+        meta = json.loads(str(data["meta"]))
+        if "pedestrians" not in meta["scenario"]:
+            raise refusal
+        arrays = {name: data[name] for name in Episode._ARRAYS}
+    return Episode(scenario=CrowdScenario.from_dict(meta["scenario"]),
                    planner_names=tuple(meta["planner_names"]), **arrays)
 
 

@@ -39,7 +39,7 @@ from planners.episode import Episode
 from planners.errors import SocnavError
 from planners.topology import DEFAULT_PROJECTION_ANGLE, Braid, complexity
 
-__all__ = ["SCHEMAS", "write_mcap", "braid_summary", "DEFAULT_PALETTE"]
+__all__ = ["SCHEMAS", "write_mcap", "braid_summary", "crossing_agents", "DEFAULT_PALETTE"]
 
 #: Agent colours (RGB 0-255) when none are given (matplotlib's tab10).
 DEFAULT_PALETTE: tuple[tuple[int, int, int], ...] = (
@@ -133,6 +133,21 @@ def _entity(t: float, ident: str, **primitives: Any) -> dict[str, Any]:
             "frame_locked": False, "metadata": [], **primitives}
 
 
+def crossing_agents(braid: Braid) -> list[tuple[float, int, int, int]]:
+    """Which strands cross at each generator of a braid built from trajectories:
+    ``(time_s, left_strand, right_strand, generator)`` per generator, in word order (the
+    braid's ``crossing_times``, NaN when it has none)."""
+    order = list(braid.agent_order if braid.agent_order is not None else range(braid.n))
+    times = braid.crossing_times or tuple(math.nan for _ in braid.word)
+    out = []
+    for g, t in zip(braid.word, times):
+        i = abs(g) - 1
+        a, b = order[i], order[i + 1]
+        out.append((float(t), int(a), int(b), int(g)))
+        order[i], order[i + 1] = b, a
+    return out
+
+
 def braid_summary(episode: Episode, agents: Sequence[int] | None = None) -> dict[str, Any]:
     """The braid of ``agents`` (default: all) of ``episode``: word, complexity, crossings
     ``(time_s, left, right, generator)`` with the agents' indices in ``episode``; ``error``
@@ -147,14 +162,7 @@ def braid_summary(episode: Episode, agents: Sequence[int] | None = None) -> dict
                                         DEFAULT_PROJECTION_ANGLE, perturb_on_coincidence=True)
     except SocnavError as error:
         return {**out, "complexity": None, "error": str(error)}
-    order = list(braid.agent_order if braid.agent_order is not None else range(braid.n))
-    times = braid.crossing_times or tuple(math.nan for _ in braid.word)
-    crossings = []
-    for g, t in zip(braid.word, times):
-        i = abs(g) - 1
-        a, b = order[i], order[i + 1]
-        crossings.append((float(t), int(chosen[a]), int(chosen[b]), int(g)))
-        order[i], order[i + 1] = b, a
+    crossings = [(t, int(chosen[a]), int(chosen[b]), g) for t, a, b, g in crossing_agents(braid)]
     return {**out, "word": list(braid.word), "crossings": crossings,
             "complexity": float(complexity(braid.word, braid.n)) if braid.n > 1 else 0.0}
 

@@ -25,6 +25,7 @@ from typing import Any, Optional
 import numpy as np
 
 from planners.errors import SocnavError
+from planners.export_mcap import crossing_agents
 from planners.metrics import collision_onsets
 from planners.topology import DEFAULT_PROJECTION_ANGLE, Braid, complexity
 from server.sandbox.translate import rounded
@@ -48,24 +49,6 @@ class BraidState:
     complexity: Optional[float] = 0.0
     error: Optional[str] = None
     crossings: list[tuple[float, int, int, int]] = field(default_factory=list)
-
-
-def crossing_agents(braid: Braid) -> list[tuple[float, int, int, int]]:
-    """Which agents cross at each generator of a braid built from trajectories.
-
-    Returns:
-        ``(time_s, left_agent, right_agent, generator)`` per generator, in word order; the
-        times are the braid's ``crossing_times`` (NaN when the braid has none).
-    """
-    order = list(braid.agent_order if braid.agent_order is not None else range(braid.n))
-    times = braid.crossing_times or tuple(math.nan for _ in braid.word)
-    out = []
-    for g, t in zip(braid.word, times):
-        i = abs(g) - 1
-        a, b = order[i], order[i + 1]
-        out.append((float(t), int(a), int(b), int(g)))
-        order[i], order[i + 1] = b, a
-    return out
 
 
 class LiveAnalysis:

@@ -14,7 +14,7 @@ from typing import Any
 
 import pytest
 
-from tests.browser.test_sandbox import _wait_until, wait_for_js
+from tests.browser.test_sandbox import _close_sessions, _wait_until, wait_for_js  # noqa: F401
 
 LARGE = {"width": 1600, "height": 1000}
 SMALL = {"width": 1280, "height": 800}
@@ -29,14 +29,6 @@ def wide(browser: Any) -> Any:
     page.on("pageerror", lambda error: page.js_errors.append(str(error)))  # type: ignore
     yield page
     context.close()
-
-
-@pytest.fixture(autouse=True)
-def _close_sessions(live_server: Any) -> Any:
-    yield
-    runtime = getattr(live_server.app.state, "sandbox", None)
-    if runtime is not None:
-        runtime.manager.close_all()
 
 
 def _open(page: Any, live_server: Any) -> str:
@@ -283,4 +275,35 @@ def test_a_real_crowd_with_metrics_and_downloads(live_server: Any, wide: Any,
     T = len(data["times"])
     assert counts["/agents"] == T and counts["/agent_0/pose"] == T
     assert counts["/agent_5/pose"] < T  # a pedestrian who is not there all along
+    assert not wide.js_errors, wide.js_errors  # type: ignore[attr-defined]
+
+
+def test_a_stimulus_replay_highlights_the_query_pair(live_server: Any, wide: Any,
+                                                     screenshots_dir: Any) -> None:
+    """A study stimulus replays on the timeline and in the 3D view with its query pair (red
+    and blue) highlighted."""
+    runtime = live_server.app.state.sandbox
+    login = wide.request.post(f"{live_server.url}/api/auth/login",
+                              data={"username": "researcher",
+                                    "password": "a long enough test password"})
+    assert login.ok
+    session = _open(wide, live_server)
+    _wait_until(lambda: runtime.bridge.views_of(session), 30.0, "the 3D view")
+    wait_for_js(wide, "document.querySelectorAll('#stimulus-select option:not([disabled])').length > 1")
+    value = wide.eval_on_selector_all("#stimulus-select option:not([disabled])",
+                                      "os => os.map(o => o.value).filter(Boolean)[0]")
+    wide.select_option("#stimulus-select", value)
+    wide.click("#replay-stimulus")
+    wait_for_js(wide, "window.sandbox.timeline.source.kind === 'replay'")
+    pair = wide.evaluate("window.sandbox.timeline.source.highlight")
+    key = json.loads(value)["key"]
+    row = next(s for s in live_server.stimuli if s.key == key)
+    assert pair == [row.red, row.blue]
+    assert wide.evaluate("window.sandbox.view.highlight") == pair
+    _wait_until(lambda: any(v.mode == "replay" and v._highlight == tuple(pair)
+                            for v in runtime.bridge.views_of(session)), 20.0,
+                "the 3D view's query pair")
+    wait_for_js(wide, "!window.sandbox.timeline.playing", timeout=30_000)
+    wide.wait_for_timeout(1500)
+    wide.screenshot(path=str(screenshots_dir / "timeline-stimulus-1600.png"))
     assert not wide.js_errors, wide.js_errors  # type: ignore[attr-defined]
