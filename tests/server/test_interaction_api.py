@@ -103,6 +103,8 @@ def test_a_trial_over_websockets_records_every_step_with_a_dropped_seat_held(
         a.send_text(json.dumps({"type": "move", "vx": 0.5, "vy": 0.0, "seq": 7}))
         a.send_text("{not json")
         assert "JSON" in _until(a, "error")["message"]
+        a.send_bytes(b"\x00\x01")
+        assert "JSON text" in _until(a, "error")["message"]
         a.send_text(json.dumps({"type": "move", "vx": 0.5, "vy": 0.0, "seq": 7, "pad": "x" * 600}))
         assert "512 bytes" in _until(a, "error")["message"]
         acked = False

@@ -268,7 +268,10 @@ async def interaction_socket(websocket: WebSocket, code: str) -> None:
         await replaced.close(4000, "replaced")
     try:
         while not conn.closed:
-            text = await websocket.receive_text()
+            received = await websocket.receive()
+            if received["type"] == "websocket.disconnect":
+                break
+            text = received.get("text")  # binary frames are refused by parse_message
             if conn.bucket.take() > 0:
                 conn.dropped_in += 1
                 if conn.dropped_in > MAX_DROPPED:
