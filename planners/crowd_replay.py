@@ -68,6 +68,10 @@ TIME_SLACK_S = 5.0
 WORKSPACE_MARGIN_M = 1.0
 #: Where planners see absent pedestrians: this far from the workspace's centre, metres.
 PARK_DISTANCE_M = 1.0e4
+#: Window braids of a mixed run (:func:`window_braids_of`): seconds per window, and how many
+#: windows are listed.
+WINDOW_S = 4.0
+MAX_WINDOWS_LISTED = 100
 #: A robot's preferred speed is its pedestrian's mean recorded speed, at least this, m/s.
 MIN_PREFERRED_SPEED = 0.3
 
@@ -481,8 +485,9 @@ def crowd_metrics(scene: CrowdScene, episode: Episode) -> dict[str, Any]:
     only (a pedestrian stepping into the scene is not a body moving at 10 km per step).
 
     Returns:
-        ``{"robots": [{agent, id, ...metric set...}], "braid": {agents, ids, word,
-        complexity, error}, "pedestrians", "dropped", "min_distance"}``; metres, seconds.
+        ``{"robots": [{agent, id, planner, recorded_time, ...metric set...}], "braid":
+        {agents, ids, word, complexity, error} (:func:`mixed_braid`), "window_braids"
+        (:func:`window_braids_of`), "pedestrians", "dropped", "source"}``; metres, seconds.
     """
     T = episode.times.shape[0]
     present = scene.present[:T]
@@ -513,7 +518,8 @@ def crowd_metrics(scene: CrowdScene, episode: Episode) -> dict[str, Any]:
                            "recorded_time": float(scene.times[own[-1]]) if own.size else None,
                            **metrics})
     braid = mixed_braid(scene, episode)
-    return {"robots": robots_out, "braid": braid, "pedestrians": len(scene.pedestrians),
+    return {"robots": robots_out, "braid": braid, "window_braids": window_braids_of(episode),
+            "pedestrians": len(scene.pedestrians),
             "dropped": scene.dropped, "source": scene.scenario.source}
 
 
@@ -536,3 +542,29 @@ def mixed_braid(scene: CrowdScene, episode: Episode) -> dict[str, Any]:
     out["word"] = list(braid.word)
     out["complexity"] = float(complexity(braid.word, braid.n))
     return out
+
+
+def window_braids_of(episode: Episode, seconds: float = WINDOW_S) -> dict[str, Any]:
+    """The braids of consecutive ``seconds``-long windows of the mixed episode, each over the
+    agents present throughout it (:func:`planners.datasets.eth_ucy.window_braids`, the method
+    of ``socnav braid trajectories --window``): where people enter and leave, this is the
+    crowd's topology the one braid of the whole run cannot hold.
+
+    Returns:
+        ``{"seconds", "windows": [{start, ids, word, complexity}] (at most
+        :data:`MAX_WINDOWS_LISTED`), "count", "generators", "mean_complexity",
+        "max_complexity"}`` (seconds; ids are the recording's, a robot its pedestrian's).
+    """
+    from planners.datasets.eth_ucy import Recording, window_braids
+
+    recording = Recording.from_arrays(episode.positions, episode.times,
+                                      ids=np.asarray(episode.scenario.ids), source="crowd run")
+    found = window_braids(recording, seconds, skip_undefined=True)
+    values = [w.complexity for w in found]
+    return {"seconds": seconds, "count": len(found),
+            "generators": int(sum(len(w.braid.word) for w in found)),
+            "mean_complexity": float(np.mean(values)) if values else None,
+            "max_complexity": float(np.max(values)) if values else None,
+            "windows": [{"start": float(w.window.start_time), "ids": list(w.ids),
+                         "word": list(w.braid.word), "complexity": float(w.complexity)}
+                        for w in found[:MAX_WINDOWS_LISTED]]}

@@ -171,6 +171,11 @@ def run_crowd(args: argparse.Namespace) -> int:
     print(f"  braid of the {len(b['agents'])} agents present throughout (ids "
           f"{', '.join(map(str, b['ids']))}): {word}")
     print(f"  {'complexity':28s} {_fmt(b['complexity']) if b['error'] is None else b['error']}")
+    wb = result["window_braids"]
+    if wb["count"]:
+        print(f"  {wb['seconds']:g}-s window braids (agents present throughout each): {wb['count']} "
+              f"windows, {wb['generators']} generators, complexity mean "
+              f"{wb['mean_complexity']:.4f}, max {wb['max_complexity']:.4f}")
     if "saved" in result:
         print(f"  saved {result['saved']}")
     return 0

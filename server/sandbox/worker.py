@@ -182,8 +182,8 @@ def _export(session: SandboxSession, link: _Link, lock: threading.Lock, request:
             else:
                 data = {**episode.to_json(), **episode_report(episode, crowd_report)}
                 if crowd_report is not None:
-                    data["crowd"] = {k: crowd_report[k] for k in ("source", "pedestrians",
-                                                                  "dropped")}
+                    data["crowd"] = {k: crowd_report[k] for k in (
+                        "source", "pedestrians", "dropped", "window_braids")}
                 with path.open("w", encoding="utf-8") as out:
                     json.dump(json_ready(data), out, ensure_ascii=False, allow_nan=False,
                               separators=(",", ":"))

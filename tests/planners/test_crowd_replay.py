@@ -70,6 +70,9 @@ def test_the_robot_plans_and_the_metrics_and_braid_are_reported(run):
     assert 0 in braid["agents"] and braid["error"] is None
     assert braid["complexity"] > 0  # the robot and pedestrian 8 exchange places
     assert out["pedestrians"] == scene.scenario.n - 1
+    windows = out["window_braids"]
+    assert windows["count"] == len(windows["windows"]) >= 3  # 4-s windows of an 18 s run
+    assert windows["generators"] == sum(len(w["word"]) for w in windows["windows"]) > 0
 
 
 def test_planners_never_see_absent_pedestrians_near(run):
