@@ -39,5 +39,6 @@ EXPOSE 8000 8080
 HEALTHCHECK --interval=30s --timeout=5s --start-period=600s \
     CMD python -c "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/api/health', timeout=4)"
 
-# The first start designs and renders the demo study's videos (a few minutes).
+# The server answers at once; on the first start the demo study is designed and its videos rendered
+# in the background (/study/demo shows how far; a few minutes).
 CMD ["socnav", "serve", "--host", "0.0.0.0", "--port", "8000", "--data-dir", "/data"]
