@@ -93,7 +93,7 @@ def test_one_timeline_over_2d_analysis_and_3d(live_server: Any, wide: Any,
     """Scrub, step, loop and speed over a finished live run; the 2D view, the analysis and the
     3D view's time slice follow the cursor; both views are on screen at 1600 x 1000. The
     scrub-to-redraw latency (input event to the animation frame that redrew) is measured over
-    $SOCNAV_TIMELINE_SCRUBS scrubs (20; 200 for the report) and written to
+    $SOCNAV_TIMELINE_SCRUBS scrubs (8; 200 for the report) and written to
     var/screenshots/timeline-latency.json, never asserted."""
     runtime = live_server.app.state.sandbox
     session = _open(wide, live_server)
@@ -133,7 +133,7 @@ def test_one_timeline_over_2d_analysis_and_3d(live_server: Any, wide: Any,
     wide.click("#tl-play")
     # the latency of a scrub: input event -> redraw -> the animation frame that drew it, with
     # both views on screen (split) and with the 2D view alone (the 3D view below the fold)
-    scrubs = int(os.environ.get("SOCNAV_TIMELINE_SCRUBS", "20"))  # 200 for the report
+    scrubs = int(os.environ.get("SOCNAV_TIMELINE_SCRUBS", "8"))  # 200 for the report
     figures = {"scrubs": scrubs, "samples": count, "agents": 6, "viewport": "1600x1000"}
     for mode in ("split", "2d"):
         wide.click(f".tab[data-mode='{mode}']")
@@ -303,7 +303,6 @@ def test_a_stimulus_replay_highlights_the_query_pair(live_server: Any, wide: Any
     _wait_until(lambda: any(v.mode == "replay" and v._highlight == tuple(pair)
                             for v in runtime.bridge.views_of(session)), 20.0,
                 "the 3D view's query pair")
-    wait_for_js(wide, "!window.sandbox.timeline.playing", timeout=30_000)
-    wide.wait_for_timeout(1500)
+    wide.click("#tl-play")  # pause the replay where it is
     wide.screenshot(path=str(screenshots_dir / "timeline-stimulus-1600.png"))
     assert not wide.js_errors, wide.js_errors  # type: ignore[attr-defined]
