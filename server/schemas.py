@@ -430,7 +430,14 @@ class QuarantinedAnswerPublic(BaseModel):
 # ---------------------------------------------------------------------- issue 12: texts, versions, settings
 
 _TEXT = Field(None, max_length=20_000, description="Markdown; \"\" = the default text")
-Threshold = Optional[float]
+
+
+def _optional_int(low: int, high: int) -> Any:
+    """An optional strict :data:`JsonInt` in ``low..high`` (``null`` allowed) whose bounds stay
+    in the JSON schema (a ``Field(ge=...)`` beside ``Optional[JsonInt]`` writes them as
+    ``ge``/``le``, which JSON Schema does not know)."""
+    return Annotated[Optional[Annotated[int, Field(strict=True, ge=low, le=high)]],
+                     BeforeValidator(_integral)]
 
 
 class TextsUpdate(_Request):
@@ -496,17 +503,19 @@ class VersionDetailPublic(BaseModel):
 
 
 class SettingsUpdate(_Request):
-    """``PUT /api/admin/studies/{slug}/settings``: any subset; ``null`` turns a threshold off."""
+    """``PUT /api/admin/studies/{slug}/settings``: any subset of the fields (a field left out
+    is left as it is); ``null`` turns a threshold off, clears ``subset_count`` or the
+    ``redirect_url``; the other fields take no ``null``."""
 
-    counterbalancing: Optional[Literal["shuffle", "latin_square", "subsets"]] = None
-    subset_count: Optional[JsonInt] = Field(None, strict=True, ge=2, le=50)
-    catch_max_failures: Optional[JsonInt] = Field(None, strict=True, ge=0, le=50)
-    min_accuracy: Threshold = Field(None, ge=0, le=1)
-    max_dropped_fraction: Threshold = Field(None, ge=0, le=1)
-    max_rewatches: Optional[JsonInt] = Field(None, strict=True, ge=0, le=10_000)
-    withdrawal_policy: Optional[Literal["delete", "flag"]] = None
-    include_rewatched: Optional[bool] = Field(None, strict=True)
-    completion_code: Optional[str] = Field(None, pattern=r"^[A-Za-z0-9_-]{1,64}$")
+    counterbalancing: Literal["shuffle", "latin_square", "subsets"] = None  # type: ignore[assignment]
+    subset_count: _optional_int(2, 50) = None
+    catch_max_failures: _optional_int(0, 50) = None
+    min_accuracy: Optional[Annotated[float, Field(ge=0, le=1)]] = None
+    max_dropped_fraction: Optional[Annotated[float, Field(ge=0, le=1)]] = None
+    max_rewatches: _optional_int(0, 10_000) = None
+    withdrawal_policy: Literal["delete", "flag"] = None  # type: ignore[assignment]
+    include_rewatched: bool = Field(None, strict=True)  # type: ignore[assignment]
+    completion_code: str = Field(None, pattern=r"^[A-Za-z0-9_-]{1,64}$")  # type: ignore[assignment]
     redirect_url: Optional[str] = Field(None, max_length=500, pattern=r"^https?://[^\s]+$")
 
 

@@ -32,6 +32,7 @@ from server.crud.participants import (IDENTITY_CONFLICT_MESSAGE, CurrentParticip
 from server.crud.quarantine import quarantine_answer, quarantined_answers
 from server.crud.responses import response_counts, response_rows
 from server.crud.studies import (create_study, get_study, list_studies, record_decline,
+                                 require_study,
                                  set_study_status, study_admin_public, study_progress,
                                  study_public, study_stimuli, study_stimuli_public)
 from server.errors import (AlreadyCompleted, AnswerConflict, InvalidTrial, NotFound,
@@ -40,7 +41,7 @@ from server.stimulus_rows import MEDIA_PREFIX, video_url
 
 __all__ = [
     # studies
-    "get_study", "create_study", "set_study_status", "study_public", "record_decline",
+    "get_study", "require_study", "create_study", "set_study_status", "study_public", "record_decline",
     "list_studies", "study_progress", "study_admin_public", "study_stimuli",
     "study_stimuli_public",
     # participants

@@ -16,6 +16,7 @@ from sqlalchemy.orm import Session
 
 from server import study_texts
 from server.crud import versions
+from server.errors import NotFound
 from server.models import Decline, Participant, Stimulus, Study, StudyVersion, utcnow
 from server.schemas import (PracticePublic, ProgressPublic, StimulusCreate, StudyAdminPublic,
                             StudyPublic, StudyStimuliPublic)
@@ -26,6 +27,18 @@ from server.stimulus_rows import stimulus_public, video_url
 def get_study(session: Session, slug: str) -> Optional[Study]:
     """The study with this slug, or ``None``."""
     return session.execute(select(Study).where(Study.slug == slug)).scalar_one_or_none()
+
+
+def require_study(session: Session, slug: str) -> Study:
+    """The study with this slug.
+
+    Raises:
+        NotFound: there is no such study.
+    """
+    study = get_study(session, slug)
+    if study is None:
+        raise NotFound(f"no study {slug!r}")
+    return study
 
 
 def create_study(session: Session, *, slug: str, title: str, completion_code: str,

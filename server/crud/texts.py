@@ -15,7 +15,7 @@ from sqlalchemy.orm import Session
 
 from server import study_texts
 from server.crud import versions
-from server.errors import Unprocessable
+from server.errors import Conflict
 from server.models import Stimulus, Study, utcnow
 from server.schemas import SettingsPublic, SettingsUpdate, TextsPublic, TextsUpdate
 
@@ -92,24 +92,21 @@ def update_settings(session: Session, study: Study, body: SettingsUpdate, *,
     URL). Commits.
 
     Raises:
-        Unprocessable: ``"subsets"`` without a subset count, or more subsets than trials.
+        Conflict: ``"subsets"`` without a subset count (given or stored), or more subsets than
+        the study has trials (nothing is changed).
     """
     given = body.model_fields_set
     for field in given:
-        value = getattr(body, field)
-        if value is None and field in ("counterbalancing", "withdrawal_policy",
-                                       "include_rewatched", "completion_code"):
-            raise Unprocessable(f"{field} cannot be null")
-        setattr(study, field, value)
+        setattr(study, field, getattr(body, field))
     if study.counterbalancing == "subsets":
         trials = session.execute(select(Stimulus.id).where(
             Stimulus.study_id == study.id, Stimulus.is_practice.is_(False),
             Stimulus.is_catch.is_(False))).scalars().all()
         if not study.subset_count:
-            raise Unprocessable("counterbalancing by subsets needs subset_count (2 to 50)")
+            raise Conflict("counterbalancing by subsets needs subset_count (2 to 50)")
         if study.subset_count > len(trials):
-            raise Unprocessable(f"subset_count {study.subset_count} is more than the study's "
-                                f"{len(trials)} trials")
+            raise Conflict(f"subset_count {study.subset_count} is more than the study's "
+                           f"{len(trials)} trials")
     if given & set(_RULES):
         study.rules_updated_by = by
         study.rules_updated_at = utcnow()

@@ -486,7 +486,6 @@ async function enrol() {
 
 async function main() {
   if (!slug) { message("Study not found", "This link does not name a study."); return; }
-  if (query.has("withdrawn")) { withdrawnMessage(query.get("withdrawn")); return; }
   const studyPath = `/api/studies/${encodeURIComponent(slug)}` +
     (previewToken ? `?preview=${encodeURIComponent(previewToken)}` : "");
   try {
@@ -499,6 +498,7 @@ async function main() {
   }
   document.title = study.title || document.title;
   $("study-title").textContent = study.title || "Study";
+  if (query.has("withdrawn")) { withdrawnMessage(query.get("withdrawn")); return; }
   $("preview-banner").hidden = !study.preview;
   if (fullscreenAvailable()) {
     $("fullscreen").hidden = false;

@@ -37,6 +37,8 @@ PUBLIC_ROUTES = {
     ("/api/session/answers", "POST"),
     ("/api/session/trials/{index}/presented", "POST"),
     ("/api/session/quarantine", "POST"),
+    ("/api/session/device", "POST"),
+    ("/api/session/withdraw", "POST"),
     # The API description (no data).
     ("/api/openapi.json", "GET"),
     ("/api/docs", "GET"),

@@ -7,11 +7,9 @@ from collections import Counter
 from typing import Any
 
 import pytest
-from argon2 import PasswordHasher
 from sqlalchemy import select
 
-from issue12_helpers import login
-from server import auth
+from issue12_helpers import admin, fast_hasher  # noqa: F401 (fixtures)
 from server.counterbalance import assign_order, insert_catch, subsets, williams_square
 from server.models import Stimulus
 
@@ -52,9 +50,7 @@ def _enrol_orders(client: Any, count: int) -> list[list[int]]:
 
 
 def test_participants_get_the_latin_square_rows_in_enrolment_order(
-        client: Any, fake_study: Any, database: Any, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(auth, "_hasher", PasswordHasher(time_cost=1, memory_cost=1024, parallelism=1))
-    admin = login(client, database)
+        admin: Any, client: Any, fake_study: Any, database: Any) -> None:
     changed = admin.put("/api/admin/studies/test/settings", json={"counterbalancing": "latin_square"})
     assert changed.json()["new_version"] == 2
     with database.read_session() as session:

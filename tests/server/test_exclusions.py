@@ -7,22 +7,9 @@ from __future__ import annotations
 from typing import Any
 
 import pytest
-from argon2 import PasswordHasher
 
-from issue12_helpers import answer_all, fake_catch_builder, login
-from server import auth
+from issue12_helpers import admin, answer_all, fake_catch_builder, fast_hasher  # noqa: F401
 from server.exclusions import Rules, Stats, decide, rule_failures, stats_from_answers
-
-
-@pytest.fixture(autouse=True)
-def fast_hasher(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(auth, "_hasher", PasswordHasher(time_cost=1, memory_cost=1024, parallelism=1))
-    monkeypatch.setattr(auth, "_dummy_hash", None)
-
-
-@pytest.fixture
-def admin(client: Any, database: Any) -> Any:
-    return login(client, database)
 
 
 def _row(table: dict[str, Any], pid: str) -> dict[str, Any]:

@@ -5,24 +5,11 @@ from __future__ import annotations
 
 from typing import Any
 
-import pytest
-from argon2 import PasswordHasher
 from sqlalchemy import select
 
-from issue12_helpers import answer_all, fake_catch_builder, login
+from issue12_helpers import admin, answer_all, fake_catch_builder, fast_hasher, login  # noqa: F401
 from server import auth
 from server.models import Participant, Response, StudyVersion
-
-
-@pytest.fixture(autouse=True)
-def fast_hasher(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(auth, "_hasher", PasswordHasher(time_cost=1, memory_cost=1024, parallelism=1))
-    monkeypatch.setattr(auth, "_dummy_hash", None)
-
-
-@pytest.fixture
-def admin(client: Any, database: Any) -> Any:
-    return login(client, database)
 
 
 def test_texts_need_a_login_and_the_csrf_header(client: Any, fake_study: Any, database: Any) -> None:
@@ -133,9 +120,10 @@ def test_settings_are_validated_and_rules_record_who_set_them(admin: Any, fake_s
     assert settings["include_rewatched"] is False and settings["trials"] == 15
     assert settings["rules_updated_by"] is None
     refused = admin.put("/api/admin/studies/test/settings", json={"counterbalancing": "subsets"})
-    assert refused.status_code == 422 and "subset_count" in refused.json()["detail"]
+    assert refused.status_code == 409 and "subset_count" in refused.json()["detail"]
     assert admin.put("/api/admin/studies/test/settings",
-                     json={"counterbalancing": "subsets", "subset_count": 16}).status_code == 422
+                     json={"counterbalancing": "subsets", "subset_count": 16}).status_code == 409
+    assert admin.get("/api/admin/studies/test/settings").json()["counterbalancing"] == "shuffle"
     assert admin.put("/api/admin/studies/test/settings", json={"min_accuracy": 1.5}).status_code == 422
     assert admin.put("/api/admin/studies/test/settings",
                      json={"redirect_url": "javascript:alert(1)"}).status_code == 422

@@ -5,19 +5,10 @@ from __future__ import annotations
 
 from typing import Any
 
-import pytest
-from argon2 import PasswordHasher
 from sqlalchemy import func, select
 
-from issue12_helpers import answer_all, login
-from server import auth
+from issue12_helpers import answer_all, fast_hasher, login  # noqa: F401 (fixture)
 from server.models import Participant, ParticipantSession, Response, TrialAssignment
-
-
-@pytest.fixture(autouse=True)
-def fast_hasher(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(auth, "_hasher", PasswordHasher(time_cost=1, memory_cost=1024, parallelism=1))
-    monkeypatch.setattr(auth, "_dummy_hash", None)
 
 
 def _count(database: Any, model: Any) -> int:

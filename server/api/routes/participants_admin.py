@@ -18,8 +18,6 @@ from server import crud
 from server.api.deps import ReadSessionDep, ResearcherDep, SessionDep
 from server.api.methods import AllowAllMethodsRoute
 from server.crud import participant_admin
-from server.errors import NotFound
-from server.models import Study
 from server.schemas import (ExclusionCreate, ExclusionRecordPublic, ParticipantDeletedPublic,
                             ParticipantRowPublic, ParticipantsPublic, ParticipantUpdate)
 
@@ -27,6 +25,7 @@ log = logging.getLogger(__name__)
 
 router = APIRouter(prefix="/api/admin/studies/{slug}/participants",
                    tags=["admin: participants"], route_class=AllowAllMethodsRoute, responses={
+                       400: {"description": "the body is not parsable JSON"},
                        401: {"description": "login required (the socnav_session cookie)"},
                        403: {"description": "a state-changing request without the session's "
                                             "X-CSRF-Token"},
@@ -34,13 +33,6 @@ router = APIRouter(prefix="/api/admin/studies/{slug}/participants",
 
 Slug = Annotated[str, PathParam(pattern=r"^[A-Za-z0-9_-]{1,64}$")]
 ParticipantId = Annotated[int, PathParam(ge=1, le=2**62)]
-
-
-def _study(session, slug: str) -> Study:
-    study = crud.get_study(session, slug)
-    if study is None:
-        raise NotFound(f"no study {slug!r}")
-    return study
 
 
 @router.get("", response_model=ParticipantsPublic)
@@ -51,7 +43,7 @@ def participants(slug: Slug, researcher: ResearcherDep, session: ReadSessionDep,
     trials), attention checks, median response time, dropped frames, re-watches, device and
     window, duration, Prolific ids, pilot/preview, and whether they are analysed and why not."""
     return ParticipantsPublic(**participant_admin.participants_table(
-        session, _study(session, slug), include_bots=include_bots))
+        session, crud.require_study(session, slug), include_bots=include_bots))
 
 
 @router.post("/{participant_id}/exclusion", response_model=ParticipantRowPublic,
@@ -60,7 +52,7 @@ def set_exclusion(slug: Slug, participant_id: ParticipantId, body: ExclusionCrea
                   researcher: ResearcherDep, session: SessionDep) -> ParticipantRowPublic:
     """Exclude the participant from the analysis, include them although a rule excludes them,
     or leave them to the rules again (``auto``); recorded with the reason."""
-    row = participant_admin.record_exclusion(session, _study(session, slug), participant_id,
+    row = participant_admin.record_exclusion(session, crud.require_study(session, slug), participant_id,
                                              body, by=researcher.username)
     log.info("researcher %s: %s participant %s of %s (%s)", researcher.username, body.action,
              participant_id, slug, body.reason)
@@ -72,7 +64,7 @@ def exclusions(slug: Slug, participant_id: ParticipantId, researcher: Researcher
                session: ReadSessionDep) -> list[ExclusionRecordPublic]:
     """The participant's recorded decisions, newest first."""
     return [ExclusionRecordPublic(**row) for row in participant_admin.exclusion_history(
-        session, _study(session, slug), participant_id)]
+        session, crud.require_study(session, slug), participant_id)]
 
 
 @router.patch("/{participant_id}", response_model=ParticipantRowPublic)
@@ -80,7 +72,7 @@ def update_participant(slug: Slug, participant_id: ParticipantId, body: Particip
                        researcher: ResearcherDep, session: SessionDep) -> ParticipantRowPublic:
     """Mark the participant as a pilot (never analysed), or not."""
     return ParticipantRowPublic(**participant_admin.set_pilot(
-        session, _study(session, slug), participant_id, body.is_pilot))
+        session, crud.require_study(session, slug), participant_id, body.is_pilot))
 
 
 @router.delete("/{participant_id}", response_model=ParticipantDeletedPublic)
@@ -88,7 +80,7 @@ def delete_participant(slug: Slug, participant_id: ParticipantId, researcher: Re
                        session: SessionDep) -> ParticipantDeletedPublic:
     """Delete the participant and all their data (answers, trials, tokens, refused answers,
     exclusion records)."""
-    deleted = participant_admin.delete_participant(session, _study(session, slug), participant_id)
+    deleted = participant_admin.delete_participant(session, crud.require_study(session, slug), participant_id)
     log.info("researcher %s deleted participant %s of %s (%d answers)", researcher.username,
              participant_id, slug, deleted)
     return ParticipantDeletedPublic(participant_id=participant_id, responses_deleted=deleted)

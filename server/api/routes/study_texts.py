@@ -28,7 +28,7 @@ from server.api.deps import DatabaseDep, ReadSessionDep, ResearcherDep, SessionD
 from server.api.methods import AllowAllMethodsRoute
 from server.crud import texts as texts_crud, versions
 from server.errors import NotFound, Unprocessable
-from server.models import Stimulus, Study
+from server.models import Stimulus
 from server.schemas import (CatchTrialsCreate, LinksPublic, PreviewLinkPublic, SettingsPublic,
                             SettingsUpdate, TextPreviewCreate, TextPreviewPublic, TextsPublic,
                             TextsUpdate, VersionDetailPublic, VersionSummaryPublic)
@@ -37,6 +37,7 @@ log = logging.getLogger(__name__)
 
 router = APIRouter(prefix="/api/admin/studies/{slug}", tags=["admin: study texts and settings"],
                    route_class=AllowAllMethodsRoute, responses={
+                       400: {"description": "the body is not parsable JSON"},
                        401: {"description": "login required (the socnav_session cookie)"},
                        403: {"description": "a state-changing request without the session's "
                                             "X-CSRF-Token"},
@@ -49,18 +50,11 @@ PREVIEW_TTL_S = 24 * 3600.0
 PROLIFIC_QUERY = "PROLIFIC_PID={{%PROLIFIC_PID%}}&STUDY_ID={{%STUDY_ID%}}&SESSION_ID={{%SESSION_ID%}}"
 
 
-def _study(session, slug: str) -> Study:
-    study = crud.get_study(session, slug)
-    if study is None:
-        raise NotFound(f"no study {slug!r}")
-    return study
-
-
 @router.get("/texts", response_model=TextsPublic)
 def read_texts(slug: Slug, researcher: ResearcherDep, session: ReadSessionDep) -> TextsPublic:
     """The consent, instructions and debrief: as stored (``""`` = the default), the defaults,
     the effective texts rendered and sanitised, and how many ``[[FILL IN: ...]]`` remain."""
-    return texts_crud.texts_public(session, _study(session, slug))
+    return texts_crud.texts_public(session, crud.require_study(session, slug))
 
 
 @router.put("/texts", response_model=TextsPublic,
@@ -68,7 +62,7 @@ def read_texts(slug: Slug, researcher: ResearcherDep, session: ReadSessionDep) -
 def update_texts(slug: Slug, body: TextsUpdate, researcher: ResearcherDep,
                  session: SessionDep) -> TextsPublic:
     """Store any of the texts; on an open study this makes a new version (``new_version``)."""
-    result = texts_crud.update_texts(session, _study(session, slug), body, by=researcher.username)
+    result = texts_crud.update_texts(session, crud.require_study(session, slug), body, by=researcher.username)
     log.info("researcher %s edited the texts of %s (new version %s)", researcher.username, slug,
              result.new_version)
     return result
@@ -79,7 +73,7 @@ def update_texts(slug: Slug, body: TextsUpdate, researcher: ResearcherDep,
 def preview_text(slug: Slug, body: TextPreviewCreate, researcher: ResearcherDep,
                  session: ReadSessionDep) -> TextPreviewPublic:
     """Markdown rendered and sanitised as participants would see it (nothing is stored)."""
-    _study(session, slug)
+    crud.require_study(session, slug)
     return TextPreviewPublic(html=study_texts.render(body.markdown),
                              placeholders=study_texts.placeholders(body.markdown))
 
@@ -90,7 +84,7 @@ def list_versions(slug: Slug, researcher: ResearcherDep,
     """Every version of the study, the newest first, with its stimulus counts and how many
     participants and answers it has."""
     return [VersionSummaryPublic(**row)
-            for row in versions.version_summaries(session, _study(session, slug))]
+            for row in versions.version_summaries(session, crud.require_study(session, slug))]
 
 
 @router.get("/versions/{version}", response_model=VersionDetailPublic,
@@ -98,7 +92,7 @@ def list_versions(slug: Slug, researcher: ResearcherDep,
 def read_version(slug: Slug, version: Annotated[int, PathParam(ge=1, le=1_000_000)],
                  researcher: ResearcherDep, session: ReadSessionDep) -> VersionDetailPublic:
     """One version: its texts (Markdown and HTML), stimulus keys and settings."""
-    detail = versions.version_detail(session, _study(session, slug), version)
+    detail = versions.version_detail(session, crud.require_study(session, slug), version)
     if detail is None:
         raise NotFound(f"study {slug!r} has no version {version}")
     return VersionDetailPublic(**detail)
@@ -109,16 +103,17 @@ def read_settings(slug: Slug, researcher: ResearcherDep,
                   session: ReadSessionDep) -> SettingsPublic:
     """Counterbalancing, attention checks, exclusion thresholds (who set them, when),
     withdrawal policy, ``include_rewatched``, completion code and URL."""
-    return texts_crud.settings_public(session, _study(session, slug))
+    return texts_crud.settings_public(session, crud.require_study(session, slug))
 
 
 @router.put("/settings", response_model=SettingsPublic,
-            responses={422: {"description": "an invalid value, or subsets that do not fit"}})
+            responses={409: {"description": "subsets that do not fit the study's trials"},
+                       422: {"description": "an invalid value"}})
 def update_settings(slug: Slug, body: SettingsUpdate, researcher: ResearcherDep,
                     session: SessionDep) -> SettingsPublic:
     """Change any of the settings (``null`` turns a threshold off); on an open study a change
     of the order or withdrawal settings makes a new version."""
-    result = texts_crud.update_settings(session, _study(session, slug), body,
+    result = texts_crud.update_settings(session, crud.require_study(session, slug), body,
                                         by=researcher.username)
     log.info("researcher %s changed the settings of %s: %s", researcher.username, slug,
              sorted(body.model_fields_set))
@@ -141,7 +136,7 @@ def replace_catch_trials(slug: Slug, body: CatchTrialsCreate, researcher: Resear
     catch_trials.replace_catch_trials(database, slug, body.count, settings=settings, build=build)
     log.info("researcher %s set %d catch trials on %s", researcher.username, body.count, slug)
     with database.read_session() as session:
-        return texts_crud.settings_public(session, _study(session, slug))
+        return texts_crud.settings_public(session, crud.require_study(session, slug))
 
 
 @router.get("/links", response_model=LinksPublic)
@@ -149,7 +144,7 @@ def links(slug: Slug, researcher: ResearcherDep, session: ReadSessionDep,
           settings: SettingsDep) -> LinksPublic:
     """The participant URL, the same with Prolific's placeholders (paste it into Prolific),
     and the pilot link (participants marked pilot, never analysed)."""
-    study = _study(session, slug)
+    study = crud.require_study(session, slug)
     url = f"{settings.base_url}/study/{study.slug}"
     return LinksPublic(participant_url=url, prolific_url=f"{url}?{PROLIFIC_QUERY}",
                        pilot_url=f"{url}?pilot=1")
@@ -160,7 +155,7 @@ def make_preview(slug: Slug, researcher: ResearcherDep, session: SessionDep,
                  settings: SettingsDep) -> PreviewLinkPublic:
     """A preview link for 24 h: the participant flow with the study's current texts, even
     while it is closed; whoever enrols through it is a preview participant, never counted."""
-    study = _study(session, slug)
+    study = crud.require_study(session, slug)
     has_trials = session.execute(select(Stimulus.id).where(
         Stimulus.study_id == study.id, Stimulus.is_practice.is_(False)).limit(1)).first()
     if has_trials is None:
