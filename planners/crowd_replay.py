@@ -335,9 +335,12 @@ def crowd_scene(recording: Recording, replace: Sequence[int], *, planner: str = 
     ped_first = np.array([recorded[np.argmax(present_run[:, m]), m] for m in range(r, agents.size)]
                          ).reshape(-1, 2)
     all_points = np.concatenate([starts, goals, recorded[np.isfinite(recorded[..., 0])]])
-    lo, hi = all_points.min(axis=0) - WORKSPACE_MARGIN_M, all_points.max(axis=0) + WORKSPACE_MARGIN_M
-    workspace = RectangleWorkspace(width=float(hi[0] - lo[0]), height=float(hi[1] - lo[1]),
-                                   center=(float((lo[0] + hi[0]) / 2), float((lo[1] + hi[1]) / 2)))
+    lo = np.floor((all_points.min(axis=0) - WORKSPACE_MARGIN_M) * 100) / 100  # to the cm, outward
+    hi = np.ceil((all_points.max(axis=0) + WORKSPACE_MARGIN_M) * 100) / 100
+    workspace = RectangleWorkspace(width=round(float(hi[0] - lo[0]), 2),
+                                   height=round(float(hi[1] - lo[1]), 2),
+                                   center=(round(float((lo[0] + hi[0]) / 2), 3),
+                                           round(float((lo[1] + hi[1]) / 2), 3)))
     speeds = []
     for (a, b), c in zip(spans, cols):
         track = positions[a:b + 1, c]
