@@ -2,16 +2,22 @@
 sentences in the create form, a build's progress with its unit, the stimuli page (table,
 player, planner mix, design warnings), the analysis before anyone answers, the texts editor
 with the server's preview, the participants table with an exclusion and a deletion, and the
-run page's links. Screenshots at 1280x800 and 1600x1000 go to var/screenshots/."""
+run page's links. Screenshots at 1280x800 (and 1600x1000 with SOCNAV_DASHBOARD_SHOTS=1280,1600)
+go to var/screenshots/."""
 
 from __future__ import annotations
 
+import os
 import threading
 from typing import Any
 
 import pytest
 
 SIZES = {"1280": {"width": 1280, "height": 800}, "1600": {"width": 1600, "height": 1000}}
+#: The sizes screenshotted (``SOCNAV_DASHBOARD_SHOTS=1280,1600`` for both; screenshots cost
+#: about a second each on a busy machine).
+SHOT_SIZES = [size for size in os.environ.get("SOCNAV_DASHBOARD_SHOTS", "1280").split(",")
+              if size in SIZES]
 
 
 def _wait_js(page: Any, expression: str, timeout_s: float = 20.0) -> None:
@@ -36,8 +42,8 @@ def _login(page: Any, server: Any) -> None:
 
 def _shots(page: Any, screenshots_dir: Any, name: str) -> None:
     """Screenshots of the page at both sizes (looked at by a person, not asserted)."""
-    for label, size in SIZES.items():
-        page.set_viewport_size(size)
+    for label in SHOT_SIZES:
+        page.set_viewport_size(SIZES[label])
         page.wait_for_timeout(120)
         page.screenshot(path=str(screenshots_dir / f"dash12-{name}-{label}.png"), full_page=True)
     page.set_viewport_size(SIZES["1280"])
