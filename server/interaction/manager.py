@@ -350,12 +350,15 @@ class InteractionManager:
 
     # ----------------------------------------------------------------- trials
 
-    async def start_trial(self, code: str, number: int) -> dict[str, Any]:
-        """Start trial ``number`` of a session (its seats all taken).
+    async def start_trial(self, code: str, number: int, *, free_seats: bool = False
+                          ) -> dict[str, Any]:
+        """Start trial ``number`` of a session: its seats all taken, or with ``free_seats``
+        the free ones' discs held still for the whole trial (a participant who did not come).
 
         Raises:
-            TrialRefused: a trial of this session is running, the seats are not all taken,
-                too many trials run on this server (503), or the trial ran already.
+            TrialRefused: a trial of this session is running, seats are free (without
+                ``free_seats``), too many trials run on this server (503), or the trial ran
+                already.
         """
         live = await self.session(code)
         if live.running is not None:
@@ -363,9 +366,10 @@ class InteractionManager:
         if self.live_count() >= self.limits.max_live:
             raise TrialRefused(f"{self.limits.max_live} interaction trials are running on this "
                                "server; start this one when one ends", status=503)
-        if len(live.joined) < live.seats:
+        if len(live.joined) < live.seats and not free_seats:
             raise TrialRefused(f"{len(live.joined)} of {live.seats} seats are taken; a trial "
-                               "starts when every seat is", status=409)
+                               "starts when every seat is (or with the free seats' discs held)",
+                               status=409)
         loop = asyncio.get_running_loop()
 
         def prepare() -> tuple[Any, Any, float, float, int]:

@@ -113,9 +113,10 @@ function drawDetail(d) {
     if (d.running === t.number) {
       actions.append(node("button", { onclick: () => act(`/api/admin/interaction/sessions/${d.code}/stop`) }, "Stop"));
     } else if (t.status !== "done" && d.running === null) {
-      actions.append(node("button", { class: "primary", dataset: { start: t.number },
-        onclick: () => act(`/api/admin/interaction/sessions/${d.code}/trials/${t.number}/start`) },
-        t.status === "stopped" ? "Run again" : "Start"));
+      const free = d.seats - d.filled.length;
+      const path = `/api/admin/interaction/sessions/${d.code}/trials/${t.number}/start${free ? "?free_seats=true" : ""}`;
+      actions.append(node("button", { class: "primary", dataset: { start: t.number }, onclick: () => act(path) },
+        `${t.status === "stopped" ? "Run again" : "Start"}${free ? ` (${free} free seat${free > 1 ? "s" : ""} held)` : ""}`));
     }
     if (r.steps) actions.append(" ", node("a", { href: `/api/admin/interaction/sessions/${d.code}/trials/${t.number}/tracks.csv` }, "tracks.csv"));
     return node("tr", { dataset: { trial: t.number, status: t.status } },

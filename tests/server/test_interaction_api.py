@@ -232,7 +232,6 @@ def test_floods_are_closed_and_live_trials_are_bounded(app: Any, database: Any) 
         client.headers[auth.CSRF_HEADER] = login.json()["csrf_token"]
         first, second = (_create(client, seats=1, trial_seconds=60.0)["code"] for _ in range(2))
         grant = _join(client, first)
-        _join(client, second)
         assert client.post(f"/api/admin/interaction/sessions/{first}/trials/1/start").status_code == 200
         busy = client.post(f"/api/admin/interaction/sessions/{second}/trials/1/start")
         assert busy.status_code == 503 and "running on this server" in busy.json()["detail"]
@@ -245,4 +244,7 @@ def test_floods_are_closed_and_live_trials_are_bounded(app: Any, database: Any) 
                 _until(ws, "never", limit=2000)
         stopped = client.post(f"/api/admin/interaction/sessions/{first}/stop").json()
         assert stopped["status"] == "stopped"
-        assert client.post(f"/api/admin/interaction/sessions/{second}/trials/1/start").status_code == 200
+        start = f"/api/admin/interaction/sessions/{second}/trials/1/start"
+        empty = client.post(start)  # nobody took its seat
+        assert empty.status_code == 409 and "seats are taken" in empty.json()["detail"]
+        assert client.post(start + "?free_seats=true").status_code == 200

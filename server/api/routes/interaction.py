@@ -22,7 +22,8 @@ Researchers (login cookie; CSRF header on POST):
 - ``GET|DELETE /api/admin/interaction/sessions/{code}`` — seats, trials, recording
   completeness, timing, who is connected; delete it with everything recorded (409 while a trial
   runs);
-- ``POST /api/admin/interaction/sessions/{code}/trials/{number}/start``, ``.../stop``;
+- ``POST /api/admin/interaction/sessions/{code}/trials/{number}/start[?free_seats=true]``,
+  ``.../stop``;
 - ``GET /api/admin/interaction/sessions/{code}/trials/{number}/tracks.csv`` — the recording as
   ``time,id,x,y,held`` (the form ``socnav bench lab-study --tracks`` reads);
 - ``POST /api/admin/interaction/analysis`` — the analysis of §6.3 over recorded trials, in a
@@ -368,12 +369,14 @@ async def delete_interaction_session(code: str, request: Request, researcher: Re
     409: {"description": "a trial runs, seats are free, or the trial ran to its end"},
     503: {"description": "the server runs as many interaction trials as it may"}})
 async def start_interaction_trial(code: str, number: int, researcher: ResearcherDep,
-                                  manager: ManagerDep) -> dict[str, Any]:
-    """Start a trial (a stopped one runs again from the start, its recording replaced)."""
+                                  manager: ManagerDep, free_seats: bool = False
+                                  ) -> dict[str, Any]:
+    """Start a trial (a stopped one runs again from the start, its recording replaced);
+    ``free_seats=true`` starts it with seats nobody took, their discs held still (marked)."""
     if not 1 <= number <= LIMITS.max_conditions:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"this session has no trial {number}")
     try:
-        return await manager.start_trial(code, number)
+        return await manager.start_trial(code, number, free_seats=free_seats)
     except TrialRefused as error:
         raise HTTPException(error.status, str(error)) from None
 
