@@ -31,7 +31,7 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any, Callable, Optional
+from typing import Any, Optional
 
 import numpy as np
 
@@ -255,9 +255,6 @@ class InteractionManager:
         self._loading: dict[str, asyncio.Lock] = {}
 
     # ----------------------------------------------------------------- sessions
-
-    async def _in_thread(self, fn: Callable[..., Any], *args: Any) -> Any:
-        return await asyncio.get_running_loop().run_in_executor(self.record_executor, fn, *args)
 
     def _load(self, code: str) -> LiveSession:
         with self.database.read_session() as db:

@@ -7,12 +7,11 @@ stored once across a retry and a reload. Input-to-screen latency is measured in 
 from __future__ import annotations
 
 import statistics
-import time
 from typing import Any
 
 from sqlalchemy import func, select
 
-from conftest import CHROMIUM_ARGS, RESEARCHER  # noqa: F401  (the fixtures' module)
+from conftest import RESEARCHER  # the fixtures' module: the test researcher's login
 
 TRIAL_S = 6.0
 

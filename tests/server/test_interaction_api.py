@@ -166,6 +166,9 @@ def test_a_wrong_secret_is_refused_and_a_second_page_replaces_the_first(client: 
     with client.websocket_connect(url) as ws:
         ws.send_text(json.dumps({"type": "hello", "secret": "not the secret"}))
         assert _until(ws, "error")["code"] == "refused"
+    with client.websocket_connect("/api/interaction/nosuchcode/ws") as ws:
+        ws.send_text(json.dumps({"type": "hello", "secret": grant["secret"]}))
+        assert "no interaction session has this link" in _until(ws, "error")["message"]
     with client.websocket_connect(url) as first:
         first.send_text(json.dumps({"type": "hello", "secret": grant["secret"]}))
         _until(first, "welcome")

@@ -51,6 +51,7 @@ from fastapi.responses import FileResponse, HTMLResponse, Response
 
 from planners.jsonsafe import json_ready
 from server import auth
+from server.errors import NotFound
 from server.api.deps import DatabaseDep, ReadSessionDep, ResearcherDep, SessionDep
 from server.api.methods import AllowAllMethodsRoute
 from server.interaction import records, store
@@ -239,9 +240,12 @@ async def interaction_socket(websocket: WebSocket, code: str) -> None:
         with contextlib.suppress(Exception):
             await websocket.close(code=1008, reason="no hello")
         return
-    except (BadMessage, PermissionError, Exception) as error:  # noqa: BLE001 - say why, close
-        message = str(error) if isinstance(error, (BadMessage, PermissionError)) else \
-            "no interaction session has this link"
+    except Exception as error:  # noqa: BLE001 - say why, close
+        if isinstance(error, (BadMessage, PermissionError, NotFound)):
+            message = str(error)
+        else:
+            log.exception("interaction socket for %s refused", code)
+            message = "the server could not open this session; try again"
         with contextlib.suppress(Exception):
             await _send(websocket, {"type": "error", "code": "refused", "message": message})
             await websocket.close(code=1008)
