@@ -146,13 +146,18 @@ def render_in_parallel(stimuli: list[Any], out_dir: Path, *, size: int = 720, fp
 
 
 def build_demo_stimuli(settings: Settings, *, count: Optional[int] = None,
-                       seed: Optional[int] = None, workers: Optional[int] = None,
-                       progress: Optional[Callable[[Any], None]] = None) -> Any:
-    """Design the demo's stimuli and render their videos, the rendering in parallel.
+                       seed: Optional[int] = None, candidates: Optional[int] = None,
+                       balance_planners: bool = DEMO_BALANCE_PLANNERS, size: int = 720,
+                       fps: int = 30, workers: Optional[int] = None,
+                       progress: Optional[Callable[[Any], None]] = None,
+                       what: str = "the demo stimuli") -> Any:
+    """Design a stimulus set and render its videos, the rendering in parallel (the demo's, and
+    the dashboard's builds: :func:`server.study_build.build_stimuli`).
 
     The same set as :func:`studies.legibility.pipeline.build_stimulus_videos` of ``count``
     (default ``settings.demo_stimulus_count``), ``seed`` (``settings.demo_stimulus_seed``),
-    best effort, the planners balanced (:data:`DEMO_BALANCE_PLANNERS`), into
+    ``candidates`` (default the design's), best effort, ``balance_planners`` (default
+    :data:`DEMO_BALANCE_PLANNERS`), ``size`` (px) and ``fps``, into
     ``settings.data_dir / "renders"``; the videos are rendered by ``workers`` processes
     (default :func:`render_workers`). ``progress`` gets
     :class:`~studies.legibility.pipeline.BuildProgress` records: designing (candidate episodes
@@ -163,8 +168,9 @@ def build_demo_stimuli(settings: Settings, *, count: Optional[int] = None,
         the :class:`~studies.legibility.pipeline.StimulusBuild`.
 
     Raises:
-        DemoStudyError: the stimuli could not be designed (a rendering failure, e.g.
-            :class:`~studies.legibility.render.RenderError`, is raised as it is).
+        DemoStudyError: the stimuli could not be designed ("designing ``what`` failed: ...";
+            a rendering failure, e.g. :class:`~studies.legibility.render.RenderError`, is
+            raised as it is).
     """
     import time
 
@@ -173,28 +179,30 @@ def build_demo_stimuli(settings: Settings, *, count: Optional[int] = None,
 
     count = settings.demo_stimulus_count if count is None else count
     seed = settings.demo_stimulus_seed if seed is None else seed
+    candidates = DEFAULT_CANDIDATES if candidates is None else max(candidates, count)
     report = progress or (lambda event: None)
-    report(pipeline.BuildProgress("designing", 0, DEFAULT_CANDIDATES))
+    report(pipeline.BuildProgress("designing", 0, candidates))
     started = time.perf_counter()
     try:
         design = pipeline.design_stimulus_set(
-            count, seed, candidates=DEFAULT_CANDIDATES, strict=False,
-            balance_planners=DEMO_BALANCE_PLANNERS, workers=design_workers(),
+            count, seed, candidates=candidates, strict=False,
+            balance_planners=balance_planners, workers=design_workers(),
             progress=lambda done, total: report(pipeline.BuildProgress("designing", done, total)))
     except SocnavError as error:
-        raise DemoStudyError(f"designing the demo stimuli failed: {error}") from error
+        raise DemoStudyError(f"designing {what} failed: {error}") from error
     design_seconds = time.perf_counter() - started
     everything = [pipeline.practice_stimulus(seed=seed), *design.stimuli]
     rendered = time.perf_counter()
     videos = render_in_parallel(
-        everything, settings.data_dir / "renders", workers=workers or render_workers(),
+        everything, settings.data_dir / "renders", size=size, fps=fps,
+        workers=workers or render_workers(),
         on_video=lambda done, total: report(pipeline.BuildProgress("rendering", done, total,
                                                                    design=design)))
     items = tuple(pipeline.StimulusVideo(position, stimulus, videos[stimulus.id])
                   for position, stimulus in enumerate(everything))
     return pipeline.StimulusBuild(design=design, items=items, design_seconds=design_seconds,
                                   render_seconds=time.perf_counter() - rendered, rendered=True,
-                                  size=720, fps=30)
+                                  size=size, fps=fps)
 
 
 @contextmanager

@@ -1,9 +1,10 @@
 """Building a study in the background (``POST /api/admin/studies``).
 
 Creating a study designs a stimulus set (``strict=False``: a best-effort set is accepted and its
-coverage reported) plus a practice trial and renders every video — one call of
-:func:`studies.legibility.pipeline.build_stimulus_videos` — then installs the videos and inserts
-the study (:func:`server.stimulus_rows.build_rows`, :func:`server.crud.create_study`). That takes
+coverage reported) plus a practice trial and renders every video, one process per core
+(:func:`server.demo.build_demo_stimuli`, the demo's builder too), renders the attention checks
+the body asks for, then installs the videos and inserts the study with its design report and
+order settings (:func:`server.stimulus_rows.build_rows`, :func:`server.crud.create_study`). That takes
 from seconds to many minutes, so it always runs in a background thread:
 :func:`start_build` registers a :class:`CreationJob` and returns at once.
 
@@ -29,6 +30,7 @@ from typing import Any, Callable, Optional
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from planners.errors import SocnavError
 from server import crud
 from server.errors import Conflict, NotFound
 from server.schemas import CreationPublic, StimulusCreate, StudyAdminPublic, StudyCreate
@@ -125,20 +127,18 @@ def _jobs(app: Any) -> dict[str, CreationJob]:
 def build_stimuli(body: StudyCreate, settings: Any, job: CreationJob) -> list[StimulusCreate]:
     """Design, render and install the stimuli of a new study (runs in the build thread).
 
-    Returns the rows to insert: the practice trial (position 0) then the designed stimuli in
-    order of complexity. Updates ``job`` (stage, done, total, design) as it goes.
+    :func:`server.demo.build_demo_stimuli` of the body's count, seed, candidates, planner
+    balance, size and frame rate: the design in worker processes, the videos rendered by one
+    process per core. Returns the rows to insert: the practice trial (position 0) then the
+    designed stimuli in order of complexity. Updates ``job`` (stage, done, total, design).
     """
-    from studies.legibility.pipeline import build_stimulus_videos
-    from server.demo import design_workers
+    from server.demo import build_demo_stimuli
     from server.stimulus_rows import build_rows
 
-    build = build_stimulus_videos(
-        count=body.stimulus_count, seed=body.stimulus_seed,
-        candidates=max(body.candidates, body.stimulus_count), strict=False,
-        balance_planners=bool(getattr(body, "balance_planners", False)),
-        workers=design_workers(),
-        out_dir=Path(settings.data_dir) / "renders", size=body.video_size_px, fps=body.fps,
-        progress=job.report)
+    build = build_demo_stimuli(
+        settings, count=body.stimulus_count, seed=body.stimulus_seed, candidates=body.candidates,
+        balance_planners=bool(getattr(body, "balance_planners", False)), size=body.video_size_px,
+        fps=body.fps, progress=job.report, what="the stimuli")
     return build_rows(build, Path(settings.stimuli_dir))
 
 
@@ -169,6 +169,9 @@ def _run_build(app: Any, job: CreationJob, build: StimulusBuilder) -> None:
             _jobs(app).pop(body.slug, None)
     except IntegrityError:
         job.error = f"a study {body.slug!r} already exists"
+    except SocnavError as error:  # a refusal of the kernel or the design: its sentence
+        job.error = str(error)
+        log.error("building study %s failed: %s", body.slug, error)
     except Exception as error:  # noqa: BLE001 - reported to the researcher
         job.error = f"{type(error).__name__}: {error}"
         log.error("building study %s failed:\n%s", body.slug, traceback.format_exc())
