@@ -142,6 +142,12 @@ def test_window_check_asks_to_enlarge_or_rotate(browser: Any, live_server: Any, 
         page.click("#check-continue")
         page.locator("#screen-instructions").wait_for(state="visible")
         _shot(page, screenshots_dir, "instructions-phone")
+        page.click("#start-practice")
+        _play(page)
+        right = page.locator("#answer-right").bounding_box()
+        assert page.locator("#video-box").bounding_box()["width"] >= 280
+        assert right["y"] + right["height"] <= 844
+        _shot(page, screenshots_dir, "trial-phone-portrait")
         assert _participant(live_server, "PPHONE")["device_pixel_ratio"] == 3
     finally:
         phone.close()
