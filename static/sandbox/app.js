@@ -194,7 +194,7 @@ function onScenario(m) {
   $("braid3d-title").textContent = DEFAULT_3D_TITLE;
   $("back-live").disabled = true;
   $("projection-note").textContent = m.braid_agents
-    ? `Real crowd: the braid is over the ${m.braid_agents.length} agents present throughout the run ` +
+    ? `Real crowd: the braid is over the ${m.braid_agents.length} agent${m.braid_agents.length === 1 ? "" : "s"} present throughout the run ` +
       `(${m.braid_agents.join(", ")}; a braid needs the same strands from start to end). Projection onto x.`
     : "Projection onto the x axis; σᵢ: the left strand passes on the +y side.";
   syncWorkspaceForm(m.workspace);
