@@ -181,7 +181,7 @@ def test_a_wrong_secret_is_refused_and_a_second_page_replaces_the_first(client: 
 def test_the_analysis_runs_in_a_worker_over_recorded_trials(admin: Any, database: Any) -> None:
     from interaction_records import record_sessions
 
-    codes = record_sessions(database, sessions=2, seconds=8.0)
+    codes = record_sessions(database, sessions=4, seconds=5.0)
     job = admin.post("/api/admin/interaction/analysis", json={"codes": codes}).json()
     deadline = time.monotonic() + 60
     while job["state"] == "running" and time.monotonic() < deadline:
@@ -189,7 +189,7 @@ def test_the_analysis_runs_in_a_worker_over_recorded_trials(admin: Any, database
         job = admin.get(f"/api/admin/interaction/analysis/{job['job']}").json()
     assert job["state"] == "done", job
     result = job["result"]
-    assert result["trials"] == 6 and result["sessions"] == 2 and result["levels"] == ["OR", "SM", "TE"]
+    assert result["trials"] == 12 and result["sessions"] == 4 and result["levels"] == ["OR", "SM", "TE"]
     assert {(m["dataset"], m["measure"]) for m in result["models"]} >= {("robot", "a"), ("group", "TC")}
     tc = next(m for m in result["models"] if m["measure"] == "TC")
     assert [m["condition"] for m in tc["means"]] == ["OR", "SM", "TE"]
