@@ -161,7 +161,6 @@ def _run_build(app: Any, job: CreationJob, build: StimulusBuilder) -> None:
                     else DEMO_INSTRUCTIONS,
                     stimulus_seed=body.stimulus_seed, stimuli=rows + checks,
                     status=job.final_status)
-                _mark_catch(session, study, checks)
                 _keep_design(session, study, job.design)
                 _apply_options(session, study, body)
         log.info("study %s created in %.1f s", body.slug, time.perf_counter() - started)
@@ -196,18 +195,6 @@ def _catch_rows(app: Any, body: StudyCreate, rows: list[StimulusCreate],
                  app.state.settings)
     job.done = count
     return list(made)
-
-
-def _mark_catch(session: Session, study: Any, checks: list[StimulusCreate]) -> None:
-    """Flag the attention checks' rows ``is_catch`` (by position: the rows' model carries no
-    such field); commits."""
-    positions = {row.position for row in checks}
-    if not positions:
-        return
-    for stimulus in study.stimuli:
-        if stimulus.position in positions:
-            stimulus.is_catch = True
-    session.commit()
 
 
 def _keep_design(session: Session, study: Any, design: Optional[dict[str, Any]]) -> None:

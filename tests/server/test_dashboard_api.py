@@ -12,27 +12,7 @@ import zipfile
 from typing import Any
 
 import pytest
-from argon2 import PasswordHasher
-
-from server import auth
-
-USER, PASSWORD = "dana", "dashboard password 1"
-
-
-@pytest.fixture(autouse=True)
-def fast_hasher(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(auth, "_hasher", PasswordHasher(time_cost=1, memory_cost=1024, parallelism=1))
-    monkeypatch.setattr(auth, "_dummy_hash", None)
-
-
-@pytest.fixture
-def admin(client: Any, database: Any) -> Any:
-    with database.transaction() as session:
-        auth.create_user(session, USER, PASSWORD)
-    response = client.post("/api/auth/login", json={"username": USER, "password": PASSWORD})
-    assert response.status_code == 200
-    client.headers[auth.CSRF_HEADER] = response.json()["csrf_token"]
-    return client
+from issue12_helpers import admin, fake_catch_builder, fast_hasher  # noqa: F401
 
 
 def test_the_stimulus_set_downloads_as_a_zip_with_its_manifest(admin: Any, fake_study: Any,
@@ -123,11 +103,7 @@ def test_create_options_are_checked_and_applied_with_the_design_report(admin: An
     bad = admin.post("/api/admin/studies", json={"slug": "s1", "title": "t", "completion_code": "C",
                                                  "stimulus_count": 3, "counterbalancing": "subsets"})
     assert bad.status_code == 422 and "Subsets" in bad.json()["detail"]
-    app.state.catch_builder = lambda count, first, seed, size, fps, settings: [
-        row.model_copy(update={"position": first + k, "is_catch": True, "key": f"catch-{k}",
-                               "is_practice": False})
-        for k, row in enumerate(synthetic_stimuli(settings.stimuli_dir, count=count, seed=9,
-                                                  practice=False))]
+    app.state.catch_builder = fake_catch_builder
     response = admin.post("/api/admin/studies", json={
         "slug": "s1", "title": "t", "completion_code": "C", "stimulus_count": 3,
         "counterbalancing": "latin_square", "balance_planners": False, "catch_trials": 2})
