@@ -54,14 +54,28 @@ PUBLIC_SANDBOX_ROUTES = {
     ("/api/sandbox/{session_id}/episode.npz", "GET"),
     ("/api/sandbox/{session_id}/episode.json", "GET"),
     ("/api/sandbox/{session_id}/episode.mp4", "GET"),
+    ("/api/sandbox/{session_id}/episode.mcap", "GET"),
     ("/api/sandbox/{session_id}/replay/session", "POST"),
     ("/api/sandbox/{session_id}/replay/upload", "POST"),
+    # The ETH/UCY scenes shipped with the project (names and pedestrian ids; no study data).
+    ("/api/sandbox/crowds", "GET"),
+}
+#: The chapter 6 interaction session's participant side: addressed by the session's
+#: unguessable code; answers need the seat's X-Seat-Secret (tests/server/test_interaction_*.py).
+#: The researcher page's data routes (/api/admin/interaction/...) are NOT listed: they are swept.
+PUBLIC_INTERACTION_ROUTES = {
+    ("/interaction/{code}", "GET"),
+    ("/dashboard/interaction", "GET"),  # the page only; its data needs the login
+    ("/api/interaction/{code}", "GET"),
+    ("/api/interaction/{code}/join", "POST"),
+    ("/api/interaction/{code}/answers", "POST"),
 }
 # HEAD is public wherever GET is.
 #: Mounted sub-applications that are public (static files).
 PUBLIC_MOUNTS = {"/static"}
 #: Public WebSocket endpoints.
-PUBLIC_WEBSOCKETS = {"/api/sandbox/ws"}
+#: (the interaction socket's researcher role checks the login cookie and the origin itself)
+PUBLIC_WEBSOCKETS = {"/api/sandbox/ws", "/api/interaction/{code}/ws"}
 UNSAFE = {"POST", "PUT", "PATCH", "DELETE"}
 
 
@@ -337,7 +351,7 @@ def test_every_non_public_route_refuses_anonymous_requests(app: Any, client: Any
     login. New routes are therefore protected by default — or this test fails."""
     from starlette.websockets import WebSocketDisconnect
 
-    public = PUBLIC_ROUTES | PUBLIC_SANDBOX_ROUTES
+    public = PUBLIC_ROUTES | PUBLIC_SANDBOX_ROUTES | PUBLIC_INTERACTION_ROUTES
     seen_public = set()
     checked = []
     for path, method, route in all_routes(app):
@@ -364,12 +378,15 @@ def test_every_non_public_route_refuses_anonymous_requests(app: Any, client: Any
     assert seen_public & PUBLIC_ROUTES == PUBLIC_ROUTES
     if ("/sandbox", "GET") in seen_public:
         assert seen_public & PUBLIC_SANDBOX_ROUTES == PUBLIC_SANDBOX_ROUTES
+    assert seen_public & PUBLIC_INTERACTION_ROUTES == PUBLIC_INTERACTION_ROUTES
     # ... and the sweep covered the researcher API.
     paths = {p for _, p in checked}
     for expected in ("/api/admin/studies", "/api/admin/studies/{slug}/open",
                      "/api/admin/studies/{slug}/close", "/api/admin/studies/{slug}/progress",
                      "/api/admin/studies/{slug}/analysis", "/api/admin/studies/{slug}/export.csv",
-                     "/api/admin/studies/{slug}/export.json", "/api/auth/me", "/api/auth/logout"):
+                     "/api/admin/studies/{slug}/export.json", "/api/auth/me", "/api/auth/logout",
+                     "/api/admin/interaction/sessions",
+                     "/api/admin/interaction/sessions/{code}/trials/{number}/tracks.csv"):
         assert expected in paths, f"{expected} was not swept"
 
 
@@ -377,7 +394,8 @@ def test_every_state_changing_researcher_route_needs_the_csrf_header(app: Any, c
                                                                     logged_in: str) -> None:
     checked = []
     for path, method, _ in all_routes(app):
-        if method not in UNSAFE or (path, method) in PUBLIC_ROUTES | PUBLIC_SANDBOX_ROUTES:
+        if method not in UNSAFE or (path, method) in (PUBLIC_ROUTES | PUBLIC_SANDBOX_ROUTES
+                                                      | PUBLIC_INTERACTION_ROUTES):
             continue
         missing = client.request(method, fill(path))
         wrong = client.request(method, fill(path), headers={auth.CSRF_HEADER: "not-the-token"})

@@ -135,15 +135,17 @@ def test_serve_command_prints_the_urls_and_serves(tmp_path) -> None:
     try:
         lines = []
         deadline = time.monotonic() + 30
-        while len(lines) < 4 and time.monotonic() < deadline:
+        while len(lines) < 12 and time.monotonic() < deadline:  # up to the login line
             line = process.stdout.readline()
             if not line:
                 break
             lines.append(line)
+            if "create-user" in line:
+                break
         text = "".join(lines)
         match = re.search(r"participant page: (http://127\.0\.0\.1:(\d+))/study/demo", text)
         assert match, text
-        assert f"{match.group(1)}/dashboard" in text
+        assert f"{match.group(1)}/dashboard" in text and f"{match.group(1)}/sandbox" in text
         assert "socnav admin create-user USERNAME" in text and str(tmp_path / "data") in text
         for _ in range(100):
             try:
