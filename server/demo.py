@@ -41,12 +41,6 @@ from server.settings import Settings
 from server.stimulus_rows import build_rows
 
 DEMO_TITLE = "Which way will they pass?"
-DEMO_INSTRUCTIONS = (
-    "You will watch short top-view videos of five agents crossing a circular room. In each "
-    "video, watch the RED agent and the BLUE agent and predict, as fast as you can, on which "
-    "side of the red agent the blue agent will pass: press Left or Right (or the arrow keys). "
-    "Quick correct answers earn more points; wrong answers, and answers after the video "
-    "ends, cost points. The first video is a practice round and does not count.")
 #: Shown after the last answer of the demo study (a real study sets its own).
 DEMO_COMPLETION_CODE = "DEMO-THANKS"
 #: The demo's stimuli balance the planners over the complexity range (the thesis does not say
@@ -266,7 +260,7 @@ def demo_study_create(settings: Settings) -> StudyCreate:
     return StudyCreate(slug=settings.demo_slug, title=DEMO_TITLE,
                        stimulus_count=settings.demo_stimulus_count,
                        stimulus_seed=settings.demo_stimulus_seed,
-                       completion_code=DEMO_COMPLETION_CODE, instructions=DEMO_INSTRUCTIONS)
+                       completion_code=DEMO_COMPLETION_CODE)
 
 
 def demo_builder(*, console: bool = True, workers: Optional[int] = None
@@ -323,7 +317,6 @@ def ensure_demo_study(settings: Settings, *, progress: bool = True,
             try:
                 crud.create_study(session, slug=slug, title=DEMO_TITLE,
                                   completion_code=DEMO_COMPLETION_CODE,
-                                  instructions=DEMO_INSTRUCTIONS,
                                   stimulus_seed=settings.demo_stimulus_seed, stimuli=rows)
             except IntegrityError:  # another process made it meanwhile
                 session.rollback()

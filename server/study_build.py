@@ -143,8 +143,6 @@ def build_stimuli(body: StudyCreate, settings: Any, job: CreationJob) -> list[St
 
 
 def _run_build(app: Any, job: CreationJob, build: StimulusBuilder) -> None:
-    from server.demo import DEMO_INSTRUCTIONS
-
     body = job.body
     settings, database = app.state.settings, app.state.db
     started = time.perf_counter()
@@ -157,8 +155,8 @@ def _run_build(app: Any, job: CreationJob, build: StimulusBuilder) -> None:
                 study = crud.create_study(
                     session, slug=body.slug, title=body.title,
                     completion_code=body.completion_code, redirect_url=body.redirect_url,
-                    instructions=body.instructions if body.instructions is not None
-                    else DEMO_INSTRUCTIONS,
+                    # empty: the default text, which states the study's own agent counts
+                    instructions=body.instructions or "",
                     stimulus_seed=body.stimulus_seed, stimuli=rows + checks,
                     status=job.final_status)
                 _keep_design(session, study, job.design)

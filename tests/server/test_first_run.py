@@ -107,4 +107,6 @@ def test_demo_videos_render_in_parallel_from_a_thread(tmp_path: Path) -> None:
 def test_the_demo_body_is_a_valid_study(settings: Any) -> None:
     body = demo_study_create(settings)
     assert body.slug == settings.demo_slug and body.stimulus_count == settings.demo_stimulus_count
-    assert body.instructions  # the demo's own instructions
+    # no text of its own: the default instructions, which state the stimuli's own agent counts
+    # (a fixed text once said "five agents" beside a three-agent practice video)
+    assert not body.instructions
