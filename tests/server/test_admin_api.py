@@ -9,28 +9,8 @@ import time
 from typing import Any
 
 import pytest
-from argon2 import PasswordHasher
 
-from server import auth
-
-USER, PASSWORD = "rita", "researcher password 1"
-
-
-@pytest.fixture(autouse=True)
-def fast_hasher(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(auth, "_hasher", PasswordHasher(time_cost=1, memory_cost=1024, parallelism=1))
-    monkeypatch.setattr(auth, "_dummy_hash", None)
-
-
-@pytest.fixture
-def admin(client: Any, database: Any) -> Any:
-    """The test client, logged in, with the CSRF header set on every request."""
-    with database.transaction() as session:
-        auth.create_user(session, USER, PASSWORD)
-    response = client.post("/api/auth/login", json={"username": USER, "password": PASSWORD})
-    assert response.status_code == 200
-    client.headers[auth.CSRF_HEADER] = response.json()["csrf_token"]
-    return client
+from researcher_helpers import admin, fast_hasher  # noqa: F401 (fixtures)
 
 
 def wait_for_study(client: Any, slug: str, timeout_s: float = 30.0) -> dict[str, Any]:

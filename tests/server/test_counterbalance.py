@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 from sqlalchemy import select
 
-from issue12_helpers import admin, fast_hasher  # noqa: F401 (fixtures)
+from researcher_helpers import admin, fast_hasher  # noqa: F401 (fixtures)
 from server.counterbalance import assign_order, insert_catch, subsets, williams_square
 from server.models import Stimulus
 

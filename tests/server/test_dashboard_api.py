@@ -12,7 +12,7 @@ import zipfile
 from typing import Any
 
 import pytest
-from issue12_helpers import admin, fake_catch_builder, fast_hasher  # noqa: F401
+from researcher_helpers import admin, fake_catch_builder, fast_hasher  # noqa: F401
 
 
 def test_the_stimulus_set_downloads_as_a_zip_with_its_manifest(admin: Any, fake_study: Any,

@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 
-from issue12_helpers import admin, answer_all, fake_catch_builder, fast_hasher  # noqa: F401
+from researcher_helpers import admin, answer_all, fake_catch_builder, fast_hasher  # noqa: F401
 from server.exclusions import Rules, Stats, decide, rule_failures, stats_from_answers
 
 

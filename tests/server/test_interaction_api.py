@@ -9,27 +9,9 @@ import time
 from typing import Any
 
 import pytest
-from argon2 import PasswordHasher
 
+from researcher_helpers import PASSWORD, USER, admin, fast_hasher  # noqa: F401 (fixtures)
 from server import auth
-
-USER, PASSWORD = "ines", "interaction password 1"
-
-
-@pytest.fixture(autouse=True)
-def fast_hasher(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(auth, "_hasher", PasswordHasher(time_cost=1, memory_cost=1024, parallelism=1))
-    monkeypatch.setattr(auth, "_dummy_hash", None)
-
-
-@pytest.fixture
-def admin(client: Any, database: Any) -> Any:
-    with database.transaction() as session:
-        auth.create_user(session, USER, PASSWORD)
-    response = client.post("/api/auth/login", json={"username": USER, "password": PASSWORD})
-    assert response.status_code == 200
-    client.headers[auth.CSRF_HEADER] = response.json()["csrf_token"]
-    return client
 
 
 def _create(admin: Any, **body: Any) -> dict[str, Any]:

@@ -7,7 +7,7 @@ from typing import Any
 
 from sqlalchemy import select
 
-from issue12_helpers import admin, answer_all, fake_catch_builder, fast_hasher, login  # noqa: F401
+from researcher_helpers import admin, answer_all, fake_catch_builder, fast_hasher, login  # noqa: F401
 from server import auth
 from server.models import Participant, Response, StudyVersion
 

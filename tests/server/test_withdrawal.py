@@ -7,7 +7,7 @@ from typing import Any
 
 from sqlalchemy import func, select
 
-from issue12_helpers import answer_all, fast_hasher, login  # noqa: F401 (fixture)
+from researcher_helpers import answer_all, fast_hasher, login  # noqa: F401 (fixture)
 from server.models import Participant, ParticipantSession, Response, TrialAssignment
 
 

@@ -1,4 +1,5 @@
-"""Helpers of the issue-12 server tests (texts, versions, exclusions, withdrawal, order):
+"""Helpers of the researcher-side server tests (studies, texts, versions, exclusions, withdrawal,
+order, interaction sessions):
 a logged-in researcher client (fixtures ``fast_hasher``, ``admin``: import them into a test
 module), catch-trial rows without rendering, answering a whole session."""
 
