@@ -70,3 +70,18 @@ export async function api(path, { method = "GET", body, sessionToken, csrf = tru
   }
   return data;
 }
+
+/** The logged-in researcher (GET /api/auth/me: `{username, csrf_token, ...}`) with its CSRF
+ * token set for the requests that follow, or null (and no token) when nobody is logged in.
+ * Other errors are thrown. */
+export async function currentResearcher() {
+  try {
+    const me = await api("/api/auth/me");
+    setCsrf(me.csrf_token);
+    return me;
+  } catch (error) {
+    if (!(error instanceof ApiError) || error.status !== 401) throw error;
+    setCsrf(null);
+    return null;
+  }
+}

@@ -6,7 +6,7 @@
 // (?bots=1 on the analysis).
 
 import { $, node } from "../common/dom.js";
-import { api, ApiError, setCsrf } from "../common/http.js";
+import { api, ApiError, currentResearcher, setCsrf } from "../common/http.js";
 import { renderAnalysis } from "./analysis.js";
 import { renderParticipants } from "./participants.js";
 import { renderRun } from "./run.js";
@@ -37,14 +37,7 @@ setLoggedOutHandler(loggedOut);
 // ---------------------------------------------------------------- auth
 
 async function loadMe() {
-  try {
-    me = await api("/api/auth/me");
-    setCsrf(me.csrf_token);
-  } catch (error) {
-    if (!(error instanceof ApiError) || error.status !== 401) throw error;
-    me = null;
-    setCsrf(null);
-  }
+  me = await currentResearcher();
   $("who").hidden = !me;
   if (me) $("who-name").textContent = me.username;
   return me;

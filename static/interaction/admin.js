@@ -7,7 +7,7 @@
 // Routes (location.hash): #/ (the sessions), #/s/{code} (one session).
 
 import { $, node } from "../common/dom.js";
-import { api, ApiError, errorText, setCsrf } from "../common/http.js";
+import { api, currentResearcher, errorText, setCsrf } from "../common/http.js";
 import { KeyDrive, RoomView } from "./view.js";
 
 let me = null;
@@ -33,13 +33,7 @@ function showView(name) {
 }
 
 async function loadMe() {
-  try {
-    me = await api("/api/auth/me");
-    setCsrf(me.csrf_token);
-  } catch (error) {
-    if (!(error instanceof ApiError) || error.status !== 401) throw error;
-    me = null;
-  }
+  me = await currentResearcher();
   $("who").hidden = !me;
   if (me) $("who-name").textContent = me.username;
   return me;
