@@ -48,7 +48,7 @@ from planners.datasets.eth_ucy import Recording, load_eth_ucy
 from planners.episode import Episode
 from planners.errors import DatasetError, InvalidScenario, SocnavError
 from planners.metrics import collision_onsets
-from planners.sim import InvalidCommand, PlannerFailure, Simulation
+from planners.sim import InvalidCommand, Simulation
 from planners.snapshot import WorldSnapshot
 from planners.social_metrics import minimum_time_to_collision, social_navigation_metrics
 from planners.topology import DEFAULT_PROJECTION_ANGLE, Braid, complexity
@@ -431,17 +431,7 @@ class CrowdSimulation(Simulation):
             self.override_velocity(agent, velocity)
         snap = self.snapshot()
         k = self.step_index
-        commands = np.zeros((self.scenario.n, 2))
-        for p, planner in enumerate(self.planners):
-            out = planner.compute(snap)
-            if out.shape != (planner.agents.size, 2) or not np.all(np.isfinite(out)):
-                raise PlannerFailure(f"planner {planner.name!r} returned {out.shape} commands "
-                                     f"at t={snap.time:.2f}s")
-            commands[planner.agents] = out
-        for agent, velocity in self._overrides.items():
-            commands[agent] = velocity
-        self._overrides = {}
-        commands[self._arrived] = 0.0
+        commands = self._commands(snap)  # the robots' planners and overrides, as Simulation's
         dt = self.scenario.dt
         robots = self._robots
         positions = self._positions[k].copy()

@@ -225,6 +225,28 @@ class Simulation:
             self.override_velocity(agent, velocity)
         snap = self.snapshot()
         k = self.step_index
+        commands = self._commands(snap)
+        dt = self.scenario.dt
+        positions = snap.positions + commands * dt
+        self._positions[k + 1] = positions
+        self._velocities[k + 1] = commands
+        self._times[k + 1] = (k + 1) * dt
+        self.step_index = k + 1
+        goals = snap.goals.copy()
+        self._apply_goal_changes(goals)
+        self._goals[k + 1] = goals
+        self._update_arrivals(positions, goals)
+        self._record_collisions()
+        return self.snapshot()
+
+    def _commands(self, snap: WorldSnapshot) -> np.ndarray:
+        """This step's velocity commands ``(n, 2)`` m/s: every planner group's output (its time
+        recorded), then the pending overrides (consumed), zero for arrived agents.
+
+        Raises:
+            PlannerFailure: if a planner's output has the wrong shape or is not finite.
+        """
+        k = self.step_index
         commands = np.zeros((self.scenario.n, 2))
         for p, planner in enumerate(self.planners):  # one call per planner group, not per agent
             started = _time.perf_counter()
@@ -238,18 +260,7 @@ class Simulation:
             commands[agent] = velocity
         self._overrides = {}
         commands[self._arrived] = 0.0
-        dt = self.scenario.dt
-        positions = snap.positions + commands * dt
-        self._positions[k + 1] = positions
-        self._velocities[k + 1] = commands
-        self._times[k + 1] = (k + 1) * dt
-        self.step_index = k + 1
-        goals = snap.goals.copy()
-        self._apply_goal_changes(goals)
-        self._goals[k + 1] = goals
-        self._update_arrivals(positions, goals)
-        self._record_collisions()
-        return self.snapshot()
+        return commands
 
     def run(self, *, progress: Callable[[float], None] | None = None) -> Episode:
         """Step until done and return the episode.
