@@ -200,31 +200,12 @@ def build_demo_stimuli(settings: Settings, *, count: Optional[int] = None,
 
 
 @contextmanager
-def console_bars(file: Any = None) -> Iterator[Callable[[Any], None]]:
-    """A ``progress`` callback for :func:`build_demo_stimuli` that draws two tqdm bars, each
-    with its total fixed from the start: candidate episodes simulated while designing (the
-    design may stop before the total: every target matched), then videos rendered."""
-    from tqdm import tqdm
+def console_bars(file: Any = None) -> Any:
+    """The demo build's console progress: :func:`studies.legibility.pipeline.console_progress`
+    (two bars with fixed totals) labelled ``demo:``."""
+    from studies.legibility.pipeline import console_progress
 
-    file = file or sys.stderr
-    bars: dict[str, Any] = {}
-
-    def show(event: Any) -> None:
-        bar = bars.get(event.stage)
-        if bar is None:
-            if event.stage == "rendering" and "designing" in bars:
-                bars.pop("designing").close()
-            unit, desc = (("episode", "demo: simulating candidates") if event.stage == "designing"
-                          else ("video", "demo: rendering videos"))
-            bar = bars[event.stage] = tqdm(total=event.total, unit=unit, desc=desc, file=file,
-                                           leave=event.stage == "rendering")
-        bar.update(event.done - bar.n)
-
-    try:
-        yield show
-    finally:
-        for bar in bars.values():
-            bar.close()
+    return console_progress(file, label="demo: ")
 
 
 def demo_summary(build: Any) -> str:

@@ -190,39 +190,29 @@ def build_stimulus_videos(count: int = 15, seed: int = 0, *, out_dir: str | Path
 
 
 @contextmanager
-def console_progress(file: TextIO = sys.stderr) -> Iterator[Callable[[BuildProgress], None]]:
-    """A ``progress`` callback that draws tqdm bars on ``file`` (closed on exit).
-
-    Designing: a ``simulating`` bar of episodes, cleared when the stage ends. Rendering: a
-    ``rendering`` bar of frames (each video's frames added when it starts), with ``k/n videos``.
+def console_progress(file: TextIO | None = None, *,
+                     label: str = "") -> Iterator[Callable[[BuildProgress], None]]:
+    """A ``progress`` callback that draws two tqdm bars on ``file`` (default stderr; closed on
+    exit), each with its total fixed from the start so its percentage only grows: candidate
+    episodes simulated while designing (cleared when the stage ends; the design may stop before
+    the total, every target matched), then videos rendered. ``label`` prefixes both
+    descriptions (e.g. ``"demo: "``).
     """
     from tqdm import tqdm
 
+    file = file or sys.stderr
     bars: dict[str, Any] = {}
-    last_frame = [0]
 
     def show(event: BuildProgress) -> None:
-        if event.stage == "designing":
-            bar = bars.get("designing")
-            if bar is None:
-                bar = bars["designing"] = tqdm(total=event.total, unit="episode", desc="simulating",
-                                               file=file, leave=False)
-            bar.update(event.done - bar.n)
-            return
-        if "designing" in bars:
-            bars.pop("designing").close()
-        bar = bars.get("rendering")
+        bar = bars.get(event.stage)
         if bar is None:
-            bar = bars["rendering"] = tqdm(total=0, unit="frame", file=file, desc="rendering",
-                                           leave=True)
-        if event.frames_total:
-            if event.frames_done == 1:
-                bar.total += event.frames_total
-                last_frame[0] = 0
-            bar.update(event.frames_done - last_frame[0])
-            last_frame[0] = event.frames_done
-        elif event.done:
-            bar.set_postfix_str(f"{event.done}/{event.total} videos")
+            if event.stage != "designing" and "designing" in bars:
+                bars.pop("designing").close()
+            unit, desc = (("episode", "simulating candidates") if event.stage == "designing"
+                          else ("video", "rendering videos"))
+            bar = bars[event.stage] = tqdm(total=event.total, unit=unit, desc=label + desc,
+                                           file=file, leave=event.stage != "designing")
+        bar.update(event.done - bar.n)
 
     try:
         yield show

@@ -364,3 +364,25 @@ def study_cli_label(entry):
     from studies.legibility.stimuli import planner_label
 
     return planner_label(entry["planner"], entry["params"])
+
+
+def test_console_progress_bars_keep_their_totals():
+    """Designing then rendering: each bar's total is fixed from its first report (a growing
+    frame total once made the percentage run backwards)."""
+    import io
+    import re
+
+    from studies.legibility.pipeline import BuildProgress, console_progress
+
+    out = io.StringIO()
+    with console_progress(out, label="demo: ") as show:
+        for done in (10, 250, 600):
+            show(BuildProgress("designing", done, 600))
+        for done in range(5):
+            show(BuildProgress("rendering", done, 4, frames_done=3, frames_total=90))
+    text = out.getvalue()
+    assert "demo: simulating candidates" in text and "demo: rendering videos" in text
+    rendering = re.findall(r"demo: rendering videos:\s+\d+%\S*\s*(\d+)/(\d+)", text)
+    assert rendering and {total for _, total in rendering} == {"4"}
+    assert [int(done) for done, _ in rendering] == sorted(int(done) for done, _ in rendering)
+    assert rendering[-1][0] == "4"
