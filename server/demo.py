@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import hashlib
 import sys
-from contextlib import contextmanager, nullcontext
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator, Optional
@@ -199,7 +199,6 @@ def build_demo_stimuli(settings: Settings, *, count: Optional[int] = None,
                                   size=size, fps=fps)
 
 
-@contextmanager
 def console_bars(file: Any = None) -> Any:
     """The demo build's console progress: :func:`studies.legibility.pipeline.console_progress`
     (two bars with fixed totals) labelled ``demo:``."""

@@ -110,3 +110,19 @@ def test_the_demo_body_is_a_valid_study(settings: Any) -> None:
     # no text of its own: the default instructions, which state the stimuli's own agent counts
     # (a fixed text once said "five agents" beside a three-agent practice video)
     assert not body.instructions
+
+
+def test_the_demo_console_bars_are_a_context_that_draws_both_stages() -> None:
+    """The console progress ``socnav serve`` shows while it builds the demo."""
+    import io
+
+    from server.demo import console_bars
+    from studies.legibility.pipeline import BuildProgress
+
+    out = io.StringIO()
+    with console_bars(out) as show:
+        show(BuildProgress("designing", 40, 600))
+        show(BuildProgress("rendering", 2, 16))
+    text = out.getvalue()
+    assert "demo: simulating candidates" in text and "demo: rendering videos" in text
+    assert "2/16" in text
