@@ -27,6 +27,7 @@ from planners.world import Scenario
 from server.sandbox import protocol as p
 from server.sandbox.outbox import encode_message
 from server.sandbox.translate import error_message
+from server.sandbox.views import ViewSet
 
 log = logging.getLogger(__name__)
 
@@ -154,8 +155,7 @@ class SessionProxy:
         self._page: deque[str] = deque()
         self._page_lock = threading.Lock()
         self._notify: Optional[Callable[[], None]] = None
-        self._views: list[Any] = []
-        self._views_lock = threading.Lock()
+        self._views = ViewSet()
         self._live: Any = None
         #: the replay the 3D views show (episode, title, braid, highlight), for views that
         #: connect later (a 3D view that was never drawn has not connected yet)
@@ -314,9 +314,7 @@ class SessionProxy:
 
     def add_view(self, view: Any) -> None:
         """Attach a 3D view (``load(scenario)``, ``live(LiveData)``, ``replay``, ``detach``)."""
-        with self._views_lock:
-            first = not self._views
-            self._views.append(view)
+        first = self._views.add(view)
         if self.scenario is not None:
             view.load(self.scenario)
             if self._live is not None:
@@ -331,17 +329,12 @@ class SessionProxy:
         self._send(("push_views",))
 
     def remove_view(self, view: Any) -> None:
-        with self._views_lock:
-            if view in self._views:
-                self._views.remove(view)
-            last = not self._views
-        if last:
+        if self._views.remove(view):
             self._send(("views", False))
 
     @property
     def views(self) -> list[Any]:
-        with self._views_lock:
-            return list(self._views)
+        return self._views.snapshot()
 
     def show_replay(self, episode: Episode, title: str,
                     highlight: Optional[tuple[int, int]] = None) -> int:
@@ -486,13 +479,7 @@ class SessionProxy:
         except OSError:
             pass
         self._pump.forget(self.id)
-        with self._views_lock:
-            views, self._views = self._views, []
-        for view in views:
-            try:
-                view.detach()
-            except Exception:  # noqa: BLE001 - a broken view must not block the cleanup
-                log.exception("detaching a 3D view failed")
+        self._views.detach_all()
 
 
 __all__ = ["RenderRefused", "SandboxUnavailable", "SessionProxy", "ViewPump", "prestart_workers",

@@ -40,6 +40,7 @@ from planners.sim import Simulation
 from planners.world import Scenario, Workspace
 from server.sandbox import protocol as p
 from server.sandbox.analysis import LiveAnalysis
+from server.sandbox.views import ViewSet
 from server.sandbox.outbox import Outbox
 from server.sandbox.translate import (crowd_from_message, error_message, frame_message,
                                       refusal_sentence, rounded, run_metrics, scenario_from_generate, scenario_from_setup,
@@ -130,8 +131,7 @@ class SandboxSession:
         self.created_at = time.time()
         self._commands: queue.SimpleQueue[Any] = queue.SimpleQueue()
         self._lock = threading.RLock()  # the simulation and its analysis
-        self._views_lock = threading.Lock()
-        self._views: list[Any] = []
+        self._views = ViewSet()
         self.scenario: Optional[Scenario] = None
         self.sim: Optional[Simulation] = None
         self.analysis: Optional[LiveAnalysis] = None
@@ -173,13 +173,7 @@ class SandboxSession:
         self._commands.put(_STOP)
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout_s)
-        with self._views_lock:
-            views, self._views = self._views, []
-        for view in views:
-            try:
-                view.detach()
-            except Exception:  # noqa: BLE001 - a broken view must not block the cleanup
-                log.exception("detaching a 3D view failed")
+        self._views.detach_all()
         with self._lock:
             self.sim = None
             self.analysis = None
@@ -212,8 +206,7 @@ class SandboxSession:
 
     def add_view(self, view: Any) -> None:
         """Attach a 3D view (``load(scenario)``, ``live(LiveData)``, ``detach()``)."""
-        with self._views_lock:
-            self._views.append(view)
+        self._views.add(view)
         with self._lock:
             scenario = self.scenario
             data = self.live_data()
@@ -223,14 +216,11 @@ class SandboxSession:
                 view.live(data)
 
     def remove_view(self, view: Any) -> None:
-        with self._views_lock:
-            if view in self._views:
-                self._views.remove(view)
+        self._views.remove(view)
 
     @property
     def views(self) -> list[Any]:
-        with self._views_lock:
-            return list(self._views)
+        return self._views.snapshot()
 
     def show_replay(self, episode: Episode, title: str) -> int:
         """Show ``episode`` in this session's 3D views with a timeline slider; returns how many
