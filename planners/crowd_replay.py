@@ -404,19 +404,11 @@ class CrowdSimulation(Simulation):
         """Collisions so far (onsets of a robot's disc overlapping anyone present)."""
         return len(self._collisions)
 
-    def snapshot(self) -> WorldSnapshot:
-        k = self.step_index
-        s = self.scenario
+    def _seen_state(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Pedestrians absent at step ``k`` are parked out of the way, standing still."""
         present = self.scene.present[k]
-        positions = np.where(present[:, None], self._positions[k], self.scene.parked)
-        velocities = np.where(present[:, None], self._velocities[k], 0.0)
-        goals = self._goals[k].copy()
-        arrived = self._arrived.copy()
-        for array in (positions, velocities, goals, arrived):
-            array.setflags(write=False)
-        return WorldSnapshot(time=self.time, dt=s.dt, positions=positions, velocities=velocities,
-                             goals=goals, radii=s.radii, preferred_speeds=s.preferred_speeds,
-                             arrived=arrived, workspace=s.workspace)
+        return (np.where(present[:, None], self._positions[k], self.scene.parked),
+                np.where(present[:, None], self._velocities[k], 0.0))
 
     def override_velocity(self, agent: int, velocity: np.ndarray) -> None:
         if int(agent) in set(self._peds.tolist()):

@@ -118,8 +118,7 @@ class Simulation:
         """The read-only world at the current step."""
         k = self.step_index
         s = self.scenario
-        positions = self._positions[k]
-        velocities = self._velocities[k]
+        positions, velocities = self._seen_state(k)
         goals = self._goals[k]
         arrived = self._arrived.copy()
         for array in (positions, velocities, goals, arrived):
@@ -127,6 +126,11 @@ class Simulation:
         return WorldSnapshot(time=self.time, dt=s.dt, positions=positions, velocities=velocities,
                              goals=goals, radii=s.radii, preferred_speeds=s.preferred_speeds,
                              arrived=arrived, workspace=s.workspace)
+
+    def _seen_state(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities ``(n, 2)`` (m, m/s) the planners see at step ``k``: the
+        recorded ones (a subclass may show others, e.g. absent agents parked)."""
+        return self._positions[k], self._velocities[k]
 
     def trajectory(self) -> tuple[np.ndarray, np.ndarray]:
         """The samples so far, ``k = 0 .. step_index``, without copying.
