@@ -65,6 +65,7 @@ from typing import Any
 import numpy as np
 
 from planners.jsonsafe import finite_or_none
+from planners.social_metrics import check_positions
 from planners.topology.braids import DEFAULT_PROJECTION_ANGLE, Braid
 
 __all__ = [
@@ -89,13 +90,6 @@ __all__ = [
 MIN_STEP = 1e-9
 #: Slack (seconds) when comparing sample times with arrival times.
 TIME_SLACK = 1e-9
-
-
-def _check_positions(positions: np.ndarray) -> np.ndarray:
-    pos = np.asarray(positions, dtype=float)
-    if pos.ndim != 3 or pos.shape[2] != 2:
-        raise ValueError(f"positions must have shape (T, n, 2), got {pos.shape}")
-    return pos
 
 
 def _counted_or_all(counted: np.ndarray | None, pos: np.ndarray) -> np.ndarray:
@@ -136,7 +130,7 @@ def counted_segments(times: np.ndarray, arrival_times: np.ndarray) -> np.ndarray
 
 def path_lengths(positions: np.ndarray, counted: np.ndarray | None = None) -> np.ndarray:
     """Travelled distance of each agent over its counted segments: ``(n,)`` metres."""
-    pos = _check_positions(positions)
+    pos = check_positions(positions)
     step = np.linalg.norm(np.diff(pos, axis=0), axis=2)
     return np.where(_counted_or_all(counted, pos), step, 0.0).sum(axis=0)
 
@@ -156,7 +150,7 @@ def path_irregularity(positions: np.ndarray, goals: np.ndarray,
         counted: ``(T-1, n)`` bool, the segments that count (default: all).
         min_step: segments shorter than this (metres) are stationary and have no heading.
     """
-    pos = _check_positions(positions)
+    pos = check_positions(positions)
     T, n, _ = pos.shape
     counted = _counted_or_all(counted, pos)
     goals = np.asarray(goals, dtype=float)
@@ -212,7 +206,7 @@ def turning_rate(positions: np.ndarray, goals: np.ndarray, counted: np.ndarray |
         positions: ``(T, n, 2)`` metres. goals: ``(n, 2)`` or ``(T, n, 2)`` metres.
         counted: ``(T-1, n)`` bool (default: all). min_step: metres.
     """
-    pos = _check_positions(positions)
+    pos = check_positions(positions)
     T, n, _ = pos.shape
     counted = _counted_or_all(counted, pos)
     if T < 2:
@@ -250,7 +244,7 @@ def mean_divergence(positions: np.ndarray, goals: np.ndarray, counted: np.ndarra
             ``k`` is ``goals[k-1]``), metres. counted: ``(T-1, n)`` bool (default: all).
         min_step: segments shorter than this (metres) have no heading and weigh nothing.
     """
-    pos = _check_positions(positions)
+    pos = check_positions(positions)
     T, n, _ = pos.shape
     counted = _counted_or_all(counted, pos)
     if T < 2:
@@ -294,7 +288,7 @@ def path_efficiency(positions: np.ndarray, counted: np.ndarray | None = None) ->
     last counted segment (its arrival point, with :func:`counted_segments`). NaN for an agent
     that did not move. (:func:`episode_metrics` reports NaN for agents that never arrived.)
     """
-    pos = _check_positions(positions)
+    pos = check_positions(positions)
     counted = _counted_or_all(counted, pos)
     n = pos.shape[1]
     travelled = path_lengths(pos, counted)
@@ -321,7 +315,7 @@ def average_acceleration(positions: np.ndarray, times: np.ndarray,
     ``|v_{k+1} - v_k| / ((t_{k+1} - t_{k-1}) / 2)``. The start from rest (before segment 1) is
     not counted: it is the same for every planner. NaN with fewer than two counted segments.
     """
-    pos = _check_positions(positions)
+    pos = check_positions(positions)
     counted = _counted_or_all(counted, pos)
     times = np.asarray(times, dtype=float)
     n = pos.shape[1]
@@ -344,7 +338,7 @@ def energy(positions: np.ndarray, times: np.ndarray,
     ``E_i = sum_k |v_k|^2 (t_k - t_{k-1})``; constant speed ``s`` for ``tau`` seconds gives
     ``s^2 tau`` (kinetic energy per half unit mass, integrated over time).
     """
-    pos = _check_positions(positions)
+    pos = check_positions(positions)
     counted = _counted_or_all(counted, pos)
     times = np.asarray(times, dtype=float)
     if pos.shape[0] < 2:
@@ -362,7 +356,7 @@ def minimum_clearance(positions: np.ndarray, radii: np.ndarray) -> tuple[float, 
         discs overlap), at which sample and between which agents ``i < j``. ``(inf, -1, -1, -1)``
         with fewer than two agents.
     """
-    pos = _check_positions(positions)
+    pos = check_positions(positions)
     n = pos.shape[1]
     radii = np.broadcast_to(np.asarray(radii, dtype=float), (n,))
     if n < 2 or pos.shape[0] == 0:
@@ -392,7 +386,7 @@ def collision_onsets(positions: np.ndarray, radii: np.ndarray) -> np.ndarray:
         ``(m, 3)`` int64 rows ``[sample, i, j]`` with ``i < j`` and ``sample >= 1``, ordered by
         sample, then ``i``, then ``j``; ``(0, 3)`` with fewer than two samples or agents.
     """
-    pos = _check_positions(positions)
+    pos = check_positions(positions)
     samples, n = pos.shape[0], pos.shape[1]
     if n < 2 or samples < 2:
         return np.zeros((0, 3), dtype=np.int64)

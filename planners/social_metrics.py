@@ -68,7 +68,9 @@ PROGRESS_MIN = 0.1
 _SLACK = 1e-9
 
 
-def _positions(positions: np.ndarray) -> np.ndarray:
+def check_positions(positions: np.ndarray) -> np.ndarray:
+    """``positions`` as a float array ``(T, n, 2)`` (m); ``ValueError`` for another shape.
+    Shared with :mod:`planners.metrics`."""
     pos = np.asarray(positions, dtype=float)
     if pos.ndim != 3 or pos.shape[2] != 2:
         raise ValueError(f"positions must have shape (T, n, 2), got {pos.shape}")
@@ -99,7 +101,7 @@ def surface_gaps(positions: np.ndarray, radii: np.ndarray, robot: int,
                  others: Sequence[int] | None = None) -> np.ndarray:
     """Gap between the robot's disc and each person's, ``(T, m)`` metres (centre distance
     minus both radii; negative when overlapping), for the ``m`` people in ``others`` order."""
-    pos = _positions(positions)
+    pos = check_positions(positions)
     people = _others(pos.shape[1], robot, others)
     radii = np.broadcast_to(np.asarray(radii, dtype=float), (pos.shape[1],))
     offset = pos[:, people] - pos[:, robot:robot + 1]
@@ -119,7 +121,7 @@ def wall_collisions(positions: np.ndarray, radius: float, workspace: Any, robot:
     """Collisions of the robot with the walls: onsets of its disc crossing the boundary
     (``workspace.signed_distance(centre) < radius`` at sample ``k`` and not at ``k - 1``).
     A count, dimensionless."""
-    pos = _positions(positions)
+    pos = check_positions(positions)
     inside = np.asarray(workspace.signed_distance(pos[:, robot]), dtype=float)
     touching = inside < float(radius)
     return int(np.count_nonzero(touching[1:] & ~touching[:-1]))
@@ -133,7 +135,7 @@ def kinematics(positions: np.ndarray, times: np.ndarray, robot: int,
         ``{"speed": (K,) m/s, "acceleration": (K-1,) m/s^2, "jerk": (K-2,) m/s^3}`` (finite
         differences as in the module docstring; empty arrays where there are too few samples).
     """
-    pos = _positions(positions)[:, robot]
+    pos = check_positions(positions)[:, robot]
     times = np.asarray(times, dtype=float)
     end = pos.shape[0] - 1 if horizon is None else int(horizon)
     p, t = pos[:end + 1], times[:end + 1]
@@ -166,7 +168,7 @@ def failed_to_progress(positions: np.ndarray, times: np.ndarray, goals: np.ndarr
     progress and no regress. Windows run from sample ``i`` to the first sample ``k`` with
     ``t_k - t_i >= window``, ``k <= horizon``; a run shorter than one window never fails.
     """
-    pos = _positions(positions)[:, robot]
+    pos = check_positions(positions)[:, robot]
     times = np.asarray(times, dtype=float)
     goals = np.asarray(goals, dtype=float)
     goal = np.broadcast_to(goals[robot], pos.shape) if goals.ndim == 2 else goals[:, robot]
@@ -190,7 +192,7 @@ def clearing_distances(positions: np.ndarray, radius: float, workspace: Any, rob
     """``(minimum, mean)`` distance from the robot's disc to the walls over samples
     ``0 .. horizon``, metres (``workspace.signed_distance(centre) - radius``; the mean is over
     samples)."""
-    pos = _positions(positions)
+    pos = check_positions(positions)
     end = pos.shape[0] - 1 if horizon is None else int(horizon)
     clear = np.asarray(workspace.signed_distance(pos[:end + 1, robot]), dtype=float) - radius
     return float(clear.min()), float(clear.mean())
@@ -216,7 +218,7 @@ def minimum_time_to_collision(positions: np.ndarray, times: np.ndarray, radii: n
     ``|p + v tau| <= r_robot + r_person`` (``p``, ``v``: the person's position and velocity
     relative to the robot): 0 when the discs already overlap, ``inf`` when they never meet.
     """
-    pos = _positions(positions)
+    pos = check_positions(positions)
     times = np.asarray(times, dtype=float)
     n = pos.shape[1]
     people = _others(n, robot, others)
@@ -333,7 +335,7 @@ def social_navigation_metrics(episode: Any, robot: int, *, others: Sequence[int]
         personal_space, stall_speed, progress_window, progress_min: the thresholds (m, m/s,
             s, m), by default Francis et al.'s 0.5 m and this module's constants.
     """
-    pos, times = _positions(episode.positions), np.asarray(episode.times, dtype=float)
+    pos, times = check_positions(episode.positions), np.asarray(episode.times, dtype=float)
     radii = np.asarray(episode.scenario.radii, dtype=float)
     workspace = episode.scenario.workspace
     arrival = float(episode.arrival_times[robot])
