@@ -85,3 +85,12 @@ export async function currentResearcher() {
     return null;
   }
 }
+
+/** Log a researcher in (POST /api/auth/login) and set the CSRF token it returns; resolves to
+ * the researcher (`{username, csrf_token, ...}`). Throws ApiError (401 wrong password, 429 too
+ * many attempts). */
+export async function logIn(username, password) {
+  const me = await api("/api/auth/login", { method: "POST", body: { username, password } });
+  setCsrf(me.csrf_token);
+  return me;
+}

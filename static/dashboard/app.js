@@ -6,7 +6,7 @@
 // (?bots=1 on the analysis).
 
 import { $, node } from "../common/dom.js";
-import { api, ApiError, currentResearcher, setCsrf } from "../common/http.js";
+import { api, ApiError, currentResearcher, logIn, setCsrf } from "../common/http.js";
 import { renderAnalysis } from "./analysis.js";
 import { renderParticipants } from "./participants.js";
 import { renderRun } from "./run.js";
@@ -47,10 +47,8 @@ $("login-form").addEventListener("submit", async (event) => {
   event.preventDefault();
   const err = $("login-error");
   err.hidden = true;
-  const body = { username: $("login-username").value, password: $("login-password").value };
   try {
-    me = await api("/api/auth/login", { method: "POST", body });
-    setCsrf(me.csrf_token);
+    me = await logIn($("login-username").value, $("login-password").value);
     $("login-password").value = "";
     $("who").hidden = false;
     $("who-name").textContent = me.username;

@@ -7,7 +7,7 @@
 // Routes (location.hash): #/ (the sessions), #/s/{code} (one session).
 
 import { $, node } from "../common/dom.js";
-import { api, currentResearcher, errorText, setCsrf } from "../common/http.js";
+import { api, currentResearcher, errorText, logIn } from "../common/http.js";
 import { KeyDrive, RoomView } from "./view.js";
 
 let me = null;
@@ -42,8 +42,7 @@ async function loadMe() {
 $("login-form").addEventListener("submit", async (event) => {
   event.preventDefault();
   try {
-    me = await api("/api/auth/login", { method: "POST", body: { username: $("login-username").value, password: $("login-password").value } });
-    setCsrf(me.csrf_token);
+    me = await logIn($("login-username").value, $("login-password").value);
     $("login-password").value = "";
     route();
   } catch (error) {
