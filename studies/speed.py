@@ -155,7 +155,7 @@ def bench_learned_inference(repeats: int) -> dict[str, Any]:
     try:
         import torch
     except ImportError:
-        return {"skipped": "PyTorch is not installed (pip install 'socnav[learn]')"}
+        return {"skipped": "PyTorch is not installed (`make install-test`, or pip install 'socnav[learn]')"}
     from planners.learned.dataset import N_FEATURES, T_F, T_P
     from planners.learned.model import inference_fn, load_shipped_model
 

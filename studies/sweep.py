@@ -73,8 +73,9 @@ def _ray(fn: Callable[[T], R], tasks: Sequence[T], address: str, bar: Any) -> li
     try:
         import ray  # noqa: PLC0415 (optional dependency, imported lazily)
     except ImportError:
-        raise SweepError("--ray needs the Ray package, which is not installed: "
-                         "pip install ray (or run without --ray: a local process pool)") from None
+        raise SweepError("--ray needs the Ray package, which is not installed: `make install-test` "
+                         "adds the locked Ray (or pip install 'socnav[ray]'; or run without --ray: "
+                         "a local process pool)") from None
     try:
         if not ray.is_initialized():
             ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)

@@ -35,6 +35,7 @@ def require_torch():
     try:
         import torch  # noqa: PLC0415
     except ImportError:
-        raise MissingTorch("the learned braid model needs PyTorch: pip install 'socnav[learn]' "
-                           "(the CPU build torch==2.13.0)") from None
+        raise MissingTorch("the learned braid model needs PyTorch, which is not installed: "
+                           "`make install-test` adds the locked CPU build (torch 2.13.0+cpu); "
+                           "outside this checkout, pip install 'socnav[learn]'") from None
     return torch

@@ -39,9 +39,16 @@ function missingFit(label, fit) {
   return `${label} failed: ${fit.message || fit.status}.`;
 }
 
+/** A fit's test in words: "t = 1.93, p = 0.054", or why there is none (an exact fit). */
+export function testText(fit) {
+  if (fit.test_status === "exact_fit") return "exact fit: no test (every video lies on the line, so t and p are undefined)";
+  if (!Number.isFinite(fit.t) || !Number.isFinite(fit.p)) return "no test (t or p undefined)";
+  return `t = ${fmt(fit.t, 2)}, ${fmtP(fit.p)}`;
+}
+
 function fitNotes(label, fit, reference, unit = "videos") {
   if (!fit || fit.status !== "ok") return [missingFit(label, fit)];
-  const notes = [`${label}: slope = ${fmt(fit.slope, 4)}, t = ${fmt(fit.t, 2)}, ${fmtP(fit.p)}`];
+  const notes = [`${label}: slope = ${fmt(fit.slope, 4)}, ${testText(fit)}`];
   const level = fit.band && fit.band.level ? Math.round(fit.band.level * 100) : 95;
   notes.push(`${fit.method} · intercept = ${fmt(fit.intercept, 4)} · n = ${fit.n} ${unit} · ${level}% band of the mean`);
   if (reference) {
@@ -163,9 +170,10 @@ const PARTS = { correct_time_fit: "(a) the correct-time fit", passing_time_fit: 
 
 /** An analysis note ("mixed_model: not_converged: <statsmodels' text>") in words. */
 export function noteText(message) {
-  const m = /^(\w+): (not_converged|insufficient_data|failed): (.*)$/s.exec(message);
+  const m = /^(\w+): (not_converged|insufficient_data|failed|exact_fit): (.*)$/s.exec(message);
   if (!m || !(m[1] in PARTS)) return message;
   const rest = m[3].replace(/>= /g, "at least ");
+  if (m[2] === "exact_fit") return `${PARTS[m[1]]}: ${rest}.`;
   if (m[2] === "not_converged") return `${PARTS[m[1]]} did not converge (the Mixed model tab explains it).`;
   if (m[2] === "insufficient_data") return `${PARTS[m[1]]}: not enough data yet (${rest}).`;
   return `${PARTS[m[1]]} failed: ${rest}.`;
@@ -220,7 +228,7 @@ function drawAnalysis(a) {
     fits: [{ ...(fitLine(passingFit) || {}), color: GREEN, name: "robust fit, 95% band" }],
     notes: [...fitNotes("Robust linear fit", passingFit, ref.passing_time_fit),
       ...(passingFit && passingFit.ols && Number.isFinite(passingFit.ols.slope)
-        ? [`OLS for comparison: slope = ${fmt(passingFit.ols.slope, 4)}, t = ${fmt(passingFit.ols.t, 2)}, ${fmtP(passingFit.ols.p)}`]
+        ? [`OLS for comparison: slope = ${fmt(passingFit.ols.slope, 4)}, ${testText({ test_status: passingFit.test_status, ...passingFit.ols })}`]
         : []),
       set.stimuli ? `From all ${set.n} videos of the set (a property of the videos: no answers needed).` : null].filter(Boolean),
   });

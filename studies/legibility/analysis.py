@@ -28,7 +28,9 @@ counted). Output (:func:`analyse`): a JSON-ready dict (NaN -> None)::
     reference         the thesis' values (:data:`THESIS_REFERENCE`)
 
 A fit is ``{status, message, method, n, slope, intercept, slope_se, intercept_se, t, p, p_t,
-df, scale, band}``. ``t = slope / slope_se``; ``p`` is the two-sided normal p-value that
+df, scale, band, test_status}``. ``test_status`` is ``"exact_fit"`` when every point lies on the
+line (residuals zero to rounding): the slope and band stand, but ``t`` and the p-values are None
+and ``message`` says "exact fit: no test" (:data:`EXACT_FIT_MESSAGE`). ``t = slope / slope_se``; ``p`` is the two-sided normal p-value that
 statsmodels reports for RLM (this is what reproduces the thesis' ``t = 1.93, p = 0.0538``);
 ``p_t`` uses Student's t with ``n - 2`` degrees of freedom. ``band`` is the 95% band of the
 fitted mean over a grid of complexities: ``fit +- q * se(x)`` with
@@ -150,6 +152,18 @@ def _status(status: str, message: str, **extra: Any) -> dict[str, Any]:
     return {"status": status, "message": message, **extra}
 
 
+#: Why an exact fit has no t or p, in words (the plot, the dashboard and the notes say it).
+EXACT_FIT_MESSAGE = ("exact fit: no test (every point lies on the fitted line, so the slope has no "
+                     "standard error and t and p are undefined)")
+
+
+def _is_exact_fit(y: np.ndarray, fitted: np.ndarray) -> bool:
+    """Whether the residuals vanish to rounding: the same verdict whatever the BLAS or statsmodels
+    release (one gives a standard error of exactly 0, another 1e-17 and a t of 1e15)."""
+    scale = max(1.0, float(np.max(np.abs(y))))
+    return bool(np.max(np.abs(y - fitted)) <= 1e-12 * scale)
+
+
 def robust_fit(x: Sequence[float], y: Sequence[float], *, method: str = "rlm",
                grid: Sequence[float] | None = None, level: float = 0.95) -> dict[str, Any]:
     """Linear fit ``y = intercept + slope * x`` with a confidence band of the mean.
@@ -193,7 +207,8 @@ def robust_fit(x: Sequence[float], y: Sequence[float], *, method: str = "rlm",
     cov = np.asarray(res.cov_params(), dtype=float)
     bse = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     df = n - 2
-    t = float(params[1] / bse[1]) if bse[1] > 0 else math.nan
+    exact = _is_exact_fit(ya, X @ params)
+    t = float(params[1] / bse[1]) if bse[1] > 0 and not exact else math.nan
     p_normal = float(2.0 * stats.norm.sf(abs(t))) if math.isfinite(t) else math.nan
     p_t = float(2.0 * stats.t.sf(abs(t), df)) if df > 0 and math.isfinite(t) else math.nan
     p = p_normal if method == "rlm" else p_t
@@ -203,7 +218,8 @@ def robust_fit(x: Sequence[float], y: Sequence[float], *, method: str = "rlm",
     se = np.sqrt(np.clip(np.einsum("ij,jk,ik->i", G, cov, G), 0.0, None))
     q = float(stats.t.ppf(0.5 + level / 2.0, df)) if df > 0 else math.nan
     return {
-        "status": "ok", "message": "", "method": label, "n": n,
+        "status": "ok", "message": EXACT_FIT_MESSAGE if exact else "", "method": label, "n": n,
+        "test_status": "exact_fit" if exact else "ok",
         "slope": float(params[1]), "intercept": float(params[0]),
         "slope_se": float(bse[1]), "intercept_se": float(bse[0]), "t": float(t), "p": p,
         "p_normal": p_normal, "p_t": p_t, "df": df, "scale": float(getattr(res, "scale", math.nan)),
@@ -332,6 +348,8 @@ def analyse(rows: Iterable[Mapping[str, Any]], *, min_stimuli: int = 3,
                        ("mixed_model", d)):
         if part["status"] != "ok":
             messages.append(f"{name}: {part['status']}: {part['message']}")
+        elif part.get("test_status") == "exact_fit":
+            messages.append(f"{name}: exact_fit: {part['message']}")
     status = "ok" if len(stimuli) >= min_stimuli and a["status"] == "ok" else "insufficient_data"
     if len(stimuli) < min_stimuli:
         messages.insert(0, f"{len(stimuli)} stimuli with responses (need >= {min_stimuli})")
@@ -341,6 +359,16 @@ def analyse(rows: Iterable[Mapping[str, Any]], *, min_stimuli: int = 3,
         "stimuli": stimuli, "correct_time_fit": a, "passing_time_fit": b, "error_rate": c,
         "mixed_model": d, "reference": THESIS_REFERENCE,
     })
+
+
+def _test_words(fit: Mapping[str, Any]) -> str:
+    """The fit's test for a legend: ``t=.., p=..``, or why there is none."""
+    t, p = fit.get("t"), fit.get("p")
+    if fit.get("test_status") == "exact_fit":
+        return "exact fit: no test"
+    if t is None or p is None:
+        return "no test: t or p undefined"
+    return f"t={t:.3g}, p={p:.3g}"
 
 
 def plot_fig_5_8(result: Mapping[str, Any], path: str | Path) -> Path:
@@ -372,7 +400,7 @@ def plot_fig_5_8(result: Mapping[str, Any], path: str | Path) -> Path:
             band = fit.get("band") if fit.get("status") == "ok" else None
             if band:
                 ax.plot(band["x"], band["fit"], color=colour,
-                        label=f"{label}: slope {fit['slope']:.4f} (t={fit['t']:.3g}, p={fit['p']:.3g})")
+                        label=f"{label}: slope {fit['slope']:.4f} ({_test_words(fit)})")
                 ax.fill_between(band["x"], band["lower"], band["upper"], color=colour, alpha=0.2,
                                 linewidth=0)
         if not stimuli:
