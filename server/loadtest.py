@@ -96,13 +96,12 @@ def start_own_server(data_dir: Path, *, slug: str = "bench", synchronous: str = 
     })
     command = [sys.executable, "-m", "server.serve", "--host", "127.0.0.1", "--port", str(port),
                "--data-dir", str(data_dir), "--no-demo", "--log-level", "warning"]
-    log = open(data_dir / "server.log", "wb")
-    process = subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT)
+    with open(data_dir / "server.log", "wb") as log:  # the child keeps its own descriptor
+        process = subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT)
     url = f"http://127.0.0.1:{port}"
     deadline = time.monotonic() + timeout_s
     while True:
         if process.poll() is not None:
-            log.close()
             raise BenchError(f"the server exited with status {process.returncode}:\n"
                              + (data_dir / "server.log").read_text(errors="replace")[-2000:])
         try:
@@ -112,6 +111,7 @@ def start_own_server(data_dir: Path, *, slug: str = "bench", synchronous: str = 
             pass
         if time.monotonic() > deadline:
             process.kill()
+            process.wait(5)
             raise BenchError(f"the server did not answer within {timeout_s} s")
         time.sleep(0.1)
     return OwnServer(data_dir=data_dir, url=url, process=process, database_url=database_url)

@@ -47,6 +47,7 @@ def test_sim_mixed_population_as_json():
     assert all(isinstance(g, int) and g != 0 and abs(g) < 4 for g in data["braid"])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args, message", [
     (("sim", "--agents", "4", "--planner", "bogus"), "unknown planner"),
     (("sim", "--agents", "4", "--planner", "sm:1,sf:2"), "add up to 3"),

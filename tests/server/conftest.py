@@ -26,9 +26,11 @@ import pytest
 from server.settings import Settings
 
 
-def pytest_configure(config: pytest.Config) -> None:
-    # Starlette's TestClient prefers the httpx2 package; httpx works and is what we have.
-    config.addinivalue_line("filterwarnings", "ignore:.*httpx2")
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """A test on the throwaway PostgreSQL server is a ``postgres`` test (left out of ``make check``)."""
+    for item in items:
+        if "postgres_server" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.postgres)
 
 #: Rate limits that never trigger in tests (tests of the limiter set their own); no viser
 #: 3D server per test app (ignored by Settings versions without the field).

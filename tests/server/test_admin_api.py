@@ -270,6 +270,7 @@ def take_study_reporting_presentations(client: Any, fake_study: Any, enrol: Any,
     return sent
 
 
+@pytest.mark.slow
 def test_exports_and_analysis_flag_rewatched_videos(admin: Any, client: Any, fake_study: Any,
                                                     enrol: Any, answer_body: Any) -> None:
     slug = fake_study.slug

@@ -125,6 +125,7 @@ def test_bot_with_the_model_observer_on_real_stimuli(live_server, database, sett
     assert all(0 < r.response_ms < 16_000 for r in responses)
 
 
+@pytest.mark.slow
 def test_serve_command_prints_the_urls_and_serves(tmp_path) -> None:
     env = {k: v for k, v in os.environ.items() if not k.startswith("SOCNAV_") and k != "DATABASE_URL"}
     env["SOCNAV_VISER_ENABLED"] = "false"
@@ -158,8 +159,10 @@ def test_serve_command_prints_the_urls_and_serves(tmp_path) -> None:
     finally:
         process.terminate()
         process.wait(15)
+        process.stdout.close()
 
 
+@pytest.mark.slow
 def test_bench_server_small_run(capsys) -> None:
     from server.loadtest import bench_server
 

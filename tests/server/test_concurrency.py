@@ -23,6 +23,7 @@ from server.loadtest import observer_stimuli_from_database
 from server.models import Participant
 
 
+@pytest.mark.slow
 def test_many_bots_with_faults_store_every_answer_exactly_once(live_server, fake_study, database) -> None:
     bots = 40
     faults = Faults(drop_request_rate=0.05, drop_response_rate=0.15, duplicate_rate=0.3)
@@ -150,6 +151,7 @@ def _restart_app(settings):
     return create_app(settings)
 
 
+@pytest.mark.slow
 def test_restart_mid_study_resumes_without_loss_or_doubles(app, settings, fake_study, database) -> None:
     """Stop the server while bots are answering, start a new one on the same data folder and
     port; the bots retry (same ids) and finish; then exact counts."""

@@ -67,6 +67,7 @@ def test_seats_fill_and_refuse_beyond(client: Any, admin: Any) -> None:
     assert client.get("/api/interaction/nosuchcode").status_code == 404
 
 
+@pytest.mark.slow
 def test_a_trial_over_websockets_records_every_step_with_a_dropped_seat_held(
         client: Any, admin: Any, database: Any) -> None:
     code = _create(admin, seats=3, trial_seconds=2.0)["code"]
@@ -160,6 +161,7 @@ def test_a_wrong_secret_is_refused_and_a_second_page_replaces_the_first(client: 
             assert _until(first, "error")["code"] == "replaced"
 
 
+@pytest.mark.slow
 def test_the_analysis_runs_in_a_worker_over_recorded_trials(admin: Any, database: Any) -> None:
     from interaction_records import record_sessions
 

@@ -115,6 +115,7 @@ def fast_hasher(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(auth, "_dummy_hash", None)
 
 
+@pytest.mark.slow
 def test_schemathesis_finds_nothing_anonymous(app: Any, client: Any, fake_study: Any,
                                               fast_hasher: None) -> None:
     # The researcher's operations answer anonymous requests 401 whatever the input; they are
@@ -123,6 +124,7 @@ def test_schemathesis_finds_nothing_anonymous(app: Any, client: Any, fake_study:
     assert failures == []
 
 
+@pytest.mark.slow
 def test_schemathesis_finds_nothing_as_researcher(app: Any, client: Any, database: Any,
                                                   fake_study: Any, fast_hasher: None) -> None:
     headers = _researcher(client, database)

@@ -307,6 +307,7 @@ def test_session_token_is_required_and_expires(client, fake_study, enrol, databa
     ({"client_clicked_at": None}, "client_clicked_at"),
     ({"client_answer_id": "not-a-uuid"}, "client_answer_id"),
 ])
+@pytest.mark.slow
 def test_answer_validation(client, fake_study, enrol, answer_body, change, field) -> None:
     token, _ = enrol(client)
     response = client.post("/api/session/answers", json={**answer_body(0), **change},
@@ -327,6 +328,7 @@ def test_answer_validation_missing_field_and_nan(client, fake_study, enrol, answ
     assert response.status_code == 422
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("body", [
     {"consent": False},
     {"consent": "yes"},

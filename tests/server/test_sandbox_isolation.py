@@ -87,6 +87,7 @@ def test_the_step_rate_budget_bounds_every_speed() -> None:
         SandboxSession("bad", max_steps_per_s=0)
 
 
+@pytest.mark.slow
 def test_bench_server_measures_answers_without_and_with_the_sandbox() -> None:
     from server.loadtest import bench_server_with_sandbox
 

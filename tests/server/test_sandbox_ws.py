@@ -107,6 +107,7 @@ def test_registries_list_every_planner_and_generator(sandbox_server: Any) -> Non
     assert page.status_code == 200 and "live sandbox" in page.text
 
 
+@pytest.mark.slow
 def test_stream_runs_and_the_live_analysis_matches_the_kernel(socket: Socket, sandbox_server: Any,
                                                               tmp_path: Any) -> None:
     info = hello(socket)
@@ -181,6 +182,7 @@ def test_malformed_messages_get_an_error_and_the_session_goes_on(socket: Socket)
     assert generate(socket)["type"] == "scenario"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("agents,field,words", [
     ([{"start": [0, 0], "goal": [1, 0]}, {"start": [0.2, 0], "goal": [-1, 0]}], "starts[0]",
      ["overlaps agent 1"]),
@@ -366,6 +368,7 @@ def test_live_windings_equal_the_kernels_on_random_walks() -> None:
                                                      perturb_on_coincidence=True).word
 
 
+@pytest.mark.slow
 def test_bench_sandbox_measures_steps_and_latency(sandbox_server: Any) -> None:
     from server.sandbox.bench import SandboxBenchError, bench_sandbox
 

@@ -98,6 +98,7 @@ def test_counterbalancing_and_condition_specs():
 
 
 
+@pytest.mark.slow
 def test_the_simulated_pilot_end_to_end(tmp_path, capsys):
     code = main(["bench", "lab-study", "--simulated", "--sessions", "2", "--quick", "--seed",
                  "3", "--workers", "1", "--out", str(tmp_path)])
@@ -188,6 +189,7 @@ def test_tracked_trials_from_csv_match_the_arrays(tmp_path):
         load_mapping(bad)
 
 
+@pytest.mark.slow
 def test_eth_ucy_stand_in_tracks_through_the_same_analysis(tmp_path, capsys):
     mapping, _ = _eth_ucy_stand_in(tmp_path)
     out = tmp_path / "out"

@@ -62,6 +62,7 @@ def test_pass_too_early_is_rejected():
     assert find_query_pair(pos, t, min_passing_time=2.0) is None
 
 
+@pytest.mark.slow
 def test_design_is_reproducible_from_the_seed(small_set):
     again = design_stimulus_set(3, seed=4, complexity_range=RANGE, candidates=300)
     assert again.stimuli == small_set.stimuli
@@ -120,6 +121,7 @@ def test_manifest_is_json_ready(small_set):
     assert design["passing_side_convention"] == PASSING_SIDE_CONVENTION
 
 
+@pytest.mark.slow
 def test_uncoverable_range_raises_saying_what_was_achieved():
     with pytest.raises(StimulusDesignError) as info:
         design_stimulus_set(3, seed=1, complexity_range=(1.585, 9.0), candidates=24)
@@ -278,6 +280,7 @@ def test_report_and_manifest_show_each_videos_planner_and_the_mix(small_set):
     assert all("planner" in e and "params" in e for e in manifest["stimuli"])
 
 
+@pytest.mark.slow
 def test_the_design_does_not_depend_on_the_number_of_workers(monkeypatch):
     from studies.legibility import stimuli
 

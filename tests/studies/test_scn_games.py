@@ -11,6 +11,7 @@ from studies.scn.records import GamesResults
 from studies.sweep import run_tasks, task_seed
 
 
+@pytest.mark.slow
 def test_quick_games_study_writes_results_and_figures(tmp_path, capsys):
     out = tmp_path / "games"
     assert main(["bench", "scn-games", "--quick", "--agents", "3", "--out", str(out),
@@ -48,6 +49,7 @@ def test_sweep_same_results_with_any_worker_count():
     assert task_seed(0, 3, 1) == task_seed(0, 3, 1) != task_seed(0, 3, 2)
 
 
+@pytest.mark.slow
 def test_ray_backend_gives_the_local_results():
     """A local Ray instance (Ray is a test dependency) gives the process pool's results."""
     from studies.scn import run_games_study

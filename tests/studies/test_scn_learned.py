@@ -46,6 +46,7 @@ def test_examples_have_valid_tokens_and_are_reproducible(tiny):
     assert meta["sizes"]["X_C,3"]["train"] > 0
 
 
+@pytest.mark.slow
 def test_training_brings_the_loss_down(tiny, tmp_path):
     ex, _ = tiny
     history = train(ex, tmp_path, train_config=TrainConfig(epochs=6, batch_size=32),

@@ -48,6 +48,7 @@ def _finite(value):
     return isinstance(value, (int, float)) and math.isfinite(value)
 
 
+@pytest.mark.slow
 def test_quick_results_have_the_documented_structure(quick):
     record, _ = quick
     assert isinstance(record, StudyResults)
@@ -212,6 +213,7 @@ def test_planner_specs_parse_labels_names_and_parameters():
             parse_planner_spec(bad)
 
 
+@pytest.mark.slow
 def test_same_scenarios_for_every_worker_count(tmp_path):
     kwargs = dict(scenarios=2, agents=(3, 4), seed=7, progress=False, planners=_planners())
     one = run_study(workers=1, **kwargs)
@@ -248,6 +250,7 @@ def _socnav(*args, timeout=120):
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
 
 
+@pytest.mark.slow
 def test_cli_quick_end_to_end(tmp_path):
     assert _planners() == THESIS_PLANNERS
     out = tmp_path / "cli"
@@ -266,6 +269,7 @@ def test_cli_quick_end_to_end(tmp_path):
     assert "ORCA sensitivity" in done.stdout
 
 
+@pytest.mark.slow
 def test_cli_planner_variants_side_by_side(tmp_path):
     out = tmp_path / "variants"
     done = _socnav("--quick", "--scenarios", "2", "--agents", "3", "--out", str(out),
@@ -289,6 +293,7 @@ def test_cli_rejects_bad_planners(spec, tmp_path):
     assert "Traceback" not in done.stderr and "error" in done.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("agents", ["x", "3,x", "1,3", "3,3", ""])
 def test_cli_rejects_bad_agents(agents, tmp_path):
     done = _socnav("--quick", "--agents", agents, "--out", str(tmp_path / "bad"), timeout=60)
