@@ -21,13 +21,17 @@ WORKDIR /app
 
 # The source tree is the install (editable): the server finds static/ and its migrations
 # next to its modules.
+# The runtime lock first (its layer is cached while only the code changes): every package pinned
+# with its hashes, nothing resolved at build time; then the project itself, without dependencies.
+COPY requirements/run.txt ./requirements/run.txt
+RUN pip install --require-hashes --no-deps -r requirements/run.txt
 COPY pyproject.toml README.md ./
 COPY planners ./planners
 COPY studies ./studies
 COPY server ./server
 COPY socnav ./socnav
 COPY static ./static
-RUN pip install -e . \
+RUN pip install --no-deps --no-build-isolation -e . \
     && useradd --system --uid 10001 --home-dir /app --no-create-home socnav \
     && mkdir -p /data \
     && chown socnav:socnav /data

@@ -201,3 +201,23 @@ def test_the_study_view_shows_each_videos_planner_and_the_planner_mix(page: Any,
     assert cells.all_inner_texts() == ["orca", "sm", "sf:desired_speed=1.6", "sm",
                                        "sf:desired_speed=1.6", "sf:desired_speed=1.6"]
     assert not page.js_errors, page.js_errors
+
+
+def test_an_exact_fit_is_said_in_words_not_drawn_as_nan(page: Any, live_server: Any) -> None:
+    """Videos whose passing times lie exactly on a line: the (b) fit has a slope but no t or p
+    (statsmodels gives a standard error of 0); the page says "exact fit: no test"."""
+    rows = [row.model_copy(update={"passing_time_s": row.duration_s * (0.4 + 0.05 * row.complexity)})
+            for row in synthetic_stimuli(live_server.settings.stimuli_dir, count=6, seed=12)]
+    with live_server.database.session() as session:
+        crud.create_study(session, slug="exact-fit", title="Exactly linear passing times",
+                          completion_code="EXACT", stimuli=rows)
+    _login(page, live_server)
+    page.locator("tr[data-slug=exact-fit] a", has_text="Analysis").click()
+    passing = page.locator("#plot-passing-time")
+    passing.locator("svg .fit-line").wait_for()
+    caption = passing.locator("figcaption").inner_text()
+    ours, ols = caption.splitlines()[0], next(line for line in caption.splitlines() if line.startswith("OLS"))
+    for line in (ours, ols):
+        assert "slope = 0.05" in line and "exact fit: no test" in line and "t = " not in line, caption
+    assert "NaN" not in caption and "null" not in caption, caption
+    assert not page.js_errors, page.js_errors

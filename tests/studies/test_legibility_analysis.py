@@ -154,3 +154,26 @@ def test_plot_writes_png_and_svg(result, tmp_path):
     svg = plot_fig_5_8(result, tmp_path / "fig.svg")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert b"<svg" in svg.read_bytes()[:2000]
+
+
+def test_an_exact_fit_has_a_slope_and_says_it_has_no_test(tmp_path):
+    """Points exactly on a line: some releases give a standard error of 0 (t and p undefined),
+    others 1e-17 (t of 1e15); both are the status "exact fit: no test", never a crash."""
+    x = np.linspace(1.585, 4.25, 8)
+    for method in ("rlm", "ols"):
+        fit = robust_fit(x, 0.4 + 0.05 * x, method=method)
+        assert fit["status"] == "ok" and fit["test_status"] == "exact_fit"
+        assert fit["slope"] == pytest.approx(0.05) and fit["band"]["fit"]
+        assert all(not np.isfinite(fit[k]) for k in ("t", "p", "p_normal", "p_t"))
+        assert fit["message"].startswith("exact fit: no test")
+    noisy = robust_fit(x, 0.4 + 0.05 * x + np.random.default_rng(0).normal(0, 0.01, x.size))
+    assert noisy["test_status"] == "ok" and np.isfinite(noisy["t"]) and noisy["message"] == ""
+    rows = [dict(r, passing_time_s=(0.4 + 0.05 * r["complexity"]) * r["duration_s"])
+            for r in _rows(participants=4)]
+    out = analyse(rows)
+    assert out["passing_time_fit"]["test_status"] == "exact_fit"
+    assert out["passing_time_fit"]["t"] is None and out["passing_time_fit"]["ols"]["p"] is None
+    assert any(m.startswith("passing_time_fit: exact_fit: exact fit: no test") for m in out["messages"])
+    json.dumps(out, allow_nan=False)
+    png = plot_fig_5_8(out, tmp_path / "exact.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
