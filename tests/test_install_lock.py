@@ -139,3 +139,16 @@ def test_the_environment_under_test_is_the_test_lock(test_lock):
     assert not extra, f"installed but not in the lock: {sorted(extra)} (make clean; make test)"
     missing = set(test_lock) - set(installed)
     assert not missing, f"locked but not installed: {sorted(missing)}"
+
+
+@pytest.mark.parametrize("path", ["Makefile", "Dockerfile"])
+def test_every_install_path_installs_from_a_lock(path):
+    """make (run, test, install) and the Docker image install the locked files with their hashes,
+    and the project itself without resolving anything."""
+    text = (ROOT / path).read_text()
+    assert "--require-hashes" in text and "requirements/run.txt" in text
+    assert re.search(r"pip install[^\n]*--no-deps[^\n]*-e \.", text), f"{path}: the project is not installed --no-deps"
+    assert not re.search(r"pip install(?![^\n]*(--require-hashes|--no-deps))", text), (
+        f"{path}: a pip install that resolves from the registry")
+    if path == "Makefile":
+        assert "requirements/test.txt" in text
