@@ -88,6 +88,8 @@ class Settings(BaseSettings):
     # Live sandbox (server.sandbox) and its 3D braid views (viser).
     #: Sandbox sessions (browser tabs, each a worker process) that may run at once.
     sandbox_max_sessions: int = Field(8, ge=1, le=256)
+    #: Of those, how many one client (address) may hold, so one visitor cannot fill the sandbox.
+    sandbox_max_sessions_per_client: int = Field(2, ge=1, le=256)
     #: A sandbox session's step-rate budget: it never steps faster (speed "max" runs at it).
     sandbox_max_steps_per_s: float = Field(100.0, gt=0, le=10_000)
     #: How much a sandbox worker process lowers its priority (``nice``; 0 keeps the server's;

@@ -27,6 +27,7 @@ class SandboxRuntime:
     def __init__(self, settings: Any) -> None:
         self.settings = settings
         self.manager = SessionManager(settings.sandbox_max_sessions,
+                                      max_per_client=settings.sandbox_max_sessions_per_client,
                                       max_steps_per_s=settings.sandbox_max_steps_per_s,
                                       nice=settings.sandbox_worker_nice)
         self.bridge: Optional[ViserBridge] = None

@@ -50,6 +50,7 @@ from server import crud
 from server.api.deps import ReadSessionDep, ResearcherDep
 from server.api.methods import AllowAllMethodsRoute
 from server.sandbox import protocol as p
+from server.ratelimit import client_address
 from server.sandbox.manager import SessionLimitReached
 from server.sandbox.outbox import encode_message
 from server.sandbox.proxy import RenderRefused, SandboxUnavailable, SessionProxy
@@ -212,49 +213,59 @@ async def sandbox_socket(websocket: WebSocket) -> None:
         return
     loop = asyncio.get_running_loop()
     wake = asyncio.Event()
-    try:
-        session = await run_in_threadpool(runtime.manager.create)  # starts a worker process
+    try:  # starts a worker process
+        session = await run_in_threadpool(runtime.manager.create, client_address(websocket))
     except SessionLimitReached as error:
-        await websocket.send_text(_dumps(p.ErrorOut(code="session_limit",
-                                                    message=str(error)).model_dump()))
-        await websocket.close(code=1013, reason="the sandbox is full")
+        with contextlib.suppress(WebSocketDisconnect, OSError):  # the client may be gone
+            await websocket.send_text(_dumps(p.ErrorOut(code="session_limit",
+                                                        message=str(error)).model_dump()))
+            await websocket.close(code=1013, reason="the sandbox is full")
         return
-    bridge = runtime.bridge
-    viser_url = bridge.url_for(session.id, websocket.url.hostname) if bridge is not None else None
-    hello = p.HelloOut(session=session.id, viser_url=viser_url, viser_error=runtime.viser_error)
-    await websocket.send_text(_dumps(hello.model_dump()))
-    session.set_page(lambda: loop.call_soon_threadsafe(wake.set))
-    sender = asyncio.create_task(_send_loop(websocket, session, wake))
-    idle_s = float(runtime.settings.sandbox_idle_timeout_s)
+    # From here on the session is this socket's: whatever happens (a client gone before it
+    # reads the hello included), the finally below frees its slot and worker.
+    sender: Optional[asyncio.Task] = None
     try:
-        while True:
-            try:
-                message = await asyncio.wait_for(websocket.receive(), timeout=idle_s)
-            except asyncio.TimeoutError:
-                await _close_idle(websocket, idle_s)
-                break
-            if message["type"] == "websocket.disconnect":
-                break
-            try:
-                parsed = p.parse_client_message(message.get("text"))
-            except p.BadMessage as error:
-                session.put_page(p.ErrorOut(code="bad_message", message=str(error)).model_dump())
-                continue
-            if parsed.type == "cursor":  # the timeline cursor: the server's 3D views only
-                session.set_cursor(parsed.t)
-                continue
-            session.submit(parsed)
-            if sender.done():  # the socket is gone
-                break
-    except WebSocketDisconnect:
-        pass
+        bridge = runtime.bridge
+        viser_url = bridge.url_for(session.id, websocket.url.hostname) if bridge is not None else None
+        hello = p.HelloOut(session=session.id, viser_url=viser_url, viser_error=runtime.viser_error)
+        await websocket.send_text(_dumps(hello.model_dump()))
+        session.set_page(lambda: loop.call_soon_threadsafe(wake.set))
+        sender = asyncio.create_task(_send_loop(websocket, session, wake))
+        await _serve_session(websocket, session, sender, float(runtime.settings.sandbox_idle_timeout_s))
+    except (WebSocketDisconnect, OSError):
+        pass  # the client went away (uvicorn's ClientDisconnected is an OSError)
     finally:
-        sender.cancel()
-        try:
-            await sender
-        except (asyncio.CancelledError, Exception):  # noqa: BLE001 - closing anyway
-            pass
+        if sender is not None:
+            sender.cancel()
+            try:
+                await sender
+            except (asyncio.CancelledError, Exception):  # noqa: BLE001 - closing anyway
+                pass
         await run_in_threadpool(runtime.manager.close, session.id)
+
+
+async def _serve_session(websocket: WebSocket, session: SessionProxy, sender: asyncio.Task,
+                         idle_s: float) -> None:
+    """Hand the page's messages to its session until it leaves, goes idle or its socket dies."""
+    while True:
+        try:
+            message = await asyncio.wait_for(websocket.receive(), timeout=idle_s)
+        except asyncio.TimeoutError:
+            await _close_idle(websocket, idle_s)
+            break
+        if message["type"] == "websocket.disconnect":
+            break
+        try:
+            parsed = p.parse_client_message(message.get("text"))
+        except p.BadMessage as error:
+            session.put_page(p.ErrorOut(code="bad_message", message=str(error)).model_dump())
+            continue
+        if parsed.type == "cursor":  # the timeline cursor: the server's 3D views only
+            session.set_cursor(parsed.t)
+            continue
+        session.submit(parsed)
+        if sender.done():  # the socket is gone
+            break
 
 
 async def _close_idle(websocket: WebSocket, idle_s: float) -> None:
