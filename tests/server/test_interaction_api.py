@@ -235,3 +235,34 @@ def test_floods_are_closed_and_live_trials_are_bounded(app: Any, database: Any) 
         empty = client.post(start)  # nobody took its seat
         assert empty.status_code == 409 and "seats are taken" in empty.json()["detail"]
         assert client.post(start + "?free_seats=true").status_code == 200
+
+
+def test_sockets_that_never_say_hello_are_bounded_per_client(client: Any, admin: Any) -> None:
+    """Sockets waiting for their hello count toward the server's socket cap, and one client
+    may hold only MAX_HELLO_PENDING_PER_CLIENT of them; a hello frees the place."""
+    from contextlib import ExitStack
+
+    from server.api.routes.interaction import MAX_HELLO_PENDING_PER_CLIENT, _hello_gate
+
+    code = _create(admin, seats=1)["code"]
+    grant = _join(client, code)
+    url = f"/api/interaction/{code}/ws"
+    gate = _hello_gate(client.app)
+    with ExitStack() as stack:
+        for _ in range(MAX_HELLO_PENDING_PER_CLIENT):
+            stack.enter_context(client.websocket_connect(url))  # silent: no hello
+        deadline = time.monotonic() + 10
+        while gate.pending("testclient") < MAX_HELLO_PENDING_PER_CLIENT and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert gate.pending("testclient") == gate.pending() == MAX_HELLO_PENDING_PER_CLIENT
+        with client.websocket_connect(url) as refused:
+            message = _until(refused, "error")
+            assert message["code"] == "full" and "your address" in message["message"]
+    deadline = time.monotonic() + 10
+    while gate.pending() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert gate.pending() == 0
+    with client.websocket_connect(url) as ws:
+        ws.send_text(json.dumps({"type": "hello", "secret": grant["secret"]}))
+        assert _until(ws, "welcome")["seat"] == 1
+        assert gate.pending() == 0

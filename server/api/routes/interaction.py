@@ -59,7 +59,9 @@ from server.interaction.design import LIMITS, ConditionError, resolve_conditions
 from server.interaction.manager import Connection, InteractionManager, TrialRefused
 from server.interaction.schemas import (AnalysisBody, AnswersBody, BadMessage, Hello, JoinBody,
                                         Move, Ping, SessionCreate, parse_message)
+from server.ratelimit import client_address
 from server.sandbox.outbox import encode_message
+from server.socket_gate import GateFull, HelloGate
 
 log = logging.getLogger(__name__)
 
@@ -88,6 +90,9 @@ _MISSING = """<!doctype html><html lang="en"><meta charset="utf-8"><title>Not fo
 #: say hello.
 MAX_SOCKETS = 200
 HELLO_TIMEOUT_S = 10.0
+#: Of those, sockets that may wait for their hello at once, all clients and each client.
+MAX_HELLO_PENDING = 50
+MAX_HELLO_PENDING_PER_CLIENT = 8
 #: A socket whose messages the rate limit dropped this many times is closed.
 MAX_DROPPED = 200
 #: Analysis jobs kept (the oldest forgotten).
@@ -188,8 +193,24 @@ async def _send(websocket: WebSocket, message: dict[str, Any]) -> None:
     await websocket.send_text(encode_message(message))
 
 
-def _socket_count(manager: InteractionManager) -> int:
-    return sum(len(s.connections()) for s in manager.sessions.values())
+def _socket_count(manager: InteractionManager, gate: HelloGate) -> int:
+    """Sockets open: attached to a session, or still waiting for their hello."""
+    return sum(len(s.connections()) for s in manager.sessions.values()) + gate.pending()
+
+
+def _hello_gate(app: Any) -> HelloGate:
+    gate = getattr(app.state, "interaction_hello_gate", None)
+    if gate is None:
+        gate = app.state.interaction_hello_gate = HelloGate(MAX_HELLO_PENDING,
+                                                            MAX_HELLO_PENDING_PER_CLIENT)
+    return gate
+
+
+async def _refuse_full(websocket: WebSocket, message: str) -> None:
+    """Say ``full`` with why and close (1013); the client may be gone already."""
+    with contextlib.suppress(WebSocketDisconnect, OSError, RuntimeError):
+        await _send(websocket, {"type": "error", "code": "full", "message": message})
+        await websocket.close(code=1013)
 
 
 async def _authenticate(websocket: WebSocket, code: str, hello: Hello) -> tuple[str, Any]:
@@ -223,19 +244,22 @@ async def interaction_socket(websocket: WebSocket, code: str) -> None:
         await websocket.close(code=1008, reason="cross-origin connections are refused")
         return
     manager = _manager_of(websocket.app)
+    gate = _hello_gate(websocket.app)
     await websocket.accept()
-    if _socket_count(manager) >= MAX_SOCKETS:
-        await _send(websocket, {"type": "error", "code": "full",
-                                "message": "the server has too many interaction pages open"})
-        await websocket.close(code=1013)
+    if _socket_count(manager, gate) >= MAX_SOCKETS:
+        await _refuse_full(websocket, "the server has too many interaction pages open")
         return
     try:
-        text = await asyncio.wait_for(websocket.receive_text(), timeout=HELLO_TIMEOUT_S)
-        hello = parse_message(text)
-        if not isinstance(hello, Hello):
-            raise BadMessage("the first message must be hello")
-        live = await manager.session(code)
-        role, seat = await _authenticate(websocket, code, hello)
+        with gate.waiting(client_address(websocket)):
+            text = await asyncio.wait_for(websocket.receive_text(), timeout=HELLO_TIMEOUT_S)
+            hello = parse_message(text)
+            if not isinstance(hello, Hello):
+                raise BadMessage("the first message must be hello")
+            live = await manager.session(code)
+            role, seat = await _authenticate(websocket, code, hello)
+    except GateFull as error:
+        await _refuse_full(websocket, str(error))
+        return
     except (asyncio.TimeoutError, WebSocketDisconnect):
         with contextlib.suppress(Exception):
             await websocket.close(code=1008, reason="no hello")
@@ -251,9 +275,7 @@ async def interaction_socket(websocket: WebSocket, code: str) -> None:
             await websocket.close(code=1008)
         return
     if role == "researcher" and len(live.researchers) >= LIMITS.max_researcher_sockets:
-        await _send(websocket, {"type": "error", "code": "full",
-                                "message": "too many researcher pages watch this session"})
-        await websocket.close(code=1013)
+        await _refuse_full(websocket, "too many researcher pages watch this session")
         return
     conn = Connection(websocket, role=role, seat=seat["seat"] if seat else None, limits=LIMITS)
     welcome = {"type": "welcome", "role": role, "title": live.title, "seats": live.seats,
