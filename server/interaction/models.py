@@ -33,7 +33,8 @@ __all__ = ["InteractionSession", "InteractionSeat", "InteractionTrial", "Interac
 
 #: A trial's states: not run yet, running, ran to its end, stopped by the researcher (or the
 #: server stopping) before its end.
-TRIAL_STATUSES = ("pending", "running", "done", "stopped")
+#: ``interrupted``: the server stopped (a crash) while the trial ran; closed at the next start.
+TRIAL_STATUSES = ("pending", "running", "done", "stopped", "interrupted")
 
 
 class InteractionSession(Base):
@@ -81,7 +82,8 @@ class InteractionTrial(Base):
     __tablename__ = "interaction_trial"
     __table_args__ = (
         UniqueConstraint("session_id", "number"),
-        CheckConstraint("status IN ('pending', 'running', 'done', 'stopped')", name="status"),
+        CheckConstraint("status IN ('pending', 'running', 'done', 'stopped', 'interrupted')",
+                        name="status"),
     )
 
     id: Mapped[int] = mapped_column(primary_key=True)

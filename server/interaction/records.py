@@ -99,7 +99,7 @@ def analyse_sessions(db: Session, codes: Sequence[str] | None = None, *,
     if codes:
         query = query.where(InteractionSession.code.in_(list(codes)))
     sessions = db.scalars(query).all()
-    statuses = ("done", "stopped") if include_stopped else ("done",)
+    statuses = ("done", "stopped", "interrupted") if include_stopped else ("done",)
     segments, trial_rows, skipped, held_total, states_total = [], [], [], 0, 0
     levels: list[str] = []
     used: dict[int, set[str]] = {}

@@ -203,6 +203,23 @@ def begin_trial(db: Session, trial_id: int) -> None:
     db.commit()
 
 
+def interrupt_running_trials(db: Session) -> list[dict[str, Any]]:
+    """Close every trial left ``running`` by a server that stopped without ending it (a crash,
+    a kill -9) as ``interrupted``: its recorded rows are kept, ``last_step`` is the last step
+    stored, and it can be run again (which replaces the recording, as for a stopped trial).
+    Call at start-up, before any trial runs. Returns ``[{session, trial, last_step}]``."""
+    closed = []
+    for trial in db.scalars(select(InteractionTrial).where(InteractionTrial.status == "running")):
+        last = db.scalar(select(func.max(InteractionState.step))
+                         .where(InteractionState.trial_id == trial.id))
+        trial.status, trial.ended_at, trial.last_step = "interrupted", utcnow(), last
+        code = db.scalar(select(InteractionSession.code)
+                         .where(InteractionSession.id == trial.session_id))
+        closed.append({"session": code, "trial": trial.number, "last_step": last})
+    db.commit()
+    return closed
+
+
 def finish_trial(db: Session, trial_id: int, *, status: str, last_step: int,
                  events: Mapping[str, Any], timing: Mapping[str, Any]) -> None:
     trial = db.get(InteractionTrial, trial_id)
@@ -260,7 +277,7 @@ def store_answers(db: Session, seat: InteractionSeat, number: int,
             item or a rating outside 1-5.
     """
     trial = get_trial(db, seat.session_id, number)
-    if trial.status not in ("done", "stopped"):
+    if trial.status not in ("done", "stopped", "interrupted"):
         raise Conflict(f"trial {number} has not ended yet")
     unknown = sorted(set(ratings) - set(LIKERT_ITEMS))
     if unknown:

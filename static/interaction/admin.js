@@ -98,6 +98,10 @@ function drawDetail(d) {
     class: [filled.has(n) && "joined", d.connected.includes(n) && "connected"].filter(Boolean).join(" "), dataset: { seat: n },
   }, node("span", { class: "dot" }), `H${n}`, node("br"),
   node("small", { class: "muted" }, !filled.has(n) ? "free" : d.connected.includes(n) ? "connected" : "away"))));
+  const interrupted = d.trials.filter((t) => t.status === "interrupted").map((t) => t.number);
+  $("s-interrupted").hidden = interrupted.length === 0;
+  $("s-interrupted").textContent = interrupted.length === 0 ? "" :
+    `Trial${interrupted.length > 1 ? "s" : ""} ${interrupted.join(", ")} ${interrupted.length > 1 ? "were" : "was"} interrupted: ${INTERRUPTED}`;
   $("trials-body").replaceChildren(...d.trials.map((t) => {
     const r = t.recording;
     const rec = r.steps ? node("span", { class: r.complete ? "ok" : "bad" },
@@ -109,13 +113,13 @@ function drawDetail(d) {
       const free = d.seats - d.filled.length;
       const path = `/api/admin/interaction/sessions/${d.code}/trials/${t.number}/start${free ? "?free_seats=true" : ""}`;
       actions.append(node("button", { class: "primary", dataset: { start: t.number }, onclick: () => act(path) },
-        `${t.status === "stopped" ? "Run again" : "Start"}${free ? ` (${free} free seat${free > 1 ? "s" : ""} held)` : ""}`));
+        `${t.status === "stopped" || t.status === "interrupted" ? "Run again" : "Start"}${free ? ` (${free} free seat${free > 1 ? "s" : ""} held)` : ""}`));
     }
     if (r.steps) actions.append(" ", node("a", { href: `/api/admin/interaction/sessions/${d.code}/trials/${t.number}/tracks.csv` }, "tracks.csv"));
     return node("tr", { dataset: { trial: t.number, status: t.status } },
       node("td", {}, String(t.number)),
       node("td", {}, t.teleoperated ? `${t.condition} (teleoperated)` : `${t.condition} (${t.planner})`),
-      node("td", {}, t.status),
+      node("td", { title: t.status === "interrupted" ? INTERRUPTED : "" }, t.status === "interrupted" ? "interrupted ⚠" : t.status),
       node("td", {}, rec),
       node("td", {}, r.steps ? String(r.held) : "–"),
       node("td", {}, t.timing && t.timing.steps_per_s ? `${t.timing.steps_per_s.toFixed(2)} (step ${t.timing.step_ms_median} ms)` : "–"),
@@ -123,6 +127,8 @@ function drawDetail(d) {
       actions);
   }));
 }
+
+const INTERRUPTED = "The server stopped while this trial ran (a crash or a kill). Its recording up to that moment is kept (and flagged by this status); Run again replaces it.";
 
 async function act(path) {
   try { await api(path, { method: "POST" }); await refresh(); } catch (error) { flash(errorText(error), true); }

@@ -266,3 +266,38 @@ def test_sockets_that_never_say_hello_are_bounded_per_client(client: Any, admin:
         ws.send_text(json.dumps({"type": "hello", "secret": grant["secret"]}))
         assert _until(ws, "welcome")["seat"] == 1
         assert gate.pending() == 0
+
+
+def test_a_trial_left_running_by_a_crash_is_interrupted_at_the_next_start(
+        client: Any, admin: Any, database: Any, settings: Any) -> None:
+    """A server killed mid-trial leaves it ``running`` in the database. The next start closes
+    it as ``interrupted`` with its rows kept; the researcher sees so and can run it again."""
+    from fastapi.testclient import TestClient
+    from sqlalchemy import select
+
+    from server.app import create_app
+    from server.interaction import store
+    from server.interaction.models import InteractionState, InteractionTrial
+
+    code = _create(admin, seats=1)["code"]
+    with database.session() as session:  # what a kill -9 nine steps into trial 1 leaves
+        trial = session.scalars(select(InteractionTrial).where(InteractionTrial.number == 1)).one()
+        store.begin_trial(session, trial.id)
+        store.insert_states(session, [dict(trial_id=trial.id, step=k, disc=d, x=0.0, y=0.0, vx=0.0,
+                                           vy=0.0, station=-1, held=False)
+                                      for k in range(10) for d in (0, 1)])
+    restarted = create_app(settings)
+    try:
+        with TestClient(restarted) as again:
+            login_again = again.post("/api/auth/login", json={"username": USER, "password": PASSWORD})
+            again.headers[auth.CSRF_HEADER] = login_again.json()["csrf_token"]
+            state = again.get(f"/api/admin/interaction/sessions/{code}").json()
+            first = state["trials"][0]
+            assert first["status"] == "interrupted"
+            assert first["recording"]["stored"] == 20 and first["recording"]["steps"] == 10
+            assert first["recording"]["complete"]
+            started = again.post(f"/api/admin/interaction/sessions/{code}/trials/1/start?free_seats=true")
+            assert started.status_code == 200, started.text
+            again.post(f"/api/admin/interaction/sessions/{code}/stop")
+    finally:
+        restarted.state.db.dispose()

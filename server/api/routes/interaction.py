@@ -71,6 +71,7 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     """The interaction manager lives as long as the app; its end stops running trials (their
     recordings kept) and closes the pages."""
     manager = _manager_of(app)
+    await asyncio.get_running_loop().run_in_executor(None, _close_interrupted_trials, app.state.db)
     try:
         yield
     finally:
@@ -79,6 +80,17 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
         pool = getattr(app.state, "interaction_analysis_pool", None)
         if pool is not None:
             pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _close_interrupted_trials(db: Any) -> None:
+    """Trials still ``running`` in the database at start-up ran on a server that died: close
+    them as ``interrupted`` (rows kept) so the researcher can see and rerun them."""
+    with db.session() as session:
+        closed = store.interrupt_running_trials(session)
+    for entry in closed:
+        log.warning("interaction session %s, trial %s: interrupted by a server stop at step %s "
+                    "(its recording is kept; the researcher page can run it again)",
+                    entry["session"], entry["trial"], entry["last_step"])
 
 
 router = APIRouter(tags=["interaction"], lifespan=_lifespan, route_class=AllowAllMethodsRoute)
@@ -229,7 +241,7 @@ async def _authenticate(websocket: WebSocket, code: str, hello: Hello) -> tuple[
             answered = store.answered_trials(session, seat.id)
             numbers = {t.id: t.number for t in store.trials_of(session, seat.session_id)}
             ended = [t.number for t in store.trials_of(session, seat.session_id)
-                     if t.status in ("done", "stopped")]
+                     if t.status in ("done", "stopped", "interrupted")]
             return "participant", {"seat": seat.seat, "helmet": seat.helmet,
                                    "answered": sorted(numbers[i] for i in answered if i in numbers),
                                    "ended": ended}
