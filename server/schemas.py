@@ -24,7 +24,7 @@ _PLATFORM_ID = r"^[A-Za-z0-9_-]{1,64}$"
 _EPOCH_MS_MAX = 1e14
 
 
-def _integral(value: Any) -> Any:
+def json_integral(value: Any) -> Any:
     """JSON has one number type: ``27.0`` is the integer 27 (as in JSON Schema); ``27.5``,
     ``"27"`` and ``true`` stay refused by the strict check that follows."""
     if isinstance(value, float) and value.is_integer() and abs(value) < 2**53:
@@ -33,7 +33,7 @@ def _integral(value: Any) -> Any:
 
 
 #: A JSON integer (strict: no strings, no booleans, no fractions; ``3.0`` is 3).
-JsonInt = Annotated[int, BeforeValidator(_integral)]
+JsonInt = Annotated[int, BeforeValidator(json_integral)]
 
 
 class _Request(BaseModel):
@@ -437,7 +437,7 @@ def _optional_int(low: int, high: int) -> Any:
     in the JSON schema (a ``Field(ge=...)`` beside ``Optional[JsonInt]`` writes them as
     ``ge``/``le``, which JSON Schema does not know)."""
     return Annotated[Optional[Annotated[int, Field(strict=True, ge=low, le=high)]],
-                     BeforeValidator(_integral)]
+                     BeforeValidator(json_integral)]
 
 
 class TextsUpdate(_Request):
@@ -510,8 +510,8 @@ class SettingsUpdate(_Request):
     counterbalancing: Literal["shuffle", "latin_square", "subsets"] = None  # type: ignore[assignment]
     subset_count: _optional_int(2, 50) = None
     catch_max_failures: _optional_int(0, 50) = None
-    min_accuracy: Optional[Annotated[float, Field(ge=0, le=1)]] = None
-    max_dropped_fraction: Optional[Annotated[float, Field(ge=0, le=1)]] = None
+    min_accuracy: Optional[Annotated[float, Field(strict=True, ge=0, le=1)]] = None
+    max_dropped_fraction: Optional[Annotated[float, Field(strict=True, ge=0, le=1)]] = None
     max_rewatches: _optional_int(0, 10_000) = None
     withdrawal_policy: Literal["delete", "flag"] = None  # type: ignore[assignment]
     include_rewatched: bool = Field(None, strict=True)  # type: ignore[assignment]

@@ -7,10 +7,11 @@ import json
 import math
 from typing import Annotated, Any, Literal, Optional
 
-from pydantic import (BaseModel, ConfigDict, Field, StringConstraints, ValidationError,
-                      field_validator)
+from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, StringConstraints,
+                      ValidationError, field_validator)
 
 from server.interaction.design import DEFAULT_TRIAL_SECONDS, LIMITS, condition_names
+from server.schemas import JsonInt, json_integral
 from studies.lab_study.protocol import LIKERT_ITEMS
 
 __all__ = ["SessionCreate", "JoinBody", "AnswersBody", "AnalysisBody", "BadMessage",
@@ -19,6 +20,9 @@ __all__ = ["SessionCreate", "JoinBody", "AnswersBody", "AnalysisBody", "BadMessa
 ConditionName = Literal[condition_names()]  # type: ignore[valid-type]  (the registry's, at import)
 Item = Annotated[str, StringConstraints(min_length=1, max_length=32)]
 Code = Annotated[str, StringConstraints(min_length=1, max_length=32)]
+#: A Likert rating: a strict JSON integer 1..5 (``3.0`` is 3), the bounds kept in the JSON schema
+#: (a Field beside :data:`JsonInt` inside a container writes them as unknown ``ge``/``le``).
+Rating = Annotated[Annotated[int, Field(strict=True, ge=1, le=5)], BeforeValidator(json_integral)]
 
 
 class SessionCreate(BaseModel):
@@ -27,8 +31,8 @@ class SessionCreate(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     title: Annotated[str, StringConstraints(min_length=1, max_length=200)] = "Lab study session"
-    seats: int = Field(3, ge=1, le=LIMITS.max_seats)
-    trial_seconds: float = Field(DEFAULT_TRIAL_SECONDS, ge=LIMITS.min_trial_s,
+    seats: JsonInt = Field(3, strict=True, ge=1, le=LIMITS.max_seats)
+    trial_seconds: float = Field(DEFAULT_TRIAL_SECONDS, strict=True, ge=LIMITS.min_trial_s,
                                  le=LIMITS.max_trial_s)
     conditions: Optional[list[ConditionName]] = Field(
         None, min_length=1, max_length=LIMITS.max_conditions,
@@ -56,8 +60,8 @@ class AnswersBody(BaseModel):
     """A participant's Likert ratings (1 negative .. 5 positive) of one trial."""
 
     model_config = ConfigDict(extra="forbid")
-    trial: int = Field(..., ge=1, le=LIMITS.max_conditions)
-    ratings: dict[Item, Annotated[int, Field(ge=1, le=5)]] = Field(
+    trial: JsonInt = Field(..., strict=True, ge=1, le=LIMITS.max_conditions)
+    ratings: dict[Item, Rating] = Field(
         ..., min_length=1, max_length=len(LIKERT_ITEMS))
 
 
@@ -66,7 +70,7 @@ class AnalysisBody(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     codes: Optional[list[Code]] = Field(None, max_length=LIMITS.max_sessions)
-    include_stopped: bool = False
+    include_stopped: bool = Field(False, strict=True)
 
 
 class BadMessage(ValueError):
@@ -89,9 +93,9 @@ class Move(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     type: Literal["move"]
-    vx: float = Field(..., ge=-10, le=10)
-    vy: float = Field(..., ge=-10, le=10)
-    seq: int = Field(0, ge=0, le=2 ** 53)
+    vx: float = Field(..., strict=True, ge=-10, le=10)
+    vy: float = Field(..., strict=True, ge=-10, le=10)
+    seq: JsonInt = Field(0, strict=True, ge=0, le=2 ** 53)
 
 
 class Ping(BaseModel):
@@ -99,7 +103,7 @@ class Ping(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     type: Literal["ping"]
-    t: float = 0.0
+    t: float = Field(0.0, strict=True, allow_inf_nan=False)
 
 
 _KINDS: dict[str, type[BaseModel]] = {"hello": Hello, "move": Move, "ping": Ping}
