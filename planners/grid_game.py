@@ -8,12 +8,20 @@ opposite side; the tiles along the two sides are drawn uniformly at random (the 
 the same or on neighbouring tiles (two goals on neighbouring tiles deadlock by the rule below:
 the second agent could never step next to the first, who stays at its goal).
 
-Rounds are simultaneous. An agent's actions are the 8 neighbouring tiles (straight and diagonal)
-and staying. **Collision check** (shared by both planners, :func:`collision_free_moves`): a move
-must stay on the grid, and its target tile must not be a tile occupied by another agent nor a
-tile adjacent (8-neighbourhood) to one; staying is always allowed. Since every agent moves at
-most one tile, two agents can then never land on one tile or swap tiles in the same round.
-Agents at their goals stay there (and keep occupying their tile) until the game ends.
+Rounds are simultaneous. **Action sets** (:data:`ACTION_SETS`):
+
+* ``"thesis"`` (the default, section 3.4.1: an action "corresponds to a neighboring, unoccupied
+  square"): the 8 neighbouring tiles (straight and diagonal) that pass the collision check; an
+  agent stays on its tile only when none of them does (it has nothing else to do).
+* ``"stay"`` (a NAMED VARIANT, ours, the rule of earlier versions): staying is always allowed
+  besides the free neighbouring tiles. Two agents that meet head-on then freeze GREEDY for
+  ever (every forward tile is forbidden and staying beats a sideways step on distance).
+
+**Collision check** (shared by both planners, :func:`collision_free_moves`): a move must stay on
+the grid, and its target tile must not be a tile occupied by another agent nor a tile adjacent
+(8-neighbourhood) to one. Since every agent moves at most one tile, two agents can then never
+land on one tile or swap tiles in the same round. Agents at their goals stay there (and keep
+occupying their tile) until the game ends.
 
 * **GREEDY** (Algorithm 3): among the collision-free actions, the one of least efficiency cost
   ``E`` (the length of the shortest path from the target tile to the goal: the Chebyshev
@@ -36,8 +44,13 @@ Entropy is recorded for every agent and round with SCN's inference for both plan
 3.4.2: "we computed what their belief would be if they had access to the inference mechanism
 of SCN agents"): after each round, from each agent's perspective, on the current state with the
 displacements just made as velocities; 0 for an agent at its goal or with no agent ahead (its
-only strategy is then the trivial braid). A game that is not over after ``max_rounds`` rounds is
-a deadlock (the thesis discards those).
+only strategy is then the trivial braid).
+
+**Outcomes** (:meth:`GameRecord.outcome`): a game is *completed* when every agent is at its goal
+within ``max_rounds`` rounds; an unfinished game is a *deadlock* when no agent moved during its
+last :data:`FROZEN_ROUNDS` rounds (with the thesis' actions a round without a move means no agent
+had a free square, so the state never changes again), otherwise a *livelock* (agents keep
+moving without all arriving). The thesis discards deadlocks and does not define livelocks.
 """
 
 from __future__ import annotations
@@ -51,6 +64,8 @@ from planners.topology.inference import DEFAULT_SWAP_EPS, analytic_belief
 from planners.topology.strategies import DEFAULT_K
 
 __all__ = [
+    "ACTION_SETS",
+    "FROZEN_ROUNDS",
     "GRID_SIZE",
     "GameRecord",
     "GridScenario",
@@ -70,6 +85,11 @@ SIDE_OF_AGENT = (0, 1, 2, 3)
 SIDE_NORMALS = np.array([[0, 1], [1, 0], [0, -1], [-1, 0]])
 #: The 9 actions: stay, then the 8 neighbouring tiles, ``(9, 2)`` int displacements.
 MOVES = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [-1, 1], [-1, 0], [-1, -1], [0, -1], [1, -1]])
+#: The action sets: ``"thesis"`` (default: stay only when no neighbouring square is free) and the
+#: named variant ``"stay"`` (ours: staying always allowed).
+ACTION_SETS = ("thesis", "stay")
+#: An unfinished game whose last this many rounds moved no agent is a deadlock (else a livelock).
+FROZEN_ROUNDS = 10
 #: The planners of the game.
 PLANNERS = ("scn", "greedy")
 #: lambda of eq. 3.22 in the thesis' game (section 3.4.2).
@@ -130,13 +150,17 @@ def sample_grid_scenario(n: int, rng: np.random.Generator, *, size: int = GRID_S
     raise ValueError(f"no valid scenario of {n} agents on a {size} x {size} grid")
 
 
-def collision_free_moves(positions: np.ndarray, size: int) -> np.ndarray:
+def collision_free_moves(positions: np.ndarray, size: int, actions: str = "thesis") -> np.ndarray:
     """The shared collision check: ``(n, 9)`` bool, which of :data:`MOVES` each agent may take.
 
     Args:
         positions: ``(n, 2)`` int tiles of all agents (the state at the start of the round).
         size: tiles per side.
+        actions: one of :data:`ACTION_SETS`; ``"thesis"``: staying (column 0) only for an agent
+            with no free neighbouring tile; ``"stay"``: staying always allowed.
     """
+    if actions not in ACTION_SETS:
+        raise ValueError(f"unknown action set {actions!r}; use one of {ACTION_SETS}")
     n = positions.shape[0]
     targets = positions[:, None, :] + MOVES[None, :, :]  # (n, 9, 2)
     on_grid = ((targets >= 0) & (targets < size)).all(axis=2)
@@ -144,7 +168,7 @@ def collision_free_moves(positions: np.ndarray, size: int) -> np.ndarray:
     others = ~np.eye(n, dtype=bool)[:, None, :]
     near = ((cheb <= 1) & others).any(axis=2)
     ok = on_grid & ~near
-    ok[:, 0] = True
+    ok[:, 0] = True if actions == "stay" else ~ok[:, 1:].any(axis=1)
     return ok
 
 
@@ -159,7 +183,7 @@ class GameRecord:
         distance: ``(R + 1, n)`` Chebyshev distance to goal after each round, tiles.
         arrival: ``(n,)`` round at which each agent reached its goal (``-1``: never).
         free: ``(n,)`` first round after which no travelling agent was ahead (``-1``: never).
-        deadlock: the game was not over after ``max_rounds`` rounds.
+        finished: every agent reached its goal within ``max_rounds`` rounds.
         collisions: number of rounds with two agents on one tile or swapping tiles (0 by
             construction of the collision check; recorded as a check).
     """
@@ -170,12 +194,21 @@ class GameRecord:
     distance: np.ndarray
     arrival: np.ndarray
     free: np.ndarray
-    deadlock: bool
+    finished: bool
     collisions: int
 
     @property
     def rounds(self) -> int:
         return int(self.positions.shape[0] - 1)
+
+    @property
+    def outcome(self) -> str:
+        """``"completed"``, ``"deadlock"`` (unfinished, no agent moved in the last
+        :data:`FROZEN_ROUNDS` rounds) or ``"livelock"`` (unfinished, some agent still moving)."""
+        if self.finished:
+            return "completed"
+        tail = self.positions[-(FROZEN_ROUNDS + 1):]
+        return "deadlock" if bool((tail == tail[-1]).all()) else "livelock"
 
     @property
     def progress(self) -> np.ndarray:
@@ -214,7 +247,7 @@ def _entropies(scenario, positions, velocities, arrived, k, eps) -> np.ndarray:
 
 def play_game(scenario: GridScenario, planner: str, rng: np.random.Generator, *,
               lam: float = GAME_LAMBDA, k: int = DEFAULT_K, eps: float = DEFAULT_SWAP_EPS,
-              max_rounds: int = 40) -> GameRecord:
+              max_rounds: int = 40, actions: str = "thesis") -> GameRecord:
     """Play one game with every agent running ``planner`` (``"scn"`` or ``"greedy"``).
 
     Args:
@@ -224,7 +257,9 @@ def play_game(scenario: GridScenario, planner: str, rng: np.random.Generator, *,
         lam: eq. 3.22's weight of efficiency (SCN; the thesis: 0.2).
         k: Yen paths per final permutation (the thesis: 3).
         eps: eq. 3.19's epsilon, tiles (it cancels in eq. 3.18: no effect).
-        max_rounds: a game still running after this many rounds is a deadlock.
+        max_rounds: a game still running after this many rounds is unfinished (a deadlock or
+            a livelock, :meth:`GameRecord.outcome`).
+        actions: one of :data:`ACTION_SETS` (default ``"thesis"``; ``"stay"`` a named variant).
     """
     if planner not in PLANNERS:
         raise ValueError(f"unknown game planner {planner!r}; use one of {PLANNERS}")
@@ -243,7 +278,7 @@ def play_game(scenario: GridScenario, planner: str, rng: np.random.Generator, *,
     for rnd in range(1, max_rounds + 1):
         if arrived.all():
             break
-        ok = collision_free_moves(pos, scenario.size)
+        ok = collision_free_moves(pos, scenario.size, actions)
         targets = pos[:, None, :] + MOVES[None, :, :]
         eff = np.abs(targets - goals[:, None, :]).max(axis=2).astype(float)  # (n, 9)
         ahead = _ahead(pos, scenario.headings, ~arrived)
@@ -252,7 +287,7 @@ def play_game(scenario: GridScenario, planner: str, rng: np.random.Generator, *,
             if arrived[i]:
                 continue
             cost = eff[i].copy()
-            if planner == "scn" and ahead[i].any():
+            if planner == "scn" and ahead[i].any() and ok[i].sum() > 1:
                 parts, belief = _belief(scenario, pos, i, ahead[i], k, eps)
                 hyp_pos = np.repeat(pos[parts][None].astype(float), MOVES.shape[0], axis=0)
                 hyp_vel = np.repeat(vel[parts][None].astype(float), MOVES.shape[0], axis=0)
@@ -281,4 +316,4 @@ def play_game(scenario: GridScenario, planner: str, rng: np.random.Generator, *,
     distance = np.abs(positions - goals[None]).max(axis=2)
     return GameRecord(planner=planner, positions=positions, entropy=np.stack(entropy),
                       distance=distance, arrival=arrival, free=free,
-                      deadlock=not bool(arrived.all()), collisions=collisions)
+                      finished=bool(arrived.all()), collisions=collisions)

@@ -5,8 +5,13 @@ times (Fig. 4.5) and entropy comparisons (Fig. 4.6) with paired t-tests and writ
 ``results.json`` and the two figures.
 
 ``scn-games`` runs the section 3.4.2 study (SCN vs GREEDY in the 6 x 6 grid game), prints the
-table (entropy, progress, time to destination, time to get free, with paired t-tests) and the
-thesis' claims, and writes ``results.json`` and Figs. 3.11-3.13 (PNG, SVG) into ``--out``.
+completion, deadlock and livelock rates, the table (entropy, progress, time to destination, time
+to get free, with paired t-tests; over the games both completed, the thesis', and over all
+games) and the thesis' claims, and writes ``results.json`` and Figs. 3.11-3.13 (PNG, SVG) into
+``--out``. ``--actions`` picks the game's action set: ``thesis`` (stay only when no neighbouring
+square is free), the named variant ``stay`` (ours: staying always allowed), or ``both``
+(default): the thesis' game into ``--out``, the variant into ``--out/stay``, and both side by
+side (``scn_games_actions_n{N}``, ``actions.txt``).
 """
 
 from __future__ import annotations
@@ -49,6 +54,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     games.add_argument("--quick", action="store_true", help="6 games per size: a smoke run")
     games.add_argument("--lam", type=fraction, default=0.2, metavar="L",
                        help="SCN's lambda of eq. 3.22 (default 0.2, as the thesis)")
+    games.add_argument("--actions", choices=("thesis", "stay", "both"), default="both",
+                       help="the game's action set: thesis (stay only when no neighbouring square "
+                            "is free, section 3.4.1), stay (NAMED VARIANT, ours: staying always "
+                            "allowed) or both, side by side (default)")
     _backend(games)
     games.set_defaults(func=handle_games)
 
@@ -80,13 +89,26 @@ def _print_files(files) -> None:
 
 def handle_games(args: argparse.Namespace) -> int:
     """Run the games study; print the report and the files written."""
-    from studies.scn import format_games_report, run_games_study
+    from studies.scn import format_action_sets, format_games_report, run_games_study
+    from studies.scn.figures import plot_action_sets
 
-    results = run_games_study(games=args.games, agents=args.agents, seed=args.seed, out=args.out,
-                              quick=args.quick, workers=args.workers, ray=args.ray,
-                              progress=not args.no_progress, lam=args.lam)
-    print(format_games_report(results))
-    _print_files(results.files)
+    sets = ("thesis", "stay") if args.actions == "both" else (args.actions,)
+    runs, files = {}, []
+    for actions in sets:
+        out = args.out / "stay" if args.actions == "both" and actions == "stay" else args.out
+        runs[actions] = run_games_study(
+            games=args.games, agents=args.agents, seed=args.seed, out=out, quick=args.quick,
+            workers=args.workers, ray=args.ray, progress=not args.no_progress, lam=args.lam,
+            actions=actions)
+        print(format_games_report(runs[actions]))
+        print()
+        files += runs[actions].files
+    if len(runs) > 1:
+        text = format_action_sets(runs)
+        print(text)
+        (args.out / "actions.txt").write_text(text + "\n")
+        files += [str(args.out / "actions.txt")] + [str(p) for p in plot_action_sets(runs, args.out)]
+    _print_files(files)
     return 0
 
 

@@ -3,7 +3,9 @@
 * Figs. 3.11 / 3.12 (``scn_games_n{N}``): entropy per round and progress per round, SCN (red) vs
   GREEDY (blue), with the per-round paired t-test marks ``*``/``**``/``***`` above the rounds.
 * Fig. 3.13 (``scn_games_times``): mean time to destination and time to get free per ``n``,
-  error bars from the 25th to the 75th percentile, marks of the paired t-tests.
+  error bars from the 25th to the 75th percentile, marks of the paired t-tests. Both figures
+  have a row per paired analysis (games both completed, the thesis'; all games).
+* ``scn_games_actions_n{N}``: Figs. 3.11-3.13 of every action set side by side.
 * Figs. 4.5 / 4.6 (``scn_crowd_time``, ``scn_crowd_entropy``): see :func:`plot_crowd`.
 """
 
@@ -13,9 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from studies.scn.records import GamesResults
+from typing import Mapping
 
-__all__ = ["plot_games"]
+from studies.scn.records import ANALYSES, GamesResults
+
+__all__ = ["plot_action_sets", "plot_games"]
 
 COLOURS = {"scn": "#d62728", "greedy": "#1f77b4"}
 LABELS = {"scn": "SCN", "greedy": "GREEDY"}
@@ -37,9 +41,9 @@ def _save(fig, stem: Path) -> list[Path]:
     return paths
 
 
-def _profile(ax, cell, which: str, ylabel: str) -> None:
-    profile = getattr(cell, f"{which}_profile")
-    tests = getattr(cell, f"{which}_tests")
+def _profile(ax, analysis, which: str, ylabel: str) -> None:
+    profile = getattr(analysis, f"{which}_profile")
+    tests = getattr(analysis, f"{which}_tests")
     first = 0 if which == "entropy" else 1
     top = 0.0
     for planner in ("greedy", "scn"):
@@ -56,41 +60,75 @@ def _profile(ax, cell, which: str, ylabel: str) -> None:
     ax.legend()
 
 
+def _times(ax, analysis, title: str) -> None:
+    """Fig. 3.13's bars: time to destination and to get free, 25-75 percentile error bars."""
+    for j, key in enumerate(("time", "free")):
+        spreads = getattr(analysis, f"{key}_spread")
+        for i, planner in enumerate(("scn", "greedy")):
+            s = spreads[planner]
+            if s.mean is None:
+                continue
+            x = 3 * j + i
+            ax.bar(x, s.mean, color=COLOURS[planner], label=LABELS[planner] if j == 0 else None)
+            ax.errorbar(x, s.mean, yerr=[[max(0.0, s.mean - s.p25)], [max(0.0, s.p75 - s.mean)]],
+                        color="k", capsize=3)
+        top = max((spreads[p].p75 or 0) for p in spreads)
+        ax.text(3 * j + 0.5, top * 1.05, getattr(analysis, key).stars, ha="center")
+    ax.set_xticks([0.5, 3.5], ["time to\ndestination", "time to\nget free"])
+    ax.set_ylabel("rounds")
+    ax.set_title(title, fontsize=9)
+    ax.legend()
+
+
+SAMPLE_TITLES = {"completed": "games both completed (thesis)", "all": "all games (unfinished censored)"}
+
+
 def plot_games(results: GamesResults, out: Path) -> list[Path]:
-    """Write Figs. 3.11-3.13 of the games study into ``out``; returns the paths."""
+    """Write Figs. 3.11-3.13 of the games study into ``out``, one row per paired analysis
+    (the thesis': completed games; and all games); returns the paths."""
     plt = _pyplot()
     paths: list[Path] = []
+    actions = results.config.actions
     for n, cell in results.cells.items():
-        fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
-        _profile(axes[0], cell, "entropy", "mean entropy per agent, bits")
-        _profile(axes[1], cell, "progress", "mean progress per agent, tiles/round")
-        fig.suptitle(f"SCN vs GREEDY, {n} agents, {cell.pairs} paired games "
+        fig, axes = plt.subplots(len(ANALYSES), 2, figsize=(10, 3.8 * len(ANALYSES)), squeeze=False)
+        for row, sample in zip(axes, ANALYSES):
+            analysis = cell.analyses[sample]
+            _profile(row[0], analysis, "entropy", "mean entropy per agent, bits")
+            _profile(row[1], analysis, "progress", "mean progress per agent, tiles/round")
+            row[0].set_title(f"{SAMPLE_TITLES[sample]}, {analysis.pairs} games", fontsize=9)
+        fig.suptitle(f"SCN vs GREEDY, {n} agents, actions '{actions}' "
                      f"(lambda = {results.config.lam}, K = {results.config.k})")
         paths += _save(fig, Path(out) / f"scn_games_n{n}")
         plt.close(fig)
-    fig, axes = plt.subplots(1, len(results.cells), figsize=(4.5 * len(results.cells), 3.8),
-                             squeeze=False)
-    for ax, (n, cell) in zip(axes[0], results.cells.items()):
-        for j, (key, label) in enumerate((("time", "time to destination"),
-                                          ("free", "time to get free"))):
-            spreads = getattr(cell, f"{key}_spread")
-            for i, planner in enumerate(("scn", "greedy")):
-                s = spreads[planner]
-                if s.mean is None:
-                    continue
-                x = 3 * j + i
-                ax.bar(x, s.mean, color=COLOURS[planner], label=LABELS[planner] if j == 0 else None)
-                ax.errorbar(x, s.mean, yerr=[[max(0.0, s.mean - s.p25)], [max(0.0, s.p75 - s.mean)]], color="k",
-                            capsize=3)
-            test = getattr(cell, key)
-            top = max((spreads[p].p75 or 0) for p in spreads)
-            ax.text(3 * j + 0.5, top * 1.05, test.stars, ha="center")
-        ax.set_xticks([0.5, 3.5], ["time to\ndestination", "time to\nget free"])
-        ax.set_ylabel("rounds")
-        ax.set_title(f"{n} agents ({cell.pairs} games)")
-        ax.legend()
+    fig, axes = plt.subplots(len(ANALYSES), len(results.cells),
+                             figsize=(4.5 * len(results.cells), 3.8 * len(ANALYSES)), squeeze=False)
+    for j, (n, cell) in enumerate(results.cells.items()):
+        for i, sample in enumerate(ANALYSES):
+            a = cell.analyses[sample]
+            _times(axes[i][j], a, f"{n} agents, {SAMPLE_TITLES[sample]} ({a.pairs})")
+    fig.suptitle(f"actions '{actions}'")
     paths += _save(fig, Path(out) / "scn_games_times")
     plt.close(fig)
+    return paths
+
+
+def plot_action_sets(runs: Mapping[str, GamesResults], out: Path) -> list[Path]:
+    """Figs. 3.11-3.13 of every action set side by side (the thesis' analysis): per ``n`` one
+    figure, a row per action set, columns entropy, progress, times; returns the paths."""
+    plt = _pyplot()
+    paths: list[Path] = []
+    first = next(iter(runs.values()))
+    for n in first.cells:
+        fig, axes = plt.subplots(len(runs), 3, figsize=(15, 3.8 * len(runs)), squeeze=False)
+        for row, (actions, res) in zip(axes, runs.items()):
+            a = res.cells[n].completed
+            _profile(row[0], a, "entropy", "mean entropy per agent, bits")
+            _profile(row[1], a, "progress", "mean progress per agent, tiles/round")
+            _times(row[2], a, f"actions '{actions}': {a.pairs} games both completed")
+            row[0].set_title(f"actions '{actions}'", fontsize=9)
+        fig.suptitle(f"Figs. 3.11-3.13, {n} agents, by action set (lambda = {first.config.lam})")
+        paths += _save(fig, Path(out) / f"scn_games_actions_n{n}")
+        plt.close(fig)
     return paths
 
 

@@ -10,7 +10,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any, Mapping
 
-__all__ = ["Claim", "GameCell", "GamesConfig", "GamesResults", "PairedTest", "RoundTest",
+__all__ = ["ANALYSES", "Claim", "GameAnalysis", "GameCell", "GamesConfig", "GamesResults", "PairedTest", "RoundTest",
            "Spread", "stars"]
 
 
@@ -106,17 +106,23 @@ class Claim:
         return cls(**d)
 
 
+#: The two paired analyses of the games study: over the games both planners completed (the
+#: thesis': unfinished games discarded), and over all games with unfinished agents censored.
+ANALYSES = ("completed", "all")
+
+
 @dataclass(frozen=True)
-class GameCell:
-    """The section 3.4 study at one number of agents ``n``: SCN (``a``) vs GREEDY (``b``).
+class GameAnalysis:
+    """One paired analysis of the section 3.4 study at one ``n``: SCN (``a``) vs GREEDY (``b``).
 
     Attributes:
-        n: agents per game.
-        games: games drawn; ``deadlocks``: per planner, games not over after ``max_rounds``
-            (discarded, as in the thesis); ``pairs``: games both planners finished (the paired
-            sample of every test).
-        collisions: per planner, rounds with two agents on a tile or swapping (0 expected).
-        entropy_profile, progress_profile: per planner, the mean over paired games of the mean
+        sample: ``"completed"`` (the thesis': the games both planners completed; unfinished
+            ones discarded) or ``"all"`` (every game; an agent that never arrives counts
+            ``max_rounds`` as its time to destination, one never free ``max_rounds`` as its time
+            to get free, and its progress per round is the distance it gained over
+            ``max_rounds``).
+        pairs: games in the paired sample.
+        entropy_profile, progress_profile: per planner, the mean over the sample of the mean
             over agents, per round (entropy in bits after rounds 0..R; progress in tiles gained
             in rounds 1..R; finished games count as 0).
         entropy_tests, progress_tests: the paired t-test at every round (Figs. 3.11-3.12).
@@ -126,14 +132,11 @@ class GameCell:
             (rounds), time to get free (rounds: first round after which no travelling agent is
             ahead).
         time_spread, free_spread: per planner, mean and 25-75 percentiles over all agents of
-            paired games (Fig. 3.13's bars).
+            the sample (Fig. 3.13's bars).
     """
 
-    n: int
-    games: int
-    deadlocks: Mapping[str, int]
+    sample: str
     pairs: int
-    collisions: Mapping[str, int]
     entropy_profile: Mapping[str, tuple[float, ...]]
     progress_profile: Mapping[str, tuple[float, ...]]
     entropy_tests: tuple[RoundTest, ...]
@@ -147,8 +150,7 @@ class GameCell:
 
     def to_dict(self) -> dict[str, Any]:
         return {
-            "n": self.n, "games": self.games, "deadlocks": dict(self.deadlocks),
-            "pairs": self.pairs, "collisions": dict(self.collisions),
+            "sample": self.sample, "pairs": self.pairs,
             "entropy_profile": {k: list(v) for k, v in self.entropy_profile.items()},
             "progress_profile": {k: list(v) for k, v in self.progress_profile.items()},
             "entropy_tests": [t.to_dict() for t in self.entropy_tests],
@@ -160,10 +162,9 @@ class GameCell:
         }
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "GameCell":
+    def from_dict(cls, d: Mapping[str, Any]) -> "GameAnalysis":
         return cls(
-            n=d["n"], games=d["games"], deadlocks=dict(d["deadlocks"]), pairs=d["pairs"],
-            collisions=dict(d["collisions"]),
+            sample=d["sample"], pairs=d["pairs"],
             entropy_profile={k: tuple(v) for k, v in d["entropy_profile"].items()},
             progress_profile={k: tuple(v) for k, v in d["progress_profile"].items()},
             entropy_tests=tuple(RoundTest.from_dict(t) for t in d["entropy_tests"]),
@@ -173,6 +174,47 @@ class GameCell:
             time_spread={k: Spread.from_dict(v) for k, v in d["time_spread"].items()},
             free_spread={k: Spread.from_dict(v) for k, v in d["free_spread"].items()},
         )
+
+
+@dataclass(frozen=True)
+class GameCell:
+    """The section 3.4 study at one number of agents ``n``.
+
+    Attributes:
+        n: agents per game; ``games``: games drawn.
+        outcomes: per planner, games ``"completed"`` / ``"deadlock"`` / ``"livelock"`` (the rules
+            of :meth:`planners.grid_game.GameRecord.outcome`).
+        collisions: per planner, rounds with two agents on a tile or swapping (0 expected).
+        analyses: per sample of :data:`ANALYSES`, the :class:`GameAnalysis`.
+    """
+
+    n: int
+    games: int
+    outcomes: Mapping[str, Mapping[str, int]]
+    collisions: Mapping[str, int]
+    analyses: Mapping[str, GameAnalysis]
+
+    @property
+    def completed(self) -> GameAnalysis:
+        """The thesis' analysis (games both planners completed)."""
+        return self.analyses["completed"]
+
+    def rate(self, planner: str, outcome: str) -> float:
+        """Fraction of the games of ``planner`` with ``outcome``."""
+        return self.outcomes[planner][outcome] / self.games if self.games else float("nan")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"n": self.n, "games": self.games,
+                "outcomes": {k: dict(v) for k, v in self.outcomes.items()},
+                "collisions": dict(self.collisions),
+                "analyses": {k: v.to_dict() for k, v in self.analyses.items()}}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "GameCell":
+        return cls(n=d["n"], games=d["games"],
+                   outcomes={k: dict(v) for k, v in d["outcomes"].items()},
+                   collisions=dict(d["collisions"]),
+                   analyses={k: GameAnalysis.from_dict(v) for k, v in d["analyses"].items()})
 
 
 @dataclass(frozen=True)
@@ -189,6 +231,7 @@ class GamesConfig:
     max_rounds: int
     grid: int
     backend: str
+    actions: str = "thesis"
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

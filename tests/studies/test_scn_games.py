@@ -17,23 +17,53 @@ def test_quick_games_study_writes_results_and_figures(tmp_path, capsys):
                  "--workers", "1", "--no-progress"]) == 0
     text = capsys.readouterr().out
     assert "time to get free" in text and "GREEDY" in text
-    data = json.loads((out / "results.json").read_text())
-    assert data["study"] == "scn-games"
-    cell = data["cells"]["3"]
-    for key in ("entropy", "progress", "time", "free"):
-        assert set(cell[key]) >= {"mean_a", "mean_b", "t", "p", "pairs", "stars"}
-    assert set(cell["entropy_profile"]) == {"scn", "greedy"}
-    assert cell["collisions"] == {"scn": 0, "greedy": 0}
-    assert cell["pairs"] + max(cell["deadlocks"].values()) >= 1
-    assert len(cell["entropy_tests"]) == len(cell["entropy_profile"]["scn"])
-    assert GamesResults.from_dict(data).to_dict() == data
-    for name in ("scn_games_n3.png", "scn_games_times.png", "scn_games_times.svg"):
-        assert (out / name).stat().st_size > 0
+    assert "NAMED VARIANT 'stay'" in text and "livelock" in text
+    for path, actions in ((out, "thesis"), (out / "stay", "stay")):
+        data = json.loads((path / "results.json").read_text())
+        assert data["study"] == "scn-games" and data["config"]["actions"] == actions
+        cell = data["cells"]["3"]
+        games = cell["games"]
+        for planner in ("scn", "greedy"):
+            assert set(cell["outcomes"][planner]) == {"completed", "deadlock", "livelock"}
+            assert sum(cell["outcomes"][planner].values()) == games
+        assert cell["collisions"] == {"scn": 0, "greedy": 0}
+        done, every = cell["analyses"]["completed"], cell["analyses"]["all"]
+        assert every["pairs"] == games
+        assert done["pairs"] <= min(o["completed"] for o in cell["outcomes"].values())
+        for key in ("entropy", "progress", "time", "free"):
+            assert set(every[key]) >= {"mean_a", "mean_b", "t", "p", "pairs", "stars"}
+        assert set(every["entropy_profile"]) == {"scn", "greedy"}
+        assert len(every["entropy_tests"]) == len(every["entropy_profile"]["scn"])
+        assert GamesResults.from_dict(data).to_dict() == data
+        for name in ("scn_games_n3.png", "scn_games_times.png", "scn_games_times.svg"):
+            assert (path / name).stat().st_size > 0
+    assert (out / "scn_games_actions_n3.png").stat().st_size > 0
+    assert "completion SCN / GREEDY" in (out / "actions.txt").read_text()
+
+
+def test_unfinished_games_are_censored_in_the_all_games_analysis():
+    """The stay variant freezes GREEDY: the thesis' analysis drops those games, the all-games
+    one counts each unfinished agent's time to destination as max_rounds."""
+    from studies.scn import run_games_study
+
+    res = run_games_study(games=6, agents=(3,), actions="stay", workers=1, progress=False,
+                          max_rounds=20)
+    cell = res.cells[3]
+    unfinished = cell.games - cell.outcomes["greedy"]["completed"]
+    assert unfinished > 0  # seed 0's first games: GREEDY freezes head-on
+    assert cell.analyses["all"].pairs == 6 > cell.completed.pairs
+    spread = cell.analyses["all"].time_spread["greedy"]
+    assert spread.p75 == 20  # unfinished agents censored at max_rounds
+    keys = {c.key for c in res.claims}
+    assert {"time_n3", "time_n3_all"} <= keys
 
 
 def test_bad_agents_exit_2(capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["bench", "scn-games", "--agents", "1"])
+    assert exit_.value.code == 2
+    with pytest.raises(SystemExit) as exit_:
+        main(["bench", "scn-games", "--actions", "wait"])
     assert exit_.value.code == 2
 
 
