@@ -3,7 +3,9 @@ model: chapter 3's analytic inference (section 3.2, ``model="analytic"``, the de
 learned seq2seq LSTM of section 4.3 (``model="learned"``: the model shipped in
 :mod:`planners.learned`; needs PyTorch).
 
-For each agent ``i`` driven by this planner, every simulation step (frequent replanning):
+For each agent ``i`` driven by this planner, every ``replan_period`` (0.2 s, the thesis' dt of
+section 4.5.1; the agent keeps its last command in between, so ``socnav sim``'s 0.1 s steps do
+not make it replan twice as often as the thesis' SCN):
 
 1. **Action set** (section 4.5.1): ``n_headings`` (31) straight segments at ``speed`` (1.2 m/s),
    headings spread evenly over ``heading_span`` (pi rad: +-90 deg around the direction to the
@@ -117,6 +119,14 @@ class SCNParams:
                                    "needs PyTorch)", choices=("analytic", "learned"))
     warmup_steps: int = param(0, "run Social Force for this many first steps (thesis 4.5.1: 5)",
                               low=0, high=10_000)
+    fallback: str = param(
+        "stop", "with no collision-free action: 'stop' (ours: stop when stopping is clearer than "
+                "every action) or 'clearest' (the thesis' action set has no stop: take the action "
+                "of largest minimum clearance)", choices=("stop", "clearest"))
+    replan_period: float = param(
+        0.2, "seconds between two SCN decisions; in between the agent keeps its last command "
+             "(thesis 4.5.1: dt = 0.2 s; 0: decide at every simulation step)", low=0.0,
+        high=60.0)
 
 
 @register
@@ -144,6 +154,8 @@ class SCN(Planner):
         # frame F_i: y towards the goal; the projection line is its x axis
         self._angles = np.arctan2(d[:, 1], d[:, 0]) - math.pi / 2
         self._steps = 0
+        self._decided_at = -math.inf  # time of the last SCN decision, s
+        self._command = np.zeros((self.agents.size, 2))  # its velocities (k, 2), m/s
         self._history: list[tuple[float, np.ndarray]] = []  # (time, positions (n, 2))
         self._warmup = None
         if p.warmup_steps > 0:
@@ -167,9 +179,25 @@ class SCN(Planner):
         self._remember(snapshot)
         if self._warmup is not None and self._steps <= self.params.warmup_steps:
             return self._warmup.compute(snapshot)
+        if snapshot.time - self._decided_at < self.params.replan_period - 1e-9:
+            return self._hold(snapshot)
         velocities, diag = self.decide(snapshot)
         self._last = diag
+        self._decided_at = float(snapshot.time)
+        self._command = velocities.copy()
         return velocities
+
+    def _hold(self, snapshot: WorldSnapshot) -> np.ndarray:
+        """Between decisions: the last command ``(k, 2)`` m/s, shortened so as to land on the goal
+        rather than overshoot it within this step, zero for an agent that has arrived."""
+        ag = self.agents
+        out = self._command.copy()
+        speed = np.sqrt(np.einsum("kc,kc->k", out, out))
+        left = np.linalg.norm(snapshot.goals[ag] - snapshot.positions[ag], axis=1)
+        scale = np.minimum(1.0, left / np.maximum(speed * snapshot.dt, _EPS))
+        out *= scale[:, None]
+        out[snapshot.arrived[ag]] = 0.0
+        return out
 
     def _remember(self, snapshot: WorldSnapshot) -> None:
         """Keep the positions of the last ``context_window`` seconds (and one sample before)."""
@@ -301,7 +329,7 @@ class SCN(Planner):
         choice = np.where(fallback, np.argmax(clearance, axis=1), np.argmin(cost, axis=1))
         out = actions[rows, choice].copy()
         # stop when stopping is clearer than every action
-        stop_better = fallback & (clearance[rows, choice] < np.min(
+        stop_better = fallback & (p.fallback == "stop") & (clearance[rows, choice] < np.min(
             np.where(others, dist - reach, np.inf), axis=1))
         out[stop_better] = 0.0
         # land on the goal instead of overshooting it within this simulation step

@@ -77,3 +77,21 @@ def test_scn_is_registered_with_documented_params():
 def test_socnav_sim_runs_scn(capsys):
     assert main(["sim", "--planner", "scn", "--agents", "3", "--json"]) == 0
     assert capsys.readouterr().out.strip()
+
+
+@pytest.mark.parametrize("period, decisions", [(0.2, 5), (0.0, 10)])
+def test_scn_replans_every_replan_period(period, decisions):
+    """With 0.1 s simulation steps, SCN decides every 0.2 s (the thesis' dt) and keeps its
+    command in between; ``replan_period = 0`` decides at every step."""
+    scenario = antipodal(3, seed=2, planner="scn", params={"replan_period": period}, dt=0.1)
+    sim = Simulation(scenario)
+    planner = sim.planners[0]
+    seen, commands = [], []
+    for _ in range(10):
+        sim.step()
+        seen.append(planner.diagnostics()["time"])
+        commands.append(sim.episode().velocities[-1].copy())
+    assert len(set(seen)) == decisions
+    if period:
+        for k in range(0, 10, 2):  # the held step repeats the decision's command
+            assert np.allclose(commands[k], commands[k + 1])
