@@ -34,6 +34,12 @@ THESIS_TABLE_4_3 = {"X_C,2": (0.98, 0.64, 0.76), "X_R,2": (1.00, 0.70, 0.78),
                     "X_C,3": (0.86, 0.60, 0.70, 0.57, 0.70), "X_R,3": (0.90, 0.87, 0.89, 0.85, 0.87),
                     "X_C,4": (0.77, 0.51, 0.59, 0.55, 0.61, 0.44, 0.53),
                     "X_R,4": (0.94, 0.78, 0.81, 0.62, 0.78, 0.78, 0.81)}
+#: Table 4.3's "prior baseline" rows: the thesis' tau_1 class frequencies (its class mix) per n.
+THESIS_PRIOR = {2: (0.92, 0.05, 0.03), 3: (0.47, 0.13, 0.13, 0.14, 0.12),
+                4: (0.29, 0.10, 0.12, 0.12, 0.13, 0.13, 0.12)}
+#: Table 4.1: the thesis' examples per data set (train, test), 80,000 / 20,000 experiments.
+THESIS_TABLE_4_1 = {"X_C,2": (900e3, 200e3), "X_C,3": (1.6e6, 400e3), "X_C,4": (2.3e6, 500e3),
+                    "X_R,2": (800e3, 200e3), "X_R,3": (1.3e6, 300e3), "X_R,4": (1.8e6, 400e3)}
 
 
 def _workspaces(text: str) -> list[str]:
@@ -59,6 +65,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     ds.add_argument("--stride", type=int_at_least(1), default=1, metavar="S",
                     help="keep every S-th time step as an example (default 1)")
     ds.add_argument("--seed", type=integer, default=0, metavar="S", help="data set seed")
+    ds.add_argument("--no-pad", action="store_true",
+                    help="NAMED VARIANT (ours, earlier versions): do not pad the runs to T_max; "
+                         "keep only the steps whose label window ends before the run does "
+                         "(default: padded to T_max = 100 steps as the thesis' data tensor)")
     ds.add_argument("--out", type=Path, default=DEFAULT_DATA, metavar="FILE",
                     help=f"output .npz (default {DEFAULT_DATA})")
     ds.add_argument("--workers", type=int_at_least(1), default=None, metavar="W",
@@ -109,7 +119,7 @@ def handle_dataset(args: argparse.Namespace) -> int:
                      progress=not args.no_progress, desc="experiments", unit="chunk")
     examples, meta = build_dataset(args.experiments, agents=args.agents,
                                    workspaces=args.workspaces, seed=args.seed,
-                                   stride=args.stride, map_fn=runner)
+                                   stride=args.stride, map_fn=runner, pad=not args.no_pad)
     seconds = time.perf_counter() - started
     total = args.experiments * len(args.agents) * len(args.workspaces)
     meta["seconds"] = seconds
@@ -120,6 +130,7 @@ def handle_dataset(args: argparse.Namespace) -> int:
           f"({total / seconds:.1f} experiments/s)")
     for key, size in meta["sizes"].items():
         print(f"  {key}: {size['train']} training, {size['test']} test examples")
+    print(format_class_mix(meta["class_mix"], meta))
     hours = 6 * 100_000 / (total / seconds) / 3600
     print(f"the thesis' 6 x 100,000 experiments would take {hours:.1f} h at this rate")
     print(f"Wrote {args.out}")
@@ -149,13 +160,20 @@ def format_tables(tables: dict) -> str:
     """Tables 4.2 and 4.3 as text, the thesis' values beside."""
     from planners.learned.dataset import vocabulary
 
-    lines = ["Table 4.2: braid prediction accuracy (ours / thesis)",
-             f"{'data set':<8} {'examples':>8}  {'tau':>11} {'tau_1':>11} {'tau_2':>11} {'tau_3':>11}"]
+    lines = ["Table 4.2: braid prediction accuracy (ours / thesis); baselines of tau from the "
+             "training words: prior (guess by frequency), majority (always the commonest word)",
+             f"{'data set':<8} {'examples':>8}  {'tau':>11} {'tau_1':>11} {'tau_2':>11} {'tau_3':>11}"
+             f" {'prior':>6} {'major.':>6}  tau per true tau_1 class"]
     for key, row in tables["table_4_2"].items():
         th = THESIS_TABLE_4_2.get(key, (None,) * 4)
         cells = [f"{row[k]:.2f} / {t:.2f}" if t is not None else f"{row[k]:.2f}"
                  for k, t in zip(("tau", "tau_1", "tau_2", "tau_3"), th)]
-        lines.append(f"{key:<8} {row['examples']:>8}  " + " ".join(f"{c:>11}" for c in cells))
+        base = " ".join(f"{'-' if row.get(b) is None else format(row[b], '.2f'):>6}"
+                        for b in ("prior_tau", "majority_tau"))
+        per = ", ".join(f"{c} {'-' if a is None else format(a, '.2f')}"
+                        for c, a in row.get("tau_by_class", {}).items())
+        lines.append(f"{key:<8} {row['examples']:>8}  " + " ".join(f"{c:>11}" for c in cells)
+                     + f" {base}  {per}")
     lines += ["", "Table 4.3: accuracy of the next generator tau_1 per true generator "
                   "(ours / thesis; prior and random guessing)"]
     names = vocabulary()
@@ -173,9 +191,44 @@ def format_tables(tables: dict) -> str:
     return "\n".join(lines)
 
 
+def _implied_e_share(key: str) -> float | None:
+    """The share of ``e`` that Tables 4.2-4.3 imply for a data set: tau_1 accuracy =
+    e_share acc_e + (1 - e_share) mean(crossing accuracies), assuming equal crossing shares."""
+    t1 = THESIS_TABLE_4_2[key][1]
+    acc = THESIS_TABLE_4_3[key]
+    cross = sum(acc[1:]) / len(acc[1:])
+    return (t1 - cross) / (acc[0] - cross) if acc[0] != cross else None
+
+
+def format_class_mix(mix: dict, meta: dict) -> str:
+    """The tau_1 class mix of every data set (train / test), beside the thesis' (Table 4.3's
+    prior row, and the e share that Tables 4.2-4.3 imply), and examples per experiment beside
+    Table 4.1's."""
+    pad = meta.get("pad_to_T_max", False)
+    lines = [f"Class mix of tau_1 (train / test shares), runs "
+             f"{'padded to T_max (the thesis)' if pad else 'NOT padded (named variant)'}; "
+             f"windows: every {meta.get('stride', 1)}-th step T with T_p <= T and T + T_h <= "
+             f"{'T_max' if pad else 'the end of the run'}"]
+    experiments = meta.get("experiments_per_dataset")
+    for key, row in mix.items():
+        n = int(key.split(",")[1])
+        cells = " ".join(f"{c} {row['train'][c]:.2f}/{row['test'][c]:.2f}" for c in row["train"])
+        thesis = THESIS_PRIOR.get(n)
+        implied = _implied_e_share(key) if key in THESIS_TABLE_4_2 else None
+        th = ("" if thesis is None else f"; thesis prior e {thesis[0]:.2f}"
+              + ("" if implied is None else f", implied test e {implied:.2f}"))
+        per = row["examples_per_experiment"]
+        t41 = THESIS_TABLE_4_1.get(key)
+        ref = "" if t41 is None else f" (Table 4.1: {sum(t41) / 100_000:.1f})"
+        lines.append(f"  {key}: {cells}{th}; {per:.1f} examples per experiment{ref}")
+    if experiments:
+        lines.append(f"  ({experiments} experiments per data set)")
+    return "\n".join(lines)
+
+
 def handle_evaluate(args: argparse.Namespace) -> int:
     from planners.learned import SHIPPED_MODEL
-    from planners.learned.dataset import load_examples
+    from planners.learned.dataset import class_mix, load_examples
     from planners.learned.model import accuracy_tables, load_model
 
     examples, meta = load_examples(args.data)
@@ -183,12 +236,14 @@ def handle_evaluate(args: argparse.Namespace) -> int:
     tables = accuracy_tables(model, examples)
     if args.json:
         print(json.dumps({"data": str(args.data), "model": str(args.model or SHIPPED_MODEL),
-                          "dataset": meta, **tables}, indent=1))
+                          "dataset": meta, "class_mix": class_mix(examples), **tables}, indent=1))
     else:
         print(f"model {args.model or SHIPPED_MODEL}; data {args.data} "
               f"({meta['experiments_per_dataset']} experiments per data set, held-out "
               f"{meta['test_fraction']:.0%})")
         print(format_tables(tables))
+        print()
+        print(format_class_mix(class_mix(examples), meta))
     return 0
 
 

@@ -8,8 +8,12 @@ parameters (section 4.5.1: v_max 1.7 m/s, phi 100 deg, R 0.2 m, sigma 0.5 m, tau
 U 10, v0 1.6 m/s), varied across experiments by Gaussians (v0 sd 0.1 m/s, sigma sd 0.05 m,
 tau sd 0.04 s), ``dt = 0.2 s``, at most 20 s.
 
-Examples (section 4.3.2). For every experiment, agent ``i`` and time step ``T`` with
-``T_p <= T`` and ``T + T_h`` inside the record: frame ``F_i`` has its origin at agent ``i``'s
+Examples (section 4.3.2). The thesis' data tensor runs to ``T_max`` ("``T in {1, ..., T_max}``"):
+by default every record is padded to ``T_max = time_limit / dt = 100`` steps (20 s) with the
+agents standing at their last positions (a run stops when every agent has arrived, so they stand
+at their goals). **Windows**: for every experiment, agent ``i`` and time step ``T`` (every
+``stride``-th) with ``T_p <= T`` (a full context) and ``T + T_h <= T_max`` (the whole label
+window inside the padded record): frame ``F_i`` has its origin at agent ``i``'s
 start and its y axis towards its destination. The input is the sequence of ``T_p + T_f`` steps
 (``T_p = 4``, ``T_f = 3``): the context, every agent's position in ``F_i`` at steps
 ``T - T_p + 1 .. T``, then the action, agent ``i``'s positions at ``T + 1 .. T + T_f`` (the other
@@ -20,6 +24,11 @@ of the system path over ``[T, T + T_h]`` (``T_h = 15``) projected on ``F_i``'s x
 (:meth:`planners.topology.Braid.from_trajectories`, the project's BraidLab-equivalent extraction),
 its first ``K = 3`` generators, padded with the identity ``e``; tokens: 0 = ``e``,
 ``2 j - 1`` = ``sigma_j``, ``2 j`` = ``sigma_j^-1``.
+
+NAMED VARIANT ``pad=False`` (ours, the rule of earlier versions): no padding, only the steps
+whose label window ends before the run does; the "no crossing next" class ``e`` is then much
+rarer than in the thesis (whose prior row of Table 4.3 gives ``e`` 0.92 / 0.47 / 0.29 at
+``n`` = 2 / 3 / 4). :func:`class_mix` gives the mix of every data set.
 """
 
 from __future__ import annotations
@@ -39,9 +48,13 @@ from planners.learned.features import (DT, K, MAX_AGENTS, N_FEATURES, N_TOKENS, 
                                        WORKSPACES, Examples, encode_inputs, frame_of, to_frame,
                                        token_of, vocabulary)
 
-__all__ = ["DatasetError", "DatasetTask", "build_dataset", "Examples", "run_dataset_task", "experiment_seed", "K", "MAX_AGENTS", "T_F", "T_H", "T_P", "WORKSPACES",
+__all__ = ["DatasetError", "DatasetTask", "build_dataset", "class_mix", "pad_record", "Examples", "run_dataset_task", "experiment_seed", "K", "MAX_AGENTS", "T_F", "T_H", "T_P", "WORKSPACES",
            "encode_inputs", "experiment", "experiment_examples", "load_examples", "save_examples",
            "token_of", "vocabulary"]
+
+#: Longest experiment, s: ``T_max = TIME_LIMIT / DT`` steps.
+TIME_LIMIT = 20.0
+
 
 class DatasetError(SocnavError, ValueError):
     """A data set file is missing or malformed."""
@@ -55,7 +68,7 @@ def experiment(workspace: str, n: int, seed: int) -> Scenario:
               "tau": float(np.clip(rng.normal(0.4, 0.04), 0.25, 0.6))}
     if workspace == "R":
         return hallway(n, seed=int(rng.integers(2 ** 31)), planner="sf", params=params, dt=DT,
-                       time_limit=20.0, preferred_speed=1.6)
+                       time_limit=TIME_LIMIT, preferred_speed=1.6)
     if workspace != "C":
         raise DatasetError(f"unknown workspace {workspace!r}; use 'C' or 'R'")
     diameter = float(np.clip(rng.normal(5.0, 0.25), 4.0, 6.0))
@@ -70,22 +83,35 @@ def experiment(workspace: str, n: int, seed: int) -> Scenario:
             break
     return Scenario(workspace=CircleWorkspace(diameter=diameter), starts=starts, goals=goals,
                     radii=radii, preferred_speeds=np.full(n, 1.6),
-                    policies=homogeneous("sf", n, **params), dt=DT, time_limit=20.0,
+                    policies=homogeneous("sf", n, **params), dt=DT, time_limit=TIME_LIMIT,
                     seed=int(rng.integers(2 ** 31)), name=f"X_C{n}")
 
 
+def pad_record(positions: np.ndarray, samples: int) -> np.ndarray:
+    """``(T, n, 2)`` positions padded to ``(max(T, samples), n, 2)`` by repeating the last row
+    (agents that have arrived stand at their goals)."""
+    if positions.shape[0] >= samples:
+        return positions
+    rest = np.repeat(positions[-1:], samples - positions.shape[0], axis=0)
+    return np.concatenate([positions, rest])
+
+
 def experiment_examples(positions: np.ndarray, starts: np.ndarray, goals: np.ndarray,
-                        stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
+                        stride: int = 1, pad_to: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """All examples of one recorded experiment.
 
     Args:
         positions: ``(T, n, 2)`` metres at ``dt = 0.2 s``.
         starts, goals: ``(n, 2)``.
         stride: keep every ``stride``-th step ``T``.
+        pad_to: pad the record to this many samples first (:func:`pad_record`; the thesis'
+            ``T_max + 1``), or ``None`` (the named variant: no padding).
 
     Returns:
         ``(inputs (E, T_p + T_f, N_FEATURES) float32, labels (E, K) int64)``.
     """
+    if pad_to is not None:
+        positions = pad_record(positions, pad_to)
     T, n, _ = positions.shape
     xs, ys = [], []
     times = np.arange(T_H + 1) * DT
@@ -137,6 +163,7 @@ class DatasetTask:
     indices: tuple[int, ...]
     seed: int
     stride: int
+    pad: bool = True
 
 
 def experiment_seed(seed: int, workspace: str, n: int, index: int) -> int:
@@ -152,7 +179,9 @@ def run_dataset_task(task: DatasetTask) -> tuple[np.ndarray, np.ndarray, np.ndar
         scenario = experiment(task.workspace, task.n,
                               experiment_seed(task.seed, task.workspace, task.n, index))
         episode = Simulation(scenario).run()
-        x, y = experiment_examples(episode.positions, scenario.starts, scenario.goals, task.stride)
+        pad_to = int(round(scenario.time_limit / scenario.dt)) + 1 if task.pad else None
+        x, y = experiment_examples(episode.positions, scenario.starts, scenario.goals, task.stride,
+                                   pad_to)
         xs.append(x)
         ys.append(y)
         es.append(np.full(len(y), index))
@@ -161,8 +190,10 @@ def run_dataset_task(task: DatasetTask) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 def build_dataset(experiments: int, *, agents=(2, 3, 4), workspaces=WORKSPACES, seed: int = 0,
                   stride: int = 1, test_fraction: float = 0.2, chunk: int = 20,
-                  map_fn=None) -> tuple[Examples, dict]:
+                  map_fn=None, pad: bool = True) -> tuple[Examples, dict]:
     """The data sets ``X_{w,n}`` for every workspace ``w`` and ``n``: ``experiments`` each.
+
+    ``pad``: records padded to ``T_max`` (the thesis, default) or not (the named variant).
 
     The last ``test_fraction`` of each data set's experiments (by index) are held out (the
     thesis: 80,000 of 100,000 for training). ``map_fn(fn, tasks)`` runs the tasks (default: in
@@ -173,7 +204,7 @@ def build_dataset(experiments: int, *, agents=(2, 3, 4), workspaces=WORKSPACES, 
         The examples and a JSON-ready description (sizes per data set, parameters).
     """
     tasks = [DatasetTask(w, int(n), tuple(range(s, min(experiments, s + chunk))), int(seed),
-                         int(stride))
+                         int(stride), bool(pad))
              for w in workspaces for n in agents for s in range(0, experiments, chunk)]
     results = (map_fn or (lambda fn, ts: [fn(t) for t in ts]))(run_dataset_task, tasks)
     parts = {k: [] for k in ("inputs", "labels", "n", "workspace", "experiment", "test")}
@@ -192,6 +223,33 @@ def build_dataset(experiments: int, *, agents=(2, 3, 4), workspaces=WORKSPACES, 
     ex = Examples(**{k: np.concatenate(v) for k, v in parts.items()})
     meta = {"experiments_per_dataset": int(experiments), "agents": [int(n) for n in agents],
             "workspaces": list(workspaces), "seed": int(seed), "stride": int(stride),
-            "test_fraction": test_fraction, "T_p": T_P, "T_f": T_F, "T_h": T_H, "K": K,
-            "sizes": {k: {"train": a, "test": b} for k, (a, b) in sizes.items()}}
+            "test_fraction": test_fraction, "pad_to_T_max": bool(pad),
+            "T_max": int(round(TIME_LIMIT / DT)) if pad else None, "T_p": T_P, "T_f": T_F, "T_h": T_H, "K": K,
+            "sizes": {k: {"train": a, "test": b} for k, (a, b) in sizes.items()},
+            "class_mix": class_mix(ex)}
     return ex, meta
+
+
+def class_mix(examples: Examples) -> dict:
+    """The mix of the next-event classes ``tau_1`` of every data set ``X_{w,n}``.
+
+    Returns ``{"X_C,2": {"train": {"e": share, "s1": ..., ...}, "test": {...},
+    "examples_per_experiment": mean}}``; shares sum to 1 over the ``2 (n - 1) + 1`` classes.
+    """
+    names = vocabulary()
+    out = {}
+    for w_code, w in enumerate(WORKSPACES):
+        for n in sorted(set(examples.n.tolist())):
+            sel = (examples.workspace == w_code) & (examples.n == n)
+            if not sel.any():
+                continue
+            v = 2 * (int(n) - 1) + 1
+            row = {}
+            for part, mask in (("train", sel & ~examples.test), ("test", sel & examples.test)):
+                counts = np.bincount(examples.labels[mask, 0], minlength=v)[:v].astype(float)
+                total = max(counts.sum(), 1.0)
+                row[part] = {names[t]: float(counts[t] / total) for t in range(v)}
+            runs = np.unique(examples.experiment[sel]).size
+            row["examples_per_experiment"] = float(sel.sum() / max(runs, 1))  # runs with examples
+            out[f"X_{w},{int(n)}"] = row
+    return out

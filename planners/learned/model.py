@@ -166,8 +166,9 @@ def train(examples: Examples, folder: Path, *, model_config: ModelConfig = Model
           progress: bool = True, log: Callable[[str], None] = print) -> dict[str, Any]:
     """Train on ``examples[~test]``, checkpointing into ``folder`` after every epoch.
 
-    Returns the history ``{"epochs": [{"epoch", "loss", "test_loss", "lr", "seconds"}], ...}``.
-    With ``resume`` an existing ``folder/checkpoint.pt`` is continued (same configuration).
+    Returns the history ``{"epochs": [{"epoch", "loss", "test_loss", "lr", "seconds"}], "model",
+    "train" (this invocation's configuration), "runs" (every invocation, see
+    :func:`_record_run`)}``. With ``resume`` an existing ``folder/checkpoint.pt`` is continued.
     """
     torch = require_torch()
     from tqdm import tqdm
@@ -200,6 +201,7 @@ def train(examples: Examples, folder: Path, *, model_config: ModelConfig = Model
     x, n, y = _tensors(torch, tr)
     xt, nt, yt = _tensors(torch, te)
     batch = min(train_config.batch_size, len(tr))
+    _record_run(history, train_config, start_epoch, batch, len(tr))
     for epoch in range(start_epoch, train_config.epochs):
         began = time.perf_counter()
         model.train()
@@ -233,6 +235,25 @@ def train(examples: Examples, folder: Path, *, model_config: ModelConfig = Model
                    ckpt_path)
     save_model(model, folder / "model.pt", {"history": history})
     return history
+
+
+def _record_run(history: dict[str, Any], config: TrainConfig, start_epoch: int, batch: int,
+                examples: int) -> None:
+    """Record this invocation truthfully in ``history``: ``train`` becomes its configuration
+    (a resumed run used to keep the first run's), and ``runs`` gains ``{"from_epoch",
+    "to_epoch", "resumed", "batch_size", "batch_used", "training_examples"}``. A checkpoint
+    written before ``runs`` existed gets a first entry from its stored configuration, marked
+    ``"reconstructed"``."""
+    runs = history.setdefault("runs", [])
+    if start_epoch > 0 and not runs:
+        old = history.get("train", {})
+        runs.append({"from_epoch": 0, "to_epoch": start_epoch, "resumed": False,
+                     "batch_size": old.get("batch_size"), "batch_used": None,
+                     "training_examples": None, "reconstructed": True})
+    runs.append({"from_epoch": int(start_epoch), "to_epoch": int(config.epochs),
+                 "resumed": start_epoch > 0, "batch_size": int(config.batch_size),
+                 "batch_used": int(batch), "training_examples": int(examples)})
+    history["train"] = asdict(config)
 
 
 def save_model(model, path: Path, meta: dict[str, Any]) -> None:
@@ -271,7 +292,8 @@ def accuracy_tables(model, examples: Examples) -> dict[str, Any]:
     """Tables 4.2 and 4.3 on ``examples[test]``, per data set ``X_{C|R, n}``.
 
     Table 4.2: the fraction of examples whose whole predicted topology (greedy decoding, ``K``
-    tokens) is right, and per event ``tau_1..tau_K``. Table 4.3: for each true next generator
+    tokens) is right, and per event ``tau_1..tau_K``; beside it the word baselines of
+    :func:`_word_priors` and ``tau_by_class``, the whole-topology accuracy per true ``tau_1``. Table 4.3: for each true next generator
     ``tau_1`` the fraction predicted right, against the prior baseline (guessing each generator
     with its training frequency: expected accuracy = that frequency) and random guessing
     (``1 / (2 (n - 1) + 1)``).
@@ -293,12 +315,16 @@ def accuracy_tables(model, examples: Examples) -> dict[str, Any]:
             with torch.no_grad():
                 pred = model.greedy(x, nn_).numpy()
             y = sub.labels
-            row = {"examples": int(len(sub)), "tau": float((pred == y).all(axis=1).mean())}
-            for k in range(K):
-                row[f"tau_{k + 1}"] = float((pred[:, k] == y[:, k]).mean())
-            out["table_4_2"][key] = row
             v = 2 * (n - 1) + 1
             tr_sel = (train_.workspace == ws_code) & (train_.n == n)
+            right = (pred == y).all(axis=1)
+            row = {"examples": int(len(sub)), "tau": float(right.mean()),
+                   **_word_priors(train_.labels[tr_sel], y)}
+            for k in range(K):
+                row[f"tau_{k + 1}"] = float((pred[:, k] == y[:, k]).mean())
+            row["tau_by_class"] = {names[t]: float(right[y[:, 0] == t].mean())
+                                   if (y[:, 0] == t).any() else None for t in range(v)}
+            out["table_4_2"][key] = row
             freq = np.bincount(train_.labels[tr_sel, 0], minlength=v)[:v].astype(float)
             freq = freq / max(freq.sum(), 1.0)
             per = {}
@@ -309,6 +335,20 @@ def accuracy_tables(model, examples: Examples) -> dict[str, Any]:
                                  "random": 1.0 / v}
             out["table_4_3"][key] = per
     return out
+
+
+def _word_priors(train_labels: np.ndarray, test_labels: np.ndarray) -> dict[str, float]:
+    """Baselines of the whole topology ``tau`` from the training words' frequencies:
+    ``prior_tau`` (guessing each word with its training frequency: expected accuracy
+    ``sum_w p_train(w) p_test(w)``) and ``majority_tau`` (always the most frequent word)."""
+    if len(train_labels) == 0 or len(test_labels) == 0:
+        return {"prior_tau": None, "majority_tau": None}
+    words, counts = np.unique(train_labels, axis=0, return_counts=True)
+    p_train = counts / counts.sum()
+    match = (test_labels[:, None, :] == words[None, :, :]).all(axis=2)  # (E, W)
+    p_test = match.mean(axis=0)
+    return {"prior_tau": float((p_train * p_test).sum()),
+            "majority_tau": float(p_test[int(np.argmax(counts))])}
 
 
 def inference_fn(model):

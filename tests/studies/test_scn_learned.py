@@ -52,10 +52,44 @@ def test_training_brings_the_loss_down(tiny, tmp_path):
                     resume=False, progress=False, log=lambda _: None)
     losses = [row["loss"] for row in history["epochs"]]
     assert losses[-1] < 0.8 * losses[0]
-    # resuming continues the same run
-    more = train(ex, tmp_path, train_config=TrainConfig(epochs=7, batch_size=32),
+    # resuming continues the same run, and records what it resumed with its own configuration
+    more = train(ex, tmp_path, train_config=TrainConfig(epochs=7, batch_size=16),
                  resume=True, progress=False, log=lambda _: None)
     assert [r["epoch"] for r in more["epochs"]] == list(range(1, 8))
+    assert more["train"]["epochs"] == 7 and more["train"]["batch_size"] == 16
+    first, second = more["runs"]
+    assert (first["from_epoch"], first["to_epoch"], first["resumed"]) == (0, 6, False)
+    assert (second["from_epoch"], second["to_epoch"], second["resumed"]) == (6, 7, True)
+    assert first["batch_used"] == 32 and second["batch_used"] == 16
+    assert second["training_examples"] == int((~ex.test).sum())
+
+
+def test_runs_are_padded_to_t_max_by_default():
+    """The thesis' data tensor runs to T_max: after everyone arrived, the padded record adds
+    windows with no crossing next (e); the named variant pad=False keeps none of them."""
+    from planners.learned.dataset import class_mix, experiment_examples, pad_record
+
+    rng = np.random.default_rng(0)
+    walk = np.cumsum(rng.normal(0, 0.05, (30, 2, 2)), axis=0) + np.array([[-1.0, 0], [1.0, 0]])
+    padded = pad_record(walk, 101)
+    assert padded.shape == (101, 2, 2) and np.all(padded[30:] == walk[-1])
+    starts, goals = walk[0], walk[0] + np.array([[0, 5.0], [0, -5.0]])
+    _, short = experiment_examples(walk, starts, goals)
+    _, full = experiment_examples(walk, starts, goals, pad_to=101)
+    # windows: T = T_p - 1 .. samples - 1 - T_h, per agent
+    assert len(short) == 2 * (30 - 15 - (T_P - 1)) and len(full) == 2 * (101 - 15 - (T_P - 1))
+    # a window that starts after the run ended sees agents standing still: no crossing (e)
+    per_agent = full.reshape(2, 101 - 15 - (T_P - 1), -1)
+    assert np.all(per_agent[:, 29 - (T_P - 1):] == 0)
+    ex, meta = build_dataset(2, agents=(2,), workspaces=("R",), seed=3, stride=8)
+    assert meta["pad_to_T_max"] and meta["T_max"] == 100
+    mix = class_mix(ex)["X_R,2"]
+    assert set(mix["train"]) == {"e", "s1", "s1^-1"}
+    assert sum(mix["train"].values()) == pytest.approx(1.0)
+    _, unpadded = build_dataset(2, agents=(2,), workspaces=("R",), seed=3, stride=8, pad=False)
+    assert not unpadded["pad_to_T_max"]
+    assert (unpadded["class_mix"]["X_R,2"]["examples_per_experiment"]
+            < mix["examples_per_experiment"])
 
 
 def test_architecture_is_the_thesis():
@@ -98,7 +132,8 @@ def test_learn_cli_dataset_train_evaluate(tmp_path, capsys):
     data = tmp_path / "d.npz"
     assert main(["learn", "dataset", "--experiments", "4", "--agents", "2", "--workspaces", "R",
                  "--stride", "4", "--out", str(data), "--workers", "1", "--no-progress"]) == 0
-    assert "experiments/s" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "experiments/s" in out and "Class mix of tau_1" in out and "padded to T_max" in out
     run = tmp_path / "run"
     assert main(["learn", "train", "--data", str(data), "--out", str(run), "--epochs", "1",
                  "--batch-size", "32", "--no-progress"]) == 0
@@ -108,7 +143,13 @@ def test_learn_cli_dataset_train_evaluate(tmp_path, capsys):
                  "--json"]) == 0
     tables = json.loads(capsys.readouterr().out)
     row = tables["table_4_2"]["X_R,2"]
-    assert set(row) == {"examples", "tau", "tau_1", "tau_2", "tau_3"}
+    assert set(row) == {"examples", "tau", "tau_1", "tau_2", "tau_3", "prior_tau",
+                        "majority_tau", "tau_by_class"}
+    assert set(row["tau_by_class"]) == {"e", "s1", "s1^-1"}
+    assert 0.0 <= row["prior_tau"] <= row["majority_tau"] <= 1.0
     assert set(tables["table_4_3"]["X_R,2"]) == {"e", "s1", "s1^-1"}
+    mix = tables["class_mix"]["X_R,2"]
+    assert sum(mix["test"].values()) == pytest.approx(1.0)
     assert main(["learn", "evaluate", "--data", str(data), "--model", str(run / "model.pt")]) == 0
-    assert "Table 4.3" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "Table 4.3" in text and "thesis prior e 0.92" in text
