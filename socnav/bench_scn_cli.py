@@ -1,5 +1,10 @@
 """``socnav bench scn-games`` and ``socnav bench scn-crowd``: the SCN studies of thesis chapters 3-4.
 
+``scn-antipodal`` runs homogeneous continuous SCN in antipodal scenes (``socnav sim``'s setting,
+dt 0.1 s) and prints completion, freeze and collision rates per ``n``
+(:mod:`studies.scn.antipodal`); ``--fallback`` and ``--replan-period`` select the named
+variants.
+
 ``scn-crowd`` runs the section 4.5 study (one SCN agent among Social Force agents), prints the
 times (Fig. 4.5) and entropy comparisons (Fig. 4.6) with paired t-tests and writes
 ``results.json`` and the two figures.
@@ -19,12 +24,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from socnav.argtypes import fraction, int_at_least, integer
+from socnav.argtypes import float_in, fraction, int_at_least, integer
 from socnav.bench_study_cli import parse_agents
 
 #: Where the studies write by default (relative to the working directory).
 DEFAULT_GAMES_OUT = Path("var/study-scn-games")
 DEFAULT_CROWD_OUT = Path("var/study-scn-crowd")
+DEFAULT_ANTIPODAL_OUT = Path("var/study-scn-antipodal")
 
 
 def _backend(parser: argparse.ArgumentParser) -> None:
@@ -37,7 +43,7 @@ def _backend(parser: argparse.ArgumentParser) -> None:
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``scn-games`` (and ``scn-crowd`` when available) under ``socnav bench``."""
+    """Register ``scn-games``, ``scn-antipodal`` and ``scn-crowd`` under ``socnav bench``."""
     games = subparsers.add_parser(
         "scn-games",
         help="the thesis' section 3.4.2 study: SCN vs GREEDY in the 6x6 grid game (Figs 3.11-3.13)",
@@ -61,6 +67,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     _backend(games)
     games.set_defaults(func=handle_games)
 
+    _add_antipodal(subparsers)
     crowd = subparsers.add_parser(
         "scn-crowd",
         help="the thesis' section 4.5 study: 1 SCN agent among Social Force agents (Figs 4.5-4.6)",
@@ -78,6 +85,52 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                             "shipped seq2seq LSTM, needs PyTorch)")
     _backend(crowd)
     crowd.set_defaults(func=handle_crowd)
+
+
+def _add_antipodal(subparsers: argparse._SubParsersAction) -> None:
+    ap = subparsers.add_parser(
+        "scn-antipodal",
+        help="homogeneous SCN in antipodal scenes: completion, freezes and collisions per n",
+        description="Every agent runs continuous SCN in the antipodal scenes of socnav sim "
+                    "(5 m circle, dt 0.1 s, 30 s); print per n the episodes completed, frozen "
+                    "(unfinished, travelling agents moved < 0.05 m in the last 5 s), unfinished "
+                    "but moving, and with a collision; write results.json.")
+    ap.add_argument("--agents", type=parse_agents, default=[2, 3, 4, 5, 6], metavar="LIST",
+                    help="numbers of agents (default 2,3,4,5,6)")
+    ap.add_argument("--seeds", type=int_at_least(1), default=20, metavar="N",
+                    help="scenes per n (default 20)")
+    ap.add_argument("--first-seed", type=integer, default=0, metavar="S",
+                    help="seeds S .. S+N-1 (default 0; the SCN defaults were chosen on 100-119)")
+    ap.add_argument("--replan-period", type=float_in(0.0, 60.0), default=None, metavar="SEC",
+                    help="SCN's replan_period (default 0.2 s, the thesis' dt; 0: every step)")
+    ap.add_argument("--fallback", choices=("stop", "clearest"), default=None,
+                    help="SCN's fallback with no collision-free action (default stop; clearest "
+                         "is a named variant)")
+    ap.add_argument("--out", type=Path, default=DEFAULT_ANTIPODAL_OUT, metavar="DIR",
+                    help=f"output folder (default {DEFAULT_ANTIPODAL_OUT})")
+    ap.add_argument("--workers", type=int_at_least(1), default=None, metavar="W",
+                    help="local worker processes (default: the CPU count)")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    ap.set_defaults(func=handle_antipodal)
+
+
+def handle_antipodal(args: argparse.Namespace) -> int:
+    """Run the antipodal SCN study; print the table, write results.json."""
+    import json
+
+    from studies.scn.antipodal import format_antipodal_report, run_antipodal_study
+
+    params = {k: v for k, v in (("replan_period", args.replan_period),
+                                ("fallback", args.fallback)) if v is not None}
+    result = run_antipodal_study(agents=args.agents,
+                                 seeds=range(args.first_seed, args.first_seed + args.seeds),
+                                 params=params, workers=args.workers,
+                                 progress=not args.no_progress)
+    print(format_antipodal_report(result))
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "results.json").write_text(json.dumps(result, indent=1))
+    _print_files([args.out / "results.json"])
+    return 0
 
 
 def _print_files(files) -> None:

@@ -39,8 +39,18 @@ not make it replan twice as often as the thesis' SCN):
    collision-free actions, ``E`` the Euclidean distance (metres) from the action's end point to
    the goal and ``H`` the entropy (bits) of ``P(tau | M_t, a)``, as written (no normalisation;
    ``lam = 0.6``). Exact ties go to the heading closest to the goal direction. With no
-   collision-free action the agent takes, among the actions and "stop", the one with the
-   largest minimum clearance.
+   collision-free action (the thesis does not say what then) the agent takes, among the
+   actions and "stop", the one with the largest minimum clearance (``fallback="stop"``, ours);
+   the named variant ``fallback="clearest"`` never stops (the thesis' action set has no stop)
+   and takes the action of largest minimum clearance.
+
+Freezes (``socnav bench scn-antipodal``): homogeneous SCN stops for good when every travelling
+agent has no collision-free action and stopping is clearer than every action; the state is then
+a fixed point. Two patterns were seen: all agents stopped in a ring around the centre (every
+forward action passes within ``r_i + r_j + margin`` of a stopped agent within
+``check_horizon``), and two agents by the rim, one standing near the other's goal. The
+``clearest`` fallback removes the freezes but not the collisions they were avoiding; a shorter
+``check_horizon`` (the action's 0.6 s) does not remove them (README, "Chapters 3 and 4").
 
 Known limitation (measured on the same tuning seeds): eq. 4.3 is mirror-symmetric, so two SCN
 agents in a mirror-symmetric scene (two agents with antipodal goals always are) choose mirrored

@@ -88,3 +88,16 @@ def test_ray_backend_gives_the_local_results():
         d.pop("wall_seconds")
         d["config"].pop("backend")
     assert local == remote
+
+
+def test_scn_antipodal_bench_reports_outcomes(tmp_path, capsys):
+    out = tmp_path / "ap"
+    assert main(["bench", "scn-antipodal", "--agents", "3", "--seeds", "1", "--first-seed", "2",
+                 "--out", str(out), "--workers", "1", "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "completed" in text and "frozen" in text
+    data = json.loads((out / "results.json").read_text())
+    cell = data["cells"]["3"]
+    assert cell["episodes"] == 1
+    assert cell["completed"] + cell["frozen"] + cell["moving"] == 1
+    assert data["episodes"][0]["outcome"] in ("completed", "frozen", "moving")
