@@ -106,6 +106,8 @@ def _add_antipodal(subparsers: argparse._SubParsersAction) -> None:
     ap.add_argument("--fallback", choices=("stop", "clearest"), default=None,
                     help="SCN's fallback with no collision-free action (default stop; clearest "
                          "is a named variant)")
+    ap.add_argument("--model", choices=("analytic", "learned"), default=None,
+                    help="SCN's topology model (default analytic; learned needs PyTorch)")
     ap.add_argument("--out", type=Path, default=DEFAULT_ANTIPODAL_OUT, metavar="DIR",
                     help=f"output folder (default {DEFAULT_ANTIPODAL_OUT})")
     ap.add_argument("--workers", type=int_at_least(1), default=None, metavar="W",
@@ -121,7 +123,8 @@ def handle_antipodal(args: argparse.Namespace) -> int:
     from studies.scn.antipodal import format_antipodal_report, run_antipodal_study
 
     params = {k: v for k, v in (("replan_period", args.replan_period),
-                                ("fallback", args.fallback)) if v is not None}
+                                ("fallback", args.fallback), ("model", args.model))
+              if v is not None}
     result = run_antipodal_study(agents=args.agents,
                                  seeds=range(args.first_seed, args.first_seed + args.seeds),
                                  params=params, workers=args.workers,
