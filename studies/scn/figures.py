@@ -74,6 +74,9 @@ def _times(ax, analysis, title: str) -> None:
                         color="k", capsize=3)
         top = max((spreads[p].p75 or 0) for p in spreads)
         ax.text(3 * j + 0.5, top * 1.05, getattr(analysis, key).stars, ha="center")
+    peak = max((getattr(analysis, f"{k}_spread")[p].p75 or 0) for k in ("time", "free")
+               for p in ("scn", "greedy"))
+    ax.set_ylim(top=peak * 1.2 + 1e-9)
     ax.set_xticks([0.5, 3.5], ["time to\ndestination", "time to\nget free"])
     ax.set_ylabel("rounds")
     ax.set_title(title, fontsize=9)
@@ -98,6 +101,7 @@ def plot_games(results: GamesResults, out: Path) -> list[Path]:
             row[0].set_title(f"{SAMPLE_TITLES[sample]}, {analysis.pairs} games", fontsize=9)
         fig.suptitle(f"SCN vs GREEDY, {n} agents, actions '{actions}' "
                      f"(lambda = {results.config.lam}, K = {results.config.k})")
+        fig.tight_layout()
         paths += _save(fig, Path(out) / f"scn_games_n{n}")
         plt.close(fig)
     fig, axes = plt.subplots(len(ANALYSES), len(results.cells),
@@ -107,6 +111,7 @@ def plot_games(results: GamesResults, out: Path) -> list[Path]:
             a = cell.analyses[sample]
             _times(axes[i][j], a, f"{n} agents, {SAMPLE_TITLES[sample]} ({a.pairs})")
     fig.suptitle(f"actions '{actions}'")
+    fig.tight_layout()
     paths += _save(fig, Path(out) / "scn_games_times")
     plt.close(fig)
     return paths
@@ -127,6 +132,7 @@ def plot_action_sets(runs: Mapping[str, GamesResults], out: Path) -> list[Path]:
             _times(row[2], a, f"actions '{actions}': {a.pairs} games both completed")
             row[0].set_title(f"actions '{actions}'", fontsize=9)
         fig.suptitle(f"Figs. 3.11-3.13, {n} agents, by action set (lambda = {first.config.lam})")
+        fig.tight_layout()
         paths += _save(fig, Path(out) / f"scn_games_actions_n{n}")
         plt.close(fig)
     return paths
