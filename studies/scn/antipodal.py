@@ -6,8 +6,8 @@ Protocol: for every ``n`` in ``agents`` and every seed in ``seeds``, the antipod
 :class:`planners.policies.scn.SCNParams` unless given). Each episode is one of:
 
 * *completed*: every agent arrived within the time limit;
-* *frozen*: unfinished, and no agent still travelling moved more than :data:`FROZEN_METRES` during
-  the last :data:`FROZEN_SECONDS` seconds (a deadlock);
+* *frozen*: unfinished, and no agent still travelling moved more than :data:`FROZEN_METRES` (path
+  length) during the last :data:`FROZEN_SECONDS` seconds (a deadlock);
 * *unfinished, moving*: the other unfinished episodes (a livelock or a slow finish).
 
 Collisions (onsets of two discs overlapping) are counted separately. Episodes run through
@@ -52,8 +52,8 @@ def run_episode(task: EpisodeTask) -> dict[str, Any]:
     arrived = np.isfinite(ep.arrival_times)
     outcome = "completed"
     if not arrived.all():
-        tail = ep.times >= ep.times[-1] - FROZEN_SECONDS - 1e-9
-        moved = np.linalg.norm(ep.positions[tail][-1] - ep.positions[tail][0], axis=1)
+        tail = ep.positions[ep.times >= ep.times[-1] - FROZEN_SECONDS - 1e-9]
+        moved = np.linalg.norm(np.diff(tail, axis=0), axis=2).sum(axis=0)  # path length, m
         outcome = "frozen" if moved[~arrived].max() < FROZEN_METRES else "moving"
     return {"n": task.n, "seed": task.seed, "outcome": outcome,
             "arrived": int(arrived.sum()), "collisions": int(ep.collisions.shape[0]),
