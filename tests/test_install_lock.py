@@ -8,6 +8,7 @@ metadata. When one fails, run `make lock` (and commit both locks), then `make te
 from __future__ import annotations
 
 import re
+import sysconfig
 import tomllib
 from importlib import metadata
 from pathlib import Path
@@ -131,7 +132,11 @@ def test_the_lock_is_exactly_what_pyproject_needs(lock_path, extras):
 def test_the_environment_under_test_is_the_test_lock(test_lock):
     """The suite runs on the locked releases: every installed distribution is pinned at the
     version installed, and every pin is installed."""
-    installed = {canonicalize_name(d.metadata["Name"]): d.version for d in metadata.distributions()}
+    # Only the environment's own site-packages: Ray, once imported, puts the packages it
+    # vendors (ray/thirdparty_files: psutil, colorama) on sys.path.
+    site = {Path(sysconfig.get_path(key)).resolve() for key in ("purelib", "platlib")}
+    installed = {canonicalize_name(d.metadata["Name"]): d.version for d in metadata.distributions()
+                 if Path(str(d.locate_file(""))).resolve() in site}
     wrong = {name: (version, test_lock[name][0]) for name, version in installed.items()
              if name in test_lock and test_lock[name][0] != version}
     assert not wrong, f"installed vs locked: {wrong}; rebuild the environment (make clean; make test)"
