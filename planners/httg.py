@@ -1,4 +1,4 @@
-"""HTTG: Hamiltonian Topological Trajectory Generation (thesis section 7.1.5), batched.
+"""HTTG: Hamiltonian Topological Trajectory Generation (thesis section 7.1.5).
 
 A *specification* ``w`` gives every pair ``(i, j)``, ``i < j``, of ``n`` agents a passing side,
 the sign of their pairwise winding number (eq. 7.8): ``+1`` counter-clockwise rotation of the
@@ -19,31 +19,50 @@ speed ``nu_i``::
 ``v_j^i`` is the point-vortex velocity of eq. (7.9) (unit vorticity): perpendicular to
 ``q_i - q_j``, turned counter-clockwise, of magnitude ``1 / (2 pi r_ij)``; with ``w_ij = +1``
 both agents of the pair turn about each other counter-clockwise. ``k`` is the normalisation
-constant: here ``k = 1 / |u_att_i + u_rep_i|``, so every agent moves at its desired speed
-``nu_i`` in the direction of the blend (the thesis names ``k`` "a normalization constant"
-without its value; this is the reading that makes ``nu_i`` the speed). The criticality is
-polynomial in the distance and active below a threshold (the thesis: "a polynomial function of
-the distance between two agents, activated when the distance becomes lower than a threshold")::
+constant: here ``k = 1 / |u_att_i + u_rep_i|``, so an agent moves at its desired speed ``nu_i``
+in the direction of the blend, and its step is shortened to its distance to the destination
+near the end (the thesis names ``k`` "a normalization constant" without its value). The
+criticality is polynomial in the distance and active below a threshold (the thesis: "a
+polynomial function of the distance between two agents, activated when the distance becomes
+lower than a threshold")::
 
-    c_ij = max(0, (R_c - r_ij) / R_c) ** p        [dimensionless, in [0, 1]]
+    c_ij = max(0, (R_c - r_ij) / R_c) ** p * a_ij       [dimensionless, in [0, 1]]
 
-The thesis gives no values for ``k_att``, ``k_rep``, ``R_c``, ``p``; the defaults of
-:class:`HTTGParams` were chosen on tuning seeds that no study evaluates (see the class).
+**How agents settle** (values the thesis does not give; both on by default, both
+switchable, see :class:`HTTGParams`): ``a_ij = 0`` once the pair has *passed*: walking straight
+to their destinations at their speeds would take the two apart (``(q_i - q_j) . (nu_i e_i -
+nu_j e_j) >= 0``, ``e`` the unit vectors to the destinations); ``c_ij`` is the criticality of
+the pair's *collision avoidance*, and two agents moving apart have none to avoid. And an
+agent that has arrived is done: "the policy is executed repeatedly until all agents reach
+their destinations", so it no longer moves nor acts as a vortex on the others (it is inert).
+Without these two (``passed_pairs_off=False, arrived_inert=False``: the earlier reading of
+this project) the vortex of a pair never switches off inside ``R_c`` while the attraction
+vanishes at the destination, and two agents whose destinations are closer than ``R_c``
+circle each other for ever.
+
+The thesis gives no values for ``k_att``, ``k_rep``, ``R_c``, ``p``, ``dt``, the tolerance or
+the step cap; the defaults of :class:`HTTGParams` were chosen on tuning seeds that no study
+evaluates (see the class and the README's table).
 
 The policy is iterated in parallel for all agents in steps of ``dt`` (Euler integration of
-``q <- q + u dt``, the last step shortened so an agent lands on its destination) until every
-agent is within ``goal_tolerance`` of its destination (it then stops, still acting as a vortex
-on the others) or ``max_steps`` pass. Positions are complex numbers ``x + i y`` inside the
-kernel (metres, world frame); the public arrays are real ``(..., 2)``.
+``q <- q + u dt``, the step length ``min(nu_i dt, |d_i - q_i|)`` along ``u_i``: an agent can
+end a step short of, or beside, its destination, never beyond that distance) until every agent
+is within ``goal_tolerance`` of its destination or ``max_steps`` pass. Positions are complex
+numbers ``x + i y`` inside the kernels (metres, world frame); the public arrays are real
+``(..., 2)``.
 
-**Batching.** :func:`rollout` advances ``B`` independent systems at once (``B`` scenes, or one
+**Kernels.** :func:`rollout` advances ``B`` independent systems at once (``B`` scenes, or one
 scene under ``B`` specifications, or both): one Python loop over time steps, numpy over
-``(B, n, n)``; never a loop over specifications, pairs or agents. :func:`generate_all` rolls
-one scene out under all ``2**P`` specifications in one call.
+``(B, n, n)`` (:func:`_rollout_batched`). A single small system (``B = 1``, the one-problem
+calls of Table 7.2 and of the speed bench) goes to :func:`_rollout_scalar`, the same
+arithmetic on Python complex scalars (bit-identical for two agents, to rounding beyond): numpy's per-call overhead on
+``(1, n, n)`` arrays costs more than the arithmetic (cProfile: ~45 numpy calls, ~50 us per
+step against ~3 us in scalars for two agents). :func:`generate_all` rolls one scene out under
+all ``2**P`` specifications in one batched call.
 
 A rollout *realises* its specification when every pair's winding number (accumulated exactly
 step by step, as :func:`~planners.topology.winding.winding_numbers` does) has the specified
-sign and every agent reached its destination.
+sign and every agent reached its destination; :attr:`HTTGRollout.realised` is the sign alone.
 """
 
 from __future__ import annotations
@@ -79,10 +98,12 @@ class HTTGParams:
         goal_tolerance: an agent this close to its destination has arrived, metres.
         max_steps: the rollout stops after this many steps even if agents have not arrived.
         settle_distance: metres; an agent closer than this to its destination ignores the
-            vortices and walks straight to it (a variant of this project, 0: the thesis'
-            policy). Near a destination eq. 7.12's attraction vanishes while a neighbour's
-            vortex does not, so with the thesis' policy two agents with nearby destinations
-            can circle each other for ever.
+            vortices and walks straight to it (a named variant of this project, ``0``: off).
+        passed_pairs_off: a pair's criticality is zero once walking straight to the two
+            destinations would take the two apart (the module docstring: "How agents
+            settle"); ``False`` keeps every vortex on inside ``R_c``.
+        arrived_inert: an arrived agent neither moves nor acts as a vortex on the others;
+            ``False``: it stops but stays a vortex.
     """
 
     k_att: float = 1.0
@@ -93,6 +114,8 @@ class HTTGParams:
     goal_tolerance: float = 0.05
     max_steps: int = 600
     settle_distance: float = 0.0
+    passed_pairs_off: bool = True
+    arrived_inert: bool = True
 
 
 @dataclass(frozen=True)
@@ -151,6 +174,11 @@ def _complex(points: np.ndarray) -> np.ndarray:
     return points[..., 0] + 1j * points[..., 1]
 
 
+#: A single system of at most this many agents runs on Python scalars (:func:`_rollout_scalar`);
+#: beyond it the ``n^2`` pair loop in Python costs more than numpy's dispatch.
+SCALAR_MAX_AGENTS = 8
+
+
 def rollout(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray, specs: np.ndarray,
             params: HTTGParams = HTTGParams(), *, interacts: np.ndarray | None = None,
             record: bool = True, max_steps: int | None = None) -> HTTGRollout:
@@ -170,41 +198,79 @@ def rollout(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray, specs: np
         max_steps: overrides ``params.max_steps`` (a prediction horizon, in steps).
 
     Returns:
-        The :class:`HTTGRollout`.
+        The :class:`HTTGRollout`. ``B = 1`` with ``n <= SCALAR_MAX_AGENTS`` runs on Python
+        scalars, otherwise on numpy: bit-identical for two agents; beyond, numpy sums a row
+        of vortices in another order and positions agree to rounding (~1e-16 m per step).
     """
     specs = np.asarray(specs)
     if specs.ndim != 2:
         raise ValueError(f"specs must be (B, P), got shape {specs.shape}")
     batch = specs.shape[0]
     z = _complex(starts)
-    goal = _complex(goals)
     n = z.shape[-1]
     z = np.broadcast_to(z, (batch, n)).copy()
-    goal = np.broadcast_to(goal, (batch, n))
+    goal = np.broadcast_to(_complex(goals), (batch, n))
     nu = np.broadcast_to(np.asarray(speeds, dtype=float), (batch, n))
     iu, ju = pair_indices(n)
     if specs.shape[1] != iu.size:
         raise ValueError(f"specs must have {iu.size} columns for n={n}, got {specs.shape[1]}")
-    # signed weights w_ij, symmetric (B, n, n), zero diagonal; times k_rep / (2 pi)
+    # signed weights w_ij k_rep / (2 pi), symmetric (B, n, n), zero diagonal
     w = np.zeros((batch, n, n))
     w[:, iu, ju] = specs
     w[:, ju, iu] = specs
     if interacts is not None:
         w = w * np.asarray(interacts, dtype=bool)
     w *= params.k_rep / (2.0 * math.pi)
-    steps_limit = params.max_steps if max_steps is None else int(max_steps)
-    dt = params.dt
-    tol = params.goal_tolerance
-    inv_rc = 1.0 / params.critical_distance
-    power = float(params.criticality_power)
-    whole_power = int(power) if power.is_integer() and 1 <= power <= 6 else 0
-    nu_dt = nu * dt
-    # the diagonal is moved far away: no self-interaction, no zero distance
-    far = np.eye(n) * 1e12
-    pair_flat = iu * n + ju
+    limit = params.max_steps if max_steps is None else int(max_steps)
+    if batch == 1 and n <= SCALAR_MAX_AGENTS:
+        state = _rollout_scalar(z[0].tolist(), goal[0].tolist(), nu[0].tolist(), w[0].tolist(),
+                                params, limit, record)
+    else:
+        state = _rollout_batched(z, goal, nu, w, params, limit, record)
+    winding, steps, arrived, min_r2, samples = state
+    positions = None
+    if record:
+        stacked = np.stack(samples)  # (T + 1, B, n)
+        positions = np.stack([stacked.real, stacked.imag], axis=-1)
+    min_distance = np.sqrt(min_r2) if iu.size else np.full(batch, np.inf)
+    return HTTGRollout(specs=specs.astype(np.int8), windings=winding / (2.0 * math.pi),
+                       steps=steps, arrived=arrived, min_distance=min_distance,
+                       positions=positions, dt=params.dt)
 
+
+def _norm(c: np.ndarray) -> np.ndarray:
+    """``|c|`` of complex arrays as ``sqrt(x^2 + y^2)``, as the scalar kernel computes it
+    (``np.abs`` and Python's ``abs`` differ in the last bit)."""
+    return np.sqrt(c.real * c.real + c.imag * c.imag)
+
+
+def _scalar_norm(c: complex) -> float:
+    """``|c|`` as :func:`_norm` computes it, for one complex scalar."""
+    return math.sqrt(c.real * c.real + c.imag * c.imag)
+
+
+def _whole_power(params: HTTGParams) -> int:
+    """The criticality degree as a small whole number (multiplied out), else 0 (``**``)."""
+    power = float(params.criticality_power)
+    return int(power) if power.is_integer() and 1 <= power <= 6 else 0
+
+
+def _rollout_batched(z: np.ndarray, goal: np.ndarray, nu: np.ndarray, w: np.ndarray,
+                     params: HTTGParams, limit: int, record: bool) -> tuple:
+    """The numpy kernel: ``B`` systems, arrays ``(B, n)`` complex / ``(B, n, n)``.
+
+    Returns ``(winding (B, P) radians, steps (B,), arrived (B, n), min_r2 (B,) m^2, samples)``,
+    ``samples`` a list of ``(B, n)`` complex positions (``None`` unless ``record``).
+    """
+    batch, n = z.shape
+    iu, ju = pair_indices(n)
+    dt, tol, inv_rc = params.dt, params.goal_tolerance, 1.0 / params.critical_distance
+    power, whole = float(params.criticality_power), _whole_power(params)
+    nu_dt = nu * dt
+    far = np.eye(n) * 1e12  # the diagonal moved far away: no self-interaction
+    pair_flat = iu * n + ju
     to_goal = goal - z
-    distance = np.abs(to_goal)
+    distance = _norm(to_goal)
     arrived = (distance <= tol) | (nu <= 0.0)
     notdone = ~arrived.all(axis=1)
     steps = np.zeros(batch, dtype=np.int64)
@@ -212,46 +278,129 @@ def rollout(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray, specs: np
     min_r2 = np.full(batch, np.inf)
     rel = None
     samples = [z] if record else None
-    for k in range(steps_limit + 1):
+    for k in range(limit + 1):
         diff = z[:, :, None] - z[:, None, :]  # (B, n, n) q_i - q_j
         r2 = diff.real * diff.real + diff.imag * diff.imag + far
         np.minimum(min_r2, r2.min(axis=(1, 2)), out=min_r2)
         now = diff.reshape(batch, n * n)[:, pair_flat]  # (B, P) q_i - q_j
         if rel is not None:
-            winding += np.angle(now * rel.conj())
+            # the angle of now / rel, in real arithmetic (as the scalar kernel)
+            winding += np.arctan2(now.imag * rel.real - now.real * rel.imag,
+                                  now.real * rel.real + now.imag * rel.imag)
         rel = now
-        if k == steps_limit or not notdone.any():
+        if k == limit or not notdone.any():
             break
         x = np.maximum(1.0 - np.sqrt(r2) * inv_rc, 0.0)
-        if whole_power:
-            crit = x
-            for _ in range(whole_power - 1):
-                crit = crit * x
-        else:
-            crit = x ** power
+        crit = x
+        for _ in range(whole - 1):
+            crit = crit * x
+        weight = (crit if whole else x ** power) * w
+        if params.passed_pairs_off:
+            heading = np.where(arrived, 0.0, to_goal * (nu / np.maximum(distance, 1e-300)))
+            closing = heading[:, :, None] - heading[:, None, :]
+            weight = weight * ((diff.real * closing.real + diff.imag * closing.imag) < 0.0)
+        if params.arrived_inert:
+            weight = weight * ~arrived[:, None, :]
         # sum_j c_ij w_ij * i (q_i - q_j) / r_ij^2: the vortex velocities of eq. 7.9
-        rep = 1j * ((crit * w / np.maximum(r2, MIN_DISTANCE ** 2)) * diff).sum(axis=2)
+        rep = 1j * ((weight / np.maximum(r2, MIN_DISTANCE ** 2)) * diff).sum(axis=2)
         if params.settle_distance > 0.0:
             rep = np.where(distance < params.settle_distance, 0.0, rep)
         u = params.k_att * to_goal + rep
         step_length = np.where(arrived, 0.0, np.minimum(nu_dt, distance))
-        z = z + u * (step_length / np.maximum(np.abs(u), 1e-300))
+        z = z + u * (step_length / np.maximum(_norm(u), 1e-300))
         steps += notdone
         to_goal = goal - z
-        distance = np.abs(to_goal)
+        distance = _norm(to_goal)
         arrived |= distance <= tol
         notdone = ~arrived.all(axis=1)
         if record:
             samples.append(z)
-    steps = np.where(notdone, steps_limit, steps)
-    min_distance = np.sqrt(min_r2) if iu.size else np.full(batch, np.inf)
-    positions = None
-    if record:
-        stacked = np.stack(samples)  # (T + 1, B, n)
-        positions = np.stack([stacked.real, stacked.imag], axis=-1)
-    return HTTGRollout(specs=specs.astype(np.int8), windings=winding / (2.0 * math.pi),
-                       steps=steps, arrived=arrived, min_distance=min_distance,
-                       positions=positions, dt=dt)
+    steps = np.where(notdone, limit, steps)
+    return winding, steps, arrived, min_r2, samples
+
+
+def _rollout_scalar(z: list, goal: list, nu: list, w: list, params: HTTGParams, limit: int,
+                    record: bool) -> tuple:
+    """The scalar kernel: one system, ``n`` complex positions and destinations (metres), ``n``
+    speeds (m/s), ``w`` the ``n x n`` nested list of :func:`rollout`. The same operations in
+    the same order as :func:`_rollout_batched`; returns its tuple with ``B = 1``."""
+    n = len(z)
+    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]  # pair_indices order
+    tol = params.goal_tolerance
+    nu_dt = [v * params.dt for v in nu]
+    to_goal = [g - q for g, q in zip(goal, z)]
+    distance = [_scalar_norm(t) for t in to_goal]
+    arrived = [d <= tol or v <= 0.0 for d, v in zip(distance, nu)]
+    steps, winding, min_r2, rel = 0, [0.0] * len(pairs), 1e12 if n else math.inf, None
+    samples = [list(z)] if record else None
+    for k in range(limit + 1):
+        now = [z[i] - z[j] for i, j in pairs]
+        for d in now:
+            min_r2 = min(min_r2, d.real * d.real + d.imag * d.imag)
+        if rel is not None:
+            for p, d in enumerate(now):
+                r = rel[p]
+                winding[p] += math.atan2(d.imag * r.real - d.real * r.imag,
+                                         d.real * r.real + d.imag * r.imag)
+        rel = now
+        if k == limit or all(arrived):
+            break
+        z = _scalar_step(z, to_goal, distance, arrived, nu, nu_dt, w, params)
+        steps += 1
+        to_goal = [g - q for g, q in zip(goal, z)]
+        distance = [_scalar_norm(t) for t in to_goal]
+        arrived = [a or d <= tol for a, d in zip(arrived, distance)]
+        if record:
+            samples.append(list(z))
+    if not all(arrived):
+        steps = limit
+    samples = [np.array([s]) for s in samples] if record else None
+    return (np.array([winding]), np.array([steps], dtype=np.int64), np.array([arrived]),
+            np.array([min_r2]), samples)
+
+
+def _scalar_step(z: list, to_goal: list, distance: list, arrived: list, nu: list,
+                 nu_dt: list, w: list, params: HTTGParams) -> list:
+    """One Euler step of every agent of one system (Python complex scalars, metres)."""
+    n = len(z)
+    inv_rc, power, whole = 1.0 / params.critical_distance, params.criticality_power, \
+        _whole_power(params)
+    min_sq = MIN_DISTANCE ** 2
+    passed_off, inert, settle = params.passed_pairs_off, params.arrived_inert, \
+        params.settle_distance
+    heading = [0j if a else t * (v / max(d, 1e-300))
+               for a, t, v, d in zip(arrived, to_goal, nu, distance)]
+    moved = list(z)
+    for i in range(n):
+        if arrived[i]:
+            continue
+        zi, wi, total = z[i], w[i], 0j
+        for j in range(n):
+            if j == i or wi[j] == 0.0 or (inert and arrived[j]):
+                continue
+            d = zi - z[j]
+            r2 = d.real * d.real + d.imag * d.imag
+            x = 1.0 - math.sqrt(r2) * inv_rc
+            if x <= 0.0:
+                continue
+            if passed_off:
+                c = heading[i] - heading[j]
+                if d.real * c.real + d.imag * c.imag >= 0.0:
+                    continue
+            if whole:
+                crit = x
+                for _ in range(whole - 1):
+                    crit = crit * x
+            else:
+                crit = x ** power
+            total += (crit * wi[j] / max(r2, min_sq)) * d
+        rep = 1j * total
+        if settle > 0.0 and distance[i] < settle:
+            rep = 0j
+        u = params.k_att * to_goal[i] + rep
+        length = min(nu_dt[i], distance[i])
+        moved[i] = zi + u * (length / max(_scalar_norm(u), 1e-300))
+    return moved
 
 
 def generate_all(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray,

@@ -114,8 +114,12 @@ class TanpParams:
                                      "HTTG's criticality polynomial degree", low=0.0, high=10.0)
 
     def httg(self) -> HTTGParams:
-        """The :class:`~planners.httg.HTTGParams` of the predictions."""
-        return HTTGParams(k_att=self.k_att, k_rep=self.k_rep,
+        """The :class:`~planners.httg.HTTGParams` of the predictions: the always-on vortex
+        (``passed_pairs_off=False``, ``arrived_inert=False``), the reading TANP was built and
+        tuned with; an arrived agent of a prediction must stay an obstacle. Moving TANP to the
+        settling reading of the offline HTTG is open (issue 24, item 4)."""
+        return HTTGParams(passed_pairs_off=False, arrived_inert=False,
+                          k_att=self.k_att, k_rep=self.k_rep,
                           critical_distance=self.critical_distance,
                           criticality_power=self.criticality_power, dt=self.prediction_dt,
                           goal_tolerance=HTTGParams.goal_tolerance,

@@ -80,14 +80,61 @@ def test_agents_move_at_most_their_speed_and_stop_at_their_goals():
                                atol=params.goal_tolerance)
 
 
-def test_the_settle_variant_frees_agents_circling_near_their_destinations():
-    # neighbours at the start, so neighbours at their (antipodal) destinations too: with the
-    # thesis' policy the vortex keeps them circling there; the named variant lets them land
-    starts = np.array([[-2.497, -0.117], [-2.116, -1.331]])
-    speeds = np.array([1.213, 0.779])
+#: The earlier reading of this project: every vortex on inside R_c, arrived agents still vortices.
+ALWAYS_ON = HTTGParams(passed_pairs_off=False, arrived_inert=False)
+#: Neighbours at the start, so neighbours at their (antipodal) destinations too.
+NEIGHBOURS = np.array([[-2.497, -0.117], [-2.116, -1.331]])
+NEIGHBOUR_SPEEDS = np.array([1.213, 0.779])
+
+
+def test_agents_with_close_destinations_settle_where_the_always_on_vortex_orbits():
     spec = np.array([[1]])
-    thesis = rollout(starts, -starts, speeds, spec, record=False)
-    settle = rollout(starts, -starts, speeds, spec, HTTGParams(settle_distance=1.0),
+    orbit = rollout(NEIGHBOURS, -NEIGHBOURS, NEIGHBOUR_SPEEDS, spec, ALWAYS_ON, record=False)
+    assert not orbit.arrived.all() and orbit.steps[0] == HTTGParams().max_steps
+    assert orbit.realised.all()  # the sign is right: the shortfall is arrival alone
+    settled = rollout(NEIGHBOURS, -NEIGHBOURS, NEIGHBOUR_SPEEDS, spec, record=False)
+    assert settled.success.all() and settled.steps[0] < 100
+    settle = rollout(NEIGHBOURS, -NEIGHBOURS, NEIGHBOUR_SPEEDS, spec,
+                     HTTGParams(settle_distance=1.0, passed_pairs_off=False, arrived_inert=False),
                      record=False)
-    assert not thesis.arrived.all() and thesis.steps[0] == HTTGParams().max_steps
     assert settle.success.all()
+
+
+def test_an_arrived_agent_is_inert():
+    # agent 1 starts on its destination, right in agent 0's way
+    starts = np.array([[-2.0, 0.0], [0.0, 0.05]])
+    goals = np.array([[2.0, 0.0], [0.0, 0.05]])
+    speeds = np.array([1.0, 1.0])
+    inert = rollout(starts, goals, speeds, np.array([[1]]))
+    vortex = rollout(starts, goals, speeds, np.array([[1]]), HTTGParams(arrived_inert=False))
+    assert np.all(inert.positions[:, 0, 1] == starts[1])  # agent 1 never moves
+    path = inert.positions[:, 0, 0]
+    np.testing.assert_allclose(path[:, 1], 0.0, atol=1e-12)  # agent 0 walks straight through
+    assert np.abs(vortex.positions[:, 0, 0, 1]).max() > 0.3  # a vortex: it turns away
+
+
+@pytest.mark.parametrize("params", [HTTGParams(), ALWAYS_ON], ids=["settling", "always-on"])
+def test_the_scalar_kernel_gives_the_batched_numbers(params, monkeypatch):
+    import planners.httg as httg
+
+    starts = np.array([[-2.5, 0.2], [2.4, -0.1]])
+    goals = -starts
+    speeds = np.array([1.1, 0.7])
+    for side in (-1, 1):
+        scalar = rollout(starts, goals, speeds, np.array([[side]]), params)
+        monkeypatch.setattr(httg, "SCALAR_MAX_AGENTS", 0)
+        batched = rollout(starts, goals, speeds, np.array([[side]]), params)
+        monkeypatch.undo()
+        # two agents: the same operations in the same order, to the bit
+        np.testing.assert_array_equal(scalar.positions, batched.positions)
+        np.testing.assert_array_equal(scalar.windings, batched.windings)
+        np.testing.assert_array_equal(scalar.steps, batched.steps)
+    three = (np.array([[-2.0, 0.3], [2.0, 0.0], [0.2, -2.2]]),
+             np.array([[2.0, -0.3], [-2.0, 0.1], [-0.1, 2.2]]), np.array([1.0, 0.9, 1.1]))
+    batch = generate_all(*three, params)
+    for b, spec in enumerate(all_specifications(3)):
+        one = rollout(*three, spec[None], params)
+        steps = one.positions.shape[0]
+        # three agents: numpy sums a row of vortices in another order (rounding only)
+        np.testing.assert_allclose(one.positions[:, 0], batch.positions[:steps, b], atol=1e-9)
+        assert one.success[0] == batch.success[b]
