@@ -29,10 +29,16 @@ lower than a threshold")::
     c_ij = max(0, (R_c - r_ij) / R_c) ** p * a_ij       [dimensionless, in [0, 1]]
 
 **How agents settle** (values the thesis does not give; both on by default, both
-switchable, see :class:`HTTGParams`): ``a_ij = 0`` once the pair has *passed*: walking straight
-to their destinations at their speeds would take the two apart (``(q_i - q_j) . (nu_i e_i -
-nu_j e_j) >= 0``, ``e`` the unit vectors to the destinations); ``c_ij`` is the criticality of
-the pair's *collision avoidance*, and two agents moving apart have none to avoid. And an
+switchable, see :class:`HTTGParams`): near the destinations, ``a_ij = 0`` once the pair has
+*passed*: one of the two is within ``R_c`` of its destination and walking straight to their
+destinations at their speeds would take the two apart (``(q_i - q_j) . (nu_i e_i - nu_j e_j)
+>= 0``, ``e`` the unit vectors to the destinations); ``a_ij = 1`` otherwise. ``c_ij`` is the
+criticality of the pair's *collision avoidance*, and two agents moving apart have none to
+avoid. (Away from the destinations the gate stays open: there the vortex is the only thing
+that keeps two agents apart, a vortex moves them around each other, never apart, and
+switching it off mid-encounter let third agents' vortices push pairs into each other: on the
+tuning scenes, n = 4, 63 % of the rollouts stayed free of overlap against 97 % with the gate
+limited to the destinations.) And an
 agent that has arrived is done: "the policy is executed repeatedly until all agents reach
 their destinations", so it no longer moves nor acts as a vortex on the others (it is inert).
 Without these two (``passed_pairs_off=False, arrived_inert=False``: the earlier reading of
@@ -86,7 +92,11 @@ class HTTGParams:
     The thesis keeps them constant across conditions and scenarios but does not publish them;
     the defaults were chosen by a small grid search on Table 7.1-style scenes drawn from tuning
     seeds (``studies.tanp.protocol.TUNING_SEED``, never an evaluation seed), maximising the
-    all-topologies success for 3 and 4 agents.
+    all-topologies success for 3 and 4 agents (with the always-on vortex); rechecked for the
+    settling reading on 20 tuning scenes per n = 3, 4: ``k_rep`` 500 / 1000 / 2000 / 4000 realise
+    83.4 / 85.3 / 84.9 / 85.9 % of the n = 4 rollouts (all arrive), ``R_c`` 1.5 / 2 / 3 m
+    82.3 / 85.3 / 85.4 %, so they were kept. ``dt``, ``goal_tolerance`` and ``max_steps`` are
+    ours too (the README's table of values the thesis does not give).
 
     Attributes:
         k_att: weight of the goal attraction (eq. 7.12), 1/s-like (multiplies metres).
@@ -99,9 +109,10 @@ class HTTGParams:
         max_steps: the rollout stops after this many steps even if agents have not arrived.
         settle_distance: metres; an agent closer than this to its destination ignores the
             vortices and walks straight to it (a named variant of this project, ``0``: off).
-        passed_pairs_off: a pair's criticality is zero once walking straight to the two
-            destinations would take the two apart (the module docstring: "How agents
-            settle"); ``False`` keeps every vortex on inside ``R_c``.
+        passed_pairs_off: a pair's criticality is zero once one of the two is within ``R_c``
+            of its destination and walking straight to the two destinations would take the
+            two apart (the module docstring: "How agents settle"); ``False`` keeps every
+            vortex on inside ``R_c``.
         arrived_inert: an arrived agent neither moves nor acts as a vortex on the others;
             ``False``: it stops but stays a vortex.
     """
@@ -298,7 +309,9 @@ def _rollout_batched(z: np.ndarray, goal: np.ndarray, nu: np.ndarray, w: np.ndar
         if params.passed_pairs_off:
             heading = np.where(arrived, 0.0, to_goal * (nu / np.maximum(distance, 1e-300)))
             closing = heading[:, :, None] - heading[:, None, :]
-            weight = weight * ((diff.real * closing.real + diff.imag * closing.imag) < 0.0)
+            apart = (diff.real * closing.real + diff.imag * closing.imag) >= 0.0
+            near = distance < params.critical_distance
+            weight = weight * ~(apart & (near[:, :, None] | near[:, None, :]))
         if params.arrived_inert:
             weight = weight * ~arrived[:, None, :]
         # sum_j c_ij w_ij * i (q_i - q_j) / r_ij^2: the vortex velocities of eq. 7.9
@@ -365,7 +378,7 @@ def _scalar_step(z: list, to_goal: list, distance: list, arrived: list, nu: list
     n = len(z)
     inv_rc, power, whole = 1.0 / params.critical_distance, params.criticality_power, \
         _whole_power(params)
-    min_sq = MIN_DISTANCE ** 2
+    min_sq, rc = MIN_DISTANCE ** 2, params.critical_distance
     passed_off, inert, settle = params.passed_pairs_off, params.arrived_inert, \
         params.settle_distance
     heading = [0j if a else t * (v / max(d, 1e-300))
@@ -383,7 +396,7 @@ def _scalar_step(z: list, to_goal: list, distance: list, arrived: list, nu: list
             x = 1.0 - math.sqrt(r2) * inv_rc
             if x <= 0.0:
                 continue
-            if passed_off:
+            if passed_off and (distance[i] < rc or distance[j] < rc):
                 c = heading[i] - heading[j]
                 if d.real * c.real + d.imag * c.imag >= 0.0:
                     continue

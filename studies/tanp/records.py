@@ -45,6 +45,8 @@ class HttgRow:
             specification (windings of the specified signs, everyone arrived). The thesis'
             percentages are consistent with this rate and not with a per-scene one (99.75 % of
             100 scenes is no whole number of scenes; 798 of 800 rollouts is).
+        sign_correct: % of rollouts whose every pair has the specified winding sign, arrived
+            or not (the sign alone).
         arrived: % of rollouts where every agent reached its destination.
         collision_free: % of rollouts with no two discs overlapping (centre distance >= 0.6 m).
         mean_steps: mean HTTG steps per rollout (dt 0.1 s).
@@ -58,6 +60,7 @@ class HttgRow:
     scenarios: int
     success: float
     classes_realised: float
+    sign_correct: float
     arrived: float
     collision_free: float
     mean_steps: float

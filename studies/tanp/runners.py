@@ -90,7 +90,7 @@ def run_httg_study(*, scenarios: int = P.HTTG_SCENARIOS, agents: Sequence[int] =
     bar = _bar(scenarios * len(sizes) * len(variants), "httg (Table 7.1)", progress)
     try:
         for (label, params), n in ((v, n) for v in variants.items() for n in sizes):
-            every, realised, arrived, clear, steps, seconds = [], [], [], [], [], []
+            every, realised, signs, arrived, clear, steps, seconds = [], [], [], [], [], [], []
             for index in range(scenarios):
                 starts, goals, speeds = P.httg_scene(n, P.scenario_seed(seed, "httg", n, index))
                 tic = time.perf_counter()
@@ -98,6 +98,7 @@ def run_httg_study(*, scenarios: int = P.HTTG_SCENARIOS, agents: Sequence[int] =
                 seconds.append(time.perf_counter() - tic)
                 every.append(bool(result.success.all()))
                 realised.append(result.success)
+                signs.append(result.realised.all(axis=1))
                 arrived.append(result.arrived.all(axis=1))
                 clear.append(result.min_distance >= 2 * P.AGENT_RADIUS)
                 steps.append(result.steps)
@@ -108,6 +109,7 @@ def run_httg_study(*, scenarios: int = P.HTTG_SCENARIOS, agents: Sequence[int] =
                 planner=label, n=n, outcomes=2 ** (n * (n - 1) // 2), scenarios=scenarios,
                 success=_pct(every),
                 classes_realised=_pct(np.concatenate(realised)),
+                sign_correct=_pct(np.concatenate(signs)),
                 arrived=_pct(np.concatenate(arrived)), collision_free=_pct(np.concatenate(clear)),
                 mean_steps=float(np.mean(np.concatenate(steps))),
                 seconds_per_scene=float(np.mean(seconds)), thesis_outcomes=thesis["outcomes"],
