@@ -8,6 +8,7 @@ and its figure (PNG) into ``--out``; ``--quick`` is a smoke run of a few seconds
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from socnav.argtypes import int_at_least, integer
@@ -43,6 +44,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                       help="scenes per number of agents (default 100, as the thesis)")
     httg.add_argument("--agents", type=_agents, default=[2, 3, 4, 5], metavar="LIST",
                       help="numbers of agents, comma-separated (default 2,3,4,5)")
+    httg.add_argument("--dt", type=_positive_seconds, default=None, metavar="SECONDS",
+                      help="HTTG integration step (default 0.1 s; the step cap follows so "
+                           "that rollouts stop after 60 s): the time-step convergence check")
     _common(httg, "httg")
     httg.set_defaults(func=handle_httg)
 
@@ -70,6 +74,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     tanp.set_defaults(func=handle_tanp)
 
 
+def _positive_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0.0 < value <= 1.0):
+        raise argparse.ArgumentTypeError(f"expected seconds in (0, 1], got {text!r}")
+    return value
+
+
 def _files(files) -> None:
     print()
     print("Wrote:")
@@ -82,7 +96,8 @@ def handle_httg(args: argparse.Namespace) -> int:
     from studies.tanp import format_httg_report, run_httg_study
 
     results = run_httg_study(scenarios=args.scenarios, agents=args.agents, seed=args.seed,
-                             out=args.out, quick=args.quick, progress=not args.no_progress)
+                             out=args.out, quick=args.quick, progress=not args.no_progress,
+                             dt=args.dt)
     print(format_httg_report(results))
     _files(results.files)
     return 0

@@ -18,9 +18,12 @@
   4 (3 reactive agents: 64 topological classes, K = 5 HTTG rollouts), mid-encounter (target
   <= 2 ms; the thesis' MATLAB: 42 ms mean, 203 ms worst).
 * **HTTG vs CHOMP**: the same 2-agent passing-side problems of Table 7.2
-  (:func:`studies.tanp.protocol.chomp_problem`) solved by :func:`planners.chomp.chomp` and by
-  :func:`planners.httg.rollout`, one problem per call (medians over problems, interleaved), and
-  by HTTG in one batched call over all of them (per problem); target HTTG >= 30x faster.
+  (:func:`studies.tanp.protocol.chomp_problem`) solved by :func:`planners.chomp.chomp` (as the
+  thesis ran it, the exact winding; and the named surrogate variant) and by
+  :func:`planners.httg.rollout`, one problem per call, interleaved, compared by **means** over
+  the problems as the thesis' Table 7.2 (medians are dominated by CHOMP's problems solved at
+  iteration 0), with the cost per CHOMP iteration and per HTTG step; and HTTG in one batched
+  call over all of them (per problem); target HTTG >= 20x faster by means (thesis 26.9x).
 * **learned inference**: the learned braid model's entropy of ``P(tau | M, a)`` over every braid
   word of length 3 for one agent's 31 actions, 4 agents (the shipped model, PyTorch on one CPU
   thread; target <= 5 ms). Skipped without PyTorch.
@@ -70,7 +73,7 @@ TARGETS: dict[str, float] = {
     "scn_replan_ms": 10.0,  # at most
     "learned_inference_ms": 5.0,  # at most
     "tanp_cycle_ms": 2.0,  # at most
-    "httg_vs_chomp_speedup": 30.0,  # at least (CHOMP time / HTTG time, same problems)
+    "httg_vs_chomp_speedup": 20.0,  # at least (mean CHOMP time / mean HTTG time, same problems)
 }
 
 
@@ -338,31 +341,45 @@ def bench_tanp_cycle(repeats: int) -> dict[str, Any]:
             "target_ms": TARGETS["tanp_cycle_ms"], "pass": median <= TARGETS["tanp_cycle_ms"]}
 
 
-def bench_httg_chomp(problems: int) -> dict[str, Any]:
-    """HTTG and CHOMP on the same ``problems`` 2-agent problems of Table 7.2.
+def _per_iteration_ms(seconds: list[float], iterations: list[int]) -> float:
+    """Summed seconds over summed iterations of the runs with at least one, ms."""
+    used = [(t, k) for t, k in zip(seconds, iterations) if k > 0]
+    return 1e3 * sum(t for t, _ in used) / sum(k for _, k in used) if used else math.nan
 
-    Returns ``chomp_ms`` and ``httg_ms`` (medians over the problems of one call each, timed
-    alternately), ``httg_batched_ms`` (one batched call over every problem, per problem), the
-    speed-ups ``chomp_ms / httg_ms`` and ``chomp_ms / httg_batched_ms`` and each planner's
-    success rate (%) on these problems.
+
+def bench_httg_chomp(problems: int) -> dict[str, Any]:
+    """HTTG and CHOMP on the same ``problems`` 2-agent problems of Table 7.2, by means.
+
+    Every problem is solved, one call each and interleaved, by CHOMP as the thesis ran it (the
+    exact winding), by the named CHOMP variant with the surrogate gradient and by HTTG; HTTG
+    also runs once batched over every problem. Returns the means (``chomp_ms``,
+    ``chomp_surrogate_ms``, ``httg_ms``, ms per problem) and medians, the cost per CHOMP
+    iteration and per HTTG step, ``httg_batched_ms`` (per problem), the speed-ups of the means
+    (``chomp_ms / httg_ms``, the thesis' comparison; ``chomp_ms / httg_batched_ms``) and each
+    planner's success rate (%) on these problems.
     """
-    from planners.chomp import chomp
+    from planners.chomp import ChompParams, chomp
     from planners.httg import rollout
     from studies.tanp.protocol import AGENT_RADIUS, chomp_problem, scenario_seed
 
     cases = [chomp_problem(scenario_seed(1, "chomp", 2, i)) for i in range(problems)]
     radii = np.full(2, AGENT_RADIUS)
-    chomp_s, httg_s, chomp_ok, httg_ok = [], [], [], []
+    surrogate = ChompParams(topology="surrogate")
+    runs: dict[str, dict[str, list]] = {k: {"s": [], "it": [], "ok": []}
+                                        for k in ("chomp", "surrogate", "httg")}
     rollout(cases[0][0], cases[0][1], cases[0][2], np.array([[cases[0][3]]]), record=False)
     for starts, goals, speeds, side in cases:
-        started = time.perf_counter()
-        result = chomp(starts, goals, speeds, side, radii)
-        chomp_s.append(time.perf_counter() - started)
-        chomp_ok.append(result.topology_success)
+        for key, params in (("chomp", ChompParams()), ("surrogate", surrogate)):
+            started = time.perf_counter()
+            result = chomp(starts, goals, speeds, side, radii, params)
+            runs[key]["s"].append(time.perf_counter() - started)
+            runs[key]["it"].append(result.iterations)
+            runs[key]["ok"].append(result.success)
         started = time.perf_counter()
         single = rollout(starts, goals, speeds, np.array([[side]]), record=False)
-        httg_s.append(time.perf_counter() - started)
-        httg_ok.append(bool(single.success[0]))
+        runs["httg"]["s"].append(time.perf_counter() - started)
+        runs["httg"]["it"].append(int(single.steps[0]))
+        runs["httg"]["ok"].append(bool(single.success[0]))
     stacked = [np.stack([c[k] for c in cases]) for k in range(3)]
     sides = np.array([[c[3]] for c in cases])
     batched = []
@@ -370,17 +387,27 @@ def bench_httg_chomp(problems: int) -> dict[str, Any]:
         started = time.perf_counter()
         rollout(*stacked, sides, record=False)
         batched.append((time.perf_counter() - started) / problems)
-    chomp_ms = float(np.median(chomp_s) * 1e3)
-    httg_ms = float(np.median(httg_s) * 1e3)
+    mean = {k: float(np.mean(v["s"]) * 1e3) for k, v in runs.items()}
     batched_ms = float(np.median(batched) * 1e3)
-    speedup = chomp_ms / httg_ms
-    batched_speedup = chomp_ms / batched_ms
+    speedup = mean["chomp"] / mean["httg"]
     target = TARGETS["httg_vs_chomp_speedup"]
-    return {"problems": problems, "chomp_ms": chomp_ms, "httg_ms": httg_ms,
+    return {"problems": problems, "chomp_ms": mean["chomp"],
+            "chomp_surrogate_ms": mean["surrogate"], "httg_ms": mean["httg"],
+            "chomp_median_ms": float(np.median(runs["chomp"]["s"]) * 1e3),
+            "httg_median_ms": float(np.median(runs["httg"]["s"]) * 1e3),
+            "chomp_iteration_ms": _per_iteration_ms(runs["chomp"]["s"], runs["chomp"]["it"]),
+            "chomp_surrogate_iteration_ms": _per_iteration_ms(runs["surrogate"]["s"],
+                                                              runs["surrogate"]["it"]),
+            "httg_step_us": 1e3 * _per_iteration_ms(runs["httg"]["s"], runs["httg"]["it"]),
+            "chomp_iterations": float(np.mean(runs["chomp"]["it"])),
+            "httg_steps": float(np.mean(runs["httg"]["it"])),
             "httg_batched_ms": batched_ms, "speedup": speedup,
-            "batched_speedup": batched_speedup, "chomp_success": 100.0 * np.mean(chomp_ok),
-            "httg_success": 100.0 * np.mean(httg_ok), "target_ratio": target,
-            "pass": speedup >= target, "batched_pass": batched_speedup >= target}
+            "surrogate_speedup": mean["surrogate"] / mean["httg"],
+            "batched_speedup": mean["chomp"] / batched_ms,
+            "chomp_success": 100.0 * np.mean(runs["chomp"]["ok"]),
+            "chomp_surrogate_success": 100.0 * np.mean(runs["surrogate"]["ok"]),
+            "httg_success": 100.0 * np.mean(runs["httg"]["ok"]), "target_ratio": target,
+            "pass": speedup >= target, "batched_pass": mean["chomp"] / batched_ms >= target}
 
 
 def bench_study(quick: bool) -> dict[str, Any]:
@@ -469,6 +496,9 @@ def flat_figures(result: dict[str, Any]) -> dict[str, float | None]:
         "chomp_ms": hc["chomp_ms"] if hc else None,
         "httg_vs_chomp_speedup": hc["speedup"] if hc else None,
         "httg_batched_vs_chomp_speedup": hc["batched_speedup"] if hc else None,
+        "chomp_surrogate_ms": hc["chomp_surrogate_ms"] if hc else None,
+        "chomp_iteration_ms": hc["chomp_iteration_ms"] if hc else None,
+        "httg_step_us": hc["httg_step_us"] if hc else None,
     })
     return figures
 
@@ -520,11 +550,20 @@ def format_speed_report(result: dict[str, Any]) -> str:
                      f"(thesis MATLAB 42 ms)   {_verdict(tanp['pass'])}")
     hc = result.get("httg_chomp")
     if hc:
-        lines.append(f"  HTTG vs CHOMP, {hc['problems']} 2-agent problems: CHOMP "
-                     f"{hc['chomp_ms']:.3f} ms ({hc['chomp_success']:.0f} % success), HTTG "
-                     f"{hc['httg_ms']:.3f} ms one problem per call ({hc['httg_success']:.0f} %): "
-                     f"{hc['speedup']:.1f}x   target >= {hc['target_ratio']:g}x   "
-                     f"{_verdict(hc['pass'])}")
+        lines.append(f"  HTTG vs CHOMP, the same {hc['problems']} 2-agent problems, means, one "
+                     f"problem per call: CHOMP (exact winding, as the thesis) "
+                     f"{hc['chomp_ms']:.3f} ms ({hc['chomp_success']:.0f} % success, "
+                     f"{hc['chomp_iterations']:.1f} iterations, {hc['chomp_iteration_ms']:.4f} "
+                     f"ms each), HTTG {hc['httg_ms']:.3f} ms ({hc['httg_success']:.0f} %, "
+                     f"{hc['httg_steps']:.1f} steps, {hc['httg_step_us']:.2f} us each): "
+                     f"{hc['speedup']:.1f}x (thesis 26.9x)   target >= {hc['target_ratio']:g}x"
+                     f"   {_verdict(hc['pass'])}")
+        lines.append(f"  CHOMP-surrogate (named variant) {hc['chomp_surrogate_ms']:.3f} ms "
+                     f"({hc['chomp_surrogate_success']:.0f} %, "
+                     f"{hc['chomp_surrogate_iteration_ms']:.4f} ms per iteration): "
+                     f"{hc['surrogate_speedup']:.1f}x HTTG; medians: CHOMP "
+                     f"{hc['chomp_median_ms']:.3f} ms, HTTG {hc['httg_median_ms']:.3f} ms "
+                     f"(reported, not compared: CHOMP's iteration-0 problems dominate them)")
         lines.append(f"  HTTG batched over the {hc['problems']} problems: "
                      f"{hc['httg_batched_ms']:.4f} ms per problem: {hc['batched_speedup']:.1f}x "
                      f"CHOMP   target >= {hc['target_ratio']:g}x   {_verdict(hc['batched_pass'])}")

@@ -89,19 +89,46 @@ ORCA_PARAMS: dict[str, Any] = {"max_speed_factor": 1.0, "radius_margin": 0.0,
                                "time_horizon": 3.0}
 
 
-#: The HTTG variant each HTTG table also reports: ``settle_distance`` (m) of
-#: :class:`planners.httg.HTTGParams` (agents this close to their destination ignore the
-#: vortices). Chosen on the tuning scenes among 0.5, 1.0 and 1.5 m (1.0 m: the most realised
-#: classes for n = 4, 5 and the most Table 7.2 successes).
-SETTLE_VARIANT = 1.0
+#: Seconds of simulated time after which an HTTG rollout stops (600 steps of 0.1 s, ours).
+HTTG_TIME_CAP = 60.0
 
 
-def httg_variants() -> dict[str, "object"]:
-    """The HTTG policies the tables report: ``"HTTG"`` (the thesis' policy, the kernel's
-    defaults) and ``"HTTG-settle"`` (the named variant, :data:`SETTLE_VARIANT`)."""
+def httg_variants(dt: float | None = None) -> dict[str, "object"]:
+    """The HTTG policies the tables report: ``"HTTG"`` (the kernel's defaults: eqs. 7.11-7.13
+    with the settling reading, :class:`planners.httg.HTTGParams`) and ``"HTTG-always-on"``
+    (the earlier reading: every vortex on inside ``R_c``, arrived agents still vortices).
+
+    Args:
+        dt: the integration step, seconds (default the kernel's 0.1 s); ``max_steps`` follows
+            so that the cap stays :data:`HTTG_TIME_CAP` seconds.
+    """
+    from dataclasses import replace
+
     from planners.httg import HTTGParams
 
-    return {"HTTG": HTTGParams(), "HTTG-settle": HTTGParams(settle_distance=SETTLE_VARIANT)}
+    variants = {"HTTG": HTTGParams(),
+                "HTTG-always-on": HTTGParams(passed_pairs_off=False, arrived_inert=False)}
+    if dt is None:
+        return variants
+    steps = int(math.ceil(HTTG_TIME_CAP / dt - 1e-9))
+    return {label: replace(v, dt=float(dt), max_steps=steps) for label, v in variants.items()}
+
+
+def chomp_variants() -> dict[str, "object"]:
+    """The CHOMP rows of Table 7.2: ``"CHOMP"`` as the thesis ran it (the exact winding, whose
+    gradient is zero) and the named variant ``"CHOMP-surrogate"`` (the sum-of-sines winding
+    with a gradient) at ``lambda_top`` 100, 300, 1000 (the default) and 3000."""
+    from planners.chomp import ChompParams
+
+    out = {"CHOMP": ChompParams()}
+    for weight in CHOMP_LAMBDA_TOP_SWEEP:
+        out[f"CHOMP-surrogate l={weight:g}"] = ChompParams(topology="surrogate",
+                                                           lambda_top=weight)
+    return out
+
+
+#: The ``lambda_top`` values of the surrogate sweep of Table 7.2.
+CHOMP_LAMBDA_TOP_SWEEP = (100.0, 300.0, 1000.0, 3000.0)
 
 
 class StudyError(SocnavError):

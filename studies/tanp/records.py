@@ -91,15 +91,25 @@ class ChompRow:
     """Table 7.2, one planner.
 
     Attributes:
-        planner: ``"CHOMP"``, ``"HTTG"`` or an HTTG variant.
+        planner: ``"CHOMP"`` (as the thesis ran it), ``"CHOMP-surrogate l=..."`` (the named
+            variant), ``"HTTG"`` or an HTTG variant.
         problems: problems run.
-        success: % with the desired passing side (the thesis' criterion: CHOMP within 500
-            iterations, HTTG once everyone arrived).
-        success_collision_free: % with the desired passing side and no overlap of the discs.
-        iterations: mean iterations (CHOMP: covariant steps to the desired side; HTTG: steps
-            until everyone arrived) over the successful problems.
-        iterations_all: the same over every problem (failures count their maximum).
-        seconds: mean wall seconds per problem, one problem per call.
+        success: % meeting the thesis' criterion (CHOMP: the desired passing side within 500
+            iterations; HTTG: the desired side once everyone arrived, i.e. realised).
+        sign_correct: % whose final trajectory has the desired side (HTTG: arrived or not).
+        arrived: HTTG: % where both agents reached their destinations; CHOMP: NaN (its ends
+            are fixed).
+        success_collision_free: % successful without the two discs overlapping anywhere.
+        already: CHOMP: % whose straight-line initialisation had the desired side already
+            (solved at iteration 0); HTTG: NaN.
+        iterations: mean iterations over the successful problems (CHOMP: covariant steps, 0
+            for those already right; HTTG: steps until everyone arrived).
+        iterations_nontrivial: CHOMP: the same over the successes that needed at least one
+            step (the thesis' 80.3 can only be this or ``iterations``); HTTG: ``iterations``.
+        iterations_all: mean over every problem (failures count their maximum).
+        seconds: mean wall seconds per problem, one problem per call, to the stopping rule.
+        ms_per_iteration: milliseconds per covariant step (CHOMP) or per step (HTTG): the
+            summed time over the summed iterations of the problems with at least one.
         seconds_batched: HTTG only: wall seconds of one batched call over every problem,
             divided by the number of problems.
         thesis_success, thesis_iterations, thesis_seconds: the thesis' Table 7.2.
@@ -108,10 +118,15 @@ class ChompRow:
     planner: str
     problems: int
     success: float
+    sign_correct: float
+    arrived: float
     success_collision_free: float
+    already: float
     iterations: float
+    iterations_nontrivial: float
     iterations_all: float
     seconds: float
+    ms_per_iteration: float
     seconds_batched: float | None
     thesis_success: float
     thesis_iterations: float
@@ -120,16 +135,20 @@ class ChompRow:
 
 @dataclass(frozen=True)
 class ChompStudyResults:
-    """``socnav bench httg-chomp``: Table 7.2."""
+    """``socnav bench httg-chomp``: Table 7.2.
+
+    ``speedup``: mean CHOMP seconds (the thesis' CHOMP, the first CHOMP row) over mean HTTG
+    seconds (the first HTTG row), the same problems in the same run, as the thesis' means;
+    ``speedup_batched`` the same against HTTG's batched call.
+    """
 
     rows: tuple[ChompRow, ...]
     httg_params: dict[str, dict[str, Any]]
-    chomp_params: dict[str, Any]
+    chomp_params: dict[str, dict[str, Any]]
     seed: int
     quick: bool
     speedup: float
     speedup_batched: float
-    chomp_first_iteration: float = float("nan")  # % of problems on the desired side at step 1
     wall_seconds: float = 0.0
     files: tuple[str, ...] = ()
     findings: tuple[str, ...] = ()

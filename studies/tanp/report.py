@@ -22,8 +22,8 @@ def httg_findings(results: HttgStudyResults) -> tuple[str, ...]:
     """Per policy and number of agents: reproduced (within 5 points of the thesis) or not.
 
     The thesis' percentages are compared with our per-rollout rate (``classes_realised``):
-    its 99.75 % for 100 scenes cannot be a per-scene rate, 798 of 800 rollouts is. Its text's
-    per-scene definition ("every topology of the scene") is reported beside it.
+    its 99.75 % for 100 scenes cannot be a per-scene rate, 798 of 800 rollouts is. The sign
+    alone and arrival are given beside it (a shortfall can be either).
     """
     out = []
     for row in results.rows:
@@ -34,7 +34,8 @@ def httg_findings(results: HttgStudyResults) -> tuple[str, ...]:
             "does NOT reproduce (ours lower)" if gap < 0 else "does NOT reproduce (ours higher)")
         out.append(f"{row.planner} n={row.n}: {row.classes_realised:.2f} % of the "
                    f"{row.scenarios} x {row.outcomes} rollouts realised vs thesis "
-                   f"{row.thesis_success:.2f} %: {verdict}; scenes with every topology: "
+                   f"{row.thesis_success:.2f} %: {verdict} (sign alone {row.sign_correct:.2f} %, "
+                   f"arrived {row.arrived:.2f} %); scenes with every topology: "
                    f"{row.success:.2f} %")
     return tuple(out)
 
@@ -43,18 +44,22 @@ def format_httg_report(results: HttgStudyResults) -> str:
     """Table 7.1 beside the thesis'."""
     lines = [f"Table 7.1: HTTG generating every topology ({results.rows[0].scenarios} scenes per "
              f"n{', QUICK run' if results.quick else ''}; seed {results.seed})",
-             f"  {'policy':<12} {'n':>2} {'outcomes':>8} {'realised %':>10} {'thesis %':>9} "
-             f"{'every-topology scenes %':>23} {'arrived %':>10} {'no-overlap %':>12} "
-             f"{'steps':>6} {'s/scene':>8}"]
+             f"  {'policy':<15} {'n':>2} {'outcomes':>8} {'sign %':>7} {'arrived %':>9} "
+             f"{'realised %':>10} {'thesis %':>9} {'every-topology scenes %':>23} "
+             f"{'no-overlap %':>12} {'steps':>6} {'s/scene':>8}"]
     for r in results.rows:
-        lines.append(f"  {r.planner:<12} {r.n:>2} {r.outcomes:>8} {_f(r.classes_realised):>10} "
-                     f"{_f(r.thesis_success):>9} {_f(r.success):>23} {_f(r.arrived):>10} "
+        lines.append(f"  {r.planner:<15} {r.n:>2} {r.outcomes:>8} {_f(r.sign_correct):>7} "
+                     f"{_f(r.arrived):>9} {_f(r.classes_realised):>10} "
+                     f"{_f(r.thesis_success):>9} {_f(r.success):>23} "
                      f"{_f(r.collision_free):>12} {_f(r.mean_steps, '.1f'):>6} "
                      f"{_f(r.seconds_per_scene, '.4f'):>8}")
-    lines.append("  realised: rollouts whose every pair has the specified winding sign and whose "
-                 "agents all arrived (the rate the thesis' percentages match: 99.75 % of 100 "
-                 "scenes is no whole number of scenes); every-topology scenes: the thesis' "
-                 "text's per-scene definition")
+    lines.append("  sign: rollouts whose every pair has the specified winding sign; arrived: "
+                 "every agent reached its destination; realised: both (the rate the thesis' "
+                 "percentages match: 99.75 % of 100 scenes is no whole number of scenes); "
+                 "every-topology scenes: the thesis' text's per-scene definition")
+    lines.append("  HTTG: eqs. 7.11-7.13 with the settling reading (a pair's vortex off once "
+                 "passed near the destinations, arrived agents inert); HTTG-always-on: the "
+                 "earlier reading (vortex on inside R_c for ever); neither is the thesis' word")
     lines.append("  thesis' outcomes column: n=3 lists 6, its text 2^(n choose 2) = 8; we run 8")
     for label, params in results.params.items():
         lines.append(f"  {label}: " + ", ".join(f"{k}={v}" for k, v in params.items()))
@@ -64,24 +69,33 @@ def format_httg_report(results: HttgStudyResults) -> str:
 
 
 def chomp_findings(results: ChompStudyResults) -> tuple[str, ...]:
-    """Which of Table 7.2's comparisons reproduce."""
-    chomp, *httgs = results.rows
+    """Which of Table 7.2's comparisons reproduce (the first CHOMP and HTTG rows: CHOMP as
+    the thesis ran it, and HTTG)."""
+    chomps = [r for r in results.rows if r.planner.startswith("CHOMP")]
+    httgs = [r for r in results.rows if not r.planner.startswith("CHOMP")]
+    chomp, httg = chomps[0], httgs[0]
     out = []
-    for httg in httgs:
-        higher = httg.success > chomp.success
-        out.append(f"success: {httg.planner} {httg.success:.2f} % vs CHOMP {chomp.success:.2f} % "
-                   f"(thesis HTTG 98.40 vs CHOMP 78.80): HTTG higher "
-                   f"{'reproduces' if higher else 'does NOT reproduce'}; without overlap "
-                   f"{httg.success_collision_free:.2f} % vs {chomp.success_collision_free:.2f} %")
-    httg = httgs[0]
-    out.append(f"time per problem, one problem per call: CHOMP {chomp.seconds * 1e3:.3f} ms, "
-               f"{httg.planner} {httg.seconds * 1e3:.3f} ms ({results.speedup:.1f}x; thesis "
-               f"26.9x): {'reproduces' if results.speedup >= 10 else 'does NOT reproduce'}; "
-               f"batched over all problems {httg.seconds_batched * 1e3:.4f} ms per problem "
-               f"({results.speedup_batched:.1f}x)")
-    out.append(f"CHOMP needs {chomp.iterations:.1f} iterations on its successes (thesis 80.3); "
-               f"{results.chomp_first_iteration:.1f} % of the problems have the desired side "
-               f"after the first step (the straight-line initialisation is on one side already)")
+    for h in httgs:
+        out.append(f"success: {h.planner} {h.success:.2f} % (sign {h.sign_correct:.2f} %, "
+                   f"arrived {h.arrived:.2f} %) vs {chomp.planner} {chomp.success:.2f} % (thesis "
+                   f"HTTG 98.40 vs CHOMP 78.80): HTTG higher "
+                   f"{'reproduces' if h.success > chomp.success else 'does NOT reproduce'}; "
+                   f"HTTG within 5 points of 98.40: "
+                   f"{'yes' if abs(h.success - 98.40) <= 5 else 'NO'}")
+    out.append(f"{chomp.planner} (exact winding: no topological gradient) succeeds in "
+               f"{chomp.success:.2f} %; {chomp.already:.2f} % were right at iteration 0 (the "
+               f"straight initialisation); thesis 78.80 %: "
+               f"{'reproduces' if abs(chomp.success - 78.8) <= 5 else 'does NOT reproduce'}")
+    for c in chomps[1:]:
+        out.append(f"{c.planner} (named variant): {c.success:.2f} %, "
+                   f"{c.iterations_nontrivial:.1f} iterations on the problems not right at "
+                   f"the start (thesis 80.3)")
+    out.append(f"time per problem, means over the same problems, one problem per call: "
+               f"{chomp.planner} {chomp.seconds * 1e3:.3f} ms, {httg.planner} "
+               f"{httg.seconds * 1e3:.3f} ms: {results.speedup:.1f}x (thesis 26.9x); HTTG batched "
+               f"{httg.seconds_batched * 1e3:.4f} ms per problem ({results.speedup_batched:.1f}x)"
+               f"; per iteration {chomp.ms_per_iteration:.4f} ms vs per step "
+               f"{httg.ms_per_iteration:.4f} ms")
     return tuple(out)
 
 
@@ -89,22 +103,32 @@ def format_chomp_report(results: ChompStudyResults) -> str:
     """Table 7.2 beside the thesis'."""
     lines = [f"Table 7.2: HTTG vs CHOMP on {results.rows[0].problems} random 2-agent problems"
              f"{' (QUICK run)' if results.quick else ''}; seed {results.seed}",
-             f"  {'planner':<12} {'success %':>9} {'thesis':>7} {'no-overlap %':>12} "
-             f"{'iterations':>10} {'thesis':>7} {'(all)':>7} {'seconds':>9} {'thesis':>7} "
-             f"{'batched s':>10}"]
+             f"  {'planner':<22} {'success %':>9} {'thesis':>6} {'sign %':>7} {'arrived %':>9} "
+             f"{'no-overlap %':>12} {'at it. 0 %':>10} {'iterations':>10} {'non-trivial':>11} "
+             f"{'thesis':>6} {'(all)':>6} {'ms mean':>9} {'thesis':>6} {'ms/it.':>7} "
+             f"{'batched ms':>10}"]
     for r in results.rows:
-        lines.append(f"  {r.planner:<12} {_f(r.success):>9} {_f(r.thesis_success):>7} "
-                     f"{_f(r.success_collision_free):>12} {_f(r.iterations, '.1f'):>10} "
-                     f"{_f(r.thesis_iterations, '.1f'):>7} {_f(r.iterations_all, '.1f'):>7} "
-                     f"{_f(r.seconds, '.5f'):>9} {_f(r.thesis_seconds, '.4f'):>7} "
-                     f"{_f(r.seconds_batched, '.6f') if r.seconds_batched else '-':>10}")
-    lines.append("  success: the thesis' criteria (CHOMP: desired side within 500 iterations; "
-                 "HTTG: desired side once everyone arrived); no-overlap: also no two discs "
-                 "overlapping; iterations over successful problems, (all) over every problem; "
-                 "thesis timings: MATLAB, 2015 MacBook Pro; HTTG-settle: the named variant "
-                 "(agents within 1 m of their destination ignore the vortices)")
-    lines.append("  CHOMP params: "
-                 + ", ".join(f"{k}={v}" for k, v in results.chomp_params.items()))
+        lines.append(f"  {r.planner:<22} {_f(r.success):>9} {_f(r.thesis_success, '.1f'):>6} "
+                     f"{_f(r.sign_correct):>7} {_f(r.arrived):>9} "
+                     f"{_f(r.success_collision_free):>12} {_f(r.already):>10} "
+                     f"{_f(r.iterations, '.1f'):>10} {_f(r.iterations_nontrivial, '.1f'):>11} "
+                     f"{_f(r.thesis_iterations, '.1f'):>6} {_f(r.iterations_all, '.1f'):>6} "
+                     f"{_f(r.seconds * 1e3, '.3f'):>9} {_f(r.thesis_seconds * 1e3, '.1f'):>6} "
+                     f"{_f(r.ms_per_iteration, '.4f'):>7} "
+                     f"{_f(r.seconds_batched * 1e3, '.4f') if r.seconds_batched else '-':>10}")
+    lines.append("  success: the thesis' criteria (CHOMP: desired side within 500 iterations, "
+                 "the one stopping rule, iterations and time measured to it; HTTG: desired side "
+                 "once everyone arrived); sign: desired side (HTTG: arrived or not); at it. 0: "
+                 "CHOMP's straight initialisation already right; non-trivial: iterations over "
+                 "the successes that needed a step; ms mean: per problem, one problem per call "
+                 "(thesis: MATLAB, 2015 MacBook Pro)")
+    lines.append("  CHOMP: the exact winding as the thesis ran it (F_top has no gradient); "
+                 "CHOMP-surrogate l=...: a named variant of ours (sum-of-sines winding with a "
+                 "gradient) at that lambda_top; CHOMP's eta and lambda_col were grid-searched "
+                 "for the surrogate on tuning problems, HTTG's parameters on Table 7.1 tuning "
+                 "scenes: not tuned alike")
+    lines.append(f"  speed-up, means over the same problems: {results.speedup:.1f}x (one problem "
+                 f"per call), {results.speedup_batched:.1f}x (HTTG batched); thesis 26.9x")
     lines.append("Findings:")
     lines.extend(f"  - {f}" for f in results.findings)
     return "\n".join(lines)

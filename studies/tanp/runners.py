@@ -67,7 +67,8 @@ def _pct(values: np.ndarray) -> float:
 
 def run_httg_study(*, scenarios: int = P.HTTG_SCENARIOS, agents: Sequence[int] = P.HTTG_AGENTS,
                    seed: int = P.EVAL_SEED, out: Path | None = None, quick: bool = False,
-                   progress: bool = True, variants: Any = None) -> HttgStudyResults:
+                   progress: bool = True, variants: Any = None,
+                   dt: float | None = None) -> HttgStudyResults:
     """Table 7.1: HTTG's success in producing every topology of random challenging scenes.
 
     Args:
@@ -77,7 +78,9 @@ def run_httg_study(*, scenarios: int = P.HTTG_SCENARIOS, agents: Sequence[int] =
         seed: the study seed (scenes from :func:`~.protocol.scenario_seed`).
         out: folder for ``results.json`` and ``table_7_1.png``; ``None`` writes nothing.
         variants: ``{label: planners.httg.HTTGParams}`` (default
-            :func:`~.protocol.httg_variants`: the thesis' policy and the settle variant).
+            :func:`~.protocol.httg_variants`: the settling HTTG and the always-on reading).
+        dt: the HTTG step, seconds, of the default variants (their default 0.1 s; the step
+            cap follows, :data:`~.protocol.HTTG_TIME_CAP`); ignored with ``variants``.
     """
     from planners.httg import generate_all
 
@@ -85,7 +88,7 @@ def run_httg_study(*, scenarios: int = P.HTTG_SCENARIOS, agents: Sequence[int] =
     scenarios = _count("scenarios", scenarios, 1)
     scenarios = min(scenarios, P.HTTG_QUICK_SCENARIOS) if quick else scenarios
     sizes = _sizes(agents, 2)
-    variants = dict(variants or P.httg_variants())
+    variants = dict(variants or P.httg_variants(dt))
     rows = []
     bar = _bar(scenarios * len(sizes) * len(variants), "httg (Table 7.1)", progress)
     try:
@@ -131,52 +134,93 @@ def run_httg_study(*, scenarios: int = P.HTTG_SCENARIOS, agents: Sequence[int] =
 
 # --------------------------------------------------------------------------- Table 7.2
 
+def _nanmean(values: np.ndarray) -> float:
+    return float(np.mean(values)) if np.size(values) else math.nan
+
+
+def _per_iteration_ms(seconds: np.ndarray, iterations: np.ndarray) -> float:
+    used = iterations > 0
+    return float(1e3 * seconds[used].sum() / iterations[used].sum()) if used.any() else math.nan
+
+
+def _chomp_row(label: str, runs: list, problems: int) -> ChompRow:
+    """The Table 7.2 row of one CHOMP variant from its :class:`planners.chomp.ChompResult`s."""
+    ok = np.array([r.success for r in runs])
+    already = np.array([r.already for r in runs])
+    its = np.array([r.iterations for r in runs])
+    seconds = np.array([r.seconds for r in runs])
+    clear = np.array([r.success and r.min_clearance >= 0.0 for r in runs])
+    t = P.THESIS_TABLE_7_2["CHOMP"]
+    return ChompRow(planner=label, problems=problems, success=_pct(ok), sign_correct=_pct(ok),
+                    arrived=math.nan, success_collision_free=_pct(clear), already=_pct(already),
+                    iterations=_nanmean(its[ok]), iterations_nontrivial=_nanmean(its[ok & ~already]),
+                    iterations_all=float(np.mean(its)), seconds=float(np.mean(seconds)),
+                    ms_per_iteration=_per_iteration_ms(seconds, its), seconds_batched=None,
+                    thesis_success=t["success"], thesis_iterations=t["iterations"],
+                    thesis_seconds=t["seconds"])
+
+
+def _httg_row(label: str, runs: list, seconds: list, batched: float, problems: int,
+              reach: float) -> ChompRow:
+    """The Table 7.2 row of one HTTG policy from its one-problem rollouts."""
+    ok = np.array([bool(r.success[0]) for r in runs])
+    sign = np.array([bool(r.realised[0, 0]) for r in runs])
+    arrived = np.array([bool(r.arrived[0].all()) for r in runs])
+    clear = np.array([bool(r.success[0] and r.min_distance[0] >= reach) for r in runs])
+    steps = np.array([int(r.steps[0]) for r in runs])
+    seconds = np.array(seconds)
+    t = P.THESIS_TABLE_7_2["HTTG"]
+    return ChompRow(planner=label, problems=problems, success=_pct(ok), sign_correct=_pct(sign),
+                    arrived=_pct(arrived), success_collision_free=_pct(clear), already=math.nan,
+                    iterations=_nanmean(steps[ok]), iterations_nontrivial=_nanmean(steps[ok]),
+                    iterations_all=float(np.mean(steps)), seconds=float(np.mean(seconds)),
+                    ms_per_iteration=_per_iteration_ms(seconds, steps), seconds_batched=batched,
+                    thesis_success=t["success"], thesis_iterations=t["iterations"],
+                    thesis_seconds=t["seconds"])
+
+
 def run_httg_chomp_study(*, problems: int = P.CHOMP_PROBLEMS, seed: int = P.EVAL_SEED,
                          out: Path | None = None, quick: bool = False, progress: bool = True,
-                         variants: Any = None, chomp_params: Any = None
+                         variants: Any = None, chomp_variants: Any = None
                          ) -> ChompStudyResults:
     """Table 7.2: HTTG against CHOMP on the same random 2-agent passing-side problems.
 
-    Each problem is solved by CHOMP (:func:`planners.chomp.chomp`) and by every HTTG policy
-    alone (one problem per call, all timed the same way, interleaved); each HTTG policy is also
-    timed once over all problems in one batched call.
+    Each problem is solved by every CHOMP variant (:func:`planners.chomp.chomp`) and by every
+    HTTG policy alone (one problem per call, all timed the same way, interleaved); each HTTG
+    policy is also timed once over all problems in one batched call.
 
     Args:
         variants: ``{label: planners.httg.HTTGParams}`` (default
-            :func:`~.protocol.httg_variants`); the first is the thesis' HTTG the speed-ups
-            refer to.
+            :func:`~.protocol.httg_variants`); the first is the HTTG the speed-ups refer to.
+        chomp_variants: ``{label: planners.chomp.ChompParams}`` (default
+            :func:`~.protocol.chomp_variants`); the first is the CHOMP the speed-ups refer to.
     """
-    from planners.chomp import ChompParams, chomp
+    from planners.chomp import chomp
     from planners.httg import rollout
 
     started = time.perf_counter()
     problems = _count("problems", problems, 1)
     problems = min(problems, P.CHOMP_QUICK_PROBLEMS) if quick else problems
     variants = dict(variants or P.httg_variants())
-    chomp_params = chomp_params or ChompParams()
-    reach = 2 * P.AGENT_RADIUS
+    chomp_variants = dict(chomp_variants or P.chomp_variants())
     radii = np.full(2, P.AGENT_RADIUS)
     cases = [P.chomp_problem(P.scenario_seed(seed, "chomp", 2, i)) for i in range(problems)]
-    c_ok, c_topo, c_topo_it, c_s = [], [], [], []
-    h = {label: {"ok": [], "clear": [], "steps": [], "s": []} for label in variants}
+    c_runs = {label: [] for label in chomp_variants}
+    h_runs = {label: [] for label in variants}
+    h_s = {label: [] for label in variants}
     for params in variants.values():  # warm-up
         rollout(cases[0][0], cases[0][1], cases[0][2], np.array([[cases[0][3]]]), params,
                 record=False)
     bar = _bar(problems, "httg-chomp (Table 7.2)", progress)
     try:
         for starts, goals, speeds, side in cases:
-            result = chomp(starts, goals, speeds, side, radii, chomp_params)
-            c_ok.append(result.success)
-            c_topo.append(result.topology_success)
-            c_topo_it.append(result.topology_iterations)
-            c_s.append(result.seconds)
+            for label, params in chomp_variants.items():
+                c_runs[label].append(chomp(starts, goals, speeds, side, radii, params))
             for label, params in variants.items():
                 tic = time.perf_counter()
                 one = rollout(starts, goals, speeds, np.array([[side]]), params, record=False)
-                h[label]["s"].append(time.perf_counter() - tic)
-                h[label]["ok"].append(bool(one.success[0]))
-                h[label]["clear"].append(bool(one.success[0] and one.min_distance[0] >= reach))
-                h[label]["steps"].append(int(one.steps[0]))
+                h_s[label].append(time.perf_counter() - tic)
+                h_runs[label].append(one)
             bar.update(1)
     finally:
         bar.close()
@@ -187,34 +231,18 @@ def run_httg_chomp_study(*, problems: int = P.CHOMP_PROBLEMS, seed: int = P.EVAL
         tic = time.perf_counter()
         batch = rollout(*stacked, sides, params, record=False)
         batched[label] = (time.perf_counter() - tic) / problems
-        if not np.array_equal(batch.success, np.array(h[label]["ok"])):
+        if not np.array_equal(batch.success, np.array([r.success[0] for r in h_runs[label]])):
             raise P.StudyError(f"{label}'s batched rollout disagrees with its one-problem ones")
-    c_topo, c_topo_it = np.array(c_topo), np.array(c_topo_it)
-    t = P.THESIS_TABLE_7_2
-    rows = [ChompRow(planner="CHOMP", problems=problems, success=_pct(c_topo),
-                     success_collision_free=_pct(np.array(c_ok)),
-                     iterations=float(np.mean(c_topo_it[c_topo])) if c_topo.any() else math.nan,
-                     iterations_all=float(np.mean(c_topo_it)), seconds=float(np.mean(c_s)),
-                     seconds_batched=None, thesis_success=t["CHOMP"]["success"],
-                     thesis_iterations=t["CHOMP"]["iterations"],
-                     thesis_seconds=t["CHOMP"]["seconds"])]
-    for label in variants:
-        ok, steps = np.array(h[label]["ok"]), np.array(h[label]["steps"])
-        rows.append(ChompRow(
-            planner=label, problems=problems, success=_pct(ok),
-            success_collision_free=_pct(np.array(h[label]["clear"])),
-            iterations=float(np.mean(steps[ok])) if ok.any() else math.nan,
-            iterations_all=float(np.mean(steps)), seconds=float(np.mean(h[label]["s"])),
-            seconds_batched=batched[label], thesis_success=t["HTTG"]["success"],
-            thesis_iterations=t["HTTG"]["iterations"], thesis_seconds=t["HTTG"]["seconds"]))
-    first = next(iter(variants))
-    results = ChompStudyResults(rows=tuple(rows),
-                                httg_params={label: asdict(v) for label, v in variants.items()},
-                                chomp_params=asdict(chomp_params), seed=int(seed),
-                                quick=bool(quick),
-                                speedup=float(np.mean(c_s) / np.mean(h[first]["s"])),
-                                speedup_batched=float(np.mean(c_s) / batched[first]),
-                                chomp_first_iteration=_pct(c_topo_it == 1))
+    rows = [_chomp_row(label, runs, problems) for label, runs in c_runs.items()]
+    rows += [_httg_row(label, h_runs[label], h_s[label], batched[label], problems,
+                       2 * P.AGENT_RADIUS) for label in variants]
+    first_c, first_h = next(iter(chomp_variants)), next(iter(variants))
+    chomp_mean = float(np.mean([r.seconds for r in c_runs[first_c]]))
+    results = ChompStudyResults(
+        rows=tuple(rows), httg_params={label: asdict(v) for label, v in variants.items()},
+        chomp_params={label: asdict(v) for label, v in chomp_variants.items()}, seed=int(seed),
+        quick=bool(quick), speedup=chomp_mean / float(np.mean(h_s[first_h])),
+        speedup_batched=chomp_mean / batched[first_h])
     from studies.tanp.figures import plot_chomp
     from studies.tanp.report import chomp_findings
 

@@ -84,10 +84,16 @@ def test_flat_figures_have_stable_keys(quick_result):
         assert _positive(figures[key]), key
     assert figures["study_seconds"] is None  # quick mode
     for key in ("tanp_cycle_ms", "httg_ms", "httg_batched_ms", "chomp_ms",
-                "httg_vs_chomp_speedup", "httg_batched_vs_chomp_speedup"):
+                "httg_vs_chomp_speedup", "httg_batched_vs_chomp_speedup", "chomp_surrogate_ms",
+                "chomp_iteration_ms", "httg_step_us"):
         assert _positive(figures[key]), key
+    # means over the same problems (the thesis' comparison), not medians
     assert figures["httg_vs_chomp_speedup"] == pytest.approx(
         figures["chomp_ms"] / figures["httg_ms"])
+    hc = quick_result["httg_chomp"]
+    assert _positive(hc["chomp_median_ms"]) and _positive(hc["httg_median_ms"])
+    # every problem takes steps: per step is the mean time over the mean number of steps
+    assert hc["httg_step_us"] == pytest.approx(1e3 * hc["httg_ms"] / hc["httg_steps"])
     tanp = quick_result["tanp_cycle"]
     assert tanp["reactive"] == 3 and tanp["classes"] == 64 and tanp["outcomes"] == 5
     lb = quick_result["lower_bound"]

@@ -22,13 +22,15 @@ def test_bench_httg_quick_writes_table_7_1(tmp_path, capsys):
     data = _results(out)
     assert data["study"] == "httg" and data["quick"] is True
     rows = {row["n"]: row for row in data["rows"] if row["planner"] == "HTTG"}
-    assert {row["planner"] for row in data["rows"]} == {"HTTG", "HTTG-settle"}
+    assert {row["planner"] for row in data["rows"]} == {"HTTG", "HTTG-always-on"}
     assert rows[2]["outcomes"] == 2 and rows[3]["outcomes"] == 8
     assert rows[3]["thesis_success"] == 99.75
-    for key in ("success", "classes_realised", "arrived", "collision_free", "mean_steps",
-                "seconds_per_scene"):
-        assert 0 <= rows[2][key] <= 100 or key in ("mean_steps", "seconds_per_scene")
+    for key in ("success", "classes_realised", "sign_correct", "arrived", "collision_free"):
+        assert 0 <= rows[2][key] <= 100
+    for row in rows.values():  # realised is sign and arrival together
+        assert row["classes_realised"] <= min(row["sign_correct"], row["arrived"])
     assert rows[2]["success"] == 100.0  # two agents pass on either side
+    assert data["params"]["HTTG"]["dt"] == 0.1
     assert (out / "table_7_1.png").stat().st_size > 0
 
 
@@ -38,11 +40,16 @@ def test_bench_httg_chomp_quick_writes_table_7_2(tmp_path, capsys):
     assert "Table 7.2" in capsys.readouterr().out
     data = _results(out)
     planners = {row["planner"]: row for row in data["rows"]}
-    assert set(planners) == {"CHOMP", "HTTG", "HTTG-settle"}
+    assert set(planners) == {"CHOMP", "HTTG", "HTTG-always-on"} | {
+        f"CHOMP-surrogate l={w}" for w in (100, 300, 1000, 3000)}
     for row in planners.values():
         assert row["problems"] == 12 and 0 <= row["success"] <= 100 and row["seconds"] > 0
     assert planners["CHOMP"]["thesis_success"] == 78.80
+    assert data["chomp_params"]["CHOMP"]["topology"] == "exact"
+    # problems right at the start count as iteration 0 and are successes
+    assert planners["CHOMP"]["success"] >= planners["CHOMP"]["already"] > 0
     assert planners["HTTG"]["seconds_batched"] > 0 and data["speedup"] > 0
+    assert planners["HTTG"]["arrived"] >= planners["HTTG"]["success"]
     assert (out / "table_7_2.png").stat().st_size > 0
 
 
@@ -72,3 +79,24 @@ def test_bench_tanp_rejects_bad_arguments(capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["bench", "tanp", "--scenarios", "1"])
     assert exit_.value.code == 2
+
+
+#: Table 7.1's figures may move this much (percentage points) when the HTTG step is halved.
+DT_TOLERANCE = 5.0
+
+
+def test_table_7_1_is_converged_in_the_time_step():
+    from studies.tanp import protocol as P
+    from studies.tanp import run_httg_study
+
+    figures = {}
+    for dt in (0.1, 0.05):
+        variants = {"HTTG": P.httg_variants(dt)["HTTG"]}
+        results = run_httg_study(scenarios=4, agents=[3, 4], progress=False, variants=variants)
+        figures[dt] = {row.n: row for row in results.rows}
+    assert figures[0.05][4].mean_steps > 1.5 * figures[0.1][4].mean_steps  # a finer step
+    for n in (3, 4):
+        coarse, fine = figures[0.1][n], figures[0.05][n]
+        for key in ("sign_correct", "arrived", "classes_realised"):
+            assert abs(getattr(coarse, key) - getattr(fine, key)) <= DT_TOLERANCE, (n, key)
+        assert coarse.arrived == fine.arrived == 100.0
