@@ -335,63 +335,33 @@ def _rollout_batched(z: np.ndarray, goal: np.ndarray, nu: np.ndarray, w: np.ndar
 def _rollout_scalar(z: list, goal: list, nu: list, w: list, params: HTTGParams, limit: int,
                     record: bool) -> tuple:
     """The scalar kernel: one system, ``n`` complex positions and destinations (metres), ``n``
-    speeds (m/s), ``w`` the ``n x n`` nested list of :func:`rollout`. The same operations in
-    the same order as :func:`_rollout_batched`; returns its tuple with ``B = 1``."""
+    speeds (m/s), ``w`` the ``n x n`` nested list of :func:`rollout`. The same operations as
+    :func:`_rollout_batched` (a pair's vortex computed once, added to ``i`` and subtracted
+    from ``j``: each agent sums its neighbours in ascending order, as numpy does for two
+    agents); returns its tuple with ``B = 1``."""
     n = len(z)
-    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]  # pair_indices order
-    tol = params.goal_tolerance
+    pairs = [(i, j, w[i][j]) for i in range(n) for j in range(i + 1, n)]  # pair_indices order
+    tol, k_att, settle = params.goal_tolerance, params.k_att, params.settle_distance
+    rc, power, whole = params.critical_distance, params.criticality_power, _whole_power(params)
+    inv_rc, min_sq = 1.0 / rc, MIN_DISTANCE ** 2
+    passed_off, inert = params.passed_pairs_off, params.arrived_inert
     nu_dt = [v * params.dt for v in nu]
-    to_goal = [g - q for g, q in zip(goal, z)]
+    z, to_goal = list(z), [g - q for g, q in zip(goal, z)]
     distance = [_scalar_norm(t) for t in to_goal]
     arrived = [d <= tol or v <= 0.0 for d, v in zip(distance, nu)]
-    steps, winding, min_r2, rel = 0, [0.0] * len(pairs), 1e12 if n else math.inf, None
+    rel = [z[i] - z[j] for i, j, _ in pairs]
+    min_r2 = min([1e12] + [d.real * d.real + d.imag * d.imag for d in rel])
+    steps, winding = 0, [0.0] * len(pairs)
     samples = [list(z)] if record else None
-    for k in range(limit + 1):
-        now = [z[i] - z[j] for i, j in pairs]
-        for d in now:
-            min_r2 = min(min_r2, d.real * d.real + d.imag * d.imag)
-        if rel is not None:
-            for p, d in enumerate(now):
-                r = rel[p]
-                winding[p] += math.atan2(d.imag * r.real - d.real * r.imag,
-                                         d.real * r.real + d.imag * r.imag)
-        rel = now
-        if k == limit or all(arrived):
-            break
-        z = _scalar_step(z, to_goal, distance, arrived, nu, nu_dt, w, params)
-        steps += 1
-        to_goal = [g - q for g, q in zip(goal, z)]
-        distance = [_scalar_norm(t) for t in to_goal]
-        arrived = [a or d <= tol for a, d in zip(arrived, distance)]
-        if record:
-            samples.append(list(z))
-    if not all(arrived):
-        steps = limit
-    samples = [np.array([s]) for s in samples] if record else None
-    return (np.array([winding]), np.array([steps], dtype=np.int64), np.array([arrived]),
-            np.array([min_r2]), samples)
-
-
-def _scalar_step(z: list, to_goal: list, distance: list, arrived: list, nu: list,
-                 nu_dt: list, w: list, params: HTTGParams) -> list:
-    """One Euler step of every agent of one system (Python complex scalars, metres)."""
-    n = len(z)
-    inv_rc, power, whole = 1.0 / params.critical_distance, params.criticality_power, \
-        _whole_power(params)
-    min_sq, rc = MIN_DISTANCE ** 2, params.critical_distance
-    passed_off, inert, settle = params.passed_pairs_off, params.arrived_inert, \
-        params.settle_distance
-    heading = [0j if a else t * (v / max(d, 1e-300))
-               for a, t, v, d in zip(arrived, to_goal, nu, distance)]
-    moved = list(z)
-    for i in range(n):
-        if arrived[i]:
-            continue
-        zi, wi, total = z[i], w[i], 0j
-        for j in range(n):
-            if j == i or wi[j] == 0.0 or (inert and arrived[j]):
+    while steps < limit and not all(arrived):
+        if passed_off:
+            heading = [0j if a else t * (v / max(d, 1e-300))
+                       for a, t, v, d in zip(arrived, to_goal, nu, distance)]
+        rep = [0j] * n
+        for p, (i, j, wij) in enumerate(pairs):
+            if wij == 0.0 or (arrived[i] and arrived[j]) or (inert and (arrived[i] or arrived[j])):
                 continue
-            d = zi - z[j]
+            d = rel[p]
             r2 = d.real * d.real + d.imag * d.imag
             x = 1.0 - math.sqrt(r2) * inv_rc
             if x <= 0.0:
@@ -406,14 +376,37 @@ def _scalar_step(z: list, to_goal: list, distance: list, arrived: list, nu: list
                     crit = crit * x
             else:
                 crit = x ** power
-            total += (crit * wi[j] / max(r2, min_sq)) * d
-        rep = 1j * total
-        if settle > 0.0 and distance[i] < settle:
-            rep = 0j
-        u = params.k_att * to_goal[i] + rep
-        length = min(nu_dt[i], distance[i])
-        moved[i] = zi + u * (length / max(_scalar_norm(u), 1e-300))
-    return moved
+            f = (crit * wij / max(r2, min_sq)) * d
+            rep[i] += f
+            rep[j] -= f
+        for i in range(n):
+            if arrived[i]:
+                continue
+            u = k_att * to_goal[i] + (0j if settle > 0.0 and distance[i] < settle
+                                      else 1j * rep[i])
+            length = min(nu_dt[i], distance[i])
+            q = z[i] = z[i] + u * (length / max(math.sqrt(u.real * u.real + u.imag * u.imag),
+                                                1e-300))
+            t = to_goal[i] = goal[i] - q
+            distance[i] = math.sqrt(t.real * t.real + t.imag * t.imag)  # _scalar_norm, inlined
+            arrived[i] = distance[i] <= tol
+        steps += 1
+        now = [z[i] - z[j] for i, j, _ in pairs]
+        for p, d in enumerate(now):
+            r2, r = d.real * d.real + d.imag * d.imag, rel[p]
+            if r2 < min_r2:
+                min_r2 = r2
+            # the angle of now / rel, in real arithmetic (as the batched kernel)
+            winding[p] += math.atan2(d.imag * r.real - d.real * r.imag,
+                                     d.real * r.real + d.imag * r.imag)
+        rel = now
+        if record:
+            samples.append(list(z))
+    if not all(arrived):
+        steps = limit
+    samples = [np.array([s]) for s in samples] if record else None
+    return (np.array([winding]), np.array([steps], dtype=np.int64), np.array([arrived]),
+            np.array([min_r2]), samples)
 
 
 def generate_all(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray,
