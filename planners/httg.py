@@ -95,8 +95,14 @@ class HTTGParams:
     all-topologies success for 3 and 4 agents (with the always-on vortex); rechecked for the
     settling reading on 20 tuning scenes per n = 3, 4: ``k_rep`` 500 / 1000 / 2000 / 4000 realise
     83.4 / 85.3 / 84.9 / 85.9 % of the n = 4 rollouts (all arrive), ``R_c`` 1.5 / 2 / 3 m
-    82.3 / 85.3 / 85.4 %, so they were kept. ``dt``, ``goal_tolerance`` and ``max_steps`` are
-    ours too (the README's table of values the thesis does not give).
+    82.3 / 85.3 / 85.4 %, so they were kept (the dynamics are chaotic: the same runs differ by
+    about a point with rounding-level changes of the kernel). The passed-pair gate's radius is
+    ``R_c``: at 1 m it realised more on the tuning scenes (n = 4: 88.6 %, n = 5: 63.1 % against
+    84.1 % and 53.5 %) but pairs orbiting about 1.1 m from their destinations stayed outside it
+    and at ``dt`` 0.05 s arrival fell to 97.3 % and overlap-free rollouts to 90.9 % (not
+    converged in the time step); at ``R_c`` the n = 4 figures move by about a point from
+    ``dt`` 0.1 to 0.05 s and everyone arrives at both. ``dt``, ``goal_tolerance`` and
+    ``max_steps`` are ours too (the README's table of values the thesis does not give).
 
     Attributes:
         k_att: weight of the goal attraction (eq. 7.12), 1/s-like (multiplies metres).
