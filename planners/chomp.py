@@ -70,22 +70,26 @@ class ChompParams:
         dt: seconds between samples (as HTTG's step).
         eta: CHOMP's step regulariser ``eta`` (the step is ``A^{-1} grad / eta``).
         lambda_smooth: weight of the smoothness prior (Ratliff et al. write ``lambda`` for it).
-        lambda_top: weight of ``F_top``.
+        lambda_top: weight of ``F_top`` (with ``topology="exact"`` it changes the objective's
+            value only: the exact winding has no gradient).
         lambda_col: weight of the collision cost.
-        topology: ``"exact"`` (the thesis: the exact winding, zero gradient) or
-            ``"surrogate"`` (the named variant: the sum of sines, a gradient).
-
-    ``eta``, ``lambda_top`` and ``lambda_col`` were chosen, for the surrogate, by a grid search (eta from 50 to
-    30000, lambda_top from 100 to 30000, lambda_col in {1, 10, 100}) on 50 problems of tuning
-    seeds (never the evaluation seeds), keeping settings whose objective ended below its start
-    in at least 95 % of the runs (a descent method, as CHOMP is meant to be) and maximising the
-    collision-free success rate, then fewer iterations. ``lambda_top = 100`` gave 72-82 %;
-    ``lambda_top / eta >= 1/3`` gave 100 % in 5-20 iterations; larger steps (``eta <= 200``
-    with ``lambda_top >= 1000``) also gave 100 % but raised the objective in a third of the
-    runs (one giant step through the other agent).
         epsilon: metres, the clearance below which the collision cost starts (Ratliff et
             al.'s ``epsilon``).
         max_iterations: at most this many covariant steps (thesis: 500).
+        topology: ``"exact"`` (the thesis: the exact winding, zero gradient) or
+            ``"surrogate"`` (the named variant: the sum of sines, a gradient).
+
+    The thesis gives none of these values. ``eta``, ``lambda_top`` and ``lambda_col`` were
+    chosen for the surrogate (before the exact winding became the default, and under a
+    stricter stopping rule: the desired side *and* no overlap) by a grid search (eta from 50
+    to 30000, lambda_top from 100 to 30000, lambda_col in {1, 10, 100}) on 50 problems of
+    tuning seeds (never the evaluation seeds), keeping settings whose objective ended below
+    its start in at least 95 % of the runs (a descent method, as CHOMP is meant to be) and
+    maximising the collision-free success rate, then fewer iterations. ``lambda_top = 100``
+    gave 72-82 %; ``lambda_top / eta >= 1/3`` gave 100 % in 5-20 iterations; larger steps
+    (``eta <= 200`` with ``lambda_top >= 1000``) also gave 100 % but raised the objective in a
+    third of the runs (one giant step through the other agent). HTTG was not tuned for Table
+    7.2 (its parameters come from Table 7.1 tuning scenes): the two are not tuned alike.
     """
 
     dt: float = 0.1

@@ -61,8 +61,8 @@ numbers ``x + i y`` inside the kernels (metres, world frame); the public arrays 
 scene under ``B`` specifications, or both): one Python loop over time steps, numpy over
 ``(B, n, n)`` (:func:`_rollout_batched`). A single small system (``B = 1``, the one-problem
 calls of Table 7.2 and of the speed bench) goes to :func:`_rollout_scalar`, the same
-arithmetic on Python complex scalars (bit-identical for two agents, to rounding beyond): numpy's per-call overhead on
-``(1, n, n)`` arrays costs more than the arithmetic (cProfile: ~45 numpy calls, ~50 us per
+arithmetic on Python complex scalars (bit-identical for two agents, to rounding beyond):
+numpy's per-call overhead on ``(1, n, n)`` arrays costs more than the arithmetic (cProfile: ~45 numpy calls, ~50 us per
 step against ~3 us in scalars for two agents). :func:`generate_all` rolls one scene out under
 all ``2**P`` specifications in one batched call.
 

@@ -153,7 +153,8 @@ def _chomp_row(label: str, runs: list, problems: int) -> ChompRow:
     t = P.THESIS_TABLE_7_2["CHOMP"]
     return ChompRow(planner=label, problems=problems, success=_pct(ok), sign_correct=_pct(ok),
                     arrived=math.nan, success_collision_free=_pct(clear), already=_pct(already),
-                    iterations=_nanmean(its[ok]), iterations_nontrivial=_nanmean(its[ok & ~already]),
+                    iterations=_nanmean(its[ok]),
+                    iterations_nontrivial=_nanmean(its[ok & ~already]),
                     iterations_all=float(np.mean(its)), seconds=float(np.mean(seconds)),
                     ms_per_iteration=_per_iteration_ms(seconds, its), seconds_batched=None,
                     thesis_success=t["success"], thesis_iterations=t["iterations"],
