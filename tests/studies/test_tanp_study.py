@@ -100,3 +100,17 @@ def test_table_7_1_is_converged_in_the_time_step():
         for key in ("sign_correct", "arrived", "classes_realised"):
             assert abs(getattr(coarse, key) - getattr(fine, key)) <= DT_TOLERANCE, (n, key)
         assert coarse.arrived == fine.arrived == 100.0
+
+
+def test_bench_httg_takes_the_time_step(tmp_path, capsys):
+    out = tmp_path / "httg"
+    assert main(["bench", "httg", "--quick", "--agents", "2", "--dt", "0.05", "--no-progress",
+                 "--out", str(out)]) == 0
+    params = _results(out)["params"]
+    for label in ("HTTG", "HTTG-always-on"):  # the 60 s cap stays 60 s
+        assert params[label]["dt"] == 0.05 and params[label]["max_steps"] == 1200
+    capsys.readouterr()
+    for bad in ("0", "-0.1", "x", "2"):
+        with pytest.raises(SystemExit) as exit_info:
+            main(["bench", "httg", "--quick", "--dt", bad])
+        assert exit_info.value.code == 2
