@@ -198,7 +198,8 @@ SCALAR_MAX_AGENTS = 8
 
 def rollout(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray, specs: np.ndarray,
             params: HTTGParams = HTTGParams(), *, interacts: np.ndarray | None = None,
-            record: bool = True, max_steps: int | None = None) -> HTTGRollout:
+            record: bool = True, max_steps: int | None = None,
+            kernel: str = "auto") -> HTTGRollout:
     """Iterate the HTTG policy on ``B`` systems at once until all agents arrive.
 
     Args:
@@ -213,6 +214,8 @@ def rollout(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray, specs: np
             default all pairs.
         record: keep every sample (``positions`` of the result); off saves memory.
         max_steps: overrides ``params.max_steps`` (a prediction horizon, in steps).
+        kernel: ``"auto"`` (scalar for ``B = 1`` with ``n <= SCALAR_MAX_AGENTS``, else numpy),
+            ``"scalar"`` (``B = 1`` only) or ``"numpy"``: the speed bench compares the two.
 
     Returns:
         The :class:`HTTGRollout`. ``B = 1`` with ``n <= SCALAR_MAX_AGENTS`` runs on Python
@@ -239,7 +242,11 @@ def rollout(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray, specs: np
         w = w * np.asarray(interacts, dtype=bool)
     w *= params.k_rep / (2.0 * math.pi)
     limit = params.max_steps if max_steps is None else int(max_steps)
-    if batch == 1 and n <= SCALAR_MAX_AGENTS:
+    if kernel not in ("auto", "scalar", "numpy"):
+        raise ValueError(f"kernel must be 'auto', 'scalar' or 'numpy', got {kernel!r}")
+    if kernel == "scalar" and batch != 1:
+        raise ValueError(f"the scalar kernel runs one system, got B={batch}")
+    if kernel == "scalar" or (kernel == "auto" and batch == 1 and n <= SCALAR_MAX_AGENTS):
         state = _rollout_scalar(z[0].tolist(), goal[0].tolist(), nu[0].tolist(), w[0].tolist(),
                                 params, limit, record)
     else:

@@ -22,7 +22,8 @@
   thesis ran it, the exact winding; and the named surrogate variant) and by
   :func:`planners.httg.rollout`, one problem per call, interleaved, compared by **means** over
   the problems as the thesis' Table 7.2 (medians are dominated by CHOMP's problems solved at
-  iteration 0), with the cost per CHOMP iteration and per HTTG step; and HTTG in one batched
+  iteration 0), with the cost per CHOMP iteration and per HTTG step (HTTG's numpy kernel on
+  the same one-problem calls beside its scalar one); and HTTG in one batched
   call over all of them (per problem); target HTTG >= 20x faster by means (thesis 26.9x).
 * **learned inference**: the learned braid model's entropy of ``P(tau | M, a)`` over every braid
   word of length 3 for one agent's 31 actions, 4 agents (the shipped model, PyTorch on one CPU
@@ -366,7 +367,7 @@ def bench_httg_chomp(problems: int) -> dict[str, Any]:
     radii = np.full(2, AGENT_RADIUS)
     surrogate = ChompParams(topology="surrogate")
     runs: dict[str, dict[str, list]] = {k: {"s": [], "it": [], "ok": []}
-                                        for k in ("chomp", "surrogate", "httg")}
+                                        for k in ("chomp", "surrogate", "httg", "httg_numpy")}
     rollout(cases[0][0], cases[0][1], cases[0][2], np.array([[cases[0][3]]]), record=False)
     for starts, goals, speeds, side in cases:
         for key, params in (("chomp", ChompParams()), ("surrogate", surrogate)):
@@ -380,6 +381,12 @@ def bench_httg_chomp(problems: int) -> dict[str, Any]:
         runs["httg"]["s"].append(time.perf_counter() - started)
         runs["httg"]["it"].append(int(single.steps[0]))
         runs["httg"]["ok"].append(bool(single.success[0]))
+        started = time.perf_counter()
+        numpy_one = rollout(starts, goals, speeds, np.array([[side]]), record=False,
+                            kernel="numpy")
+        runs["httg_numpy"]["s"].append(time.perf_counter() - started)
+        runs["httg_numpy"]["it"].append(int(numpy_one.steps[0]))
+        runs["httg_numpy"]["ok"].append(bool(numpy_one.success[0]))
     stacked = [np.stack([c[k] for c in cases]) for k in range(3)]
     sides = np.array([[c[3]] for c in cases])
     batched = []
@@ -399,6 +406,9 @@ def bench_httg_chomp(problems: int) -> dict[str, Any]:
             "chomp_surrogate_iteration_ms": _per_iteration_ms(runs["surrogate"]["s"],
                                                               runs["surrogate"]["it"]),
             "httg_step_us": 1e3 * _per_iteration_ms(runs["httg"]["s"], runs["httg"]["it"]),
+            "httg_numpy_ms": mean["httg_numpy"],
+            "httg_numpy_step_us": 1e3 * _per_iteration_ms(runs["httg_numpy"]["s"],
+                                                          runs["httg_numpy"]["it"]),
             "chomp_iterations": float(np.mean(runs["chomp"]["it"])),
             "httg_steps": float(np.mean(runs["httg"]["it"])),
             "httg_batched_ms": batched_ms, "speedup": speedup,
@@ -499,6 +509,7 @@ def flat_figures(result: dict[str, Any]) -> dict[str, float | None]:
         "chomp_surrogate_ms": hc["chomp_surrogate_ms"] if hc else None,
         "chomp_iteration_ms": hc["chomp_iteration_ms"] if hc else None,
         "httg_step_us": hc["httg_step_us"] if hc else None,
+        "httg_numpy_step_us": hc["httg_numpy_step_us"] if hc else None,
     })
     return figures
 
@@ -564,6 +575,9 @@ def format_speed_report(result: dict[str, Any]) -> str:
                      f"{hc['surrogate_speedup']:.1f}x HTTG; medians: CHOMP "
                      f"{hc['chomp_median_ms']:.3f} ms, HTTG {hc['httg_median_ms']:.3f} ms "
                      f"(reported, not compared: CHOMP's iteration-0 problems dominate them)")
+        lines.append(f"  HTTG's numpy kernel on the same one-problem calls: "
+                     f"{hc['httg_numpy_ms']:.3f} ms, {hc['httg_numpy_step_us']:.2f} us per step "
+                     f"(the scalar kernel: {hc['httg_step_us']:.2f} us)")
         lines.append(f"  HTTG batched over the {hc['problems']} problems: "
                      f"{hc['httg_batched_ms']:.4f} ms per problem: {hc['batched_speedup']:.1f}x "
                      f"CHOMP   target >= {hc['target_ratio']:g}x   {_verdict(hc['batched_pass'])}")

@@ -114,17 +114,13 @@ def test_an_arrived_agent_is_inert():
 
 
 @pytest.mark.parametrize("params", [HTTGParams(), ALWAYS_ON], ids=["settling", "always-on"])
-def test_the_scalar_kernel_gives_the_batched_numbers(params, monkeypatch):
-    import planners.httg as httg
-
+def test_the_scalar_kernel_gives_the_batched_numbers(params):
     starts = np.array([[-2.5, 0.2], [2.4, -0.1]])
     goals = -starts
     speeds = np.array([1.1, 0.7])
     for side in (-1, 1):
         scalar = rollout(starts, goals, speeds, np.array([[side]]), params)
-        monkeypatch.setattr(httg, "SCALAR_MAX_AGENTS", 0)
-        batched = rollout(starts, goals, speeds, np.array([[side]]), params)
-        monkeypatch.undo()
+        batched = rollout(starts, goals, speeds, np.array([[side]]), params, kernel="numpy")
         # two agents: the same operations in the same order, to the bit
         np.testing.assert_array_equal(scalar.positions, batched.positions)
         np.testing.assert_array_equal(scalar.windings, batched.windings)
@@ -138,3 +134,5 @@ def test_the_scalar_kernel_gives_the_batched_numbers(params, monkeypatch):
         # three agents: numpy sums a row of vortices in another order (rounding only)
         np.testing.assert_allclose(one.positions[:, 0], batch.positions[:steps, b], atol=1e-9)
         assert one.success[0] == batch.success[b]
+    with pytest.raises(ValueError, match="one system"):
+        rollout(*three, all_specifications(3), params, kernel="scalar")

@@ -85,7 +85,7 @@ def test_flat_figures_have_stable_keys(quick_result):
     assert figures["study_seconds"] is None  # quick mode
     for key in ("tanp_cycle_ms", "httg_ms", "httg_batched_ms", "chomp_ms",
                 "httg_vs_chomp_speedup", "httg_batched_vs_chomp_speedup", "chomp_surrogate_ms",
-                "chomp_iteration_ms", "httg_step_us"):
+                "chomp_iteration_ms", "httg_step_us", "httg_numpy_step_us"):
         assert _positive(figures[key]), key
     # means over the same problems (the thesis' comparison), not medians
     assert figures["httg_vs_chomp_speedup"] == pytest.approx(
