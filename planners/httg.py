@@ -62,9 +62,10 @@ scene under ``B`` specifications, or both): one Python loop over time steps, num
 ``(B, n, n)`` (:func:`_rollout_batched`). A single small system (``B = 1``, the one-problem
 calls of Table 7.2 and of the speed bench) goes to :func:`_rollout_scalar`, the same
 arithmetic on Python complex scalars (bit-identical for two agents, to rounding beyond):
-numpy's per-call overhead on ``(1, n, n)`` arrays costs more than the arithmetic (cProfile: ~45 numpy calls, ~50 us per
-step against ~3 us in scalars for two agents). :func:`generate_all` rolls one scene out under
-all ``2**P`` specifications in one batched call.
+numpy's per-call overhead on ``(1, n, n)`` arrays costs more than the arithmetic (cProfile:
+~45 numpy calls per step; ``socnav bench speed`` prints both kernels' cost per step).
+:func:`generate_all` rolls one scene out under all ``2**P`` specifications in one batched
+call.
 
 A rollout *realises* its specification when every pair's winding number (accumulated exactly
 step by step, as :func:`~planners.topology.winding.winding_numbers` does) has the specified

@@ -62,6 +62,7 @@ from planners.errors import SocnavError
 from planners.scenarios import antipodal
 from planners.topology import complexity, lower_bound_braid
 from studies.social_momentum import run_study
+from studies.speed_httg import bench_httg_chomp
 
 __all__ = ["run_speed_benchmark", "format_speed_report", "flat_figures", "TARGETS",
            "SpeedBenchmarkError"]
@@ -342,84 +343,6 @@ def bench_tanp_cycle(repeats: int) -> dict[str, Any]:
             "target_ms": TARGETS["tanp_cycle_ms"], "pass": median <= TARGETS["tanp_cycle_ms"]}
 
 
-def _per_iteration_ms(seconds: list[float], iterations: list[int]) -> float:
-    """Summed seconds over summed iterations of the runs with at least one, ms."""
-    used = [(t, k) for t, k in zip(seconds, iterations) if k > 0]
-    return 1e3 * sum(t for t, _ in used) / sum(k for _, k in used) if used else math.nan
-
-
-def bench_httg_chomp(problems: int) -> dict[str, Any]:
-    """HTTG and CHOMP on the same ``problems`` 2-agent problems of Table 7.2, by means.
-
-    Every problem is solved, one call each and interleaved, by CHOMP as the thesis ran it (the
-    exact winding), by the named CHOMP variant with the surrogate gradient and by HTTG; HTTG
-    also runs once batched over every problem. Returns the means (``chomp_ms``,
-    ``chomp_surrogate_ms``, ``httg_ms``, ms per problem) and medians, the cost per CHOMP
-    iteration and per HTTG step, ``httg_batched_ms`` (per problem), the speed-ups of the means
-    (``chomp_ms / httg_ms``, the thesis' comparison; ``chomp_ms / httg_batched_ms``) and each
-    planner's success rate (%) on these problems.
-    """
-    from planners.chomp import ChompParams, chomp
-    from planners.httg import rollout
-    from studies.tanp.protocol import AGENT_RADIUS, chomp_problem, scenario_seed
-
-    cases = [chomp_problem(scenario_seed(1, "chomp", 2, i)) for i in range(problems)]
-    radii = np.full(2, AGENT_RADIUS)
-    surrogate = ChompParams(topology="surrogate")
-    runs: dict[str, dict[str, list]] = {k: {"s": [], "it": [], "ok": []}
-                                        for k in ("chomp", "surrogate", "httg", "httg_numpy")}
-    rollout(cases[0][0], cases[0][1], cases[0][2], np.array([[cases[0][3]]]), record=False)
-    for starts, goals, speeds, side in cases:
-        for key, params in (("chomp", ChompParams()), ("surrogate", surrogate)):
-            started = time.perf_counter()
-            result = chomp(starts, goals, speeds, side, radii, params)
-            runs[key]["s"].append(time.perf_counter() - started)
-            runs[key]["it"].append(result.iterations)
-            runs[key]["ok"].append(result.success)
-        started = time.perf_counter()
-        single = rollout(starts, goals, speeds, np.array([[side]]), record=False)
-        runs["httg"]["s"].append(time.perf_counter() - started)
-        runs["httg"]["it"].append(int(single.steps[0]))
-        runs["httg"]["ok"].append(bool(single.success[0]))
-        started = time.perf_counter()
-        numpy_one = rollout(starts, goals, speeds, np.array([[side]]), record=False,
-                            kernel="numpy")
-        runs["httg_numpy"]["s"].append(time.perf_counter() - started)
-        runs["httg_numpy"]["it"].append(int(numpy_one.steps[0]))
-        runs["httg_numpy"]["ok"].append(bool(numpy_one.success[0]))
-    stacked = [np.stack([c[k] for c in cases]) for k in range(3)]
-    sides = np.array([[c[3]] for c in cases])
-    batched = []
-    for _ in range(3):
-        started = time.perf_counter()
-        rollout(*stacked, sides, record=False)
-        batched.append((time.perf_counter() - started) / problems)
-    mean = {k: float(np.mean(v["s"]) * 1e3) for k, v in runs.items()}
-    batched_ms = float(np.median(batched) * 1e3)
-    speedup = mean["chomp"] / mean["httg"]
-    target = TARGETS["httg_vs_chomp_speedup"]
-    return {"problems": problems, "chomp_ms": mean["chomp"],
-            "chomp_surrogate_ms": mean["surrogate"], "httg_ms": mean["httg"],
-            "chomp_median_ms": float(np.median(runs["chomp"]["s"]) * 1e3),
-            "httg_median_ms": float(np.median(runs["httg"]["s"]) * 1e3),
-            "chomp_iteration_ms": _per_iteration_ms(runs["chomp"]["s"], runs["chomp"]["it"]),
-            "chomp_surrogate_iteration_ms": _per_iteration_ms(runs["surrogate"]["s"],
-                                                              runs["surrogate"]["it"]),
-            "httg_step_us": 1e3 * _per_iteration_ms(runs["httg"]["s"], runs["httg"]["it"]),
-            "httg_numpy_ms": mean["httg_numpy"],
-            "httg_numpy_step_us": 1e3 * _per_iteration_ms(runs["httg_numpy"]["s"],
-                                                          runs["httg_numpy"]["it"]),
-            "chomp_iterations": float(np.mean(runs["chomp"]["it"])),
-            "httg_steps": float(np.mean(runs["httg"]["it"])),
-            "httg_batched_ms": batched_ms, "speedup": speedup,
-            "surrogate_speedup": mean["surrogate"] / mean["httg"],
-            "batched_speedup": mean["chomp"] / batched_ms,
-            "chomp_success": 100.0 * np.mean(runs["chomp"]["ok"]),
-            "chomp_surrogate_success": 100.0 * np.mean(runs["surrogate"]["ok"]),
-            "httg_success": 100.0 * np.mean(runs["httg"]["ok"]), "target_ratio": target,
-            "pass": speedup >= target, "batched_pass": mean["chomp"] / batched_ms >= target}
-
-
 def bench_study(quick: bool) -> dict[str, Any]:
     """Wall seconds of the full chapter-5 study (skipped in quick mode)."""
     if quick:
@@ -465,7 +388,7 @@ def run_speed_benchmark(*, repeats: int = 200, quick: bool = False) -> dict[str,
         "scn_replan": bench_scn_replan(repeats),
         "learned_inference": bench_learned_inference(repeats),
         "tanp_cycle": bench_tanp_cycle(repeats),
-        "httg_chomp": bench_httg_chomp(10 if quick else 50),
+        "httg_chomp": bench_httg_chomp(10 if quick else 50, TARGETS["httg_vs_chomp_speedup"]),
         "study": bench_study(quick),
         "repeats": repeats,
         "quick": quick,
