@@ -8,15 +8,15 @@ axis ``k`` for the group's agents), so there is no per-agent Python loop:
 1. :func:`get_reactive_agents` (line 3): the other agents inside the sensing disk of radius
    ``sensing_radius`` centred on the planning agent and in front of it (positive projection on
    its heading), at most ``max_reactive`` of them, nearest first. Our agents are discs with no
-   body orientation, so "heading" needs a reading: by default (``heading="goal"``) it is the
-   direction to the agent's destination; ``heading="velocity"`` uses the direction of motion
-   (the goal direction when at rest). With the velocity the vortex manoeuvre turns the agent
-   until its neighbours fall behind it, it drops them, turns back to its goal, sees them again:
-   the reactive set flickered every step and agents collided, so the default is the goal.
-   Agents already waiting at their goals are not reactive by default (``ignore_arrived``, a
-   variant of this project): they no longer navigate, and with them HTTG's vortex kept agents
-   circling a parked neighbour near their own goals, where eq. 7.12's attraction vanishes and
-   the vortex does not.
+   body orientation, so "heading" needs a reading: by default (``heading="velocity"``, the
+   thesis' robot heading) it is the direction of motion (the goal direction when at rest);
+   ``heading="goal"`` (an addition of this project) uses the direction to the agent's
+   destination: with the velocity the vortex manoeuvre turns the agent until its neighbours
+   fall behind it, it drops them, turns back to its goal, sees them again, and the reactive
+   set flickers. ``ignore_arrived=True`` (an addition of this project; default ``False``, the
+   thesis' rule) drops agents already waiting at their goals from the reactive set: they no
+   longer navigate, and with them HTTG's vortex kept agents circling a parked neighbour near
+   their own goals, where eq. 7.12's attraction vanishes and the vortex does not.
 2. :func:`predict_destinations` (line 4, section 7.1.6.1): a line is fitted (principal axis)
    to each reactive agent's last ``history`` observed positions, its current velocity is
    projected on that line, and its current speed is propagated along that direction until it
@@ -84,10 +84,11 @@ class TanpParams:
                                        "predicted on its boundary)", low=0.1)
     max_reactive: int = param(3, "at most this many reactive agents, nearest first (3: the "
                                  "thesis' 4-agent, 64-class cycle)", low=0, high=4)
-    heading: str = param("goal", "what 'in front' is measured against: the direction to the "
-                                 "goal, or the velocity", choices=("goal", "velocity"))
-    ignore_arrived: bool = param(True, "agents waiting at their goals are not reactive (a "
-                                       "variant of this project; false: the thesis' rule)")
+    heading: str = param("velocity", "what 'in front' is measured against: the velocity (the "
+                                     "thesis' heading) or the direction to the goal (an "
+                                     "addition)", choices=("goal", "velocity"))
+    ignore_arrived: bool = param(False, "agents waiting at their goals are not reactive (an "
+                                        "addition of this project; false: the thesis' rule)")
     reactive_within: float = param(0.0, "metres: agents closer than this are reactive even "
                                          "when not in front (a variant of this project: the "
                                          "thesis ignores every agent behind, 0)", low=0.0)

@@ -80,7 +80,11 @@ def plot_tanp(results: TanpStudyResults, out: Path) -> list[Path]:
     fig, axes = plt.subplots(2, 2, figsize=(11, 7))
     x = np.arange(len(cells))
     for ax, metric in zip(axes.ravel(), TANP_METRICS):
-        for offset, label, colour in ((-0.12, "TANP", "tab:red"), (0.12, "ORCA", "tab:blue")):
+        for offset, label, colour in ((-0.18, "TANP", "tab:red"),
+                                      (0.0, "TANP+additions", "tab:orange"),
+                                      (0.18, "ORCA", "tab:blue")):
+            if label not in cells[0].summaries:
+                continue
             mean = np.array([np.nan if c.summaries[label][metric].mean is None
                              else c.summaries[label][metric].mean for c in cells], dtype=float)
             sd = np.array([np.nan if c.summaries[label][metric].sd is None

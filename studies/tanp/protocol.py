@@ -85,6 +85,9 @@ THESIS_FIG_7_6 = {
 #: speed), no clearance margin beyond the true radii (TANP plans with the true radii), and its
 #: time horizon equal to TANP's prediction horizon.
 TANP_PARAMS: dict[str, Any] = {}
+#: The named variant shown beside the thesis-literal TANP: this project's two additions, the
+#: goal direction as the heading and agents waiting at their goals not reactive.
+TANP_ADDITIONS: dict[str, Any] = {"heading": "goal", "ignore_arrived": True}
 ORCA_PARAMS: dict[str, Any] = {"max_speed_factor": 1.0, "radius_margin": 0.0,
                                "time_horizon": 3.0}
 

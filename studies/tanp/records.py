@@ -183,7 +183,9 @@ class TanpCell:
     Attributes:
         n, condition: the configuration.
         summaries: ``{planner: {metric: Summary}}``.
-        tests: ``{metric: PairedTest}``.
+        tests: ``{metric: PairedTest}``, the thesis-literal TANP against ORCA.
+        tests_additions: the same for ``"TANP+additions"`` against ORCA (``better`` reads
+            ``"TANP"`` for the variant).
         collisions: ``{planner: episodes with at least one collision involving a measured
             agent}``.
         arrivals: ``{planner: episodes where every measured agent arrived}``.
@@ -202,6 +204,7 @@ class TanpCell:
     arrivals: dict[str, int]
     samples: dict[str, dict[str, tuple[float, ...]]] = field(repr=False, default_factory=dict)
     community: dict[str, dict[str, Summary]] = field(default_factory=dict)
+    tests_additions: dict[str, PairedTest] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

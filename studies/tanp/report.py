@@ -135,18 +135,24 @@ def format_chomp_report(results: ChompStudyResults) -> str:
 
 
 def tanp_findings(results: TanpStudyResults) -> tuple[str, ...]:
-    """Per measure: in how many configurations TANP was significantly better / worse."""
+    """Per measure: in how many configurations each TANP was significantly better / worse
+    than ORCA; the collision episodes of the three planners."""
     out = []
     for metric in TANP_METRICS:
-        tanp = sum(c.tests[metric].better == "TANP" for c in results.cells)
-        orca = sum(c.tests[metric].better == "ORCA" for c in results.cells)
-        out.append(f"{metric}: TANP significantly better (p < 0.05) in {tanp}, ORCA in {orca} of "
-                   f"{len(results.cells)} configurations; thesis: {THESIS_FIG_7_6[metric]}")
-    collisions = {label: sum(c.collisions[label] for c in results.cells)
-                  for label in ("TANP", "ORCA")}
+        for label, key in (("TANP", "tests"), ("TANP+additions", "tests_additions")):
+            tests = [getattr(c, key).get(metric) for c in results.cells]
+            if not all(tests):
+                continue
+            tanp = sum(t.better == "TANP" for t in tests)
+            orca = sum(t.better == "ORCA" for t in tests)
+            out.append(f"{metric}: {label} significantly better (p < 0.05) in {tanp}, ORCA in "
+                       f"{orca} of {len(results.cells)} configurations; thesis: "
+                       f"{THESIS_FIG_7_6[metric]}")
+    labels = [label for label in results.planners]
+    collisions = {label: sum(c.collisions[label] for c in results.cells) for label in labels}
     total = sum(c.scenarios for c in results.cells)
-    out.append(f"episodes with a collision of a measured agent: TANP {collisions['TANP']}, ORCA "
-               f"{collisions['ORCA']} of {total} each")
+    out.append("episodes with a collision of a measured agent: " + ", ".join(
+        f"{label} {collisions[label]}" for label in labels) + f" of {total} each")
     return tuple(out)
 
 
@@ -191,9 +197,22 @@ def format_tanp_report(results: TanpStudyResults) -> str:
             cells.append(f"{_f(a.mean, '.2f')}/{_f(b.mean, '.2f')} p={_f(t.p, '.1e')}{mark}"
                          f"{'>' + t.better if t.better else ''}")
         lines.append(f"  {c.n:>2} {c.condition:<12}" + "".join(f" {x:>36}" for x in cells)
-                     + f"   collisions T/O {c.collisions['TANP']}/{c.collisions['ORCA']}")
+                     + "   collisions " + "/".join(str(c.collisions[label])
+                                                   for label in results.planners))
     lines.append("  each cell: TANP mean / ORCA mean, paired t-test p (* < 0.05, ** < 0.001), "
-                 ">X the significantly better planner")
+                 ">X the significantly better planner; TANP: as the thesis writes it "
+                 "(heading = velocity, arrived agents reactive); collisions: episodes with a "
+                 "collision of a measured agent, " + " / ".join(results.planners))
+    lines.append("  TANP+additions (this project's heading = goal, arrived agents ignored), "
+                 "mean / ORCA mean:")
+    for c in results.cells:
+        if "TANP+additions" not in c.summaries:
+            continue
+        lines.append(f"  {c.n:>2} {c.condition:<12}" + "".join(
+            f" {_f(c.summaries['TANP+additions'][m].mean, '.2f')}/"
+            f"{_f(c.summaries['ORCA'][m].mean, '.2f')} p={_f(c.tests_additions[m].p, '.1e')}"
+            f"{'>' + c.tests_additions[m].better if c.tests_additions[m].better else ''}"
+            .rjust(37) for m in TANP_METRICS))
     lines.extend(_community_lines(results))
     lines.append("Findings:")
     lines.extend(f"  - {f}" for f in results.findings)

@@ -377,6 +377,10 @@ def run_tanp_study(*, scenarios: int = P.TANP_SCENARIOS, agents: Sequence[int] =
                    progress: bool = True) -> TanpStudyResults:
     """Fig. 7.6: TANP against ORCA on the same random scenes, three conditions.
 
+    Three planners on every scene: ``"TANP"`` as the thesis writes it (the kernel's defaults),
+    ``"TANP+additions"`` (:data:`~.protocol.TANP_ADDITIONS`, this project's named additions)
+    and ``"ORCA"``; each TANP is tested against ORCA.
+
     Args:
         scenarios: scenes per number of agents (thesis: 200), the same for every condition
             and planner; ``quick`` caps it at :data:`~.protocol.TANP_QUICK_SCENARIOS`.
@@ -393,7 +397,9 @@ def run_tanp_study(*, scenarios: int = P.TANP_SCENARIOS, agents: Sequence[int] =
         if condition not in P.CONDITIONS:
             raise P.StudyError(f"unknown condition {condition!r} (expected {P.CONDITIONS})")
     workers = _count("workers", workers if workers is not None else (os.cpu_count() or 1), 1)
-    planners = {"TANP": ("tanp", dict(P.TANP_PARAMS)), "ORCA": ("orca", dict(P.ORCA_PARAMS))}
+    planners = {"TANP": ("tanp", dict(P.TANP_PARAMS)),
+                "TANP+additions": ("tanp", {**P.TANP_PARAMS, **P.TANP_ADDITIONS}),
+                "ORCA": ("orca", dict(P.ORCA_PARAMS))}
     resolved = {label: asdict(get_planner(name).validate_params(params))
                 for label, (name, params) in planners.items()}
     per_task = max(1, min(10, math.ceil(scenarios / 2)))
@@ -428,8 +434,10 @@ def run_tanp_study(*, scenarios: int = P.TANP_SCENARIOS, agents: Sequence[int] =
             cell = data[(n, c)]
             summaries = {label: {m: _summary(cell[label][:, k])
                                  for k, m in enumerate(P.TANP_METRICS)} for label in planners}
-            tests = {m: _paired(cell["TANP"][:, k], cell["ORCA"][:, k], HIGHER_IS_BETTER[m])
-                     for k, m in enumerate(P.TANP_METRICS)}
+            tests, additions = ({m: _paired(cell[label][:, k], cell["ORCA"][:, k],
+                                            HIGHER_IS_BETTER[m])
+                                 for k, m in enumerate(P.TANP_METRICS)}
+                                for label in ("TANP", "TANP+additions"))
             cells.append(TanpCell(
                 n=n, condition=c, scenarios=scenarios, summaries=summaries, tests=tests,
                 collisions={label: int(np.nansum(cell[label][:, 4])) for label in planners},
@@ -437,7 +445,8 @@ def run_tanp_study(*, scenarios: int = P.TANP_SCENARIOS, agents: Sequence[int] =
                 community={label: {m: _summary(cell[label][:, 6 + k])
                                    for k, m in enumerate(CROWD_METRICS)} for label in planners},
                 samples={label: {m: tuple(float(v) for v in cell[label][:, k])
-                                 for k, m in enumerate(P.TANP_METRICS)} for label in planners}))
+                                 for k, m in enumerate(P.TANP_METRICS)} for label in planners},
+                tests_additions=additions))
     results = TanpStudyResults(
         cells=tuple(cells), planners={label: {"planner": planners[label][0],
                                               "params": resolved[label]} for label in planners},

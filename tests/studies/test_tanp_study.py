@@ -63,7 +63,10 @@ def test_bench_tanp_quick_writes_fig_7_6(tmp_path, capsys):
     data = _results(out)
     assert [c["condition"] for c in data["cells"]] == ["homogeneous", "straight", "intent"]
     cell = data["cells"][0]
-    assert set(cell["summaries"]) == {"TANP", "ORCA"}
+    assert set(cell["summaries"]) == {"TANP", "TANP+additions", "ORCA"}
+    assert set(cell["tests_additions"]) == set(cell["tests"])
+    assert data["planners"]["TANP"]["params"]["heading"] == "velocity"  # the thesis
+    assert data["planners"]["TANP+additions"]["params"]["ignore_arrived"] is True
     assert set(cell["tests"]) == {"experiment_time", "safety", "path_efficiency", "acceleration"}
     assert len(cell["samples"]["TANP"]["safety"]) == 2
     assert data["planners"]["ORCA"]["params"]["max_speed_factor"] == 1.0
