@@ -52,17 +52,17 @@ def plot_chomp(results: ChompStudyResults, out: Path) -> list[Path]:
     """``table_7_2.png``: success and seconds per problem, ours beside the thesis'."""
     plt = _pyplot()
     rows = results.rows
-    fig, axes = plt.subplots(1, 2, figsize=(8, 3.2))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     x = np.arange(len(rows))
     axes[0].bar(x - 0.2, [r.success for r in rows], 0.4, label="ours")
     axes[0].bar(x + 0.2, [r.thesis_success for r in rows], 0.4, label="thesis")
-    axes[0].set_xticks(x, [r.planner for r in rows])
+    axes[0].set_xticks(x, [r.planner for r in rows], rotation=30, ha="right", fontsize=7)
     axes[0].set_ylabel("success (%)")
     axes[0].legend(fontsize=8)
     axes[1].bar(x - 0.2, [r.seconds for r in rows], 0.4, label="ours")
     axes[1].bar(x + 0.2, [r.thesis_seconds for r in rows], 0.4, label="thesis (MATLAB)")
     axes[1].set_yscale("log")
-    axes[1].set_xticks(x, [r.planner for r in rows])
+    axes[1].set_xticks(x, [r.planner for r in rows], rotation=30, ha="right", fontsize=7)
     axes[1].set_ylabel("seconds per problem")
     axes[1].legend(fontsize=8)
     fig.tight_layout()
@@ -80,7 +80,11 @@ def plot_tanp(results: TanpStudyResults, out: Path) -> list[Path]:
     fig, axes = plt.subplots(2, 2, figsize=(11, 7))
     x = np.arange(len(cells))
     for ax, metric in zip(axes.ravel(), TANP_METRICS):
-        for offset, label, colour in ((-0.12, "TANP", "tab:red"), (0.12, "ORCA", "tab:blue")):
+        for offset, label, colour in ((-0.18, "TANP", "tab:red"),
+                                      (0.0, "TANP+additions", "tab:orange"),
+                                      (0.18, "ORCA", "tab:blue")):
+            if label not in cells[0].summaries:
+                continue
             mean = np.array([np.nan if c.summaries[label][metric].mean is None
                              else c.summaries[label][metric].mean for c in cells], dtype=float)
             sd = np.array([np.nan if c.summaries[label][metric].sd is None
