@@ -168,7 +168,8 @@ class StudyVersion(Base):
 
 class StudyPreview(Base):
     """A researcher's preview link: its token (SHA-256 hex digest) enrols a preview participant
-    (``is_preview``: never counted, allowed while the study is closed) until ``expires_at``."""
+    (``is_preview``: never counted, allowed while the study is closed) until ``expires_at``;
+    once (``used_at``), unless ``reusable``. Its session itself resumes on reload as any other."""
 
     __tablename__ = "study_preview"
 
@@ -178,6 +179,8 @@ class StudyPreview(Base):
     created_by: Mapped[Optional[str]] = mapped_column(String(64))
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
     expires_at: Mapped[datetime] = mapped_column(UTCDateTime)
+    reusable: Mapped[bool] = mapped_column(Boolean, default=False, server_default="0")
+    used_at: Mapped[Optional[datetime]] = mapped_column(UTCDateTime)
 
 
 class Stimulus(Base):

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Optional, Sequence
 
-from sqlalchemy import bindparam, delete, func, insert, select
+from sqlalchemy import bindparam, delete, func, insert, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -51,6 +51,10 @@ def trial_order(stimulus_ids: Sequence[int], seed: int) -> list[int]:
     return counterbalance.shuffled(stimulus_ids, seed)
 
 
+#: What a preview participant is shown at the end instead of the study's completion code.
+PREVIEW_COMPLETION_CODE = "PREVIEW-ONLY"
+
+
 @dataclass(frozen=True)
 class CurrentParticipant:
     """The participant a session token belongs to, with what the answer path needs of the study."""
@@ -65,6 +69,10 @@ class CurrentParticipant:
     is_preview: bool = False
 
     def completion(self) -> CompletionPublic:
+        """The study's code and redirect; a preview gets :data:`PREVIEW_COMPLETION_CODE` and
+        no redirect (the real code would let anyone with a preview link claim completion)."""
+        if self.is_preview:
+            return CompletionPublic(code=PREVIEW_COMPLETION_CODE, redirect_url=None)
         return CompletionPublic(code=self.completion_code, redirect_url=self.redirect_url)
 
 
@@ -199,10 +207,7 @@ def _enrol_once(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: fl
         ).scalar_one_or_none()
         if existing is not None:
             return _resume(session, body, existing, ttl_s=ttl_s, now=now)
-    preview = body.preview_token is not None and _valid_preview(session, study, body.preview_token, now)
-    if body.preview_token is not None and not preview:
-        raise PreviewRefused("this preview link is unknown or has expired; make a new one in "
-                             "the dashboard")
+    preview = body.preview_token is not None and _claim_preview(session, study, body.preview_token, now)
     if study.status != "open" and not preview:
         raise StudyClosed(f"study {slug!r} is closed")
     # Participants enrol under the latest version (its stimulus set); a preview of a study
@@ -239,10 +244,30 @@ def _enrol_once(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: fl
     return Enrolment(participant.id, token, created=True, resume_secret=secret)
 
 
-def _valid_preview(session: Session, study: Study, token: str, now: datetime) -> bool:
-    return session.execute(select(StudyPreview.id).where(
+def _valid_preview(session: Session, study: Study, token: str, now: datetime) -> Optional[StudyPreview]:
+    return session.execute(select(StudyPreview).where(
         StudyPreview.study_id == study.id, StudyPreview.token_hash == hash_token(token),
-        StudyPreview.expires_at > now)).first() is not None
+        StudyPreview.expires_at > now)).scalar_one_or_none()
+
+
+def _claim_preview(session: Session, study: Study, token: str, now: datetime) -> bool:
+    """Open a session through a preview link: True, or :class:`PreviewRefused` when the link is
+    unknown, expired, or single-use and used (claimed in one UPDATE, so two tabs racing for
+    it get one session)."""
+    link = _valid_preview(session, study, token, now)
+    if link is None:
+        raise PreviewRefused("this preview link is unknown or has expired; make a new one in "
+                             "the dashboard")
+    if link.reusable:
+        return True
+    claimed = session.execute(update(StudyPreview)
+                              .where(StudyPreview.id == link.id, StudyPreview.used_at.is_(None))
+                              .values(used_at=now)).rowcount
+    if claimed != 1:
+        raise PreviewRefused("this preview link has been used: a preview link opens one preview "
+                             "session (that page resumes on reload); make a new one in the "
+                             "dashboard, or a reusable one")
+    return True
 
 
 def _next_enrolment_index(session: Session, study_id: int) -> int:
@@ -254,13 +279,14 @@ def _next_enrolment_index(session: Session, study_id: int) -> int:
 
 
 def create_preview(session: Session, study: Study, *, by: Optional[str], ttl_s: float,
-                   now: Optional[datetime] = None) -> tuple[str, datetime]:
-    """A new preview token for ``study`` (only its hash is stored) and its expiry. Commits."""
+                   reusable: bool = False, now: Optional[datetime] = None) -> tuple[str, datetime]:
+    """A new preview token for ``study`` (only its hash is stored) and its expiry: it opens one
+    preview session, or any number with ``reusable``. Commits."""
     now = now or utcnow()
     token = new_token()
     expires = now + timedelta(seconds=ttl_s)
     session.add(StudyPreview(study_id=study.id, token_hash=hash_token(token), created_by=by,
-                             created_at=now, expires_at=expires))
+                             created_at=now, expires_at=expires, reusable=reusable))
     session.commit()
     return token, expires
 
@@ -268,7 +294,7 @@ def create_preview(session: Session, study: Study, *, by: Optional[str], ttl_s: 
 def preview_valid(session: Session, slug: str, token: str) -> bool:
     """Whether ``token`` is a live preview token of the study ``slug``."""
     study = get_study(session, slug)
-    return study is not None and _valid_preview(session, study, token, utcnow())
+    return study is not None and _valid_preview(session, study, token, utcnow()) is not None
 
 
 def release_participant(session: Session, slug: str, participant_id: int, *, ttl_s: float,

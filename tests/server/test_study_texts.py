@@ -165,14 +165,27 @@ def test_preview_runs_a_closed_study_and_is_never_counted(admin: Any, client: An
     assert enrolled.status_code == 201, enrolled.text
     state = enrolled.json()["state"]
     assert state["is_preview"] is True
-    answer_all(client, database, enrolled.json()["session_token"], state)
+    final = answer_all(client, database, enrolled.json()["session_token"], state)[-1]
+    # The end of a preview shows a preview code, never the study's completion code.
+    assert final["completion"] == {"code": "PREVIEW-ONLY", "redirect_url": None}
+    # The link opened its one session: a second enrolment through it (another browser, say)
+    # is refused in words; the first page's own reload resumes with its secret as before.
+    again = client.post("/api/studies/test/sessions", json={"consent": True, "preview_token": token})
+    assert again.status_code == 403 and "has been used" in again.json()["detail"]
+    resumed = client.post("/api/studies/test/sessions", json={
+        "consent": True, "preview_token": token, "resume_secret": enrolled.json()["resume_secret"]})
+    assert resumed.status_code in (200, 201) and resumed.json()["state"]["is_preview"] is True
+    reusable = admin.post("/api/admin/studies/test/preview", params={"reusable": "true"}).json()["token"]
+    for _ in range(2):
+        assert client.post("/api/studies/test/sessions", json={
+            "consent": True, "preview_token": reusable}).status_code == 201
     assert admin.get("/api/admin/studies/test/progress").json()["started"] == 0
     assert admin.get("/api/admin/studies/test/export.json").json()["rows"] == []
     table = admin.get("/api/admin/studies/test/participants").json()
-    assert table["summary"]["preview"] == 1 and table["summary"]["analysed"] == 0
-    assert table["participants"][0]["exclusion"]["rule"] == "preview"
+    assert table["summary"]["preview"] == 3 and table["summary"]["analysed"] == 0
+    assert {p["exclusion"]["rule"] for p in table["participants"]} == {"preview"}
     with database.read_session() as session:
-        assert session.execute(select(Participant.enrolment_index)).scalars().all() == [None]
+        assert session.execute(select(Participant.enrolment_index)).scalars().all() == [None] * 3
 
 
 def test_pilot_participants_are_kept_out_of_the_analysis(admin: Any, client: Any,

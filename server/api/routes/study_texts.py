@@ -20,7 +20,7 @@ from __future__ import annotations
 import logging
 from typing import Annotated
 
-from fastapi import APIRouter, Path as PathParam, Request, status
+from fastapi import APIRouter, Path as PathParam, Query, Request, status
 from sqlalchemy import select
 
 from server import crud, study_texts
@@ -152,16 +152,20 @@ def links(slug: Slug, researcher: ResearcherDep, session: ReadSessionDep,
 
 @router.post("/preview", response_model=PreviewLinkPublic, status_code=status.HTTP_201_CREATED)
 def make_preview(slug: Slug, researcher: ResearcherDep, session: SessionDep,
-                 settings: SettingsDep) -> PreviewLinkPublic:
+                 settings: SettingsDep, reusable: Annotated[bool, Query(
+                     description="open any number of preview sessions (default: one)")] = False
+                 ) -> PreviewLinkPublic:
     """A preview link for 24 h: the participant flow with the study's current texts, even
-    while it is closed; whoever enrols through it is a preview participant, never counted."""
+    while it is closed; whoever enrols through it is a preview participant, never counted,
+    and ends with the code ``PREVIEW-ONLY``, never the study's. The link opens one preview
+    session (its page resumes on reload) unless ``reusable``."""
     study = crud.require_study(session, slug)
     has_trials = session.execute(select(Stimulus.id).where(
         Stimulus.study_id == study.id, Stimulus.is_practice.is_(False)).limit(1)).first()
     if has_trials is None:
         raise Unprocessable("the study has no stimuli to preview")
     token, expires = crud.create_preview(session, study, by=researcher.username,
-                                         ttl_s=PREVIEW_TTL_S)
+                                         ttl_s=PREVIEW_TTL_S, reusable=reusable)
     return PreviewLinkPublic(url=f"{settings.base_url}/study/{study.slug}?preview={token}",
                              token=token, expires_at=expires)
 
