@@ -20,7 +20,7 @@ from sqlalchemy.orm import Session
 from server.crud.studies import get_study
 from server import counterbalance
 from server.crud import versions
-from server.errors import AlreadyCompleted, Conflict, Forbidden, NotFound, StudyClosed
+from server.errors import Conflict, Forbidden, NotFound, StudyClosed
 from server.models import (Exclusion, Participant, ParticipantSession, QuarantinedAnswer,
                            Response, Stimulus, Study, StudyPreview, StudyVersion,
                            TrialAssignment, utcnow)
@@ -101,10 +101,8 @@ class PreviewRefused(Forbidden):
 
 #: What a participant refused for :class:`IdentityConflict` reads (the page shows it as is).
 IDENTITY_CONFLICT_MESSAGE = (
-    "This Prolific ID is already taking part in this study in another browser or session, so "
-    "we cannot continue here. Please go back to the study in the browser where you started it, "
-    "or contact the researcher through Prolific: they can release your place so that you can "
-    "continue here.")
+    "We cannot open the study in this browser. If you started it elsewhere, please go back to "
+    "the browser where you started it, or contact the researcher through Prolific.")
 
 
 def _issue_token(session: Session, participant_id: int, *, ttl_s: float, now: datetime) -> str:
@@ -128,12 +126,13 @@ def enrol(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: float,
     (which alone resumes a participant enrolled without a PROLIFIC_PID), or a researcher's release (:func:`release_participant`, once, revoking the older tokens).
     Without it the enrolment is refused (:class:`IdentityConflict`, counted for the dashboard)
     and nothing of that participant is shown. A completed participant with proof gets their
-    state (completion code included) again; without proof, :class:`AlreadyCompleted`.
+    state (completion code included) again; without proof, the same IdentityConflict as anyone.
 
     Raises:
         NotFound: no such study. StudyClosed: the study is closed (to new participants; an
-        unfinished one may resume). AlreadyCompleted: this PROLIFIC_PID completed the study
-        (and gave no proof). IdentityConflict: a known PROLIFIC_PID without proof.
+        unfinished one may resume). IdentityConflict: a known PROLIFIC_PID without proof
+        (taking part, completed or withdrawn alike: the answer tells nothing of its state).
+        Withdrawn: the holder (with proof) withdrew earlier.
     """
     now = now or utcnow()
     for attempt in range(2):
@@ -159,16 +158,17 @@ def _resume(session: Session, body: EnrolmentCreate, existing: Participant, *, t
                      and hmac.compare_digest(body.session_id, existing.session_id_param))
     by_secret = _secret_matches(existing.resume_secret_hash, body.resume_secret)
     released = (existing.released_until is not None and existing.released_until > now)
+    if not (by_session_id or by_secret or released):
+        # Without proof the answer is the same whatever the ID's state (taking part, done,
+        # withdrawn): a PROLIFIC_PID alone tells nobody anything about its holder.
+        if existing.completed_at is None and existing.withdrawn_at is None:
+            existing.identity_conflicts = (existing.identity_conflicts or 0) + 1
+            existing.last_conflict_at = now
+            session.commit()
+        raise IdentityConflict(IDENTITY_CONFLICT_MESSAGE)
     if existing.withdrawn_at is not None:
         raise Withdrawn("you have withdrawn from this study, so it cannot be taken again; "
                         "thank you for your time")
-    if not (by_session_id or by_secret or released):
-        if existing.completed_at is not None:
-            raise AlreadyCompleted("this PROLIFIC_PID has already completed the study")
-        existing.identity_conflicts = (existing.identity_conflicts or 0) + 1
-        existing.last_conflict_at = now
-        session.commit()
-        raise IdentityConflict(IDENTITY_CONFLICT_MESSAGE)
     secret = body.resume_secret if by_secret else None
     if released and not (by_session_id or by_secret):
         # A researcher's release: this enrolment takes the participant over, once.

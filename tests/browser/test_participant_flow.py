@@ -285,7 +285,7 @@ def test_an_answer_stays_pending_when_the_session_cannot_be_resumed(page: Any,
                         .values(session_id_param="ELSEWHERE", resume_secret_hash="0" * 64))
     _ready_and_play(page, "ArrowLeft")
     page.locator("#message-title", has_text="cannot continue").wait_for()
-    assert "Prolific ID" in page.inner_text("#message-text")
+    assert "contact the researcher" in page.inner_text("#message-text")
     pending = page.evaluate(f"JSON.parse(localStorage.getItem('socnav:{DEMO_SLUG}:pending'))")
     assert len(pending) == 1
     assert page.evaluate(f"localStorage.getItem('socnav:{DEMO_SLUG}:refused')") is None

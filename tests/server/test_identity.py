@@ -16,6 +16,7 @@ from typing import Any
 import pytest
 
 from server import auth
+from server.crud.participants import IDENTITY_CONFLICT_MESSAGE
 
 PID = "5f1a2b3c4d5e6f7a8b9c0d1e"
 USER, PASSWORD = "identity-researcher", "researcher password 1"
@@ -55,7 +56,7 @@ def test_takeover_by_prolific_pid_is_refused(client: Any, fake_study: Any, answe
         stolen = client.post("/api/studies/test/sessions", json={"consent": True, **attempt})
         assert stolen.status_code == 409, attempt
         detail = stolen.json()["detail"]
-        assert "Prolific ID" in detail and "researcher" in detail
+        assert detail == IDENTITY_CONFLICT_MESSAGE and "researcher" in detail
         assert "session_token" not in stolen.text and "trials" not in stolen.text
 
     # The real participant is not disturbed: their token works and they resume at trial 1.

@@ -126,8 +126,14 @@ def test_prolific_pid_resumes_then_is_refused_after_completion(client, fake_stud
     refused = client.post("/api/studies/test/sessions",
                           json={"consent": True, **ids, "session_id": "OTHER"})
     assert refused.status_code == 409
-    assert "already completed" in refused.json()["detail"]
     assert fake_study.completion_code not in refused.text
+    # Without proof the answer says nothing of the ID's state: the same words as for an ID
+    # taking part in another browser, or an ID nobody withdrew.
+    other = client.post("/api/studies/test/sessions", json={"consent": True, "prolific_pid": "P-NEW"})
+    in_progress = client.post("/api/studies/test/sessions", json={"consent": True, "prolific_pid": "P-NEW"})
+    assert other.status_code == 201 and in_progress.status_code == 409
+    assert refused.json()["detail"] == in_progress.json()["detail"]
+    assert "completed" not in refused.json()["detail"] and "taking part" not in refused.json()["detail"]
 
 
 def test_closed_study_refuses_new_enrolments_but_lets_unfinished_resume(client, fake_study,
