@@ -91,6 +91,7 @@ def start_own_server(data_dir: Path, *, slug: str = "bench", synchronous: str = 
         "SOCNAV_ENROL_RATE_PER_S": "100000", "SOCNAV_ENROL_BURST": "100000",
         # Every bot enrols from this one client (127.0.0.1).
         "SOCNAV_ENROL_CLIENT_RATE_PER_S": "100000", "SOCNAV_ENROL_CLIENT_BURST": "100000",
+        "SOCNAV_ENROL_STUDY_RATE_PER_S": "100000", "SOCNAV_ENROL_STUDY_BURST": "100000",
         "SOCNAV_VISER_ENABLED": "false",  # the live sandbox's 3D server is not under test
         **(extra_env or {}),
     })

@@ -613,6 +613,8 @@ class ParticipantsPublic(BaseModel):
     study: str
     rules: dict[str, Any]
     summary: dict[str, int]
+    #: ``{offset, limit, order, total}``: which rows of ``total`` this page holds
+    page: dict[str, Any]
     participants: list[ParticipantRowPublic]
 
 

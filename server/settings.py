@@ -59,6 +59,16 @@ class Settings(BaseSettings):
     #: burst: a flood from one client is refused (429) before it can queue ahead of others.
     enrol_client_rate_per_s: float = Field(0.5, gt=0)
     enrol_client_burst: int = Field(30, ge=1)
+    #: Enrolments per second one study accepts (all clients together), and its burst: a flood
+    #: from many addresses cannot bury a study's real participants (the page retries a 429).
+    enrol_study_rate_per_s: float = Field(10.0, gt=0)
+    enrol_study_burst: int = Field(300, ge=1)
+    #: Consent declines per second one client, and one study, may record (they are only a
+    #: count: without a limit anyone could inflate it at will).
+    decline_client_rate_per_s: float = Field(0.1, gt=0)
+    decline_client_burst: int = Field(5, ge=1)
+    decline_study_rate_per_s: float = Field(1.0, gt=0)
+    decline_study_burst: int = Field(60, ge=1)
     #: Over the server-wide rate an enrolment waits its turn in a queue rather than being
     #: refused; only one that would wait longer than this is answered 429 (``Retry-After``).
     enrol_queue_max_wait_s: float = Field(20.0, ge=0, le=300)

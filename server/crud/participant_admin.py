@@ -27,6 +27,8 @@ __all__ = ["ANSWER_FIELDS", "latest_decisions", "decisions", "participants_table
 
 #: The most participants the table lists.
 MAX_LISTED = 5000
+#: Rows of :func:`participants_table`'s page unless asked otherwise.
+PAGE_SIZE = 500
 
 #: What :func:`server.exclusions.stats_from_answers` reads of each answer.
 ANSWER_FIELDS = ("correct", "is_catch", "answer", "response_ms", "dropped_frames",
@@ -151,11 +153,19 @@ def _rows(session: Session, study: Study, people: list[Participant], *,
             for p in people]
 
 
-def participants_table(session: Session, study: Study, *, include_bots: bool) -> dict[str, Any]:
-    """``{study, rules, summary, participants}``: every participant (bots only with
-    ``include_bots``) in enrolment order, at most :data:`MAX_LISTED`."""
+def participants_table(session: Session, study: Study, *, include_bots: bool,
+                       offset: int = 0, limit: int = PAGE_SIZE,
+                       order: str = "newest") -> dict[str, Any]:
+    """``{study, rules, summary, page, participants}``: one page of the participants (bots only
+    with ``include_bots``), ``order`` ``"newest"`` (the default) or ``"oldest"`` enrolment
+    first, ``limit`` rows (at most :data:`MAX_LISTED`) from ``offset``. ``summary`` counts
+    every participant, not only the page's; ``page`` says ``{offset, limit, order, total}``,
+    so nothing is cut without saying so."""
+    if order not in ("newest", "oldest"):
+        raise ValueError(f"order must be 'newest' or 'oldest', got {order!r}")
+    limit = max(1, min(int(limit), MAX_LISTED))
     query = select(Participant).where(Participant.study_id == study.id) \
-        .order_by(Participant.id).limit(MAX_LISTED)
+        .order_by(Participant.id.desc() if order == "newest" else Participant.id)
     if not include_bots:
         query = query.where(Participant.is_bot.is_(False))
     people = list(session.execute(query).scalars())
@@ -169,7 +179,8 @@ def participants_table(session: Session, study: Study, *, include_bots: bool) ->
                "excluded": sum(r["excluded"] for r in rows),
                "analysed": sum(r["analysed"] for r in rows)}
     return {"study": study.slug, "rules": Rules.of(study).as_dict(), "summary": summary,
-            "participants": rows}
+            "page": {"offset": offset, "limit": limit, "order": order, "total": len(rows)},
+            "participants": rows[offset:offset + limit]}
 
 
 def participant_row(session: Session, study: Study, participant_id: int) -> dict[str, Any]:

@@ -11,7 +11,7 @@ import { ask, clearFlash, duration, flash, percent, showError, when } from "./ui
 let current = null;   // {slug, base}
 let request = 0;
 
-$("participants-bots").addEventListener("change", () => { if (current) load(); });
+$("participants-bots").addEventListener("change", () => { if (current) { current.offset = 0; load(); } });
 
 /** The rules form ↔ the settings (percent fields are 0..1 on the server; empty = off). */
 const PERCENT_FIELDS = ["min_accuracy", "max_dropped_fraction"];
@@ -152,7 +152,9 @@ async function load() {
   $("participants-error").hidden = true;
   let data;
   try {
-    data = await api(`${current.base}/participants?include_bots=${bots ? "true" : "false"}`);
+    const query = new URLSearchParams({ include_bots: bots ? "true" : "false", order: $("participants-order").value,
+      offset: String(current.offset), limit: String(PAGE) });
+    data = await api(`${current.base}/participants?${query}`);
   } catch (error) {
     if (mine === request) showError(error, $("participants-error"));
     return;
@@ -164,12 +166,30 @@ async function load() {
     `${s.preview ?? 0} preview`, `${s.excluded ?? 0} excluded`, `${s.analysed ?? 0} analysed`,
     bots ? "bots included" : "bots not listed"].join(" · ");
   const people = data.participants || [];
+  const page = data.page || { offset: 0, total: people.length };
+  $("participants-page").textContent = page.total > people.length
+    ? `showing ${page.offset + 1}–${page.offset + people.length} of ${page.total}`
+    : `all ${page.total}`;
+  $("participants-prev").disabled = page.offset === 0;
+  $("participants-next").disabled = page.offset + people.length >= page.total;
   $("participants-empty").hidden = people.length > 0;
   $("participants-body").replaceChildren(...people.map(row));
 }
 
+/** Rows a page of the table shows (the server pages; its summary counts everyone). */
+const PAGE = 200;
+
+function turnPage(step) {
+  if (!current) return;
+  current.offset = Math.max(0, current.offset + step * PAGE);
+  load();
+}
+$("participants-prev").addEventListener("click", () => turnPage(-1));
+$("participants-next").addEventListener("click", () => turnPage(1));
+$("participants-order").addEventListener("change", () => { if (current) { current.offset = 0; load(); } });
+
 export async function renderParticipants(slug) {
-  current = { slug, base: `/api/admin/studies/${encodeURIComponent(slug)}` };
+  current = { slug, base: `/api/admin/studies/${encodeURIComponent(slug)}`, offset: 0 };
   $("participants-body").replaceChildren();
   $("participants-summary").textContent = "Loading…";
   try {

@@ -36,7 +36,10 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
 #: 3D server per test app (ignored by Settings versions without the field).
 UNLIMITED = dict(answer_rate_per_s=10_000.0, answer_burst=10_000,
                  enrol_rate_per_s=10_000.0, enrol_burst=10_000, enrol_client_rate_per_s=10_000.0,
-                 enrol_client_burst=10_000, viser_enabled=False)
+                 enrol_client_burst=10_000, enrol_study_rate_per_s=10_000.0,
+                 enrol_study_burst=10_000, decline_client_rate_per_s=10_000.0,
+                 decline_client_burst=10_000, decline_study_rate_per_s=10_000.0,
+                 decline_study_burst=10_000, viser_enabled=False)
 
 
 @pytest.fixture(scope="session")

@@ -155,3 +155,20 @@ def test_device_classes() -> None:
     assert device_class(iphone) == "safari/mobile" and device_class(edge) == "edge/desktop"
     assert device_class(tablet) == "chrome/tablet" and device_class(None) == "unknown/unknown"
     assert device_class("Mozilla/5.0 (X11; rv:133.0) Gecko/20100101 Firefox/133.0") == "firefox/desktop"
+
+
+def test_the_participants_table_pages_newest_first_and_cuts_nothing_silently(
+        admin: Any, client: Any, fake_study: Any, enrol: Any) -> None:
+    for k in range(7):
+        enrol(client, prolific_pid=f"PAGE{k}")
+    first = admin.get("/api/admin/studies/test/participants", params={"limit": 3}).json()
+    assert first["page"] == {"offset": 0, "limit": 3, "order": "newest", "total": 7}
+    assert [p["prolific_pid"] for p in first["participants"]] == ["PAGE6", "PAGE5", "PAGE4"]
+    assert first["summary"]["listed"] == 7 and first["summary"]["in_progress"] == 7
+    last = admin.get("/api/admin/studies/test/participants",
+                     params={"limit": 3, "offset": 6}).json()["participants"]
+    assert [p["prolific_pid"] for p in last] == ["PAGE0"]
+    oldest = admin.get("/api/admin/studies/test/participants", params={"order": "oldest"}).json()
+    assert [p["prolific_pid"] for p in oldest["participants"]] == [f"PAGE{k}" for k in range(7)]
+    for bad in ({"order": "random"}, {"limit": 0}, {"limit": 5001}, {"offset": -1}):
+        assert admin.get("/api/admin/studies/test/participants", params=bad).status_code == 422

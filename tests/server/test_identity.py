@@ -174,6 +174,36 @@ def test_a_flood_from_one_client_does_not_refuse_another(settings_factory: Any) 
     app.state.db.dispose()
 
 
+def test_a_flood_from_many_clients_is_bounded_per_study_and_declines_too(settings_factory: Any) -> None:
+    """Enrolments from 30 addresses (each within its own limit) stop at the study's burst;
+    another study is untouched; declines are limited per client and per study."""
+    from fastapi.testclient import TestClient
+
+    from server.app import create_app
+    from server.demo import create_synthetic_study
+
+    settings = settings_factory("flood-many", enrol_study_rate_per_s=0.01, enrol_study_burst=12,
+                                decline_client_rate_per_s=0.01, decline_client_burst=2,
+                                decline_study_rate_per_s=0.01, decline_study_burst=5)
+    app = create_app(settings)
+    for slug in ("busy", "quiet"):
+        create_synthetic_study(app.state.db, settings.stimuli_dir, slug=slug, count=2)
+    codes, declines = [], []
+    for k in range(30):
+        with TestClient(app, client=(f"203.0.113.{k + 1}", 1)) as client:
+            codes.append(client.post("/api/studies/busy/sessions", json={"consent": True}).status_code)
+            declines += [client.post("/api/studies/busy/declines").status_code for _ in range(3)]
+    assert codes.count(201) == 12 and codes.count(429) == 18
+    assert declines.count(201) == 5 and declines.count(429) == 85
+    with TestClient(app, client=("198.51.100.7", 1)) as client:
+        assert client.post("/api/studies/quiet/sessions", json={"consent": True}).status_code == 201
+        assert client.post("/api/studies/quiet/declines").status_code == 201
+        assert client.post("/api/studies/quiet/declines").status_code == 201
+        refused = client.post("/api/studies/quiet/declines")
+        assert refused.status_code == 429 and int(refused.headers["Retry-After"]) >= 1
+    app.state.db.dispose()
+
+
 def test_the_server_wide_rate_queues_instead_of_refusing() -> None:
     from server.aio import run_coroutine
     from server.ratelimit import EnrolmentQueue, QueueFull

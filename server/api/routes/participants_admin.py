@@ -10,7 +10,7 @@ are in :mod:`server.api.routes.admin`.)
 from __future__ import annotations
 
 import logging
-from typing import Annotated
+from typing import Annotated, Literal
 
 from fastapi import APIRouter, Path as PathParam, Query
 
@@ -37,13 +37,19 @@ ParticipantId = Annotated[int, PathParam(ge=1, le=2**62)]
 
 @router.get("", response_model=ParticipantsPublic)
 def participants(slug: Slug, researcher: ResearcherDep, session: ReadSessionDep,
-                 include_bots: Annotated[bool, Query(description="list bots too")] = False
+                 include_bots: Annotated[bool, Query(description="list bots too")] = False,
+                 offset: Annotated[int, Query(ge=0, le=10_000_000)] = 0,
+                 limit: Annotated[int, Query(ge=1, le=participant_admin.MAX_LISTED)] = participant_admin.PAGE_SIZE,
+                 order: Annotated[Literal["newest", "oldest"], Query(
+                     description="newest (default) or oldest enrolment first")] = "newest",
                  ) -> ParticipantsPublic:
-    """Every participant in enrolment order (at most 5,000): status, accuracy (scored
-    trials), attention checks, median response time, dropped frames, re-watches, device and
-    window, duration, Prolific ids, pilot/preview, and whether they are analysed and why not."""
+    """One page of the participants (newest first by default; ``page.total`` of them in all,
+    ``summary`` over all of them): status, accuracy (scored trials), attention checks, median
+    response time, dropped frames, re-watches, device and window, duration, Prolific ids,
+    pilot/preview, and whether they are analysed and why not."""
     return ParticipantsPublic(**participant_admin.participants_table(
-        session, crud.require_study(session, slug), include_bots=include_bots))
+        session, crud.require_study(session, slug), include_bots=include_bots,
+        offset=offset, limit=limit, order=order))
 
 
 @router.post("/{participant_id}/exclusion", response_model=ParticipantRowPublic,

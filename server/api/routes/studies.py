@@ -5,14 +5,16 @@ proof 409) are :mod:`server.errors` classes raised by :mod:`server.crud` or here
 app's one exception handler.
 
 Enrolment limits (:mod:`server.ratelimit`): each client (address; forwarded headers only from
-``Settings.trusted_proxies``) has its own bucket, so a flood is refused (429) at its source; the
-server-wide rate is a bounded queue in which an enrolment waits its turn rather than being
+``Settings.trusted_proxies``) has its own bucket, so a flood is refused (429) at its source; so
+has each study, so a flood from many addresses cannot bury a study's real participants (their
+page retries a 429); the server-wide rate is a bounded queue in which an enrolment waits its turn rather than being
 refused, and only one that would wait longer than ``enrol_queue_max_wait_s`` gets 429.
+Declines are limited per client and per study alike.
 """
 
 from __future__ import annotations
 
-from typing import Annotated, Optional
+from typing import Annotated, Any, Iterable, Optional
 
 from fastapi import APIRouter, Path, Query, Request, Response, status
 
@@ -65,16 +67,35 @@ def _enrol(db: Database, slug: str, body: EnrolmentCreate, ttl_s: float) -> tupl
                                               resume_secret=enrolment.resume_secret)
 
 
-def _limits(state) -> tuple[TokenBuckets, EnrolmentQueue]:
-    """The per-client buckets and the server-wide queue (made on first use, on ``app.state``)."""
+class _EnrolLimits:
+    """Per-client and per-study buckets for enrolments and declines, and the server-wide
+    enrolment queue, from ``Settings``."""
+
+    def __init__(self, settings: Any) -> None:
+        self.per_client = TokenBuckets(settings.enrol_client_rate_per_s, settings.enrol_client_burst)
+        self.per_study = TokenBuckets(settings.enrol_study_rate_per_s, settings.enrol_study_burst)
+        self.queue = EnrolmentQueue(settings.enrol_rate_per_s, settings.enrol_burst,
+                                    settings.enrol_queue_max_wait_s)
+        self.decline_client = TokenBuckets(settings.decline_client_rate_per_s,
+                                           settings.decline_client_burst)
+        self.decline_study = TokenBuckets(settings.decline_study_rate_per_s,
+                                          settings.decline_study_burst)
+
+
+def _limits(state: Any) -> _EnrolLimits:
+    """The app's :class:`_EnrolLimits` (made on first use, on ``app.state``)."""
     limits = getattr(state, "enrol_limits", None)
     if limits is None:
-        settings = state.settings
-        limits = state.enrol_limits = (
-            TokenBuckets(settings.enrol_client_rate_per_s, settings.enrol_client_burst),
-            EnrolmentQueue(settings.enrol_rate_per_s, settings.enrol_burst,
-                           settings.enrol_queue_max_wait_s))
+        limits = state.enrol_limits = _EnrolLimits(state.settings)
     return limits
+
+
+def _take(buckets: Iterable[tuple[TokenBuckets, Any]]) -> None:
+    """One token from each bucket in turn; 429 (``Retry-After``) at the first that is empty."""
+    for bucket, key in buckets:
+        wait_s = bucket.take(key)
+        if wait_s:
+            raise rate_limited(wait_s)
 
 
 @router.post("/{slug}/sessions", response_model=EnrolmentPublic, status_code=status.HTTP_201_CREATED,
@@ -88,19 +109,17 @@ def _limits(state) -> tuple[TokenBuckets, EnrolmentQueue]:
                                              "withdrew from it, or is taking part elsewhere (no "
                                              "SESSION_ID or resume secret to prove it is the "
                                              "same person)"},
-                        429: {"description": "too many enrolments from this client, or the queue "
+                        429: {"description": "too many enrolments from this client or for this study, or the queue "
                                              "is full; retry after Retry-After seconds"}})
 async def enrol(slug: Slug, body: EnrolmentCreate, request: Request, response: Response) -> EnrolmentPublic:
     """Enrol after consent: 201 with a new session token, the trial sequence and a resume
     secret (keep it), or 200 when a known PROLIFIC_PID resumes with proof (the same Prolific
     SESSION_ID, or the resume secret): a new token, the same trials."""
     state = request.app.state
-    per_client, queue = _limits(state)
-    wait_s = per_client.take(client_address(request))
-    if wait_s:
-        raise rate_limited(wait_s)
+    limits = _limits(state)
+    _take([(limits.per_client, client_address(request)), (limits.per_study, slug)])
     try:
-        await queue.wait_turn()
+        await limits.queue.wait_turn()
     except QueueFull as full:
         raise rate_limited(full.retry_after_s) from None
     created, public = await state.db.run_write(_enrol, state.db, slug, body,
@@ -117,9 +136,13 @@ def _decline(db: Database, slug: str) -> Optional[bool]:
 
 
 @router.post("/{slug}/declines", response_model=DeclinePublic, status_code=status.HTTP_201_CREATED,
-             responses=_NOT_FOUND)
+             responses={**_NOT_FOUND, 429: {"description": "too many declines from this client "
+                                                           "or for this study; retry later"}})
 async def decline(slug: Slug, request: Request) -> DeclinePublic:
-    """Someone declined consent: only a count (and the hour) is stored, nothing about them."""
+    """Someone declined consent: only a count (and the hour) is stored, nothing about them.
+    Limited per client and per study, so the count cannot be inflated at will."""
+    limits = _limits(request.app.state)
+    _take([(limits.decline_client, client_address(request)), (limits.decline_study, slug)])
     if await request.app.state.db.run_write(_decline, request.app.state.db, slug) is None:
         raise NotFound(f"no study {slug!r}")
     return DeclinePublic()
