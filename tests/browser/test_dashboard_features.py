@@ -264,6 +264,12 @@ def test_participants_table_rules_manual_exclusion_and_deletion(page: Any, live_
     body = page.locator("#participants-body")
     body.locator("tr").nth(2).wait_for()
     assert body.locator("tr").count() == 3
+    # newest enrolment first by default, every one of them on the page, the pager idle
+    assert "PID-AWAY-3" in body.locator("tr").first.inner_text()
+    assert page.inner_text("#participants-page") == "all 3"
+    assert page.is_disabled("#participants-prev") and page.is_disabled("#participants-next")
+    page.select_option("#participants-order", "oldest")
+    body.locator("tr").first.filter(has_text="PID-GOOD-1").wait_for()
     good = body.locator("tr", has_text="PID-GOOD-1")
     bad = body.locator("tr", has_text="PID-BAD-2")
     assert "100%" in good.inner_text() and "0%" in bad.inner_text()
