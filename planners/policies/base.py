@@ -89,6 +89,13 @@ class Planner(abc.ABC):
         return cls.Params(**values)
 
     @classmethod
+    def speed_limit(cls, params: Any, preferred_speeds: np.ndarray) -> np.ndarray:
+        """The fastest speed ``(n,)`` m/s the planner may command each agent, given its
+        ``Params`` and the agents' preferred speeds: the preferred speed, unless the planner
+        says otherwise (its own cap). :func:`planners.conformance.check_planner` holds it to it."""
+        return np.asarray(preferred_speeds, dtype=float)
+
+    @classmethod
     def describe(cls) -> dict[str, Any]:
         """The planner's name, summary and documented parameters, JSON-ready."""
         return {

@@ -38,6 +38,7 @@ says only that the planners had "similar tunings with respect to sensitivity to 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -112,6 +113,11 @@ class Orca(Planner):
     name = "orca"
     summary = "ORCA: reciprocal velocity obstacles, the real RVO2 library (pyrvo)"
     Params = OrcaParams
+
+    @classmethod
+    def speed_limit(cls, params: Any, preferred_speeds: np.ndarray) -> np.ndarray:
+        """RVO2's max speed: ``max_speed_factor`` times the preferred speed."""
+        return np.asarray(preferred_speeds, dtype=float) * params.max_speed_factor
 
     def __init__(self, params: OrcaParams, agents: np.ndarray, scenario: Scenario,
                  rng: np.random.Generator) -> None:

@@ -148,6 +148,11 @@ class SCN(Planner):
                "of the inferred braid")
     Params = SCNParams
 
+    @classmethod
+    def speed_limit(cls, params: Any, preferred_speeds: np.ndarray) -> np.ndarray:
+        """Every action's speed ``speed`` (thesis 1.2 m/s), whatever the preferred speed."""
+        return np.full(np.shape(preferred_speeds), float(params.speed))
+
     def __init__(self, params: SCNParams, agents: np.ndarray, scenario: Scenario,
                  rng: np.random.Generator) -> None:
         super().__init__(params, agents, scenario, rng)

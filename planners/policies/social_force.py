@@ -212,6 +212,11 @@ class SocialForce(Planner):
     summary = "Social Force (Helbing & Molnar 1995): goal attraction, elliptical agent and boundary repulsion"
     Params = SocialForceParams
 
+    @classmethod
+    def speed_limit(cls, params: Any, preferred_speeds: np.ndarray) -> np.ndarray:
+        """The model's cap ``v_max`` (thesis 1.7 m/s), whatever the preferred speed."""
+        return np.full(np.shape(preferred_speeds), float(params.v_max))
+
     def __init__(self, params: SocialForceParams, agents: np.ndarray, scenario: Scenario,
                  rng: np.random.Generator) -> None:
         super().__init__(params, agents, scenario, rng)
