@@ -32,13 +32,14 @@ from typing import Any, Iterable, Mapping, Optional
 
 import httpx
 
+from planners.errors import SocnavError
 from server.aio import run_coroutine
 
 #: Statuses worth retrying with the same body.
 RETRY_STATUSES = frozenset({408, 429, 500, 502, 503, 504})
 
 
-class BotError(RuntimeError):
+class BotError(SocnavError, RuntimeError):
     """The bot could not finish (a refusal it cannot recover from, or too many retries)."""
 
 

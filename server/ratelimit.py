@@ -22,6 +22,8 @@ import threading
 import time
 from typing import Any, Callable, Hashable, Iterable, Optional
 
+from planners.errors import SocnavError
+
 
 class TokenBuckets:
     """Token buckets keyed by any hashable (thread-safe).
@@ -129,7 +131,7 @@ def request_is_https(request: Any) -> bool:
 # --------------------------------------------------------------------------- the enrolment queue
 
 
-class QueueFull(Exception):
+class QueueFull(SocnavError):
     """The enrolment queue would make this request wait longer than allowed."""
 
     def __init__(self, retry_after_s: float) -> None:

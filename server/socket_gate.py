@@ -12,8 +12,10 @@ from collections import Counter
 from contextlib import contextmanager
 from typing import Iterator, Optional
 
+from planners.errors import SocnavError
 
-class GateFull(Exception):
+
+class GateFull(SocnavError):
     """Too many sockets wait for their hello (the message says whose)."""
 
 

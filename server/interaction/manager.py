@@ -35,6 +35,7 @@ from typing import Any, Optional
 
 import numpy as np
 
+from planners.errors import SocnavError
 from server.interaction import store
 from server.interaction.design import LIMITS, TELEOP, Limits
 from server.interaction.live import LiveTrial, StepRows, trial_protocol
@@ -46,7 +47,7 @@ log = logging.getLogger(__name__)
 __all__ = ["InteractionManager", "LiveSession", "Connection", "Recorder", "TrialRefused"]
 
 
-class TrialRefused(Exception):
+class TrialRefused(SocnavError):
     """A trial cannot start or stop now (the message says why); ``status`` the HTTP status."""
 
     def __init__(self, message: str, status: int = 409) -> None:

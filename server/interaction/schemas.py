@@ -10,6 +10,7 @@ from typing import Annotated, Any, Literal, Optional
 from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, StringConstraints,
                       ValidationError, field_validator)
 
+from planners.errors import SocnavError
 from server.interaction.design import DEFAULT_TRIAL_SECONDS, LIMITS, condition_names
 from server.schemas import JsonInt, json_integral
 from studies.lab_study.protocol import LIKERT_ITEMS
@@ -73,7 +74,7 @@ class AnalysisBody(BaseModel):
     include_stopped: bool = Field(False, strict=True)
 
 
-class BadMessage(ValueError):
+class BadMessage(SocnavError, ValueError):
     """A websocket message that is not one of the protocol's."""
 
 

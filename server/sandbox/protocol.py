@@ -40,6 +40,7 @@ import dataclasses
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 from pydantic_core import PydanticCustomError
 
+from planners.errors import SocnavError
 from planners.world import WORKSPACE_KINDS
 
 #: The most agents a sandbox scenario may have (CPU time is shared by every session).
@@ -233,7 +234,7 @@ CLIENT_TYPES = ("generate", "setup", "play", "pause", "step", "reset", "speed", 
                 "replay", "live", "ping", "crowd", "cursor")
 
 
-class BadMessage(ValueError):
+class BadMessage(SocnavError, ValueError):
     """A websocket message that is not valid JSON or not a valid message; ``str()`` says why."""
 
 
