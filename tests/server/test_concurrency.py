@@ -135,8 +135,7 @@ def test_write_lock_is_taken_up_front_and_reads_do_not_wait(database, fake_study
 
     thread = threading.Thread(target=second_writer)
     thread.start()
-    time.sleep(0.2)
-    assert not entered.is_set()  # waits for the first writer
+    assert not entered.wait(0.2)  # within 0.2 s it has not got in: it waits for the first writer
     with database.read_session() as reader:  # a reader is not blocked
         assert reader.execute(select(func.count()).select_from(Study)).scalar_one() == 1
     first.commit()

@@ -194,7 +194,11 @@ def test_the_server_stopping_keeps_a_running_trials_recording(app: Any, database
         code = _create(client, seats=1, trial_seconds=60.0)["code"]
         _join(client, code)
         assert client.post(f"/api/admin/interaction/sessions/{code}/trials/1/start").status_code == 200
-        time.sleep(0.6)
+        live = app.state.interaction.sessions[code]
+        deadline = time.monotonic() + 20
+        while (live.running is None or live.running.live.step_index < 3) and time.monotonic() < deadline:
+            time.sleep(0.01)  # polling a condition: the trial has stepped a few times
+        assert live.running is not None and live.running.live.step_index >= 3
     with database.read_session() as db:  # the app's end stopped the trial and stored it
         row = store.get_session(db, code)
         trial = store.trials_of(db, row.id)[0]
