@@ -219,6 +219,8 @@ class Bot:
         observer: has ``decide(stimulus) -> (answer, response_s)`` (default:
             :func:`default_observer`).
         prolific_pid: a PROLIFIC_PID to enrol with (makes enrolment retry-safe: a retry resumes).
+        bot_key: the study's researcher-made bot key (``POST .../bot-key``): the bot is then
+            marked a bot (left out of the analysis); without it, it enrols as anyone would.
         seed: seeds the bot's fault and id choices.
         faults: injected faults (the transport's drops are set up by the caller, see
             :func:`make_client`; ``duplicate_rate`` is applied here).
@@ -229,7 +231,7 @@ class Bot:
 
     def __init__(self, client: httpx.AsyncClient, slug: str, *,
                  stimuli: Optional[Mapping[str, Any]] = None, observer: Any = None,
-                 prolific_pid: Optional[str] = None, seed: int = 0,
+                 prolific_pid: Optional[str] = None, bot_key: Optional[str] = None, seed: int = 0,
                  faults: Faults = Faults(), time_scale: float = 0.0, max_attempts: int = 40,
                  backoff_s: float = 0.05, max_backoff_s: float = 1.0) -> None:
         self.client = client
@@ -237,6 +239,7 @@ class Bot:
         self.stimuli = dict(stimuli or {})
         self.observer = observer if observer is not None else default_observer(self.stimuli, seed=seed)
         self.prolific_pid = prolific_pid
+        self.bot_key = bot_key
         self.rng = random.Random(seed)
         self.faults = faults
         self.time_scale = time_scale
@@ -280,8 +283,11 @@ class Bot:
     # ------------------------------------------------------------------ the flow
 
     async def enrol(self, **ids: Optional[str]) -> dict[str, Any]:
-        """Consent and enrol (``bot: true``); returns the session state."""
-        body: dict[str, Any] = {"consent": True, "bot": True}
+        """Consent and enrol (as a bot with the researcher-made ``bot_key``, else as a plain
+        participant); returns the session state."""
+        body: dict[str, Any] = {"consent": True}
+        if self.bot_key:
+            body["bot_key"] = self.bot_key
         if self.prolific_pid:
             # With its own Prolific SESSION_ID, so that a retried enrolment resumes (a known
             # PROLIFIC_PID resumes only with proof: server.crud.participants.enrol).
@@ -432,7 +438,8 @@ async def run_bots(base_url: str, slug: str, count: int, *, concurrency: Optiona
                    stimuli: Optional[Mapping[str, Any]] = None, faults: Faults = Faults(),
                    time_scale: float = 0.0, seed: int = 0, pid_prefix: Optional[str] = None,
                    replay_check: bool = False, observer_factory: Any = None,
-                   timeout_s: float = 30.0, ramp_s: float = 0.0) -> list[BotResult]:
+                   timeout_s: float = 30.0, ramp_s: float = 0.0,
+                   bot_key: Optional[str] = None) -> list[BotResult]:
     """Run ``count`` bots at once (at most ``concurrency`` at a time) against ``base_url``.
 
     With ``ramp_s``, bot ``i`` arrives ``i * ramp_s / count`` seconds after the first (people do
@@ -440,7 +447,8 @@ async def run_bots(base_url: str, slug: str, count: int, *, concurrency: Optiona
 
     Each bot ``i`` has its own HTTP client (like a browser: its own connections; one shared
     pool of hundreds of connections makes httpx's per-request bookkeeping quadratic), the seed
-    ``seed * 1_000_003 + i`` and, with ``pid_prefix``, the PROLIFIC_PID ``f"{pid_prefix}{i}"``.
+    ``seed * 1_000_003 + i`` and, with ``pid_prefix``, the PROLIFIC_PID ``f"{pid_prefix}{i}"``;
+    with ``bot_key`` (the study's, see :class:`Bot`) they are marked bots.
     """
     gate = asyncio.Semaphore(concurrency or count)
 
@@ -454,7 +462,8 @@ async def run_bots(base_url: str, slug: str, count: int, *, concurrency: Optiona
                                    max_connections=4) as client:
                 bot = Bot(client, slug, stimuli=stimuli, observer=observer, seed=bot_seed,
                           faults=faults, time_scale=time_scale,
-                          prolific_pid=f"{pid_prefix}{i}" if pid_prefix else None)
+                          prolific_pid=f"{pid_prefix}{i}" if pid_prefix else None,
+                          bot_key=bot_key)
                 return await bot.run(replay_check=replay_check)
 
     return list(await asyncio.gather(*(one(i) for i in range(count))))

@@ -118,6 +118,15 @@ def start_own_server(data_dir: Path, *, slug: str = "bench", synchronous: str = 
     return OwnServer(data_dir=data_dir, url=url, process=process, database_url=database_url)
 
 
+def bot_key_from_database(database: Any, slug: str) -> str:
+    """A new bot key of study ``slug``, made on the server's database as a researcher would
+    (``POST /api/admin/studies/{slug}/bot-key``): the bench's bots are then marked bots."""
+    from server import crud
+
+    with database.session() as session:
+        return crud.create_key(session, crud.require_study(session, slug), "bot", by="bench")
+
+
 def observer_stimuli_from_database(database: Any, slug: str, *,
                                    episodes: bool = False) -> dict[str, Any]:
     """The bots' stimuli (:func:`server.bot.observer_stimuli`) of study ``slug``, read from the
@@ -240,15 +249,18 @@ def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants
                   file=out)
         else:
             print(f"server: {url}", file=out)
-        stimuli = {}
+        stimuli, bot_key = {}, None
         if database_url:
             from server.db import Database
 
             database = Database(database_url)
             try:
                 stimuli = observer_stimuli_from_database(database, slug)
+                bot_key = bot_key_from_database(database, slug)
             finally:
                 database.dispose()
+        else:
+            print("no database: the bots enrol as plain participants (not marked bots)", file=out)
         try:
             info = httpx.get(f"{url}/api/studies/{slug}", timeout=10)
         except httpx.HTTPError as error:
@@ -266,7 +278,7 @@ def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants
         results = run_coroutine(run_bots(url, slug, participants, concurrency=concurrency,
                                        stimuli=stimuli, faults=faults, time_scale=time_scale,
                                        seed=seed, pid_prefix=f"BENCH{int(time.time())}x{seed}x",
-                                       ramp_s=ramp_s))
+                                       ramp_s=ramp_s, bot_key=bot_key))
         wall_s = time.perf_counter() - started
         client_cpu_s = time.process_time() - client_cpu0
         server_cpu_s = (process_cpu_s(own.process.pid) - server_cpu0) if own else float("nan")
@@ -365,6 +377,7 @@ def bench_server_with_sandbox(*, participants: int = 50, concurrency: int = 50,
         database = Database(own.database_url)
         try:
             stimuli = observer_stimuli_from_database(database, slug)
+            bot_key = bot_key_from_database(database, slug)
         finally:
             database.dispose()
         print(f"server: own process on {own.url} (SQLite, synchronous={synchronous}), "
@@ -374,7 +387,7 @@ def bench_server_with_sandbox(*, participants: int = 50, concurrency: int = 50,
             # Each phase its own seed: the bots draw their answers' ids from it.
             return run_coroutine(run_bots(own.url, slug, participants, concurrency=concurrency,
                                           stimuli=stimuli, faults=faults, time_scale=time_scale,
-                                          seed=phase_seed, ramp_s=ramp_s,
+                                          seed=phase_seed, ramp_s=ramp_s, bot_key=bot_key,
                                           pid_prefix=f"BENCH{int(time.time())}x{seed}x{tag}"))
 
         baseline = phase("base", 2 * seed)

@@ -183,6 +183,22 @@ class StudyPreview(Base):
     used_at: Mapped[Optional[datetime]] = mapped_column(UTCDateTime)
 
 
+class StudyKey(Base):
+    """A researcher-made key (SHA-256 hex digest stored) whose holder enrols as a ``pilot``
+    participant (the pilot link) or a ``bot`` (the built-in bot participant): never analysed.
+    Participants cannot mark themselves so without one."""
+
+    __tablename__ = "study_key"
+    __table_args__ = (CheckConstraint("kind IN ('pilot', 'bot')", name="kind"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    study_id: Mapped[int] = mapped_column(ForeignKey("study.id", ondelete="CASCADE"), index=True)
+    kind: Mapped[str] = mapped_column(String(8))
+    token_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    created_by: Mapped[Optional[str]] = mapped_column(String(64))
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+
 class Stimulus(Base):
     """One video of a study, with the ground truth the answers are scored against.
 
@@ -229,7 +245,7 @@ class Participant(Base):
     ``STUDY_ID`` and ``SESSION_ID`` query parameters as given (all optional); a PROLIFIC_PID takes
     a study at most once. ``order_seed`` reproduces the trial order (see
     :func:`server.crud.trial_order`). ``is_bot`` marks synthetic participants, which analyses
-    leave out unless asked; ``is_pilot`` (a ``?pilot=1`` link, or set by a researcher) and
+    leave out unless asked; ``is_pilot`` (a researcher's ``?pilot=<key>`` link, or set by a researcher) and
     ``is_preview`` (a researcher's preview link) are left out of the analysis and the counts
     always. ``study_version_id`` is the version they consented under; ``enrolment_index`` their
     place among the study's counted enrolments (0, 1, ...: the Latin square's row, the subset).

@@ -48,11 +48,15 @@ class EnrolmentCreate(_Request):
     prolific_pid: Optional[str] = Field(None, pattern=_PLATFORM_ID)
     study_id: Optional[str] = Field(None, pattern=_PLATFORM_ID, description="Prolific STUDY_ID")
     session_id: Optional[str] = Field(None, pattern=_PLATFORM_ID, description="Prolific SESSION_ID")
-    bot: bool = Field(False, strict=True, description="a synthetic participant (server.bot)")
+    bot_key: Optional[str] = Field(
+        None, pattern=r"^[A-Za-z0-9_-]{20,64}$",
+        description="a researcher-made bot key: a synthetic participant (server.bot), never analysed")
     resume_secret: Optional[str] = Field(
         None, pattern=r"^[A-Za-z0-9_-]{20,64}$",
         description="the secret the page was given at enrolment: resumes this PROLIFIC_PID")
-    pilot: bool = Field(False, strict=True, description="a pilot participant (the ?pilot=1 link)")
+    pilot_key: Optional[str] = Field(
+        None, pattern=r"^[A-Za-z0-9_-]{20,64}$",
+        description="the key of a researcher's pilot link (?pilot=<key>): a pilot participant")
     preview_token: Optional[str] = Field(
         None, pattern=r"^[A-Za-z0-9_-]{20,64}$",
         description="a researcher's preview link token: a preview participant, never counted")
@@ -547,7 +551,19 @@ class CatchTrialsCreate(_Request):
 class LinksPublic(BaseModel):
     participant_url: str
     prolific_url: str
-    pilot_url: str
+
+
+class PilotLinkPublic(BaseModel):
+    """A pilot link (``POST .../pilot-link``) and its key."""
+
+    url: str
+    key: str
+
+
+class BotKeyPublic(BaseModel):
+    """A key for the built-in bot participant (``POST .../bot-key``)."""
+
+    key: str
 
 
 class PreviewLinkPublic(BaseModel):

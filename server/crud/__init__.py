@@ -24,8 +24,8 @@ Researcher accounts and their sessions live in :mod:`server.auth`.
 
 from server.crud.answers import add_answer, add_presentation, get_answer, record_answer
 from server.crud.participants import (IDENTITY_CONFLICT_MESSAGE, CurrentParticipant, Enrolment,
-                                      IdentityConflict, PreviewRefused, Withdrawn,
-                                      create_preview, enrol, hash_token, identity_conflicts,
+                                      IdentityConflict, KeyRefused, PreviewRefused, Withdrawn,
+                                      create_key, create_preview, enrol, hash_token, identity_conflicts,
                                       new_token, participant_by_token, preview_valid,
                                       record_device, release_participant, session_state,
                                       trial_order, withdraw)
@@ -48,7 +48,7 @@ __all__ = [
     "CurrentParticipant", "Enrolment", "new_token", "hash_token", "trial_order", "enrol",
     "participant_by_token", "session_state", "IdentityConflict", "IDENTITY_CONFLICT_MESSAGE",
     "release_participant", "identity_conflicts", "Withdrawn", "PreviewRefused", "withdraw",
-    "record_device", "create_preview", "preview_valid",
+    "record_device", "create_preview", "preview_valid", "create_key", "KeyRefused",
     # refused answers kept
     "quarantine_answer", "quarantined_answers",
     # answers

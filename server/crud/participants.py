@@ -22,7 +22,7 @@ from server import counterbalance
 from server.crud import versions
 from server.errors import Conflict, Forbidden, NotFound, StudyClosed
 from server.models import (Exclusion, Participant, ParticipantSession, QuarantinedAnswer,
-                           Response, Stimulus, Study, StudyPreview, StudyVersion,
+                           Response, Stimulus, Study, StudyKey, StudyPreview, StudyVersion,
                            TrialAssignment, utcnow)
 from server.schemas import (CompletionPublic, DeviceCreate, EnrolmentCreate, SessionState,
                             TrialPublic)
@@ -89,6 +89,10 @@ class Enrolment:
 
 class IdentityConflict(Conflict):
     """A known PROLIFIC_PID enrolled again without its Prolific SESSION_ID or resume secret."""
+
+
+class KeyRefused(Forbidden):
+    """A pilot or bot key that is not one of the study's."""
 
 
 class Withdrawn(Conflict):
@@ -208,6 +212,8 @@ def _enrol_once(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: fl
         if existing is not None:
             return _resume(session, body, existing, ttl_s=ttl_s, now=now)
     preview = body.preview_token is not None and _claim_preview(session, study, body.preview_token, now)
+    is_bot = _has_key(session, study, "bot", body.bot_key)
+    is_pilot = _has_key(session, study, "pilot", body.pilot_key)
     if study.status != "open" and not preview:
         raise StudyClosed(f"study {slug!r} is closed")
     # Participants enrol under the latest version (its stimulus set); a preview of a study
@@ -230,8 +236,8 @@ def _enrol_once(session: Session, slug: str, body: EnrolmentCreate, *, ttl_s: fl
     secret = new_token()
     participant = Participant(
         study_id=study.id, prolific_pid=body.prolific_pid, study_id_param=body.study_id,
-        session_id_param=body.session_id, is_bot=body.bot, order_seed=order_seed,
-        consented_at=now, resume_secret_hash=hash_token(secret), is_pilot=body.pilot,
+        session_id_param=body.session_id, is_bot=is_bot, order_seed=order_seed,
+        consented_at=now, resume_secret_hash=hash_token(secret), is_pilot=is_pilot,
         is_preview=preview, study_version_id=None if version is None else version.id,
         enrolment_index=index)
     session.add(participant)
@@ -248,6 +254,32 @@ def _valid_preview(session: Session, study: Study, token: str, now: datetime) ->
     return session.execute(select(StudyPreview).where(
         StudyPreview.study_id == study.id, StudyPreview.token_hash == hash_token(token),
         StudyPreview.expires_at > now)).scalar_one_or_none()
+
+
+def _has_key(session: Session, study: Study, kind: str, key: Optional[str]) -> bool:
+    """Whether ``key`` is one of the study's researcher-made ``kind`` keys; False without a key,
+    :class:`KeyRefused` for a key that is not one (a participant cannot mark itself)."""
+    if key is None:
+        return False
+    found = session.execute(select(StudyKey.id).where(
+        StudyKey.study_id == study.id, StudyKey.kind == kind,
+        StudyKey.token_hash == hash_token(key))).first()
+    if found is None:
+        raise KeyRefused(f"this {kind} link is not one of this study's; ask the researcher for "
+                         f"the current one")
+    return True
+
+
+def create_key(session: Session, study: Study, kind: str, *, by: Optional[str]) -> str:
+    """A new ``kind`` (``"pilot"`` or ``"bot"``) key of ``study``; only its hash is stored.
+    Commits. Earlier keys stay valid."""
+    if kind not in ("pilot", "bot"):
+        raise ValueError(f"kind must be 'pilot' or 'bot', got {kind!r}")
+    key = new_token()
+    session.add(StudyKey(study_id=study.id, kind=kind, token_hash=hash_token(key), created_by=by,
+                         created_at=utcnow()))
+    session.commit()
+    return key
 
 
 def _claim_preview(session: Session, study: Study, token: str, now: datetime) -> bool:

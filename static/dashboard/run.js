@@ -82,6 +82,16 @@ $("preview-button").addEventListener("click", async () => {
   }
 });
 
+/** A new pilot link (its key is made by the server; earlier links stay valid). */
+async function makePilotLink() {
+  try {
+    const link = await api(`${base}/pilot-link`, { method: "POST" });
+    $("link-pilot").value = new URL(link.url, location.href).href;
+  } catch (error) {
+    showError(error, $("run-error"));
+  }
+}
+
 export async function renderRun(slug) {
   base = `/api/admin/studies/${encodeURIComponent(slug)}`;
   $("run-error").hidden = true;
@@ -95,7 +105,8 @@ export async function renderRun(slug) {
       node("label", {}, "Prolific study URL (paste into Prolific: it fills in the placeholders)",
         copyField("link-prolific", links.prolific_url, "Prolific study URL")),
       node("label", {}, "Pilot link (participants marked pilot, never analysed)",
-        copyField("link-pilot", links.pilot_url, "pilot link")));
+        copyField("link-pilot", "", "pilot link (press Make a pilot link)")),
+      node("button", { id: "make-pilot-link", type: "button", onclick: makePilotLink }, "Make a pilot link"));
     fill(settings);
   } catch (error) {
     showError(error, $("run-error"));

@@ -51,7 +51,7 @@ export function copyField(id, value, label) {
   const input = node("input", { id, value, readonly: true, class: "copy-value", "aria-label": label });
   const button = node("button", { type: "button", class: "copy", onclick: async () => {
     input.select();
-    try { await navigator.clipboard.writeText(value); } catch { document.execCommand("copy"); }
+    try { await navigator.clipboard.writeText(input.value); } catch { document.execCommand("copy"); }
     button.textContent = "Copied";
     setTimeout(() => { button.textContent = "Copy"; }, 1500);
   } }, "Copy");

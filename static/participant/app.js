@@ -6,7 +6,7 @@
 // short countdown (the code shown again to a returning participant). A "Withdraw" button at the
 // bottom of every page after consent ends the participation (answers deleted or flagged, as the
 // study's policy — stated in its consent — says). `?preview=<token>` runs the flow as a
-// researcher's preview (never counted), `?pilot=1` marks a pilot participant. A reload resumes at the next unanswered trial: the session token is kept in
+// researcher's preview (never counted), `?pilot=<key>` (a researcher's pilot link) marks a pilot participant. A reload resumes at the next unanswered trial: the session token is kept in
 // localStorage under the study slug, and unacknowledged answers are re-sent with their ids.
 // The resume secret the server gives at enrolment is kept too: when the token has expired
 // (401) the page re-enrols with it (and the Prolific ids) and carries on, resending what was
@@ -26,7 +26,8 @@ const prolific = {
   session_id: query.get("SESSION_ID"),
 };
 const previewToken = /^[A-Za-z0-9_-]{20,64}$/.test(query.get("preview") || "") ? query.get("preview") : null;
-const pilot = query.get("pilot") === "1";
+// A researcher's pilot link carries its key (the server checks it: nobody marks itself a pilot).
+const pilotKey = /^[A-Za-z0-9_-]{20,64}$/.test(query.get("pilot") || "") ? query.get("pilot") : null;
 // A preview keeps its own storage, so it never mixes with a real participation in this browser.
 const store = new StudyStore(previewToken ? `${slug}:preview` : slug);
 //: Seconds shown before the automatic return to the completion URL.
@@ -48,7 +49,7 @@ function enrolmentBody() {
   const body = { consent: true, ...prolificIds() };
   if (store.resumeSecret) body.resume_secret = store.resumeSecret;
   if (previewToken) body.preview_token = previewToken;
-  if (pilot) body.pilot = true;
+  if (pilotKey) body.pilot_key = pilotKey;
   return body;
 }
 

@@ -36,18 +36,19 @@ class TrendObserver:
 @pytest.fixture(scope="module")
 def bot_study(live_server: Any) -> str:
     from server.bot import run_bots
-    from server.loadtest import observer_stimuli_from_database
+    from server.loadtest import bot_key_from_database, observer_stimuli_from_database
 
     rows = synthetic_stimuli(live_server.settings.stimuli_dir, count=10, seed=11)
     with live_server.database.session() as session:
         crud.create_study(session, slug=BOT_SLUG, title="Bot-answered study",
                           completion_code="BOTS-DONE", stimuli=rows)
     stimuli = observer_stimuli_from_database(live_server.database, BOT_SLUG, episodes=False)
+    bot_key = bot_key_from_database(live_server.database, BOT_SLUG)
     # Playwright's sync API keeps an event loop in this thread: the bots get their own thread.
     with concurrent.futures.ThreadPoolExecutor(1) as pool:
         results = pool.submit(asyncio.run, run_bots(
             live_server.url, BOT_SLUG, BOTS, stimuli=stimuli, seed=5, pid_prefix="BOT",
-            observer_factory=TrendObserver)).result(timeout=60)
+            observer_factory=TrendObserver, bot_key=bot_key)).result(timeout=60)
     assert all(r.completed and not r.error for r in results), [r.error for r in results]
     return BOT_SLUG
 

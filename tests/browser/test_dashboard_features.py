@@ -8,6 +8,7 @@ go to var/screenshots/."""
 from __future__ import annotations
 
 import os
+import re
 import threading
 from typing import Any
 
@@ -315,7 +316,10 @@ def test_run_page_links_preview_and_completion_url(page: Any, live_server: Any,
     value = prolific.input_value()
     assert value.endswith("/study/demo?PROLIFIC_PID={{%PROLIFIC_PID%}}&STUDY_ID={{%STUDY_ID%}}"
                           "&SESSION_ID={{%SESSION_ID%}}"), value
-    assert page.locator("#link-pilot").input_value().endswith("/study/demo?pilot=1")
+    assert page.locator("#link-pilot").input_value() == ""  # made on request, with its own key
+    page.click("#make-pilot-link")
+    page.wait_for_function("document.querySelector('#link-pilot').value.includes('?pilot=')")
+    assert re.search(r"/study/demo\?pilot=[A-Za-z0-9_-]{20,64}$", page.locator("#link-pilot").input_value())
     assert page.locator("#completion-form input[name=completion_code]").input_value() == live_server.completion_code
     _shots(page, screenshots_dir, "run")
     with page.context.expect_page() as opened:

@@ -17,9 +17,12 @@ from server.scoring import DEFAULT_RULE
 def run_faulty_bots(url: str, database: Any, bots: int, *, faults: Faults, seed: int,
                     pid_prefix: str) -> list:
     """``bots`` model-observer participants take study "test" at ``url`` with injected faults."""
+    from server.loadtest import bot_key_from_database
+
     stimuli = observer_stimuli_from_database(database, "test")
     return run_coroutine(run_bots(url, "test", bots, stimuli=stimuli, faults=faults, seed=seed,
-                                  pid_prefix=pid_prefix, replay_check=True))
+                                  pid_prefix=pid_prefix, replay_check=True,
+                                  bot_key=bot_key_from_database(database, "test")))
 
 
 def stored_counts(database: Any, slug: str = "test") -> dict[str, int]:

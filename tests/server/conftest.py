@@ -105,6 +105,7 @@ class FakeStudy:
     redirect_url: Optional[str]
     trial_count: int
     stimuli: list[Any] = field(default_factory=list)  # StimulusCreate rows, practice first
+    bot_key: Optional[str] = None  # a researcher-made bot key of the study (bots send it)
 
     def by_file(self) -> dict[str, Any]:
         return {row.file_name: row for row in self.stimuli}
@@ -120,9 +121,10 @@ def fake_study(database: Any, settings: Settings) -> FakeStudy:
         crud.create_study(session, slug="test", title="Test study", completion_code="TEST-CODE",
                           redirect_url="https://example.org/done?cc=TEST-CODE",
                           instructions="Predict the side.", stimuli=rows)
+        bot_key = crud.create_key(session, crud.require_study(session, "test"), "bot", by="tests")
     return FakeStudy(slug="test", completion_code="TEST-CODE",
                      redirect_url="https://example.org/done?cc=TEST-CODE", trial_count=15,
-                     stimuli=rows)
+                     stimuli=rows, bot_key=bot_key)
 
 
 @pytest.fixture

@@ -27,7 +27,8 @@ def take_study(client: Any, fake_study: Any, enrol: Any, answer_body: Any, *, pi
                bot: bool = False, answers: int | None = None, rt_scale: float = 1.0) -> list[dict]:
     """Enrol and answer ``answers`` trials (all by default), the truth with 1 error in 5, with
     response times growing with complexity (so the analysis has a trend to find)."""
-    token, state = enrol(client, fake_study.slug, prolific_pid=pid, session_id=f"S{pid}", bot=bot)
+    ids = {"bot_key": fake_study.bot_key} if bot else {}
+    token, state = enrol(client, fake_study.slug, prolific_pid=pid, session_id=f"S{pid}", **ids)
     by_id: dict[int, Any] = {}
     sent = []
     trials = state["trials"][:answers] if answers is not None else state["trials"]

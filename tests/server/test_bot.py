@@ -29,7 +29,7 @@ REPO = Path(__file__).resolve().parents[2]
 def test_bot_takes_the_study_and_is_flagged(live_server, fake_study, database) -> None:
     stimuli = observer_stimuli_from_database(database, "test")
     assert isinstance(default_observer(stimuli), SimpleObserver)
-    result = run_bot(live_server.url, "test", stimuli=stimuli, seed=3)
+    result = run_bot(live_server.url, "test", stimuli=stimuli, seed=3, bot_key=fake_study.bot_key)
     assert result.error is None and result.completed
     assert result.completion == {"code": "TEST-CODE", "redirect_url": fake_study.redirect_url}
     assert [a.trial_index for a in result.answers] == list(range(15))

@@ -36,7 +36,7 @@ def test_new_database_is_created_at_head(tmp_path) -> None:
         database.dispose()
     assert {"study", "stimulus", "participant", "participant_session", "trial_assignment",
             "response", "decline", "user_account", "researcher_session", "quarantined_answer",
-            "study_version", "study_preview", "exclusion",
+            "study_version", "study_preview", "study_key", "exclusion",
             "alembic_version"} <= names
 
 

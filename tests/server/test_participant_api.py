@@ -410,7 +410,13 @@ def test_token_buckets_refill() -> None:
 
 
 def test_bots_are_flagged_and_left_out(client, fake_study, enrol, answer_body, database) -> None:
-    token, _ = enrol(client, bot=True)
+    # Nobody marks itself a bot or a pilot: the flags are gone, an unknown key is refused.
+    for body in ({"bot": True}, {"pilot": True}):
+        assert client.post("/api/studies/test/sessions", json={"consent": True, **body}).status_code == 422
+    for body in ({"bot_key": "x" * 30}, {"pilot_key": fake_study.bot_key}):
+        refused = client.post("/api/studies/test/sessions", json={"consent": True, **body})
+        assert refused.status_code == 403 and "link is not one of this study's" in refused.json()["detail"]
+    token, _ = enrol(client, bot_key=fake_study.bot_key)
     human, _ = enrol(client)
     client.post("/api/session/answers", json=answer_body(0), headers=headers(token))
     client.post("/api/session/answers", json=answer_body(0), headers=headers(human))

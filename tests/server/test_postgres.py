@@ -41,7 +41,7 @@ from server.scoring import DEFAULT_RULE
 
 TABLES = {"study", "stimulus", "participant", "participant_session", "trial_assignment",
           "response", "decline", "user_account", "researcher_session", "quarantined_answer",
-          "study_version", "study_preview", "exclusion",
+          "study_version", "study_preview", "study_key", "exclusion",
           "interaction_session", "interaction_seat", "interaction_trial", "interaction_state",
           "interaction_answer", "alembic_version"}
 USER, PASSWORD = "pgresearcher", "researcher password 1"
@@ -387,7 +387,7 @@ def test_export_lists_each_answer_once(live_server: Any, fake_study: Any, databa
     sent: dict[str, list[dict[str, Any]]] = {}
     for pid, bot, answers in (("PEXP1", False, 6), ("PEXP2", False, fake_study.trial_count),
                               ("BOTEXP", True, 3)):
-        token, _ = _enrolled(url, prolific_pid=pid, bot=bot)
+        token, _ = _enrolled(url, prolific_pid=pid, **({"bot_key": fake_study.bot_key} if bot else {}))
         bodies = [answer_body(i, "left" if i % 2 else "right") for i in range(answers)]
         with httpx.Client(base_url=url) as client:
             for body in bodies[:-1]:

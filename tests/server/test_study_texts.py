@@ -144,7 +144,13 @@ def test_links_carry_prolific_placeholders(admin: Any, fake_study: Any) -> None:
     assert links["participant_url"].endswith("/study/test")
     assert links["prolific_url"] == (links["participant_url"] + "?PROLIFIC_PID={{%PROLIFIC_PID%}}"
                                      "&STUDY_ID={{%STUDY_ID%}}&SESSION_ID={{%SESSION_ID%}}")
-    assert links["pilot_url"] == links["participant_url"] + "?pilot=1"
+    assert "pilot_url" not in links  # a pilot link carries a key a researcher makes:
+    made = [admin.post("/api/admin/studies/test/pilot-link") for _ in range(2)]
+    assert [m.status_code for m in made] == [201, 201]
+    first, second = (m.json() for m in made)
+    assert first["url"] == f"{links['participant_url']}?pilot={first['key']}" and first["key"] != second["key"]
+    bot = admin.post("/api/admin/studies/test/bot-key")
+    assert bot.status_code == 201 and len(bot.json()["key"]) >= 20
 
 
 def test_preview_runs_a_closed_study_and_is_never_counted(admin: Any, client: Any,
@@ -191,7 +197,8 @@ def test_preview_runs_a_closed_study_and_is_never_counted(admin: Any, client: An
 def test_pilot_participants_are_kept_out_of_the_analysis(admin: Any, client: Any,
                                                         fake_study: Any, database: Any,
                                                         enrol: Any) -> None:
-    token, state = enrol(client, prolific_pid="PILOT1", session_id="S1", pilot=True)
+    key = admin.post("/api/admin/studies/test/pilot-link").json()["key"]
+    token, state = enrol(client, prolific_pid="PILOT1", session_id="S1", pilot_key=key)
     answer_all(client, database, token, state)
     rows = admin.get("/api/admin/studies/test/export.json").json()["rows"]
     assert len(rows) == 15 and all(r["is_pilot"] and not r["analysed"] for r in rows)
@@ -200,7 +207,9 @@ def test_pilot_participants_are_kept_out_of_the_analysis(admin: Any, client: Any
     assert analysis["excluded_participants"] == {"pilot": 1}
     assert admin.get("/api/admin/studies/test/progress").json()["started"] == 0
     assert client.post("/api/studies/test/sessions",
-                       json={"consent": True, "pilot": 1}).status_code == 422  # strict bool
+                       json={"consent": True, "pilot": True}).status_code == 422  # no self-marking
+    assert client.post("/api/studies/test/sessions",  # another study's key, or none of any
+                       json={"consent": True, "pilot_key": "z" * 30}).status_code == 403
 
 
 def test_catch_trials_are_replaced_only_while_closed(admin: Any, app: Any, fake_study: Any) -> None:

@@ -29,7 +29,8 @@ from server.api.methods import AllowAllMethodsRoute
 from server.crud import texts as texts_crud, versions
 from server.errors import NotFound, Unprocessable
 from server.models import Stimulus
-from server.schemas import (CatchTrialsCreate, LinksPublic, PreviewLinkPublic, SettingsPublic,
+from server.schemas import (BotKeyPublic, CatchTrialsCreate, LinksPublic, PilotLinkPublic,
+                            PreviewLinkPublic, SettingsPublic,
                             SettingsUpdate, TextPreviewCreate, TextPreviewPublic, TextsPublic,
                             TextsUpdate, VersionDetailPublic, VersionSummaryPublic)
 
@@ -146,8 +147,26 @@ def links(slug: Slug, researcher: ResearcherDep, session: ReadSessionDep,
     and the pilot link (participants marked pilot, never analysed)."""
     study = crud.require_study(session, slug)
     url = f"{settings.base_url}/study/{study.slug}"
-    return LinksPublic(participant_url=url, prolific_url=f"{url}?{PROLIFIC_QUERY}",
-                       pilot_url=f"{url}?pilot=1")
+    return LinksPublic(participant_url=url, prolific_url=f"{url}?{PROLIFIC_QUERY}")
+
+
+@router.post("/pilot-link", response_model=PilotLinkPublic, status_code=status.HTTP_201_CREATED)
+def make_pilot_link(slug: Slug, researcher: ResearcherDep, session: SessionDep,
+                    settings: SettingsDep) -> PilotLinkPublic:
+    """A new pilot link (``?pilot=<key>``): whoever enrols through it is a pilot participant,
+    never analysed. Only a researcher makes one (a participant cannot mark itself a pilot);
+    earlier links stay valid."""
+    study = crud.require_study(session, slug)
+    key = crud.create_key(session, study, "pilot", by=researcher.username)
+    return PilotLinkPublic(url=f"{settings.base_url}/study/{study.slug}?pilot={key}", key=key)
+
+
+@router.post("/bot-key", response_model=BotKeyPublic, status_code=status.HTTP_201_CREATED)
+def make_bot_key(slug: Slug, researcher: ResearcherDep, session: SessionDep) -> BotKeyPublic:
+    """A key for the built-in bot participant (``server.bot``, ``bot_key`` at enrolment): its
+    participants are marked bots, left out of progress and the analysis unless asked."""
+    study = crud.require_study(session, slug)
+    return BotKeyPublic(key=crud.create_key(session, study, "bot", by=researcher.username))
 
 
 @router.post("/preview", response_model=PreviewLinkPublic, status_code=status.HTTP_201_CREATED)
