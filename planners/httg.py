@@ -200,7 +200,7 @@ SCALAR_MAX_AGENTS = 8
 def rollout(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray, specs: np.ndarray,
             params: HTTGParams = HTTGParams(), *, interacts: np.ndarray | None = None,
             record: bool = True, max_steps: int | None = None,
-            kernel: str = "auto") -> HTTGRollout:
+            kernel: str = "auto", track: bool = True) -> HTTGRollout:
     """Iterate the HTTG policy on ``B`` systems at once until all agents arrive.
 
     Args:
@@ -217,6 +217,9 @@ def rollout(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray, specs: np
         max_steps: overrides ``params.max_steps`` (a prediction horizon, in steps).
         kernel: ``"auto"`` (scalar for ``B = 1`` with ``n <= SCALAR_MAX_AGENTS``, else numpy),
             ``"scalar"`` (``B = 1`` only) or ``"numpy"``: the speed bench compares the two.
+        track: accumulate the winding numbers and the smallest distance; ``False`` (TANP's
+            predictions, which use neither) skips them in the numpy kernel and returns both as
+            NaN (so :attr:`HTTGRollout.realised` is all ``False``).
 
     Returns:
         The :class:`HTTGRollout`. ``B = 1`` with ``n <= SCALAR_MAX_AGENTS`` runs on Python
@@ -251,8 +254,10 @@ def rollout(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray, specs: np
         state = _rollout_scalar(z[0].tolist(), goal[0].tolist(), nu[0].tolist(), w[0].tolist(),
                                 params, limit, record)
     else:
-        state = _rollout_batched(z, goal, nu, w, params, limit, record)
+        state = _rollout_batched(z, goal, nu, w, params, limit, record, track)
     winding, steps, arrived, min_r2, samples = state
+    if not track:
+        winding, min_r2 = np.full((batch, iu.size), np.nan), np.full(batch, np.nan)
     positions = None
     if record:
         stacked = np.stack(samples)  # (T + 1, B, n)
@@ -281,8 +286,9 @@ def _whole_power(params: HTTGParams) -> int:
 
 
 def _rollout_batched(z: np.ndarray, goal: np.ndarray, nu: np.ndarray, w: np.ndarray,
-                     params: HTTGParams, limit: int, record: bool) -> tuple:
-    """The numpy kernel: ``B`` systems, arrays ``(B, n)`` complex / ``(B, n, n)``.
+                     params: HTTGParams, limit: int, record: bool, track: bool = True) -> tuple:
+    """The numpy kernel: ``B`` systems, arrays ``(B, n)`` complex / ``(B, n, n)``; without
+    ``track`` the windings and ``min_r2`` are not accumulated (left at 0 and inf).
 
     Returns ``(winding (B, P) radians, steps (B,), arrived (B, n), min_r2 (B,) m^2, samples)``,
     ``samples`` a list of ``(B, n)`` complex positions (``None`` unless ``record``).
@@ -306,13 +312,14 @@ def _rollout_batched(z: np.ndarray, goal: np.ndarray, nu: np.ndarray, w: np.ndar
     for k in range(limit + 1):
         diff = z[:, :, None] - z[:, None, :]  # (B, n, n) q_i - q_j
         r2 = diff.real * diff.real + diff.imag * diff.imag + far
-        np.minimum(min_r2, r2.min(axis=(1, 2)), out=min_r2)
-        now = diff.reshape(batch, n * n)[:, pair_flat]  # (B, P) q_i - q_j
-        if rel is not None:
-            # the angle of now / rel, in real arithmetic (as the scalar kernel)
-            winding += np.arctan2(now.imag * rel.real - now.real * rel.imag,
-                                  now.real * rel.real + now.imag * rel.imag)
-        rel = now
+        if track:
+            np.minimum(min_r2, r2.min(axis=(1, 2)), out=min_r2)
+            now = diff.reshape(batch, n * n)[:, pair_flat]  # (B, P) q_i - q_j
+            if rel is not None:
+                # the angle of now / rel, in real arithmetic (as the scalar kernel)
+                winding += np.arctan2(now.imag * rel.real - now.real * rel.imag,
+                                      now.real * rel.real + now.imag * rel.imag)
+            rel = now
         if k == limit or not notdone.any():
             break
         x = np.maximum(1.0 - np.sqrt(r2) * inv_rc, 0.0)

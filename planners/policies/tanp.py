@@ -29,9 +29,10 @@ axis ``k`` for the group's agents), so there is no per-agent Python loop:
    about its centre of mass (unit masses: ``L = (r x r_dot) / 2``, ``r = q_j - q_i``; positive:
    counter-clockwise, the sign convention of the winding numbers).
 5. :func:`get_best_outcomes` (line 7): the ``K`` most likely (thesis: ``K = 5``).
-6. :func:`httg` (lines 9-11): the ``K`` outcomes rolled out with
-   :func:`planners.httg.rollout` in one batch for the whole group (``k K`` systems), over a
-   prediction horizon of ``horizon`` seconds.
+6. :func:`httg` (lines 9-11): the ``K`` outcomes rolled out in one batch (``k K`` systems)
+   "to their predicted destinations" (section 7.1.6): until every agent of each local system
+   arrives, capped at ``prediction_cap`` s (``rollout_to="horizon"``: a fixed ``horizon``, the
+   former reading), with the offline HTTG's passed-pair gate (``settling``).
 7. :func:`score_trajectories` (line 12, eq. 7.16): ``C = alpha_e E + alpha_a A + alpha_s S``
    with the energy ``E`` (sum over agents and steps of squared speed times ``dt``, m^2/s), the
    required immediate acceleration ``A`` (sum over the system's agents of
@@ -61,7 +62,8 @@ from planners.snapshot import WorldSnapshot
 from planners.world import Scenario
 
 __all__ = ["TanpParams", "Tanp", "get_reactive_agents", "predict_destinations", "get_outcomes",
-           "get_outcome_probability", "get_best_outcomes", "httg", "score_trajectories",
+           "get_outcome_probability", "get_best_outcomes", "httg", "cost_terms",
+           "score_trajectories", "energy_decides",
            "get_best_next_action", "execute_action"]
 
 #: Where padding slots of the local systems sit, metres from the planning agent (they
@@ -94,10 +96,25 @@ class TanpParams:
                                          "thesis ignores every agent behind, 0)", low=0.0)
     history: int = param(5, "observed positions the line of a destination prediction is "
                             "fitted to", low=2, high=100)
-    horizon: float = param(3.0, "seconds of each HTTG prediction", low=0.1, high=60.0)
-    prediction_dt: float = param(0.2, "seconds, the HTTG step of the predictions (coarser than "
-                                      "the simulation's 0.1 s: half the cost, the same "
-                                      "outcomes on the tuning scenes)", low=0.01, high=1.0)
+    rollout_to: str = param("destinations", "how far each HTTG prediction runs: until every "
+                                            "agent of the local system reaches its (predicted) "
+                                            "destination, Algorithm 6 (capped at "
+                                            "prediction_cap), or a fixed horizon (a variant)",
+                            choices=("destinations", "horizon"))
+    prediction_cap: float = param(10.0, "seconds, the safety bound of a rollout to the "
+                                        "destinations (the workspace's 5 m diameter takes "
+                                        "about 5.5 s at 0.9 m/s); a longer one stops there",
+                                  low=0.1, high=120.0)
+    horizon: float = param(3.0, "seconds of each HTTG prediction with rollout_to='horizon' (the "
+                                "variant: the only reading before issue 24b)", low=0.1,
+                           high=60.0)
+    settling: bool = param(True, "the predictions' HTTG uses the offline HTTG's passed-pair gate "
+                                 "(planners.httg, 'How agents settle'); false: the always-on "
+                                 "vortex (the reading before issue 24b)")
+    prediction_dt: float = param(0.4, "seconds, the HTTG step of the predictions (0.2 s with "
+                                      "the 3 s horizon; rollouts to the destinations at 0.4 "
+                                      "s: half the cost, 32 vs 30 collision episodes of 72 "
+                                      "tuning scenes)", low=0.01, high=1.0)
     alpha_e: float = param(1.0, "alpha_e of eq. 7.16: weight of the energy (per m^2/s)",
                            low=0.0)
     alpha_a: float = param(0.1, "alpha_a of eq. 7.16: weight of the immediate acceleration "
@@ -105,26 +122,29 @@ class TanpParams:
     alpha_s: float = param(10.0, "alpha_s of eq. 7.16: weight of the safety cost exp(-d_min)",
                            low=0.0)
     k_att: float = param(HTTGParams.k_att, "HTTG's goal attraction weight (eq. 7.12)", low=0.0)
-    k_rep: float = param(10000.0, "HTTG's vortex repulsion weight (eq. 7.13) in the predictions; "
-                                  "10x the offline HTTG's: on the tuning scenes (study seed "
-                                  "10000, 12 scenes x n = 3, 4 x 3 conditions) it cut the TANP "
-                                  "agent's collision episodes from 27 to 18 of 72", low=0.0)
+    k_rep: float = param(10000.0, "HTTG's vortex repulsion weight (eq. 7.13) in the "
+                                  "predictions, 10x the offline HTTG's: re-chosen for the "
+                                  "thesis-literal TANP rolling out to the destinations on tuning "
+                                  "scenes (seed 10000, 24 scenes x n = 2, 3, 4 x 3 conditions): "
+                                  "collision episodes 95 vs 109 of 216 with 1000 (McNemar 7 vs "
+                                  "21, p = 0.013)", low=0.0)
     critical_distance: float = param(HTTGParams.critical_distance,
                                      "HTTG's criticality threshold R_c, metres", low=0.01)
     criticality_power: float = param(HTTGParams.criticality_power,
                                      "HTTG's criticality polynomial degree", low=0.0, high=10.0)
 
     def httg(self) -> HTTGParams:
-        """The :class:`~planners.httg.HTTGParams` of the predictions: the always-on vortex
-        (``passed_pairs_off=False``, ``arrived_inert=False``), the reading TANP was built and
-        tuned with; an arrived agent of a prediction must stay an obstacle. Moving TANP to the
-        settling reading of the offline HTTG is open (issue 24, item 4)."""
-        return HTTGParams(passed_pairs_off=False, arrived_inert=False,
+        """The :class:`~planners.httg.HTTGParams` of the predictions: the passed-pair gate when
+        ``settling``, never ``arrived_inert`` (an agent at rest, arrived from the start, must
+        stay an obstacle or the planning agent's prediction walks through it); ``max_steps``
+        from ``prediction_cap`` (or ``horizon``) in steps of ``prediction_dt`` seconds."""
+        seconds = self.prediction_cap if self.rollout_to == "destinations" else self.horizon
+        return HTTGParams(passed_pairs_off=bool(self.settling), arrived_inert=False,
                           k_att=self.k_att, k_rep=self.k_rep,
                           critical_distance=self.critical_distance,
                           criticality_power=self.criticality_power, dt=self.prediction_dt,
                           goal_tolerance=HTTGParams.goal_tolerance,
-                          max_steps=max(1, int(math.ceil(self.horizon / self.prediction_dt))))
+                          max_steps=max(1, int(math.ceil(seconds / self.prediction_dt))))
 
 
 def get_reactive_agents(positions: np.ndarray, velocities: np.ndarray, goals: np.ndarray,
@@ -280,30 +300,29 @@ def httg(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray, specs: np.nd
     k, K, s = speeds.shape
     return rollout(starts.reshape(k * K, s, 2), goals.reshape(k * K, s, 2),
                    speeds.reshape(k * K, s), specs.reshape(k * K, -1), params,
-                   interacts=interacts.reshape(k * K, s, s), record=True)
+                   interacts=interacts.reshape(k * K, s, s), record=True, track=False)
 
 
-def score_trajectories(positions: np.ndarray, velocities: np.ndarray, radii: np.ndarray,
-                       real: np.ndarray, dt: float, alpha_e: float, alpha_a: float,
-                       alpha_s: float) -> np.ndarray:
-    """Algorithm 6, line 12 (eq. 7.16): the cost of every predicted trajectory.
+def cost_terms(positions: np.ndarray, velocities: np.ndarray, radii: np.ndarray,
+               real: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The three terms of eq. 7.16 for every predicted trajectory.
 
     Args:
-        positions: ``(T + 1, B, s, 2)`` predicted samples, metres.
+        positions: ``(T + 1, B, s, 2)`` predicted samples, metres (world frame).
         velocities: ``(B, s, 2)`` observed velocities at the start, m/s.
         radii: ``(B, s)`` metres. real: ``(B, s)`` bool (padding agents excluded).
-        dt: seconds between samples. alpha_e, alpha_a, alpha_s: the weights.
+        dt: seconds between samples.
 
     Returns:
-        ``(B,)`` costs ``alpha_e E + alpha_a A + alpha_s exp(-d_min)``.
+        ``(energy, acceleration, safety)``, each ``(B,)``: ``E`` in m^2/s (sum over agents and
+        steps of the squared speed times ``dt``), ``A`` in m/s^2 (sum over agents of
+        ``|u_i(0) - v_i| / dt``) and ``S = exp(-d_min)`` (``d_min`` the smallest gap between
+        two discs, metres; dimensionless).
     """
     steps = np.diff(positions, axis=0) / dt  # (T, B, s, 2)
     mask = real.astype(float)
     energy = np.einsum("tbsc,tbsc,bs->b", steps, steps, mask) * dt
-    if steps.shape[0]:
-        first = steps[0]
-    else:
-        first = np.zeros_like(velocities)
+    first = steps[0] if steps.shape[0] else np.zeros_like(velocities)
     change = first - velocities
     acceleration = (np.hypot(change[..., 0], change[..., 1]) * mask).sum(axis=1) / dt
     s = positions.shape[2]
@@ -315,8 +334,38 @@ def score_trajectories(positions: np.ndarray, velocities: np.ndarray, radii: np.
         d_min = gap.min(axis=(0, 2))
     else:
         d_min = np.full(positions.shape[1], np.inf)
-    safety = np.exp(-np.minimum(d_min, 50.0))
+    return energy, acceleration, np.exp(-np.minimum(d_min, 50.0))
+
+
+def score_trajectories(positions: np.ndarray, velocities: np.ndarray, radii: np.ndarray,
+                       real: np.ndarray, dt: float, alpha_e: float, alpha_a: float,
+                       alpha_s: float) -> np.ndarray:
+    """Algorithm 6, line 12 (eq. 7.16): the cost of every predicted trajectory.
+
+    Args: those of :func:`cost_terms`, and the weights alpha_e (per m^2/s), alpha_a (per
+    m/s^2) and alpha_s (dimensionless).
+
+    Returns:
+        ``(B,)`` costs ``alpha_e E + alpha_a A + alpha_s exp(-d_min)``.
+    """
+    energy, acceleration, safety = cost_terms(positions, velocities, radii, real, dt)
     return alpha_e * energy + alpha_a * acceleration + alpha_s * safety
+
+
+def energy_decides(energy: np.ndarray, others: np.ndarray, possible: np.ndarray) -> np.ndarray:
+    """Whether eq. 7.16's energy term decides the choice of each planning agent.
+
+    Args:
+        energy: ``(k, K)`` ``alpha_e E``. others: ``(k, K)`` ``alpha_a A + alpha_s S``.
+        possible: ``(k, K)`` bool.
+
+    Returns:
+        ``(k,)`` bool: the cheapest trajectory differs from the cheapest without the energy
+        term (the diagnostic the issue-24 review measured: 9.6 % of cycles with a 3 s horizon).
+    """
+    with_energy = np.argmin(np.where(possible, energy + others, np.inf), axis=1)
+    without = np.argmin(np.where(possible, others, np.inf), axis=1)
+    return with_energy != without
 
 
 def get_best_next_action(positions: np.ndarray, costs: np.ndarray, possible: np.ndarray,
@@ -410,14 +459,19 @@ class Tanp(Planner):
         tile = lambda a: np.broadcast_to(a[:, None], (k, K) + a.shape[1:])  # noqa: E731
         result = httg(tile(local_pos), tile(local_goal), tile(local_speed), outcomes[chosen],
                       tile(interacts), self._httg)
-        costs = score_trajectories(result.positions, tile(local_vel).reshape(k * K, s, 2),
-                                   tile(local_radii).reshape(k * K, s),
-                                   tile(real).reshape(k * K, s), self._httg.dt, p.alpha_e,
-                                   p.alpha_a, p.alpha_s).reshape(k, K)
+        terms = cost_terms(result.positions, tile(local_vel).reshape(k * K, s, 2),
+                           tile(local_radii).reshape(k * K, s), tile(real).reshape(k * K, s),
+                           self._httg.dt)
+        energy = (p.alpha_e * terms[0]).reshape(k, K)
+        others = (p.alpha_a * terms[1] + p.alpha_s * terms[2]).reshape(k, K)
+        costs = energy + others
         paths = result.positions.reshape((-1, k, K, s, 2))
         action, best = get_best_next_action(paths, costs, possible, self._httg.dt)
         self._last = {"reactive": reactive, "valid": valid, "chosen": chosen, "best": best,
-                      "log_probability": logp, "costs": costs, "outcomes": outcomes}
+                      "log_probability": logp, "costs": costs, "outcomes": outcomes,
+                      "energy_decides": energy_decides(energy, others, possible),
+                      "steps": result.steps.reshape(k, K),
+                      "capped": ~result.arrived.reshape(k, K, s).all(axis=2)}
         return execute_action(action)
 
     def diagnostics(self) -> dict[str, Any]:
@@ -437,5 +491,8 @@ class Tanp(Planner):
                 "probabilities": [float(np.exp(last["log_probability"][row, c])) for c in chosen],
                 "costs": [float(v) if np.isfinite(v) else None for v in last["costs"][row]],
                 "best": int(last["best"][row]),
+                "energy_decides": bool(last["energy_decides"][row]),
+                "steps": [int(v) for v in last["steps"][row]],
+                "capped": [bool(v) for v in last["capped"][row]],
             })
         return {"agents": out}

@@ -83,7 +83,7 @@ THESIS_FIG_7_6 = {
 #: The planners of Fig. 7.6 and their parameters. ORCA is "tuned similarly to ensure a fair
 #: comparison": its speed capped at the preferred speed (TANP moves at exactly its preferred
 #: speed), no clearance margin beyond the true radii (TANP plans with the true radii), and its
-#: time horizon equal to TANP's prediction horizon.
+#: time horizon 3 s (TANP's prediction horizon before its rollouts ran to the destinations).
 TANP_PARAMS: dict[str, Any] = {}
 #: The named variant shown beside the thesis-literal TANP: this project's two additions, the
 #: goal direction as the heading and agents waiting at their goals not reactive.

@@ -453,7 +453,8 @@ def run_tanp_study(*, scenarios: int = P.TANP_SCENARIOS, agents: Sequence[int] =
         tuning=("ORCA tuned like TANP: speed capped at the preferred speed "
                 "(max_speed_factor=1.0; TANP moves at exactly its preferred speed), clearance "
                 "from the true radii alone (radius_margin=0; TANP plans with the true radii), "
-                "time horizon 3 s (= TANP's prediction horizon)"),
+                "time horizon 3 s (TANP's former prediction horizon; TANP now rolls out to the "
+                "predicted destinations)"),
         seed=int(seed), quick=bool(quick), scenarios=scenarios, workers=workers,
         errors=tuple(errors[:50]))
     from studies.tanp.figures import plot_tanp
