@@ -80,3 +80,13 @@ def test_cycle_rolls_out_past_the_old_horizon_to_the_goal():
         assert max(agent["steps"]) * p.prediction_dt > 3.0
         assert not any(agent["capped"])
         assert isinstance(agent["energy_decides"], bool)
+
+
+def test_rollout_tuning_counts_one_tuning_episode():
+    from studies.tanp.rollout_tuning import run_rollout_tuning, summarise
+
+    rows = run_rollout_tuning(["default"], 1, workers=1, agents=(2,), conditions=("straight",))
+    row = rows[0]
+    assert len(rows) == 1 and row["n"] == 2 and row["condition"] == "straight"
+    assert 0 <= row["energy_decides"] <= row["cycles"] and 0 <= row["capped"] <= row["rollouts"]
+    assert summarise(rows)[0].startswith("default: episodes 1")
