@@ -114,7 +114,7 @@ class TanpParams:
     prediction_dt: float = param(0.4, "seconds, the HTTG step of the predictions (0.2 s with "
                                       "the 3 s horizon; rollouts to the destinations at 0.4 "
                                       "s: half the cost, 32 vs 30 collision episodes of 72 "
-                                      "tuning scenes)", low=0.01, high=1.0)
+                                      "tuning episodes)", low=0.01, high=1.0)
     alpha_e: float = param(1.0, "alpha_e of eq. 7.16: weight of the energy (per m^2/s)",
                            low=0.0)
     alpha_a: float = param(0.1, "alpha_a of eq. 7.16: weight of the immediate acceleration "
@@ -292,7 +292,7 @@ def httg(starts: np.ndarray, goals: np.ndarray, speeds: np.ndarray, specs: np.nd
     Args:
         starts, goals: ``(k, K, s, 2)`` metres. speeds: ``(k, K, s)`` m/s.
         specs: ``(k, K, P)`` signs. interacts: ``(k, K, s, s)`` bool.
-        params: the HTTG parameters (``max_steps`` is the horizon).
+        params: the HTTG parameters (``max_steps``: the safety cap, or the horizon).
 
     Returns:
         The :class:`~planners.httg.HTTGRollout` of the ``k K`` systems (row-major).
@@ -361,7 +361,8 @@ def energy_decides(energy: np.ndarray, others: np.ndarray, possible: np.ndarray)
 
     Returns:
         ``(k,)`` bool: the cheapest trajectory differs from the cheapest without the energy
-        term (the diagnostic the issue-24 review measured: 9.6 % of cycles with a 3 s horizon).
+        term (tuning scenes: 5.6 % of cycles with the former 3 s horizon, 15.2 % to the
+        destinations; the README's Fig. 7.6 paragraph).
     """
     with_energy = np.argmin(np.where(possible, energy + others, np.inf), axis=1)
     without = np.argmin(np.where(possible, others, np.inf), axis=1)
