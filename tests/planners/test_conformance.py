@@ -9,21 +9,8 @@ import pytest
 from planners.conformance import PlannerNonConformance, check_planner
 from planners.registry import available
 
-#: Planners that break a promise today, with the broken promise: a finding, kept visible. When
-#: a fix lands the test below fails, saying to take the planner off this list.
-KNOWN_NONCONFORMING = {
-    # TANP's velocities are not clamped to the workspace: on antipodal seed 1 an agent reaches
-    # 2.60 m from the centre of the 2.5 m circle (2.98 m with its additions).
-    "tanp": "an agent left the workspace",
-}
-
-
 @pytest.mark.parametrize("name", sorted(available()))
 def test_every_registered_planner_conforms(name: str) -> None:
-    if name in KNOWN_NONCONFORMING:
-        with pytest.raises(PlannerNonConformance, match=KNOWN_NONCONFORMING[name]):
-            check_planner(name)
-        return
     report = check_planner(name)
     assert report["planner"] == name and report["episodes"] == 4 and report["steps"] > 0
 
