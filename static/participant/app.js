@@ -129,12 +129,21 @@ function formatPoints(x) {
   return Number.isInteger(n) ? String(n) : n.toFixed(1);
 }
 
+/** Whether a key belongs to a control other than `button` (the withdraw link, the dialog's
+ * buttons): keyboard users must be able to reach them past the page-wide Space/Enter. */
+function keyForAnotherControl(event, button) {
+  if (document.querySelector("dialog[open]")) return true;
+  const target = event.target;
+  if (!(target instanceof Element) || target === button) return false;
+  return target.closest("button, a[href], input, select, textarea, summary, [tabindex]") !== null;
+}
+
 /** Resolve when the button is clicked or Space/Enter is pressed. */
 function waitGo(button) {
   return new Promise((resolve) => {
     const go = (event) => {
       if (event.type === "keydown" && !(event.key === " " || event.key === "Enter")) return;
-      if (event.type === "keydown" && event.repeat) return;
+      if (event.type === "keydown" && (event.repeat || keyForAnotherControl(event, button))) return;
       if (button.disabled) return;
       event.preventDefault();
       document.removeEventListener("keydown", go);

@@ -275,3 +275,43 @@ def test_withdrawal_from_the_page(page: Any, live_server: Any, study: Any,
     _consent(page, url)
     page.locator("#message-title", has_text="withdrawn").wait_for()
     assert not page.js_errors, page.js_errors
+
+
+def _focused_id(page: Any) -> str:
+    return page.evaluate("document.activeElement && document.activeElement.id")
+
+
+def test_withdrawal_by_keyboard_alone(page: Any, live_server: Any, study: Any,
+                                      screenshots_dir: Any) -> None:
+    """Tab reaches the withdraw link; its keys open the dialog, not the next step of the study."""
+    url = f"{live_server.url}/study/{SLUG}?PROLIFIC_PID=PKEYS&SESSION_ID=SK"
+    _consent(page, url)
+    page.locator("#screen-instructions").wait_for(state="visible")
+    page.keyboard.press("Tab")
+    assert _focused_id(page) == "withdraw-open"
+    page.keyboard.press("Enter")
+    page.locator("#withdraw-dialog[open]").wait_for()
+    assert page.locator("#screen-instructions").is_visible()  # the practice did not start
+    assert _focused_id(page) == "withdraw-cancel"
+    _shot(page, screenshots_dir, "withdraw-dialog-keyboard")
+    page.keyboard.press("Enter")  # "No, go back to the study"
+    assert page.locator("#withdraw-dialog[open]").count() == 0
+    assert page.locator("#screen-instructions").is_visible()
+    page.keyboard.press("Enter")  # focus is back on the link: the dialog again, then Escape
+    page.locator("#withdraw-dialog[open]").wait_for()
+    page.keyboard.press("Escape")
+    assert page.locator("#withdraw-dialog[open]").count() == 0
+    page.click("#start-practice")
+    page.locator("#screen-ready").wait_for(state="visible")
+    page.keyboard.press("Tab")
+    assert _focused_id(page) == "withdraw-open"
+    page.keyboard.press("Space")
+    page.locator("#withdraw-dialog[open]").wait_for()
+    assert page.locator("#screen-ready").is_visible()  # the video did not start
+    page.keyboard.press("Shift+Tab")
+    assert _focused_id(page) == "withdraw-confirm"
+    page.keyboard.press("Space")  # "Yes, withdraw"
+    page.locator("#message-title", has_text="You have withdrawn").wait_for()
+    _shot(page, screenshots_dir, "withdrawn-keyboard")
+    assert _participant(live_server, "PKEYS")["status"] == "withdrawn"
+    assert not page.js_errors, page.js_errors
