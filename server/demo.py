@@ -35,6 +35,7 @@ from sqlalchemy.exc import IntegrityError
 from planners.errors import SocnavError
 from server import crud
 from server.db import Database, upgrade
+from server.demo_texts import DEMO_TEXTS
 from server.models import Stimulus, Study
 from server.schemas import StimulusCreate, StudyCreate
 from server.settings import Settings
@@ -297,7 +298,8 @@ def ensure_demo_study(settings: Settings, *, progress: bool = True,
             try:
                 crud.create_study(session, slug=slug, title=DEMO_TITLE,
                                   completion_code=DEMO_COMPLETION_CODE,
-                                  stimulus_seed=settings.demo_stimulus_seed, stimuli=rows)
+                                  stimulus_seed=settings.demo_stimulus_seed, stimuli=rows,
+                                  **DEMO_TEXTS)
             except IntegrityError:  # another process made it meanwhile
                 session.rollback()
                 return study_info(database, settings, slug, created=False)  # type: ignore[return-value]

@@ -155,10 +155,11 @@ def start_demo_build(app: Any, settings: Settings, *, console: bool = True,
     """
     from server import study_build
     from server.demo import demo_builder, demo_study_create
+    from server.demo_texts import DEMO_TEXTS
 
     return study_build.start_build(app, demo_study_create(settings),
                                    build=build or demo_builder(console=console),
-                                   final_status="open")
+                                   final_status="open", texts=DEMO_TEXTS)
 
 
 def serve(settings: Settings, *, demo: bool = True, access_log: bool = False,

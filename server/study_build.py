@@ -70,6 +70,7 @@ class CreationJob:
     error: Optional[str] = None
     design: Optional[dict[str, Any]] = None
     final_status: str = "closed"
+    texts: dict[str, str] = field(default_factory=dict)
     finished: threading.Event = field(default_factory=threading.Event)
 
     def public(self, base_url: str) -> StudyAdminPublic:
@@ -158,7 +159,7 @@ def _run_build(app: Any, job: CreationJob, build: StimulusBuilder) -> None:
                     # empty: the default text, which states the study's own agent counts
                     instructions=body.instructions or "",
                     stimulus_seed=body.stimulus_seed, stimuli=rows + checks,
-                    status=job.final_status)
+                    status=job.final_status, **job.texts)
                 _keep_design(session, study, job.design)
                 _apply_options(session, study, body)
         log.info("study %s created in %.1f s", body.slug, time.perf_counter() - started)
@@ -217,13 +218,15 @@ def _apply_options(session: Session, study: Any, body: StudyCreate) -> None:
 
 
 def start_build(app: Any, body: StudyCreate, *,
-                build: StimulusBuilder = build_stimuli, final_status: str = "closed") -> CreationJob:
+                build: StimulusBuilder = build_stimuli, final_status: str = "closed",
+                texts: Optional[dict[str, str]] = None) -> CreationJob:
     """Register a build of the study ``body`` and start it in a background thread.
 
     Args:
         app: the application (its database, settings and job table).
         build: makes the stimulus rows (default :func:`build_stimuli`).
         final_status: the study's status once built (``"open"``: participants may come).
+        texts: ``consent_md``/``debrief_md`` to store (default: none, the default texts).
 
     Raises:
         Conflict: a study with this slug exists, or is being built.
@@ -231,7 +234,7 @@ def start_build(app: Any, body: StudyCreate, *,
     with app.state.db.read_session() as session:
         if crud.get_study(session, body.slug) is not None:
             raise Conflict(f"a study {body.slug!r} already exists")
-    job = CreationJob(body=body, final_status=final_status)
+    job = CreationJob(body=body, final_status=final_status, texts=dict(texts or {}))
     with _jobs_lock:
         jobs = _jobs(app)
         running = jobs.get(body.slug)

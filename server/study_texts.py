@@ -3,8 +3,8 @@
 Researchers write Markdown; :func:`render` turns it into HTML with markdown-it-py (CommonMark,
 raw HTML off, links only ``http``/``https``/``mailto``) and sanitises the result with nh3 (an
 allow-list of tags and attributes; links get ``rel="noopener noreferrer"``), so nothing a
-researcher types runs on a participant's page. A ``[[FILL IN: ...]]`` marks a placeholder
-the researcher has to replace; it is rendered as ``<mark class="placeholder">`` and counted
+researcher types runs on a participant's page. A ``[[FILL IN: ...]]`` (or ``[fill in: ...]``,
+``[TODO ...]``...: :data:`PLACEHOLDER`) marks a placeholder the researcher has to replace; it is rendered as ``<mark class="placeholder">`` and counted
 (:func:`placeholders`), so the dashboard and the page can show what is still missing.
 
 An empty stored text means the default (:data:`DEFAULTS`); :func:`effective` resolves it.
@@ -27,8 +27,14 @@ MAX_CHARS = 20_000
 TextKind = Literal["consent", "instructions", "debrief"]
 TEXT_KINDS: tuple[TextKind, ...] = ("consent", "instructions", "debrief")
 
-#: ``[[FILL IN: what goes here]]``: a placeholder (at most 300 characters inside).
-PLACEHOLDER = re.compile(r"\[\[FILL IN:\s*([^\]]{1,300}?)\s*\]\]")
+#: A placeholder: what a researcher leaves in square brackets for later. The templates write
+#: ``[[FILL IN: what goes here]]``; by hand people write single brackets, any case, and the
+#: other usual markers of unfinished text (``[TODO: ...]``, ``[TBD]``, ``[INSERT ...]``,
+#: ``[FILL-IN ...]``), so all of these count. A Markdown link (``[Insert coin](url)``) does not.
+#: Group 1: the marker, group 2: what goes there (at most 300 characters).
+PLACEHOLDER = re.compile(
+    r"\[\[?\s*(fill[\s_-]*in|todo|tbd|insert)\b\s*[:\-\u2013]?\s*([^\[\]]{0,300}?)\s*\]\]?(?!\()",
+    re.IGNORECASE)
 
 DEFAULT_CONSENT = """\
 ## Consent to take part
@@ -156,12 +162,14 @@ def effective(kind: TextKind, stored: str, *, withdrawal_policy: str = "delete",
 
 
 def placeholders(markdown: str) -> int:
-    """How many ``[[FILL IN: ...]]`` placeholders the text still has."""
+    """How many placeholders (:data:`PLACEHOLDER`) the text still has."""
     return len(PLACEHOLDER.findall(markdown))
 
 
 def _mark(match: re.Match[str]) -> str:
-    return f'<mark class="placeholder">[FILL IN: {" ".join(match.group(1).split())}]</mark>'
+    marker = " ".join(match.group(1).upper().replace("_", " ").replace("-", " ").split())
+    inside = " ".join(match.group(2).split())
+    return f'<mark class="placeholder">[{marker}{": " + inside if inside else ""}]</mark>'
 
 
 @lru_cache(maxsize=256)

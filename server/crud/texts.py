@@ -19,7 +19,8 @@ from server.errors import Conflict
 from server.models import Stimulus, Study, utcnow
 from server.schemas import SettingsPublic, SettingsUpdate, TextsPublic, TextsUpdate
 
-__all__ = ["texts_public", "update_texts", "settings_public", "update_settings"]
+__all__ = ["texts_public", "update_texts", "settings_public", "update_settings",
+           "placeholder_counts", "placeholder_refusal"]
 
 _TEXT_COLUMNS = {"consent": "consent_md", "instructions": "instructions", "debrief": "debrief_md"}
 _RULES = ("min_accuracy", "max_dropped_fraction", "max_rewatches", "catch_max_failures")
@@ -42,6 +43,27 @@ def texts_public(session: Session, study: Study, *, new_version: Optional[int] =
         placeholders={kind: study_texts.placeholders(text) for kind, text in effective.items()},
         max_chars=study_texts.MAX_CHARS, version=None if current is None else current.version,
         status=study.status, new_version=new_version)
+
+
+def placeholder_counts(session: Session, study: Study) -> dict[str, int]:
+    """How many placeholders each text participants of the draft would see still has."""
+    draft = versions.draft(session, study)
+    return {kind: study_texts.placeholders(draft[key]) for kind, key in
+            (("consent", "consent_md"), ("instructions", "instructions_md"), ("debrief", "debrief_md"))}
+
+
+def placeholder_refusal(session: Session, study: Study) -> Optional[str]:
+    """The sentence refusing to open a study whose texts still have placeholders (``None``:
+    there are none)."""
+    counts = placeholder_counts(session, study)
+    total = sum(counts.values())
+    if total == 0:
+        return None
+    where = ", ".join(f"{kind} ({n})" for kind, n in counts.items() if n)
+    return (f"Study {study.slug!r} still has {total} placeholder{'s' if total != 1 else ''} "
+            f"such as [FILL IN: ...] in its texts: {where}; participants would see "
+            f"{'them' if total != 1 else 'it'}. Replace {'them' if total != 1 else 'it'} "
+            f"under Texts, or confirm to open anyway (confirm_placeholders=true).")
 
 
 def _defaults(session: Session, study: Study) -> dict[str, str]:

@@ -12,7 +12,7 @@ import { renderParticipants } from "./participants.js";
 import { renderRun } from "./run.js";
 import { renderStimuli } from "./stimuli.js";
 import { renderTexts } from "./texts.js";
-import { clearFlash, duration, flash, setLoggedOutHandler, showError } from "./ui.js";
+import { ask, clearFlash, duration, flash, setLoggedOutHandler, showError } from "./ui.js";
 
 let me = null;
 let pollTimer = null;
@@ -161,9 +161,28 @@ function studyRow(study) {
     ));
 }
 
-async function setStatus(slug, action) {
+/** A study whose texts still have placeholders opens only once the researcher confirms it
+ * (the server answers 409 until then): participants would read "[FILL IN: ...]".
+ * Resolves to whether it was opened. */
+async function openConfirmingPlaceholders(path, slug) {
   try {
-    await api(`/api/admin/studies/${encodeURIComponent(slug)}/${action}`, { method: "POST" });
+    await api(path, { method: "POST" });
+    return true;
+  } catch (error) {
+    if (!(error instanceof ApiError && error.status === 409 && /placeholder/i.test(error.detail))) throw error;
+    const answer = await ask({ title: "Open with placeholders left?", text: error.detail, reason: false,
+      confirmLabel: "Open anyway", danger: true });
+    if (answer === null) { flash(`Study ${slug} stays closed.`); return false; }
+    await api(`${path}?confirm_placeholders=true`, { method: "POST" });
+    return true;
+  }
+}
+
+async function setStatus(slug, action) {
+  const path = `/api/admin/studies/${encodeURIComponent(slug)}/${action}`;
+  try {
+    if (action === "open" && !(await openConfirmingPlaceholders(path, slug))) return;
+    if (action !== "open") await api(path, { method: "POST" });
     flash(`Study ${slug} is ${action === "open" ? "open" : "closed"}.`);
     renderStudies();
   } catch (error) {

@@ -82,7 +82,17 @@ def test_login_create_and_open_a_study(page: Any, live_server: Any, monkeypatch:
     row = page.locator("tr[data-slug=dash-new]")
     row.locator(".status.closed").wait_for(timeout=45_000)
     assert row.locator("td").nth(2).inner_text() == "5"
+    # Its consent and debrief are the templates, with "[[FILL IN: ...]]": asked first.
     row.locator("button.study-open").click()
+    page.locator("#ask[open]", has_text="placeholders").wait_for()
+    assert "consent (9), debrief (1)" in page.inner_text("#ask-text")
+    page.screenshot(path=str(screenshots_dir / "dashboard-open-placeholders.png"))
+    page.click("#ask-cancel")
+    page.locator("#flash", has_text="stays closed").wait_for()
+    assert row.locator(".status.closed").count() == 1
+    row.locator("button.study-open").click()
+    page.locator("#ask[open]").wait_for()
+    page.click("#ask-ok")  # "Open anyway"
     row.locator(".status.open").wait_for()
     page.screenshot(path=str(screenshots_dir / "dashboard-studies.png"), full_page=True)
     assert not page.js_errors, page.js_errors

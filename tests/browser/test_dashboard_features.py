@@ -85,6 +85,8 @@ def test_slug_rule_and_errors_as_sentences(page: Any, live_server: Any, screensh
     page.locator("tr[data-slug=demo] button.study-close").click()
     page.locator("#flash", has_text="is closed").wait_for()
     page.locator("tr[data-slug=demo] button.study-open").click()
+    page.locator("#ask[open]", has_text="placeholders").wait_for()  # the default consent's
+    page.click("#ask-ok")
     page.locator("tr[data-slug=demo] .status.open").wait_for()
     # the studies table says that bots are not counted
     assert "bots not counted" in page.locator("table.studies thead").inner_text()

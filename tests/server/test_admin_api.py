@@ -65,9 +65,27 @@ def test_open_and_close(admin: Any, fake_study: Any, client: Any) -> None:
     assert client.get(f"/api/studies/{fake_study.slug}").json()["status"] == "closed"
     refused = client.post(f"/api/studies/{fake_study.slug}/sessions", json={"consent": True})
     assert refused.status_code == 403
-    opened = admin.post(f"/api/admin/studies/{fake_study.slug}/open")
+    # The fake study has the default texts, whose placeholders participants would see.
+    held = admin.post(f"/api/admin/studies/{fake_study.slug}/open")
+    assert held.status_code == 409, held.text
+    assert "placeholders" in held.json()["detail"] and "confirm_placeholders=true" in held.json()["detail"]
+    assert client.get(f"/api/studies/{fake_study.slug}").json()["status"] == "closed"
+    opened = admin.post(f"/api/admin/studies/{fake_study.slug}/open",
+                        params={"confirm_placeholders": "true"})
     assert opened.json()["status"] == "open"
     assert admin.post("/api/admin/studies/nope/open").status_code == 404
+
+
+def test_a_study_without_placeholders_opens_without_confirming(admin: Any, fake_study: Any) -> None:
+    assert admin.post(f"/api/admin/studies/{fake_study.slug}/close").status_code == 200
+    texts = {"consent_md": "Consent: [fill in: who runs it]", "debrief_md": "Thanks. [TODO]"}
+    assert admin.put(f"/api/admin/studies/{fake_study.slug}/texts", json=texts).status_code == 200
+    held = admin.post(f"/api/admin/studies/{fake_study.slug}/open")
+    assert held.status_code == 409
+    assert "2 placeholders" in held.json()["detail"] and "consent (1), debrief (1)" in held.json()["detail"]
+    done = {"consent_md": "Consent: run by A. Person.", "debrief_md": "Thanks. Mail a@b.org."}
+    assert admin.put(f"/api/admin/studies/{fake_study.slug}/texts", json=done).status_code == 200
+    assert admin.post(f"/api/admin/studies/{fake_study.slug}/open").json()["status"] == "open"
 
 
 def test_create_study_runs_in_the_background(admin: Any, monkeypatch: pytest.MonkeyPatch,
@@ -139,7 +157,7 @@ def test_create_study_really_designs_and_renders(admin: Any, settings: Any, clie
     study = wait_for_study(admin, "tiny", timeout_s=60)
     assert study["status"] == "closed", study
     assert study["stimulus_count"] == 3
-    admin.post("/api/admin/studies/tiny/open")
+    admin.post("/api/admin/studies/tiny/open", params={"confirm_placeholders": "true"})
     public = client.get("/api/studies/tiny").json()
     assert public["trial_count"] == 3 and public["practice"]["video_url"].endswith(".mp4")
     video = client.get(public["practice"]["video_url"])

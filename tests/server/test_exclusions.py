@@ -106,7 +106,7 @@ def test_attention_checks_are_scored_apart_and_their_rule_applied(admin: Any, cl
     admin.post("/api/admin/studies/test/close")
     admin.post("/api/admin/studies/test/catch-trials", json={"count": 2})
     admin.put("/api/admin/studies/test/settings", json={"catch_max_failures": 0})
-    admin.post("/api/admin/studies/test/open")
+    admin.post("/api/admin/studies/test/open", params={"confirm_placeholders": "true"})
     public = client.get("/api/studies/test").json()
     assert public["trial_count"] == 17 and public["catch_count"] == 2 and public["version"] == 2
     attentive_token, attentive = enrol(client, prolific_pid="ATTENTIVE", session_id="S1")

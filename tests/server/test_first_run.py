@@ -47,6 +47,10 @@ def test_the_server_answers_while_the_demo_is_prepared_then_the_study_opens(sett
         assert page.status_code == 200 and "being prepared" not in page.text
         study = client.get("/api/studies/demo").json()
         assert study["status"] == "open" and study["trial_count"] == settings.demo_stimulus_count
+        # it opened by itself, so its texts must be finished: a demo's, with no placeholder
+        shown = study["consent_html"] + study["instructions_html"] + study["debrief_html"]
+        assert "This is a demo" in study["consent_html"] and "placeholder" not in shown
+        assert "FILL IN" not in shown.upper()
     assert seen == ["preparing"]
 
 

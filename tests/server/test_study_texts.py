@@ -5,11 +5,13 @@ from __future__ import annotations
 
 from typing import Any
 
+import pytest
 from sqlalchemy import select
 
 from researcher_helpers import admin, answer_all, fake_catch_builder, fast_hasher, login  # noqa: F401
 from server import auth
 from server.models import Participant, Response, StudyVersion
+from server.study_texts import placeholders, render
 
 
 def test_texts_need_a_login_and_the_csrf_header(client: Any, fake_study: Any, database: Any) -> None:
@@ -44,6 +46,22 @@ def test_default_consent_has_the_ethics_fields_as_marked_placeholders(admin: Any
                                      "it does not count.")
     assert "easy checks" in effective("instructions", "", agents=5, catch_trials=2)
     assert effective("instructions", "Mine.", agents=5) == "Mine."
+
+
+@pytest.mark.parametrize(("markdown", "shown"), [
+    ("[[FILL IN: your e-mail]]", "[FILL IN: your e-mail]"),
+    ("[FILL IN: the researcher's name and e-mail]", "[FILL IN: the researcher's name and e-mail]"),
+    ("[fill in: who]", "[FILL IN: who]"), ("[Fill-in - the date]", "[FILL IN: the date]"),
+    ("[TODO]", "[TODO]"), ("[tbd: payment]", "[TBD: payment]"), ("[Insert the date]", "[INSERT: the date]")])
+def test_hand_written_placeholders_are_found(markdown: str, shown: str) -> None:
+    assert placeholders(f"Questions: {markdown}.") == 1
+    assert f'<mark class="placeholder">{shown}</mark>' in render(f"Questions: {markdown}.")
+
+
+@pytest.mark.parametrize("markdown", ["[Insert coin](https://example.org)", "[todos]", "[x] done",
+                                      "fill in the form", "[tbdx]"])
+def test_ordinary_brackets_are_not_placeholders(markdown: str) -> None:
+    assert placeholders(markdown) == 0 and "<mark" not in render(markdown)
 
 
 def test_edited_consent_is_sanitised_versioned_and_shown(admin: Any, client: Any, fake_study: Any,
@@ -107,10 +125,10 @@ def test_a_closed_study_is_frozen_when_it_opens(admin: Any, fake_study: Any) -> 
     assert admin.post("/api/admin/studies/test/close").status_code == 200
     edit = admin.put("/api/admin/studies/test/texts", json={"debrief_md": "Thanks!"}).json()
     assert edit["new_version"] is None and edit["version"] == 1
-    assert admin.post("/api/admin/studies/test/open").status_code == 200
+    assert admin.post("/api/admin/studies/test/open", params={"confirm_placeholders": "true"}).status_code == 200
     assert [v["version"] for v in admin.get("/api/admin/studies/test/versions").json()] == [2, 1]
     admin.post("/api/admin/studies/test/close")
-    admin.post("/api/admin/studies/test/open")  # nothing changed: no new version
+    admin.post("/api/admin/studies/test/open", params={"confirm_placeholders": "true"})  # nothing changed
     assert len(admin.get("/api/admin/studies/test/versions").json()) == 2
 
 

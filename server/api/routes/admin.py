@@ -45,7 +45,8 @@ from sqlalchemy.orm import Session
 from server.api.methods import AllowAllMethodsRoute
 from server import crud, export, study_build
 from server.api.deps import ReadSessionDep, ResearcherDep, SessionDep, SettingsDep
-from server.errors import NotFound, Unprocessable
+from server.crud import texts as texts_crud
+from server.errors import Conflict, NotFound, Unprocessable
 from server.models import Stimulus, Study, utcnow
 from server.schemas import (IdentityConflictPublic, ProgressPublic, QuarantinedAnswerPublic,
                             ReleasePublic, StudyAdminPublic, StudyCreate, StudyStimuliPublic)
@@ -134,10 +135,23 @@ def _set_status(slug: str, new_status: str, session: Session, base_url: str) -> 
     return crud.study_admin_public(session, study, base_url)
 
 
-@router.post("/studies/{slug}/open", response_model=StudyAdminPublic, responses=_NOT_FOUND)
-def open_study(slug: Slug, researcher: ResearcherDep, session: SessionDep,
-               settings: SettingsDep) -> StudyAdminPublic:
-    """Open the study to new participants."""
+@router.post("/studies/{slug}/open", response_model=StudyAdminPublic, responses={
+    **_NOT_FOUND, 409: {"description": "the texts still have placeholders and "
+                                       "confirm_placeholders is not true"}})
+def open_study(slug: Slug, researcher: ResearcherDep, session: SessionDep, settings: SettingsDep,
+               confirm_placeholders: Annotated[bool, Query(
+                   description="open even though the texts still have placeholders")] = False
+               ) -> StudyAdminPublic:
+    """Open the study to new participants; refused (409) while its texts still have
+    placeholders, unless ``confirm_placeholders=true``."""
+    study = crud.get_study(session, slug)
+    if study is None:
+        raise NotFound(f"no study {slug!r}")
+    refusal = texts_crud.placeholder_refusal(session, study)
+    if refusal is not None and not confirm_placeholders:
+        raise Conflict(refusal)
+    if refusal is not None:
+        log.warning("researcher %s opened %s with placeholders left", researcher.username, slug)
     return _set_status(slug, "open", session, settings.base_url)
 
 
