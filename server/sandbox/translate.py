@@ -179,12 +179,47 @@ def crowd_files() -> dict[str, Any]:
     return {path.name: path for path in sorted(folder.glob("*.txt"))} if folder.is_dir() else {}
 
 
+#: A pedestrian the form proposes walks at least this far (m) from first to last sighting: the
+#: planner agent that replaces them is done when it reaches their goal, so a pedestrian who
+#: stands (biwi_hotel's 38, there 39.6 s) ends the run at once.
+SUGGESTED_MIN_METRES = 5.0
+
+
+def _tracks(recording: Any) -> tuple[list[float], list[float]]:
+    """Each pedestrian's time in the recording (s) and distance from first to last sighting
+    (m): the time window and the task of a planner agent that replaces them."""
+    import numpy as np
+
+    present = recording.present
+    first = present.argmax(axis=0)
+    last = present.shape[0] - 1 - present[::-1].argmax(axis=0)
+    columns = np.arange(present.shape[1])
+    metres = np.linalg.norm(recording.positions[last, columns] - recording.positions[first, columns],
+                            axis=1)
+    return (np.round((last - first) * recording.dt, 3).tolist(),
+            np.round(np.nan_to_num(metres), 3).tolist())
+
+
+def _suggested(ids: list[int], seconds: list[float], metres: list[float]) -> Optional[int]:
+    """The id the form proposes: the longest time window among those who walk
+    :data:`SUGGESTED_MIN_METRES` (anyone, if nobody does)."""
+    if not ids:
+        return None
+    walkers = [i for i in range(len(ids)) if metres[i] >= SUGGESTED_MIN_METRES] or range(len(ids))
+    return ids[max(walkers, key=seconds.__getitem__)]
+
+
 def crowd_catalog() -> list[dict[str, Any]]:
-    """Each recording for the page: its name, pedestrian ids, duration (s) and time step."""
+    """Each recording for the page: its name, pedestrian ids, each one's time in it
+    (``seconds``) and distance walked (``metres``, first to last sighting), ``suggested`` (the
+    form's default: :func:`_suggested`), duration (s) and time step."""
     out = []
     for name, path in crowd_files().items():
         recording = _recording(str(path))
-        out.append({"name": name, "ids": recording.ids.tolist(),
+        ids = recording.ids.tolist()
+        seconds, metres = _tracks(recording)
+        out.append({"name": name, "ids": ids, "seconds": seconds, "metres": metres,
+                    "suggested": _suggested(ids, seconds, metres),
                     "duration": rounded(recording.duration, 3), "dt": recording.dt})
     return out
 

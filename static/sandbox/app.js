@@ -6,6 +6,7 @@
 import { $ } from "../common/dom.js";
 import { api, errorText, setCsrf } from "../common/http.js";
 import { AnalysisPanel } from "./analysis.js";
+import { setUpCrowds } from "./crowds.js";
 import { LiveSource, ReplaySource, Timeline } from "./timeline.js";
 import { TopView, bounds } from "./topview.js";
 
@@ -27,7 +28,6 @@ const state = {
   drive: [0, 0],
   latencies: [],
   clockOffset: 0,
-  crowds: [],
   metrics: null,           // the live run's latest metrics message
   viewMode: null,
 };
@@ -622,31 +622,6 @@ function fitCanvas() {
 }
 new ResizeObserver(fitCanvas).observe($("pane-2d"));
 
-// real crowds
-async function loadCrowds() {
-  try {
-    const data = await api("/api/sandbox/crowds");
-    state.crowds = data.crowds;
-    $("crowd-scene").replaceChildren(...data.crowds.map((c) => new Option(`${c.name} (${c.ids.length} people)`, c.name)));
-    crowdHint();
-  } catch (error) {
-    $("crowd-hint").textContent = `No recordings: ${errorText(error)}`;
-  }
-  $("crowd-load").disabled = !state.crowds.length;
-}
-function crowdHint() {
-  const c = state.crowds.find((x) => x.name === $("crowd-scene").value);
-  if (c) $("crowd-hint").textContent = `Pedestrian ids ${c.ids[0]}–${c.ids[c.ids.length - 1]} ` +
-    `(${c.duration.toFixed(0)} s recorded). A planner agent (the planner above) takes the pedestrian's ` +
-    `start, goal and time window; everyone else follows the recording.`;
-}
-$("crowd-scene").addEventListener("change", crowdHint);
-$("crowd-form").addEventListener("submit", (e) => {
-  e.preventDefault();
-  send({ type: "crowd", scene: $("crowd-scene").value, replace: [Number($("crowd-id").value)],
-    planner: $("gen-planner").value });
-});
-
 async function main() {
   $("generate").disabled = true;
   try {
@@ -666,7 +641,7 @@ async function main() {
   view.draw();
   connect();
   loadStimuli();
-  loadCrowds();
+  setUpCrowds((scene, id) => send({ type: "crowd", scene, replace: [id], planner: $("gen-planner").value }));
 }
 
 // exposed for debugging in the console and for tests

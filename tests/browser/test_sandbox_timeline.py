@@ -306,3 +306,42 @@ def test_a_stimulus_replay_highlights_the_query_pair(live_server: Any, wide: Any
     wide.click("#tl-play")  # pause the replay where it is
     wide.screenshot(path=str(screenshots_dir / "timeline-stimulus-1600.png"))
     assert not wide.js_errors, wide.js_errors  # type: ignore[attr-defined]
+
+
+def test_the_default_crowd_pedestrian_walks_long_enough(live_server: Any, wide: Any,
+                                                        screenshots_dir: Any) -> None:
+    """Load crowd with the form as it comes: the run lasts, and the hint counts right."""
+    import numpy as np
+
+    from planners.datasets.eth_ucy import load_eth_ucy
+    from server.sandbox.translate import crowd_files
+
+    _open(wide, live_server)
+    wait_for_js(wide, "document.querySelectorAll('#crowd-scene option').length >= 2")
+    scene = wide.eval_on_selector("#crowd-scene", "s => s.value")
+    recording = load_eth_ucy(crowd_files()[scene])
+    ids = recording.ids.tolist()
+    hint = wide.inner_text("#crowd-hint")
+    assert f"{len(ids)} pedestrians" in hint, hint
+    chosen = int(wide.input_value("#crowd-id"))
+    column = ids.index(chosen)
+    frames = np.flatnonzero(recording.present[:, column])
+    seconds = (frames[-1] - frames[0]) * recording.dt
+    metres = float(np.linalg.norm(recording.positions[frames[-1], column]
+                                  - recording.positions[frames[0], column]))
+    assert seconds >= 10.0 and metres >= 5.0, (chosen, seconds, metres)  # a walk, not a stand
+    assert f"Pedestrian {chosen} walks {metres:.1f} m in {seconds:.1f} s" in hint, hint
+    wide.fill("#crowd-id", "0")  # not in the file: said before loading
+    wide.locator("#crowd-hint", has_text="no pedestrian 0").wait_for()
+    assert wide.locator("#crowd-load").is_disabled()
+    wide.fill("#crowd-id", str(chosen))
+    wide.click("#crowd-load")
+    wait_for_js(wide, f"window.sandbox.state.scenario.name.startsWith('crowd {scene[:-4]}')")
+    wide.select_option("#speed", "0")
+    wide.click("#play")
+    wait_for_js(wide, "window.sandbox.state.status.done", timeout=60_000)
+    wide.screenshot(path=str(screenshots_dir / "sandbox-default-crowd.png"))
+    # the issue's default (pedestrian 10 of biwi_hotel) ended at t = 0.1 s, step 1
+    status = wide.evaluate("window.sandbox.state.status")
+    assert status["step"] >= 50 and status["t"] >= 5.0, (status, wide.inner_text("#clock"))
+    assert not wide.js_errors, wide.js_errors
