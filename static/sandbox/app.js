@@ -9,11 +9,10 @@ import { AnalysisPanel } from "./analysis.js";
 import { setUpCrowds } from "./crowds.js";
 import { LiveSource, ReplaySource, Timeline } from "./timeline.js";
 import { TopView, bounds } from "./topview.js";
+import { SPLIT_MIN_PX, setUpViews } from "./views.js";
 
 /** The 3D view's time slice follows the cursor at most this often, ms. */
 const CURSOR_INTERVAL_MS = 80;
-/** Below this width of the centre card, the 2D and 3D views are tabs rather than side by side. */
-const SPLIT_MIN_PX = 760;
 const DEFAULT_3D_TITLE = "Space-time braid (3D, time upward)";
 
 const state = {
@@ -33,6 +32,7 @@ const state = {
 };
 
 const view = new TopView($("topview"), { onEdit: (agents) => sendSetup(agents), onPlace: placeAgent });
+const setViewMode = setUpViews(state, view);
 const panel = new AnalysisPanel();
 const live = new LiveSource();
 const timeline = new Timeline({ onRender: renderAt, onState: timelineState });
@@ -599,28 +599,6 @@ $("tl-speed").addEventListener("change", () => {
   timeline.speed = Number($("tl-speed").value);
   if (playing) timeline.play();
 });
-
-// the views: 2D, 3D, or both side by side
-function setViewMode(mode) {
-  state.viewMode = mode;
-  const card = $("view");
-  card.classList.remove("mode-2d", "mode-3d", "mode-split");
-  card.classList.add(`mode-${mode}`);
-  for (const tab of document.querySelectorAll(".tabs .tab")) tab.setAttribute("aria-pressed", String(tab.dataset.mode === mode));
-  fitCanvas();
-}
-for (const tab of document.querySelectorAll(".tabs .tab")) tab.addEventListener("click", () => setViewMode(tab.dataset.mode));
-
-/** The top view's canvas: the largest square its pane holds, at the screen's pixel density. */
-function fitCanvas() {
-  const pane = $("pane-2d"), canvas = $("topview");
-  const side = Math.max(200, Math.floor(Math.min(pane.clientWidth, pane.clientHeight)));
-  canvas.style.width = `${side}px`;
-  canvas.style.height = `${side}px`;
-  const pixels = Math.round(side * Math.min(2, window.devicePixelRatio || 1));
-  if (canvas.width !== pixels) { canvas.width = pixels; canvas.height = pixels; view.draw(); }
-}
-new ResizeObserver(fitCanvas).observe($("pane-2d"));
 
 async function main() {
   $("generate").disabled = true;

@@ -88,12 +88,14 @@ def test_sandbox_teleoperation_braid_and_3d_view(live_server: Any, browser: Any,
     session = page.evaluate("window.sandbox.state.session")
     frame_src = page.get_attribute("#viser-frame", "src")
     assert f"/sandbox/{session}" in frame_src and "127.0.0.1" in frame_src
-    page.locator("#viser-frame").scroll_into_view_if_needed()  # Chromium pauses hidden iframes
+    page.click(".tab[data-mode='3d']")  # Chromium pauses hidden iframes: show the 3D view
+    page.locator("#viser-frame").scroll_into_view_if_needed()
     _wait_until(lambda: runtime.bridge.views_of(session), 30.0, "the tab's viser client")
 
     other = page.context.new_page()
     other.goto(f"{live_server.url}/sandbox")
     other.wait_for_selector("#agents-body tr")
+    other.click(".tab[data-mode='3d']")
     other.locator("#viser-frame").scroll_into_view_if_needed()
     other_session = other.evaluate("window.sandbox.state.session")
     assert other_session != session

@@ -132,7 +132,7 @@ def test_one_timeline_over_2d_analysis_and_3d(live_server: Any, wide: Any,
     assert wide.evaluate("window.sandbox.timeline.playing")
     wide.click("#tl-play")
     # the latency of a scrub: input event -> redraw -> the animation frame that drew it, with
-    # both views on screen (split) and with the 2D view alone (the 3D view below the fold)
+    # both views on screen (split) and with the 2D view alone (the 3D view not displayed)
     scrubs = int(os.environ.get("SOCNAV_TIMELINE_SCRUBS", "8"))  # 200 for the report
     figures = {"scrubs": scrubs, "samples": count, "agents": 6, "viewport": "1600x1000"}
     for mode in ("split", "2d"):
