@@ -348,6 +348,8 @@ function debrief({ fresh = false } = {}) {
     $("completion-code").textContent = completion.code;
     if (completion.redirect_url) {
       $("completion-link").href = completion.redirect_url;
+      const where = destination(completion.redirect_url);
+      $("completion-link").textContent = where === "Prolific" ? "Return to Prolific" : `Continue to ${where}`;
       $("completion-link").hidden = false;
       if (fresh && !previewToken) countdown(completion.redirect_url);
     }
@@ -357,14 +359,27 @@ function debrief({ fresh = false } = {}) {
   announce(completion && completion.code ? `Thank you. Your completion code is ${completion.code}.` : "Thank you.");
 }
 
+/** Where the completion URL goes, in words: "Prolific" only when it is Prolific's (a study may
+ * send its participants to another panel or its own page). */
+function destination(url) {
+  try {
+    const host = new URL(url).hostname;
+    return /(^|\.)prolific\.(com|co|ac)$/i.test(host) ? "Prolific" : host.replace(/^www\./, "");
+  } catch {
+    return "the study's next page";
+  }
+}
+
 /** Count down REDIRECT_COUNTDOWN_S seconds (visible), then go to the completion URL. */
 function countdown(url) {
   const line = $("redirect-countdown");
+  const where = destination(url);
+  const going = where === "Prolific" ? "Returning you to Prolific" : `Taking you to ${where}`;
   let left = REDIRECT_COUNTDOWN_S;
   const tick = () => {
-    line.textContent = `Returning you to Prolific in ${left} s… (keep the code above in case the page does not open)`;
+    line.textContent = `${going} in ${left} s… (keep the code above in case the page does not open)`;
     if (left <= 0) {
-      line.textContent = "Returning you to Prolific…";
+      line.textContent = `${going}…`;
       location.assign(url);
       return;
     }

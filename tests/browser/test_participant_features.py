@@ -205,7 +205,10 @@ def test_progress_blanking_feedback_catch_exclusion_and_redirect(
         page.keyboard.press("Enter")
     assert catches == 1
     # After the last answer: the code, a visible countdown, then the completion URL.
-    page.locator("#redirect-countdown", has_text="Returning you to Prolific in").wait_for()
+    # the completion URL is example.org's, not Prolific's: the words name where it goes
+    page.locator("#redirect-countdown", has_text="Taking you to example.org in").wait_for()
+    assert "Prolific" not in page.inner_text("#screen-debrief")
+    assert page.inner_text("#completion-link") == "Continue to example.org"
     assert page.inner_text("#completion-code") == CODE
     _shot(page, screenshots_dir, "debrief-countdown")
     page.wait_for_url(REDIRECT, timeout=15_000)
