@@ -212,6 +212,11 @@ def create_app(settings: Optional[Settings] = None, *, database: Optional[Databa
     def dashboard_page() -> Any:
         return _page(static_dir / "dashboard" / "index.html", "The dashboard")
 
+    @app.get("/favicon.ico", include_in_schema=False)
+    def favicon() -> RedirectResponse:
+        # browsers ask for it whatever the page links (a 404 in every console otherwise)
+        return RedirectResponse("/static/favicon.svg", status_code=301)
+
     @app.get("/", include_in_schema=False)
     def root() -> RedirectResponse:
         return RedirectResponse("/dashboard")

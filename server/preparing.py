@@ -24,6 +24,7 @@ _PAGE = """<!doctype html>
 <html lang="en"><head><meta charset="utf-8">
 <meta name="viewport" content="width=device-width, initial-scale=1">
 {refresh}<title>{title} — being prepared</title>
+<link rel="icon" href="/static/favicon.svg" type="image/svg+xml">
 <link rel="stylesheet" href="/static/theme.css">
 <style>
 main {{ max-width: 34rem; margin: 4rem auto; padding: 0 1rem; font-family: system-ui, sans-serif;
