@@ -128,17 +128,29 @@ def socnav_command() -> str:
         return str(script)
 
 
+def _account_count(database: Any) -> int:
+    from sqlalchemy import func, select
+
+    from server.models import User
+
+    with database.read_session() as session:
+        return int(session.scalar(select(func.count()).select_from(User)) or 0)
+
+
 def startup_lines(settings: Settings, base: str, database_url: str, *,
-                  demo_note: Optional[str]) -> list[str]:
+                  demo_note: Optional[str], accounts: int = 0) -> list[str]:
     """What ``socnav serve`` prints before serving: the database, the participant, dashboard
-    and sandbox URLs, how to create a researcher account, and the demo study's state."""
+    and sandbox URLs, the researcher accounts (``accounts``: how many exist) or how to create
+    one, and the demo study's state."""
     data_dir = "" if str(settings.data_dir) == "var/data" else f" --data-dir {settings.data_dir}"
+    command = f"`{socnav_command()} admin create-user USERNAME{data_dir}`"
+    login = (f"{accounts} account{'s' if accounts != 1 else ''} (log in on the dashboard; "
+             f"add one with {command})" if accounts else f"create one with {command}")
     lines = [f"socnav study server, database {database_url}",
              f"  participant page: {base}/study/{settings.demo_slug}",
              f"  dashboard:        {base}/dashboard",
              f"  live sandbox:     {base}/sandbox",
-             f"  researcher login: create one with `{socnav_command()} admin create-user "
-             f"USERNAME{data_dir}`"]
+             f"  researcher login: {login}"]
     if demo_note:
         lines.append(f"  demo study:       {demo_note}")
     return lines
@@ -199,7 +211,7 @@ def serve(settings: Settings, *, demo: bool = True, access_log: bool = False,
     port = sock.getsockname()[1]
     base = settings.public_url.rstrip("/") if settings.public_url else f"http://{settings.host}:{port}"
     for line in startup_lines(settings, base, database.url.render_as_string(hide_password=True),
-                              demo_note=demo_note):
+                              demo_note=demo_note, accounts=_account_count(database)):
         print(line, file=out)
     out.flush()
     app = create_app(settings, database=database)

@@ -80,6 +80,16 @@ def test_the_printed_urls_and_the_create_user_command(settings: Any) -> None:
     first = command.split()[0]
     assert command == "socnav" or Path(first).is_file(), command
     assert "demo study:       being prepared" in text
+    assert "researcher login: create one with" in text  # no account yet
+
+
+def test_the_startup_banner_counts_existing_accounts(settings: Any) -> None:
+    """With an account, "create one" misled: it says how many there are, and how to add one."""
+    for accounts, words in ((1, "1 account (log in"), (3, "3 accounts (log in")):
+        text = "\n".join(startup_lines(settings, "http://127.0.0.1:8000", "sqlite:///x.sqlite3",
+                                       demo_note=None, accounts=accounts))
+        assert f"researcher login: {words}" in text and "create one" not in text, text
+        assert "add one with `" in text
 
 
 def test_demo_videos_render_in_parallel_from_a_thread(tmp_path: Path) -> None:
