@@ -83,6 +83,12 @@ API's description is <a href="/api/openapi.json">/api/openapi.json</a>; the cont
 is <code>server/API.md</code>.</p></body></html>"""
 
 
+_DOCS_NETWORK = """<p>These docs need network:
+Swagger UI is loaded from cdn.jsdelivr.net. Without it this page stays blank; the API's
+description is <a href="/api/openapi.json">/api/openapi.json</a> and its contract in words
+<code>server/API.md</code>.</p>"""
+
+
 class SecurityHeadersMiddleware:
     """Adds :data:`CONTENT_SECURITY_POLICY` and :data:`SECURITY_HEADERS` to every HTTP response
     that does not set them itself. The 3D view's origin (viser, on its own port) is allowed as
@@ -185,8 +191,10 @@ def create_app(settings: Optional[Settings] = None, *, database: Optional[Databa
     def api_docs() -> HTMLResponse:
         if not settings.api_docs_enabled:
             return HTMLResponse(_DOCS_OFF)
-        page = get_swagger_ui_html(openapi_url="/api/openapi.json", title=f"{app.title} - docs",
-                                   oauth2_redirect_url="/docs/oauth2-redirect")
+        swagger = get_swagger_ui_html(openapi_url="/api/openapi.json", title=f"{app.title} - docs",
+                                      oauth2_redirect_url="/docs/oauth2-redirect")
+        # a browser without network shows a blank page: the note says why before the UI loads
+        page = HTMLResponse(swagger.body.decode().replace("<body>", "<body>" + _DOCS_NETWORK, 1))
         page.headers["content-security-policy"] = (  # the researcher asked for the CDN's UI
             "default-src 'self'; script-src 'self' 'unsafe-inline' https://cdn.jsdelivr.net; "
             "style-src 'self' https://cdn.jsdelivr.net; img-src 'self' data: "

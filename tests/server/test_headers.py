@@ -56,6 +56,9 @@ def test_the_api_docs_load_nothing_from_a_cdn_unless_enabled(make_client: Any) -
     enabled = make_client(api_docs_enabled=True).get("/api/docs")
     assert "swagger-ui" in enabled.text and "cdn.jsdelivr.net" in \
         enabled.headers["content-security-policy"]
+    # said in words on the page: offline, the UI never loads and the page is otherwise blank
+    assert "These docs need network" in enabled.text and enabled.text.index("need network") \
+        < enabled.text.index("swagger-ui-bundle")
 
 
 def test_hosts_outside_the_allowlist_are_refused_on_http_and_websockets(make_client: Any
