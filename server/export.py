@@ -75,13 +75,21 @@ def excluded_participants(rows: list[dict[str, Any]]) -> dict[str, int]:
     return dict(sorted(counts.items()))
 
 
+#: Significant digits of a float in the CSV: more than any measure here has, fewer than the
+#: binary noise of arithmetic (``0.1 + 0.2`` → ``0.30000000000000004``) reaches.
+CSV_FLOAT_DIGITS = 12
+
+
 def csv_cell(value: Any) -> Any:
-    """One CSV cell: ``None`` → empty, booleans → ``true``/``false``, and text that a
-    spreadsheet would run as a formula (``= + @``, tab, CR first) quoted with ``'``."""
+    """One CSV cell: ``None`` → empty, booleans → ``true``/``false``, floats to
+    :data:`CSV_FLOAT_DIGITS` significant digits (shortest form), and text that a spreadsheet
+    would run as a formula (``= + @``, tab, CR first) quoted with ``'``."""
     if value is None:
         return ""
     if isinstance(value, bool):
         return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(float(f"{value:.{CSV_FLOAT_DIGITS}g}"))
     if isinstance(value, str) and value[:1] in ("=", "+", "@", "\t", "\r"):
         return "'" + value  # no formula injection when opened in a spreadsheet
     return value

@@ -397,3 +397,12 @@ def test_cli_prompts_twice_and_refuses_a_mismatch(tmp_path: Any, monkeypatch: py
     assert len(prompts) == 2 and "do not match" in capsys.readouterr().err
     answers = iter(["same password 123", "same password 123"])
     assert main(["admin", "create-user", "dave", "--data-dir", str(tmp_path / "d")]) == 0
+
+
+def test_csv_floats_carry_no_binary_noise() -> None:
+    from server.export import csv_cell
+
+    assert csv_cell(0.1 + 0.2) == "0.3" and csv_cell(1.1 * 3) == "3.3"
+    assert csv_cell(1 / 3) == "0.333333333333" and csv_cell(1234.5678) == "1234.5678"
+    assert csv_cell(2.5e-7) == "2.5e-07" and csv_cell(7) == 7 and csv_cell(True) == "true"
+    assert float(csv_cell(0.123456789012345)) == 0.123456789012
