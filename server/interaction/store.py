@@ -23,7 +23,7 @@ from server.interaction.design import LIMITS, TELEOP, session_conditions
 from server.interaction.models import (InteractionAnswer, InteractionSeat, InteractionSession,
                                        InteractionState, InteractionTrial)
 from server.models import utcnow
-from studies.lab_study.protocol import LIKERT_ITEMS, Condition
+from studies.lab_study.protocol import LIKERT_ITEMS, LIKERT_LABELS, Condition
 
 __all__ = ["SeatGrant", "create_session", "delete_session", "get_session", "list_sessions", "public_info",
            "join", "seat_by_secret", "seats_of", "trials_of", "get_trial", "begin_trial",
@@ -122,7 +122,7 @@ def public_info(db: Session, code: str) -> dict[str, Any]:
                        .where(InteractionSeat.session_id == row.id)) or 0
     return {"title": row.title, "seats": row.seats, "filled": filled, "status": row.status,
             "trials": len(row.conditions), "trial_seconds": row.trial_seconds,
-            "likert_items": list(LIKERT_ITEMS)}
+            "likert_items": list(LIKERT_ITEMS), "likert_labels": dict(LIKERT_LABELS)}
 
 
 # ------------------------------------------------------------------------------ seats

@@ -196,10 +196,11 @@ function showQuestionnaire(number) {
   form.replaceChildren(node("span"), ...[1, 2, 3, 4, 5].map((v) => node("span", { class: "head" }, String(v))));
   for (const item of info.likert_items) {
     const id = `q-${item.replace(/\W+/g, "-")}`;
-    form.append(node("label", { class: "item", for: `${id}-1` }, item));
+    const label = (info.likert_labels || {})[item] || item;  // the words; `item` is the data's key
+    form.append(node("label", { class: "item", for: `${id}-1` }, label));
     for (let v = 1; v <= 5; v++) {
       form.append(node("input", { type: "radio", name: item, value: v, id: `${id}-${v}`,
-        "aria-label": `${item}: ${v}`, onchange: () => checkComplete() }));
+        "aria-label": `${label}: ${v}`, onchange: () => checkComplete() }));
     }
   }
   $("q-status").textContent = "";

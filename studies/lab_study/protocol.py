@@ -17,6 +17,7 @@ from planners.errors import SocnavError
 __all__ = ["StudyError", "Condition", "THESIS_CONDITIONS", "parse_condition", "condition_orders",
            "session_order", "MEASURES", "ROBOT_MEASURES", "HUMAN_MEASURES", "GROUP_MEASURES",
            "THESIS_TABLE_6_1", "THESIS_TABLE_6_2", "THESIS_TABLE_6_3", "THESIS_TABLE_6_4",
+           "LIKERT_LABELS",
            "THESIS_DIRECTIONS", "THESIS_SESSIONS", "THESIS_TRIALS", "CLOSE_DISTANCE",
            "MIN_SEGMENT_SAMPLES", "ALPHA", "LIKERT_ITEMS"]
 
@@ -148,6 +149,12 @@ THESIS_TABLE_6_4 = {
     "Predict (future)": (0.1937, 0.8241), "Bump (future)": (2.682, 0.0702),
 }
 LIKERT_ITEMS = tuple(THESIS_TABLE_6_4)
+#: What participants read for an item whose name (the data's key, as in Table 6.4) is a
+#: shorthand: "Predict (future)" read as a typo. Same polarity: 5 is the positive end.
+LIKERT_LABELS = {item: item for item in LIKERT_ITEMS} | {
+    "Predict (future)": "Easy to predict (what it does next)",
+    "Bump (future)": "Unlikely to bump into people",
+}
 
 #: The directions of effects the thesis reports (§6.3.1-6.3.3): (dataset, measure, "lowest" or
 #: "highest", condition, the thesis' words).

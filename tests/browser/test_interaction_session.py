@@ -28,6 +28,8 @@ def _participant(browser: Any, url: str) -> tuple[Any, Any]:
 
 def _answer_all(page: Any, rating: int) -> None:
     page.locator('section[data-screen="questionnaire"]').wait_for(state="visible")
+    shown = page.inner_text("#q-form")
+    assert "(future)" not in shown and "Easy to predict (what it does next)" in shown, shown
     page.check("#q-form input[type=radio][value='%d']" % rating)  # one by hand, the rest at once
     page.evaluate("(v) => document.querySelectorAll(`#q-form input[type=radio][value='${v}']`)"
                   ".forEach((box) => box.click())", rating)
