@@ -292,3 +292,27 @@ def test_an_answer_stays_pending_when_the_session_cannot_be_resumed(page: Any,
     with live_server.admin_client() as client:
         kept = client.get(f"/api/admin/studies/{DEMO_SLUG}/quarantine").json()
     assert not [row for row in kept if row["prolific_pid"] == pid]
+
+
+def test_the_demo_texts_show_participants_no_placeholder(page: Any, live_server: LiveServer,
+                                                        screenshots_dir: Any) -> None:
+    """The demo opens by itself on first run: its consent and debrief (server.demo_texts) say
+    it is a demo, with nothing highlighted as still to fill in (issue 21)."""
+    from server import crud
+    from server.demo_texts import DEMO_TEXTS
+
+    rows = [r.model_copy(update={"key": f"dt-{r.key}"}) for r in live_server.stimuli]
+    with live_server.database.session() as session:
+        crud.create_study(session, slug="demo-texts", title="Which way will they pass?",
+                          completion_code="DEMO-THANKS", stimuli=rows, **DEMO_TEXTS)
+    page.goto(f"{live_server.url}/study/demo-texts")
+    page.locator("#screen-consent").wait_for(state="visible")
+    consent = page.inner_text("#consent-text")
+    assert "This is a demo" in consent and "It is not a real study" in consent
+    assert page.locator("mark.placeholder").count() == 0 and "FILL IN" not in consent.upper()
+    page.screenshot(path=str(screenshots_dir / "participant-demo-consent.png"), full_page=True)
+    with live_server.admin_client() as client:
+        texts = client.get("/api/admin/studies/demo-texts/texts").json()
+    assert texts["placeholders"] == {"consent": 0, "instructions": 0, "debrief": 0}
+    assert "Thank you for trying the demo" in texts["debrief_html"]
+    assert not page.js_errors, page.js_errors
