@@ -43,6 +43,8 @@ PUBLIC_ROUTES = {
     ("/api/openapi.json", "GET"),
     ("/api/docs", "GET"),
     ("/docs/oauth2-redirect", "GET"),
+    # The pages' icon (a redirect to /static/favicon.svg).
+    ("/favicon.ico", "GET"),
 }
 #: The live sandbox is public by design ("anyone exploring"; sessions are addressed by their
 #: unguessable id). Its researcher-only routes (study stimuli) are NOT listed: they are swept.
