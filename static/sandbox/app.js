@@ -6,13 +6,13 @@
 import { $ } from "../common/dom.js";
 import { api, errorText, setCsrf } from "../common/http.js";
 import { AnalysisPanel } from "./analysis.js";
+import { setUpCrowds } from "./crowds.js";
 import { LiveSource, ReplaySource, Timeline } from "./timeline.js";
 import { TopView, bounds } from "./topview.js";
+import { SPLIT_MIN_PX, setUpViews } from "./views.js";
 
 /** The 3D view's time slice follows the cursor at most this often, ms. */
 const CURSOR_INTERVAL_MS = 80;
-/** Below this width of the centre card, the 2D and 3D views are tabs rather than side by side. */
-const SPLIT_MIN_PX = 760;
 const DEFAULT_3D_TITLE = "Space-time braid (3D, time upward)";
 
 const state = {
@@ -27,12 +27,12 @@ const state = {
   drive: [0, 0],
   latencies: [],
   clockOffset: 0,
-  crowds: [],
   metrics: null,           // the live run's latest metrics message
   viewMode: null,
 };
 
 const view = new TopView($("topview"), { onEdit: (agents) => sendSetup(agents), onPlace: placeAgent });
+const setViewMode = setUpViews(state, view);
 const panel = new AnalysisPanel();
 const live = new LiveSource();
 const timeline = new Timeline({ onRender: renderAt, onState: timelineState });
@@ -600,53 +600,6 @@ $("tl-speed").addEventListener("change", () => {
   if (playing) timeline.play();
 });
 
-// the views: 2D, 3D, or both side by side
-function setViewMode(mode) {
-  state.viewMode = mode;
-  const card = $("view");
-  card.classList.remove("mode-2d", "mode-3d", "mode-split");
-  card.classList.add(`mode-${mode}`);
-  for (const tab of document.querySelectorAll(".tabs .tab")) tab.setAttribute("aria-pressed", String(tab.dataset.mode === mode));
-  fitCanvas();
-}
-for (const tab of document.querySelectorAll(".tabs .tab")) tab.addEventListener("click", () => setViewMode(tab.dataset.mode));
-
-/** The top view's canvas: the largest square its pane holds, at the screen's pixel density. */
-function fitCanvas() {
-  const pane = $("pane-2d"), canvas = $("topview");
-  const side = Math.max(200, Math.floor(Math.min(pane.clientWidth, pane.clientHeight)));
-  canvas.style.width = `${side}px`;
-  canvas.style.height = `${side}px`;
-  const pixels = Math.round(side * Math.min(2, window.devicePixelRatio || 1));
-  if (canvas.width !== pixels) { canvas.width = pixels; canvas.height = pixels; view.draw(); }
-}
-new ResizeObserver(fitCanvas).observe($("pane-2d"));
-
-// real crowds
-async function loadCrowds() {
-  try {
-    const data = await api("/api/sandbox/crowds");
-    state.crowds = data.crowds;
-    $("crowd-scene").replaceChildren(...data.crowds.map((c) => new Option(`${c.name} (${c.ids.length} people)`, c.name)));
-    crowdHint();
-  } catch (error) {
-    $("crowd-hint").textContent = `No recordings: ${errorText(error)}`;
-  }
-  $("crowd-load").disabled = !state.crowds.length;
-}
-function crowdHint() {
-  const c = state.crowds.find((x) => x.name === $("crowd-scene").value);
-  if (c) $("crowd-hint").textContent = `Pedestrian ids ${c.ids[0]}–${c.ids[c.ids.length - 1]} ` +
-    `(${c.duration.toFixed(0)} s recorded). A planner agent (the planner above) takes the pedestrian's ` +
-    `start, goal and time window; everyone else follows the recording.`;
-}
-$("crowd-scene").addEventListener("change", crowdHint);
-$("crowd-form").addEventListener("submit", (e) => {
-  e.preventDefault();
-  send({ type: "crowd", scene: $("crowd-scene").value, replace: [Number($("crowd-id").value)],
-    planner: $("gen-planner").value });
-});
-
 async function main() {
   $("generate").disabled = true;
   try {
@@ -666,7 +619,7 @@ async function main() {
   view.draw();
   connect();
   loadStimuli();
-  loadCrowds();
+  setUpCrowds((scene, id) => send({ type: "crowd", scene, replace: [id], planner: $("gen-planner").value }));
 }
 
 // exposed for debugging in the console and for tests

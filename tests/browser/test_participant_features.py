@@ -205,7 +205,10 @@ def test_progress_blanking_feedback_catch_exclusion_and_redirect(
         page.keyboard.press("Enter")
     assert catches == 1
     # After the last answer: the code, a visible countdown, then the completion URL.
-    page.locator("#redirect-countdown", has_text="Returning you to Prolific in").wait_for()
+    # the completion URL is example.org's, not Prolific's: the words name where it goes
+    page.locator("#redirect-countdown", has_text="Taking you to example.org in").wait_for()
+    assert "Prolific" not in page.inner_text("#screen-debrief")
+    assert page.inner_text("#completion-link") == "Continue to example.org"
     assert page.inner_text("#completion-code") == CODE
     _shot(page, screenshots_dir, "debrief-countdown")
     page.wait_for_url(REDIRECT, timeout=15_000)
@@ -274,4 +277,44 @@ def test_withdrawal_from_the_page(page: Any, live_server: Any, study: Any,
     # Coming back with the same Prolific ID: told so, not enrolled again.
     _consent(page, url)
     page.locator("#message-title", has_text="withdrawn").wait_for()
+    assert not page.js_errors, page.js_errors
+
+
+def _focused_id(page: Any) -> str:
+    return page.evaluate("document.activeElement && document.activeElement.id")
+
+
+def test_withdrawal_by_keyboard_alone(page: Any, live_server: Any, study: Any,
+                                      screenshots_dir: Any) -> None:
+    """Tab reaches the withdraw link; its keys open the dialog, not the next step of the study."""
+    url = f"{live_server.url}/study/{SLUG}?PROLIFIC_PID=PKEYS&SESSION_ID=SK"
+    _consent(page, url)
+    page.locator("#screen-instructions").wait_for(state="visible")
+    page.keyboard.press("Tab")
+    assert _focused_id(page) == "withdraw-open"
+    page.keyboard.press("Enter")
+    page.locator("#withdraw-dialog[open]").wait_for()
+    assert page.locator("#screen-instructions").is_visible()  # the practice did not start
+    assert _focused_id(page) == "withdraw-cancel"
+    _shot(page, screenshots_dir, "withdraw-dialog-keyboard")
+    page.keyboard.press("Enter")  # "No, go back to the study"
+    assert page.locator("#withdraw-dialog[open]").count() == 0
+    assert page.locator("#screen-instructions").is_visible()
+    page.keyboard.press("Enter")  # focus is back on the link: the dialog again, then Escape
+    page.locator("#withdraw-dialog[open]").wait_for()
+    page.keyboard.press("Escape")
+    assert page.locator("#withdraw-dialog[open]").count() == 0
+    page.click("#start-practice")
+    page.locator("#screen-ready").wait_for(state="visible")
+    page.keyboard.press("Tab")
+    assert _focused_id(page) == "withdraw-open"
+    page.keyboard.press("Space")
+    page.locator("#withdraw-dialog[open]").wait_for()
+    assert page.locator("#screen-ready").is_visible()  # the video did not start
+    page.keyboard.press("Shift+Tab")
+    assert _focused_id(page) == "withdraw-confirm"
+    page.keyboard.press("Space")  # "Yes, withdraw"
+    page.locator("#message-title", has_text="You have withdrawn").wait_for()
+    _shot(page, screenshots_dir, "withdrawn-keyboard")
+    assert _participant(live_server, "PKEYS")["status"] == "withdrawn"
     assert not page.js_errors, page.js_errors
