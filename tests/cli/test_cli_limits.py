@@ -84,6 +84,7 @@ def test_bounds_leave_ordinary_runs_alone(capsys) -> None:
                 "--params", '{"straight": {}}'], capsys)[0] == 0
 
 
+@pytest.mark.slow
 def test_the_entry_point_exits_2_without_a_traceback() -> None:
     done = subprocess.run([sys.executable, "-m", "socnav", "sim", "--agents", "1000000",
                            "--planner", "straight"], cwd=ROOT, capture_output=True, text=True,

@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from mcap.reader import make_reader
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -18,6 +19,7 @@ def socnav(*args: str) -> subprocess.CompletedProcess:
                           text=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_crowd_run_prints_metrics_and_braid_and_writes_mcap(tmp_path):
     out = tmp_path / "run.mcap"
     done = socnav("sim", "--crowd", str(ZARA), "--replace", "10", "--planner", "sm",
@@ -34,12 +36,14 @@ def test_crowd_run_prints_metrics_and_braid_and_writes_mcap(tmp_path):
     assert summary.statistics.message_count > 100
 
 
+@pytest.mark.slow
 def test_plain_run_prints_the_community_metrics():
     done = socnav("sim", "--agents", "3", "--seed", "1")
     assert done.returncode == 0, done.stderr
     assert "community metric set" in done.stdout and "space_compliance" in done.stdout
 
 
+@pytest.mark.slow
 def test_unknown_id_and_file_are_clear_errors(tmp_path):
     done = socnav("sim", "--crowd", str(ZARA), "--replace", "999")
     assert done.returncode == 2 and "no pedestrian 999 in crowds_zara01.txt" in done.stderr

@@ -17,6 +17,7 @@ def socnav(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
                           text=True, timeout=timeout)
 
 
+@pytest.mark.slow
 def test_help_lists_every_command():
     done = socnav("--help")
     assert done.returncode == 0

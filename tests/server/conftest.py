@@ -27,9 +27,10 @@ from server.settings import Settings
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """A test on the throwaway PostgreSQL server is a ``postgres`` test (left out of ``make check``)."""
+    """A test on the throwaway PostgreSQL server, or of test_postgres.py (both backends side by
+    side), is a ``postgres`` test (left out of ``make check``)."""
     for item in items:
-        if "postgres_server" in getattr(item, "fixturenames", ()):
+        if "postgres_server" in getattr(item, "fixturenames", ()) or item.path.name == "test_postgres.py":
             item.add_marker(pytest.mark.postgres)
 
 #: Rate limits that never trigger in tests (tests of the limiter set their own); no viser

@@ -150,6 +150,7 @@ def test_a_failed_build_is_reported_and_the_slug_reusable(admin: Any,
     assert admin.post("/api/admin/studies", json=body).status_code == 202  # may retry
 
 
+@pytest.mark.slow
 def test_create_study_really_designs_and_renders(admin: Any, settings: Any, client: Any) -> None:
     """The real builder, tiny: 3 stimuli from 12 candidates, 64 px videos at 10 fps."""
     body = {"slug": "tiny", "title": "Tiny", "stimulus_count": 3, "stimulus_seed": 0,
@@ -193,6 +194,7 @@ def test_progress_counts_started_completed_declined_and_median_duration(
     assert admin.get("/api/admin/studies/nope/progress").status_code == 404
 
 
+@pytest.mark.slow
 def test_analysis_leaves_bots_out_unless_asked(admin: Any, client: Any, fake_study: Any,
                                                enrol: Any, answer_body: Any) -> None:
     slug = fake_study.slug

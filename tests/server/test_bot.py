@@ -49,6 +49,7 @@ def test_bot_takes_the_study_and_is_flagged(live_server, fake_study, database) -
         assert 0.4 * stimulus.passing_time_s * 1000 - 1 <= row.response_ms <= 1.1 * stimulus.passing_time_s * 1000 + 1
 
 
+@pytest.mark.slow
 def test_lost_responses_and_requests_are_retried_with_the_same_id(live_server, fake_study, database) -> None:
     faults = Faults(drop_request_rate=0.3, drop_response_rate=0.5, duplicate_rate=0.5)
 

@@ -198,6 +198,7 @@ def test_restart_mid_study_resumes_without_loss_or_doubles(app, settings, fake_s
                       "distinct_trials": expected, "participants": bots, "completed": bots}
 
 
+@pytest.mark.slow
 def test_resume_with_token_after_restart(app, settings, fake_study, database) -> None:
     """A participant answers 5 trials, the server goes away, a new one takes over; the
     participant reloads (GET /api/session) and resumes at trial 5."""

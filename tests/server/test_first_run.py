@@ -12,6 +12,7 @@ import threading
 from pathlib import Path
 from typing import Any
 
+import pytest
 from fastapi.testclient import TestClient
 
 from server.demo import demo_study_create, render_in_parallel, synthetic_stimuli
@@ -54,6 +55,7 @@ def test_the_server_answers_while_the_demo_is_prepared_then_the_study_opens(sett
     assert seen == ["preparing"]
 
 
+@pytest.mark.slow
 def test_a_failed_demo_build_says_so(settings: Any, app: Any) -> None:
     def failing(body: Any, settings: Any, job: Any) -> list:
         raise RuntimeError("no disk space left")
@@ -92,6 +94,7 @@ def test_the_startup_banner_counts_existing_accounts(settings: Any) -> None:
         assert "add one with `" in text
 
 
+@pytest.mark.slow
 def test_demo_videos_render_in_parallel_from_a_thread(tmp_path: Path) -> None:
     from studies.legibility.stimuli import candidate_stimulus
 

@@ -61,6 +61,7 @@ def test_the_api_docs_load_nothing_from_a_cdn_unless_enabled(make_client: Any) -
         < enabled.text.index("swagger-ui-bundle")
 
 
+@pytest.mark.slow
 def test_hosts_outside_the_allowlist_are_refused_on_http_and_websockets(make_client: Any
                                                                         ) -> None:
     client = make_client()

@@ -174,6 +174,7 @@ def test_a_flood_from_one_client_does_not_refuse_another(settings_factory: Any) 
     app.state.db.dispose()
 
 
+@pytest.mark.slow
 def test_a_flood_from_many_clients_is_bounded_per_study_and_declines_too(settings_factory: Any) -> None:
     """Enrolments from 30 addresses (each within its own limit) stop at the study's burst;
     another study is untouched; declines are limited per client and per study."""

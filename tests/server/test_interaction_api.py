@@ -42,6 +42,7 @@ def test_researcher_routes_need_login_and_csrf(client: Any, admin: Any) -> None:
     assert admin.get("/api/admin/interaction/sessions").status_code == 401
 
 
+@pytest.mark.slow
 def test_sessions_follow_the_latin_square_and_inputs_are_bounded(admin: Any) -> None:
     orders = [_create(admin)["order"] for _ in range(3)]
     assert orders == [["OR", "SM", "TE"], ["SM", "TE", "OR"], ["TE", "OR", "SM"]]
@@ -181,6 +182,7 @@ def test_the_analysis_runs_in_a_worker_over_recorded_trials(admin: Any, database
     assert result["answers"] > 0 and result["likert"]
 
 
+@pytest.mark.slow
 def test_the_server_stopping_keeps_a_running_trials_recording(app: Any, database: Any) -> None:
     from fastapi.testclient import TestClient
 
@@ -208,6 +210,7 @@ def test_the_server_stopping_keeps_a_running_trials_recording(app: Any, database
     assert recording["held"] == trial.last_step  # the seat never connected
 
 
+@pytest.mark.slow
 def test_floods_are_closed_and_live_trials_are_bounded(app: Any, database: Any) -> None:
     from fastapi.testclient import TestClient
     from starlette.websockets import WebSocketDisconnect

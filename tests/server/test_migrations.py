@@ -41,6 +41,7 @@ def test_new_database_is_created_at_head(tmp_path) -> None:
 
 
 @pytest.mark.parametrize("start", revisions())
+@pytest.mark.slow
 def test_database_at_a_revision_upgrades_in_place_keeping_data(tmp_path, start) -> None:
     from server.demo import synthetic_stimuli
 

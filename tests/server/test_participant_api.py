@@ -520,6 +520,7 @@ def _fake_legibility(monkeypatch, calls: list) -> None:
     monkeypatch.setattr(pipeline, "render_stimulus_set", render_stimulus_set)
 
 
+@pytest.mark.slow
 def test_ensure_demo_study_designs_renders_inserts_once(settings, monkeypatch, client,
                                                       database) -> None:
     import hashlib

@@ -152,6 +152,7 @@ def _write(data: bytes, folder: Any) -> Any:
     return path
 
 
+@pytest.mark.slow
 def test_social_momentum_diagnostics_are_streamed(socket: Socket) -> None:
     hello(socket)
     generate(socket, n=4, planner="sm")

@@ -124,6 +124,7 @@ def test_the_command_needs_simulated(capsys):
     assert "--simulated" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_likert_models_find_an_item_that_differs():
     from studies.lab_study.statistics import likert_models
 

@@ -109,6 +109,7 @@ def test_a_flat_relation_is_not_significant():
     [{"participant_id": "p"}, {"foo": 1}, "not a row"],          # garbage
     [dict(r, response_s=float("nan")) for r in _rows(participants=2)],
 ])
+@pytest.mark.slow
 def test_degenerate_input_gives_a_status_not_an_exception(rows, tmp_path):
     out = analyse(rows)
     assert out["status"] in ("ok", "insufficient_data")

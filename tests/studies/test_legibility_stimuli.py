@@ -297,6 +297,7 @@ def test_the_design_does_not_depend_on_the_number_of_workers(monkeypatch):
     assert one.candidates_by_variant == two.candidates_by_variant
 
 
+@pytest.mark.slow
 def test_the_budget_goes_to_the_variant_closest_to_a_missing_target(monkeypatch):
     from studies.legibility import stimuli
 

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import json
 
+import pytest
 from socnav.cli import main
 from studies.scn.crowd import EXPERIMENTS, CrowdResults
 
 
+@pytest.mark.slow
 def test_quick_crowd_study_writes_results_and_figures(tmp_path, capsys):
     out = tmp_path / "crowd"
     assert main(["bench", "scn-crowd", "--quick", "--scenarios", "2", "--out", str(out),

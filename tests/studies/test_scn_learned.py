@@ -129,6 +129,7 @@ def test_scn_with_the_learned_model_reaches_its_goals():
     assert episode.collisions.shape[0] == 0
 
 
+@pytest.mark.slow
 def test_learn_cli_dataset_train_evaluate(tmp_path, capsys):
     data = tmp_path / "d.npz"
     assert main(["learn", "dataset", "--experiments", "4", "--agents", "2", "--workspaces", "R",

@@ -95,6 +95,7 @@ def test_quick_results_have_the_documented_structure(quick):
     assert _finite(results["wall_seconds"]) and results["wall_seconds"] > 0
 
 
+@pytest.mark.slow
 def test_quick_writes_results_json_and_figures(quick):
     results, out = quick
     with (out / "results.json").open() as handle:
@@ -287,6 +288,7 @@ def test_cli_planner_variants_side_by_side(tmp_path):
 
 
 @pytest.mark.parametrize("spec", ["SM=nope", "SM=sm:lam=7", "SM=sm:lam"])
+@pytest.mark.slow
 def test_cli_rejects_bad_planners(spec, tmp_path):
     done = _socnav("--quick", "--planner", spec, "--out", str(tmp_path / "bad"), timeout=60)
     assert done.returncode == 2

@@ -25,6 +25,7 @@ def _positive(value) -> bool:
     return isinstance(value, float) and math.isfinite(value) and value > 0
 
 
+@pytest.mark.slow
 def test_quick_benchmark_reports_positive_figures(quick_result):
     sm = quick_result["sm_decision"]
     assert _positive(sm["median_ms"]) and sm["agents"] == 5 and sm["actions"] > 1

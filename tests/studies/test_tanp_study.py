@@ -34,6 +34,7 @@ def test_bench_httg_quick_writes_table_7_1(tmp_path, capsys):
     assert (out / "table_7_1.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_bench_httg_chomp_quick_writes_table_7_2(tmp_path, capsys):
     out = tmp_path / "chomp"
     assert main(["bench", "httg-chomp", "--quick", "--no-progress", "--out", str(out)]) == 0
@@ -53,6 +54,7 @@ def test_bench_httg_chomp_quick_writes_table_7_2(tmp_path, capsys):
     assert (out / "table_7_2.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_bench_tanp_quick_writes_fig_7_6(tmp_path, capsys):
     out = tmp_path / "tanp"
     assert main(["bench", "tanp", "--quick", "--scenarios", "2", "--agents", "2", "--workers", "1",
@@ -88,6 +90,7 @@ def test_bench_tanp_rejects_bad_arguments(capsys):
 DT_TOLERANCE = 5.0
 
 
+@pytest.mark.slow
 def test_table_7_1_is_converged_in_the_time_step():
     from studies.tanp import protocol as P
     from studies.tanp import run_httg_study

@@ -89,6 +89,7 @@ def test_trajectories_eth_ucy(capsys):
     assert all(float(r[4]) >= 0 for r in rows)
 
 
+@pytest.mark.slow
 def test_end_to_end_subprocess(tmp_path):
     py = sys.executable
     done = subprocess.run([py, "-m", "socnav", "braid", "complexity", "--strands", "3", "--", "2", "-1"],

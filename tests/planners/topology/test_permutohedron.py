@@ -113,6 +113,7 @@ def test_layered_search_agrees_with_brute_force(n):
     assert value == pytest.approx(best)
 
 
+@pytest.mark.slow
 def test_permutation_braid_is_minimal_for_all_small_permutations():
     """The observation behind method='auto' for large intervals, exhaustively for n <= 5."""
     for n in (2, 3, 4, 5):
