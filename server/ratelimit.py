@@ -21,6 +21,7 @@ import ipaddress
 import threading
 import time
 from typing import Any, Callable, Hashable, Iterable, Optional
+from urllib.parse import urlsplit
 
 from planners.errors import SocnavError
 
@@ -119,7 +120,7 @@ def client_address(request: Any) -> Optional[str]:
 def request_is_https(request: Any) -> bool:
     """Whether the client reached us over https: the URL's scheme, or ``X-Forwarded-Proto``
     from a trusted proxy."""
-    if request.url.scheme == "https":
+    if request.url.scheme in ("https", "wss"):
         return True
     peer = request.client.host if request.client else None
     if peer in _trusted(request):
@@ -182,3 +183,16 @@ class EnrolmentQueue:
         wait = self.reserve()
         if wait > 0:
             await asyncio.sleep(wait)
+
+
+def same_origin(connection: Any) -> bool:
+    """Whether a browser's websocket (or request) comes from a page of this server: its
+    ``Origin`` must be exactly this server's origin, scheme, host and port (the scheme the
+    client reached us with, ``X-Forwarded-Proto`` believed from trusted proxies only). No
+    ``Origin``: not a browser (tools, tests), allowed."""
+    origin = connection.headers.get("origin")
+    if origin is None:
+        return True
+    parts = urlsplit(origin)
+    scheme = "https" if request_is_https(connection) else "http"
+    return parts.scheme == scheme and parts.netloc.lower() == (connection.headers.get("host") or "").lower()

@@ -249,12 +249,12 @@ def test_sockets_that_never_say_hello_are_bounded_per_client(client: Any, admin:
     may hold only MAX_HELLO_PENDING_PER_CLIENT of them; a hello frees the place."""
     from contextlib import ExitStack
 
-    from server.api.routes.interaction import MAX_HELLO_PENDING_PER_CLIENT, _hello_gate
+    from server.interaction.admission import MAX_HELLO_PENDING_PER_CLIENT, hello_gate
 
     code = _create(admin, seats=1)["code"]
     grant = _join(client, code)
     url = f"/api/interaction/{code}/ws"
-    gate = _hello_gate(client.app)
+    gate = hello_gate(client.app)
     with ExitStack() as stack:
         for _ in range(MAX_HELLO_PENDING_PER_CLIENT):
             stack.enter_context(client.websocket_connect(url))  # silent: no hello

@@ -267,8 +267,12 @@ def test_session_limit_closed_tabs_and_cleanup(sandbox_server: Any) -> None:
 
 
 def test_cross_origin_browsers_are_refused(sandbox_server: Any) -> None:
-    with pytest.raises(Exception):
-        Socket(sandbox_server.ws_url, origin="http://evil.example").recv()
+    """The origin must be exactly this server's: scheme, host and port."""
+    host_port = sandbox_server.url.split("://", 1)[1]
+    other_port = f"http://{host_port.rsplit(':', 1)[0]}:9"
+    for origin in ("http://evil.example", f"https://{host_port}", other_port):
+        with pytest.raises(Exception):
+            Socket(sandbox_server.ws_url, origin=origin).recv()
     same = Socket(sandbox_server.ws_url, origin=sandbox_server.url)
     assert same.recv()["type"] == "hello"
     same.close()

@@ -43,25 +43,22 @@ import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Annotated, Any, AsyncIterator, Optional
-from urllib.parse import urlsplit
 
 from fastapi import (APIRouter, Depends, FastAPI, Header, HTTPException, Request, WebSocket,
                      WebSocketDisconnect, status)
 from fastapi.responses import FileResponse, HTMLResponse, Response
 
 from planners.jsonsafe import json_ready
-from server import auth
-from server.errors import NotFound
 from server.api.deps import DatabaseDep, ReadSessionDep, ResearcherDep, SessionDep
 from server.api.methods import AllowAllMethodsRoute
 from server.interaction import records, store
 from server.interaction.design import LIMITS, ConditionError, resolve_conditions
 from server.interaction.manager import Connection, InteractionManager, TrialRefused
-from server.interaction.schemas import (AnalysisBody, AnswersBody, BadMessage, Hello, JoinBody,
-                                        Move, Ping, SessionCreate, parse_message)
-from server.ratelimit import client_address
+from server.interaction.admission import admit, refuse_full, send
+from server.interaction.schemas import (AnalysisBody, AnswersBody, BadMessage, JoinBody, Move,
+                                        Ping, SessionCreate, parse_message)
+from server.ratelimit import same_origin
 from server.sandbox.outbox import encode_message
-from server.socket_gate import GateFull, HelloGate
 
 log = logging.getLogger(__name__)
 
@@ -98,13 +95,6 @@ router = APIRouter(tags=["interaction"], lifespan=_lifespan, route_class=AllowAl
 SECRET_HEADER = "X-Seat-Secret"
 _MISSING = """<!doctype html><html lang="en"><meta charset="utf-8"><title>Not found</title>
 <body><h1>Not found</h1><p>The interaction page is not available on this server.</p></body></html>"""
-#: Sockets open at once on this server (all sessions), and the seconds a socket may take to
-#: say hello.
-MAX_SOCKETS = 200
-HELLO_TIMEOUT_S = 10.0
-#: Of those, sockets that may wait for their hello at once, all clients and each client.
-MAX_HELLO_PENDING = 50
-MAX_HELLO_PENDING_PER_CLIENT = 8
 #: A socket whose messages the rate limit dropped this many times is closed.
 MAX_DROPPED = 200
 #: Analysis jobs kept (the oldest forgotten).
@@ -194,100 +184,19 @@ def post_answers(code: str, body: AnswersBody, db: SessionDep,
 # ------------------------------------------------------------------------------ websocket
 
 
-def _same_origin(websocket: WebSocket) -> bool:
-    origin = websocket.headers.get("origin")
-    if origin is None:
-        return True  # not a browser (tests, tools)
-    return urlsplit(origin).netloc.lower() == (websocket.headers.get("host") or "").lower()
-
-
-async def _send(websocket: WebSocket, message: dict[str, Any]) -> None:
-    await websocket.send_text(encode_message(message))
-
-
-def _socket_count(manager: InteractionManager, gate: HelloGate) -> int:
-    """Sockets open: attached to a session, or still waiting for their hello."""
-    return sum(len(s.connections()) for s in manager.sessions.values()) + gate.pending()
-
-
-def _hello_gate(app: Any) -> HelloGate:
-    gate = getattr(app.state, "interaction_hello_gate", None)
-    if gate is None:
-        gate = app.state.interaction_hello_gate = HelloGate(MAX_HELLO_PENDING,
-                                                            MAX_HELLO_PENDING_PER_CLIENT)
-    return gate
-
-
-async def _refuse_full(websocket: WebSocket, message: str) -> None:
-    """Say ``full`` with why and close (1013); the client may be gone already."""
-    with contextlib.suppress(WebSocketDisconnect, OSError, RuntimeError):
-        await _send(websocket, {"type": "error", "code": "full", "message": message})
-        await websocket.close(code=1013)
-
-
-async def _authenticate(websocket: WebSocket, code: str, hello: Hello) -> tuple[str, Any]:
-    """``("participant", seat row)`` or ``("researcher", None)``; raises ``PermissionError``."""
-    db = websocket.app.state.db
-
-    def check() -> tuple[str, Any]:
-        with db.read_session() as session:
-            if hello.role == "researcher":
-                if auth.resolve_session(session, websocket.cookies.get(auth.SESSION_COOKIE)) is None:
-                    raise PermissionError("log in as a researcher first")
-                return "researcher", None
-            seat = store.seat_by_secret(session, code, hello.secret)
-            if seat is None:
-                raise PermissionError("this seat secret does not open a seat of this session")
-            answered = store.answered_trials(session, seat.id)
-            numbers = {t.id: t.number for t in store.trials_of(session, seat.session_id)}
-            ended = [t.number for t in store.trials_of(session, seat.session_id)
-                     if t.status in ("done", "stopped", "interrupted")]
-            return "participant", {"seat": seat.seat, "helmet": seat.helmet,
-                                   "answered": sorted(numbers[i] for i in answered if i in numbers),
-                                   "ended": ended}
-
-    return await asyncio.get_running_loop().run_in_executor(None, check)
-
-
 @router.websocket("/api/interaction/{code}/ws")
 async def interaction_socket(websocket: WebSocket, code: str) -> None:
     """A participant's seat or a researcher's view of one session (see the module docstring)."""
-    if not _same_origin(websocket):
+    if not same_origin(websocket):
         await websocket.close(code=1008, reason="cross-origin connections are refused")
         return
     manager = _manager_of(websocket.app)
-    gate = _hello_gate(websocket.app)
-    await websocket.accept()
-    if _socket_count(manager, gate) >= MAX_SOCKETS:
-        await _refuse_full(websocket, "the server has too many interaction pages open")
+    admitted = await admit(websocket, code, manager)
+    if admitted is None:
         return
-    try:
-        with gate.waiting(client_address(websocket)):
-            text = await asyncio.wait_for(websocket.receive_text(), timeout=HELLO_TIMEOUT_S)
-            hello = parse_message(text)
-            if not isinstance(hello, Hello):
-                raise BadMessage("the first message must be hello")
-            live = await manager.session(code)
-            role, seat = await _authenticate(websocket, code, hello)
-    except GateFull as error:
-        await _refuse_full(websocket, str(error))
-        return
-    except (asyncio.TimeoutError, WebSocketDisconnect):
-        with contextlib.suppress(Exception):
-            await websocket.close(code=1008, reason="no hello")
-        return
-    except Exception as error:  # noqa: BLE001 - say why, close
-        if isinstance(error, (BadMessage, PermissionError, NotFound)):
-            message = str(error)
-        else:
-            log.exception("interaction socket for %s refused", code)
-            message = "the server could not open this session; try again"
-        with contextlib.suppress(Exception):
-            await _send(websocket, {"type": "error", "code": "refused", "message": message})
-            await websocket.close(code=1008)
-        return
+    live, role, seat = admitted
     if role == "researcher" and len(live.researchers) >= LIMITS.max_researcher_sockets:
-        await _refuse_full(websocket, "too many researcher pages watch this session")
+        await refuse_full(websocket, "too many researcher pages watch this session")
         return
     conn = Connection(websocket, role=role, seat=seat["seat"] if seat else None, limits=LIMITS)
     welcome = {"type": "welcome", "role": role, "title": live.title, "seats": live.seats,
@@ -299,7 +208,7 @@ async def interaction_socket(websocket: WebSocket, code: str) -> None:
                        answered=seat["answered"], ended=seat["ended"])
     else:
         welcome["conditions"] = live.trials
-    await _send(websocket, welcome)
+    await send(websocket, welcome)
     replaced = manager.attach(live, conn)
     if replaced is not None:
         replaced.put(encode_message({"type": "error", "code": "replaced",
@@ -314,7 +223,7 @@ async def interaction_socket(websocket: WebSocket, code: str) -> None:
             if conn.bucket.take() > 0:
                 conn.dropped_in += 1
                 if conn.dropped_in > MAX_DROPPED:
-                    await _send(websocket, {"type": "error", "code": "rate",
+                    await send(websocket, {"type": "error", "code": "rate",
                                             "message": "too many messages; closed"})
                     break
                 continue

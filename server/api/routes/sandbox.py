@@ -34,7 +34,6 @@ import threading
 from collections import OrderedDict
 from pathlib import Path
 from typing import Annotated, Any, Iterator, Optional
-from urllib.parse import urlsplit
 
 from fastapi import (APIRouter, Depends, File, HTTPException, Request, UploadFile, WebSocket,
                      WebSocketDisconnect, status)
@@ -50,7 +49,7 @@ from server import crud
 from server.api.deps import ReadSessionDep, ResearcherDep
 from server.api.methods import AllowAllMethodsRoute
 from server.sandbox import protocol as p
-from server.ratelimit import client_address
+from server.ratelimit import client_address, same_origin
 from server.sandbox.manager import SessionLimitReached
 from server.sandbox.outbox import encode_message
 from server.sandbox.proxy import RenderRefused, SandboxUnavailable, SessionProxy
@@ -174,14 +173,6 @@ def sandbox_status(runtime: SandboxDep) -> dict[str, Any]:
 # ------------------------------------------------------------------------------ websocket
 
 
-def _same_origin(websocket: WebSocket) -> bool:
-    """Browsers send ``Origin``: it must name this server (no cross-site sandbox sessions)."""
-    origin = websocket.headers.get("origin")
-    if origin is None:
-        return True  # not a browser (bench, tests)
-    return urlsplit(origin).netloc.lower() == (websocket.headers.get("host") or "").lower()
-
-
 _dumps = encode_message
 
 
@@ -201,7 +192,7 @@ async def _send_loop(websocket: WebSocket, session: SessionProxy, wake: asyncio.
 @router.websocket("/api/sandbox/ws")
 async def sandbox_socket(websocket: WebSocket) -> None:
     """One sandbox session for the lifetime of this connection (see :mod:`server.sandbox`)."""
-    if not _same_origin(websocket):
+    if not same_origin(websocket):
         await websocket.close(code=1008, reason="cross-origin sandbox connections are refused")
         return
     await websocket.accept()
