@@ -230,6 +230,40 @@ def _skip_missing_sniffio() -> None:
         sys.modules["sniffio"] = None  # type: ignore[assignment]
 
 
+def _bot_inputs(database_url: Optional[str], slug: str, out: TextIO) -> tuple[dict[str, Any], Optional[str]]:
+    """The bots' stimuli and a bot key of ``slug``, from the server's database when there is one
+    (without it the bots know no stimuli and enrol as plain participants: said on ``out``)."""
+    if not database_url:
+        print("no database: the bots enrol as plain participants (not marked bots)", file=out)
+        return {}, None
+    from server.db import Database
+
+    database = Database(database_url)
+    try:
+        return observer_stimuli_from_database(database, slug), bot_key_from_database(database, slug)
+    finally:
+        database.dispose()
+
+
+def _print_figures(figures: dict[str, Any], errors: list[str], out: TextIO) -> None:
+    """The bench's figures as the table it prints."""
+    print(f"  answers/s            {figures['answers_per_s']:.1f}   "
+          f"({figures['answers']} answers in {figures['wall_s']:.2f} s)", file=out)
+    print(f"  answer POST latency  p50 {figures['post_p50_ms']:.1f} ms   "
+          f"p99 {figures['post_p99_ms']:.1f} ms   max {figures['post_max_ms']:.1f} ms", file=out)
+    print(f"  until acknowledged   p50 {figures['ack_p50_ms']:.1f} ms   "
+          f"p99 {figures['ack_p99_ms']:.1f} ms (incl. retries after injected faults)", file=out)
+    print(f"  CPU                  server {figures['server_cpu_s']:.2f} s "
+          f"({figures['server_cpu_ms_per_request']:.2f} ms per request, "
+          f"{figures['http_attempts']} requests), bots {figures['client_cpu_s']:.2f} s, "
+          f"on {os.cpu_count()} cores", file=out)
+    print(f"  completed            {figures['completed']}/{figures['participants']}   "
+          f"errors {figures['errors']}" + (f" (first: {errors[0]})" if errors else ""), file=out)
+    print(f"  stored / expected    {figures['stored']}/{figures['expected']}   "
+          f"lost {figures['lost']}   duplicated {figures['duplicated']}   "
+          f"duplicate-post body mismatches {figures['duplicate_mismatches']}", file=out)
+
+
 def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants: int = 200,
                  concurrency: int = 200, time_scale: float = 0.0, faults: Faults = Faults(),
                  seed: int = 0, database_url: Optional[str] = None, synchronous: str = "FULL",
@@ -249,18 +283,7 @@ def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants
                   file=out)
         else:
             print(f"server: {url}", file=out)
-        stimuli, bot_key = {}, None
-        if database_url:
-            from server.db import Database
-
-            database = Database(database_url)
-            try:
-                stimuli = observer_stimuli_from_database(database, slug)
-                bot_key = bot_key_from_database(database, slug)
-            finally:
-                database.dispose()
-        else:
-            print("no database: the bots enrol as plain participants (not marked bots)", file=out)
+        stimuli, bot_key = _bot_inputs(database_url, slug, out)
         try:
             info = httpx.get(f"{url}/api/studies/{slug}", timeout=10)
         except httpx.HTTPError as error:
@@ -311,22 +334,7 @@ def bench_server(*, url: Optional[str] = None, slug: str = "bench", participants
             "errors": sum(1 for r in results if r.error),
             **check,
         }
-        errors = [r.error for r in results if r.error]
-        print(f"  answers/s            {figures['answers_per_s']:.1f}   "
-              f"({figures['answers']} answers in {wall_s:.2f} s)", file=out)
-        print(f"  answer POST latency  p50 {figures['post_p50_ms']:.1f} ms   "
-              f"p99 {figures['post_p99_ms']:.1f} ms   max {figures['post_max_ms']:.1f} ms", file=out)
-        print(f"  until acknowledged   p50 {figures['ack_p50_ms']:.1f} ms   "
-              f"p99 {figures['ack_p99_ms']:.1f} ms (incl. retries after injected faults)", file=out)
-        print(f"  CPU                  server {server_cpu_s:.2f} s "
-              f"({figures['server_cpu_ms_per_request']:.2f} ms per request, "
-              f"{figures['http_attempts']} requests), bots {client_cpu_s:.2f} s, "
-              f"on {os.cpu_count()} cores", file=out)
-        print(f"  completed            {figures['completed']}/{participants}   "
-              f"errors {figures['errors']}" + (f" (first: {errors[0]})" if errors else ""), file=out)
-        print(f"  stored / expected    {check['stored']}/{check['expected']}   "
-              f"lost {check['lost']}   duplicated {check['duplicated']}   "
-              f"duplicate-post body mismatches {figures['duplicate_mismatches']}", file=out)
+        _print_figures(figures, [r.error for r in results if r.error], out)
         return figures
     finally:
         if own is not None:
@@ -364,7 +372,6 @@ def bench_server_with_sandbox(*, participants: int = 50, concurrency: int = 50,
     Returns ``{"baseline": {p50_ms, p99_ms, ...}, "with_sandbox": {...}, "lost",
     "duplicated", "sandbox": {...}}``.
     """
-    from server.db import Database
     from server.sandbox.bench import LoadProcess
 
     out = out or sys.stdout
@@ -374,12 +381,7 @@ def bench_server_with_sandbox(*, participants: int = 50, concurrency: int = 50,
                            extra_env={"SOCNAV_SANDBOX_MAX_SESSIONS": str(max(8, sandbox_sessions))})
     slug = "bench"
     try:
-        database = Database(own.database_url)
-        try:
-            stimuli = observer_stimuli_from_database(database, slug)
-            bot_key = bot_key_from_database(database, slug)
-        finally:
-            database.dispose()
+        stimuli, bot_key = _bot_inputs(own.database_url, slug, out)
         print(f"server: own process on {own.url} (SQLite, synchronous={synchronous}), "
               f"{os.cpu_count()} cores", file=out)
 

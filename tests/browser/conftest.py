@@ -164,6 +164,20 @@ def pytest_runtest_makereport(item: Any, call: Any) -> Iterator[None]:
     setattr(item, f"report_{report.when}", report)
 
 
+@contextmanager
+def sized_page(browser: Any, viewport: dict[str, int]) -> Iterator[Any]:
+    """A page of its own context at ``viewport``, its JavaScript errors kept in ``page.js_errors``."""
+    context = browser.new_context(viewport=viewport)
+    page = context.new_page()
+    page.set_default_timeout(30_000)
+    page.js_errors = []  # type: ignore[attr-defined]
+    page.on("pageerror", lambda error: page.js_errors.append(str(error)))
+    try:
+        yield page
+    finally:
+        context.close()
+
+
 @pytest.fixture
 def page(browser: Any, request: pytest.FixtureRequest) -> Iterator[Any]:
     context = browser.new_context(viewport={"width": 1200, "height": 900})

@@ -14,6 +14,7 @@ from typing import Any
 
 import pytest
 
+from tests.browser.conftest import sized_page
 from tests.browser.test_sandbox import _close_sessions, _wait_until, wait_for_js  # noqa: F401
 
 LARGE = {"width": 1600, "height": 1000}
@@ -22,13 +23,8 @@ SMALL = {"width": 1280, "height": 800}
 
 @pytest.fixture
 def wide(browser: Any) -> Any:
-    context = browser.new_context(viewport=LARGE)
-    page = context.new_page()
-    page.set_default_timeout(30_000)
-    page.js_errors = []  # type: ignore[attr-defined]
-    page.on("pageerror", lambda error: page.js_errors.append(str(error)))  # type: ignore
-    yield page
-    context.close()
+    with sized_page(browser, LARGE) as page:
+        yield page
 
 
 def _open(page: Any, live_server: Any) -> str:

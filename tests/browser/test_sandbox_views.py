@@ -7,6 +7,7 @@ from typing import Any
 
 import pytest
 
+from tests.browser.conftest import sized_page
 from tests.browser.test_sandbox import _close_sessions, wait_for_js  # noqa: F401
 
 VIEWPORT = {"width": 1280, "height": 720}
@@ -17,13 +18,8 @@ MIN_3D = {"width": 400, "height": 300}
 
 @pytest.fixture
 def small(browser: Any) -> Any:
-    context = browser.new_context(viewport=VIEWPORT)
-    page = context.new_page()
-    page.set_default_timeout(30_000)
-    page.js_errors = []  # type: ignore[attr-defined]
-    page.on("pageerror", lambda error: page.js_errors.append(str(error)))  # type: ignore
-    yield page
-    context.close()
+    with sized_page(browser, VIEWPORT) as page:
+        yield page
 
 
 def _box(page: Any, selector: str) -> Any:
