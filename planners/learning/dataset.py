@@ -132,6 +132,28 @@ def pad_record(positions: np.ndarray, samples: int) -> np.ndarray:
     return np.concatenate([positions, rest])
 
 
+#: The label of a window whose braid is undefined (two agents coincide): no example.
+_NO_LABEL: list = []
+
+
+def _window_label(window: np.ndarray, times: np.ndarray, angle: float) -> list:
+    """The ``K`` tokens of the braid of ``window`` ``(T_h + 1, n, 2)`` projected at ``angle``,
+    padded with ``e``; :data:`_NO_LABEL` where the braid is undefined."""
+    try:
+        braid = Braid.from_trajectories(window, times, angle, perturb_on_coincidence=True)
+    except (CoincidentProjection, SocnavError):
+        return _NO_LABEL
+    word = [token_of(g) for g in braid.word[:K]]
+    return word + [0] * (K - len(word))
+
+
+def _still_from(positions: np.ndarray) -> int:
+    """The first sample from which no agent moves to the end of ``positions`` ``(T, n, 2)``
+    (``T`` if the last sample differs from the one before): the padded tail and any stop."""
+    moving = np.flatnonzero(np.any(positions != positions[-1], axis=(1, 2)))
+    return 0 if moving.size == 0 else int(moving[-1]) + 1
+
+
 def experiment_examples(positions: np.ndarray, starts: np.ndarray, goals: np.ndarray,
                         stride: int = 1, pad_to: int | None = None
                         ) -> tuple[np.ndarray, np.ndarray]:
@@ -152,17 +174,21 @@ def experiment_examples(positions: np.ndarray, starts: np.ndarray, goals: np.nda
     T, n, _ = positions.shape
     xs, ys = [], []
     times = np.arange(T_H + 1) * DT
+    still = _still_from(positions)
     for i in range(n):
         origin, angle = frame_of(starts[i], goals[i])
         local = to_frame(positions, origin, angle)
+        label_of_still = None  # every window inside the still tail has the same label
         for t in range(T_P - 1, T - T_H, stride):
-            window = positions[t:t + T_H + 1]
-            try:
-                braid = Braid.from_trajectories(window, times, angle, perturb_on_coincidence=True)
-            except (CoincidentProjection, SocnavError):
+            if t >= still and label_of_still is not None:
+                label = label_of_still
+            else:
+                label = _window_label(positions[t:t + T_H + 1], times, angle)
+                if t >= still:
+                    label_of_still = label
+            if label is _NO_LABEL:
                 continue
-            word = [token_of(g) for g in braid.word[:K]]
-            ys.append(word + [0] * (K - len(word)))
+            ys.append(label)
             action = local[None, t + 1:t + 1 + T_F, i]
             xs.append(encode_inputs(local[t - T_P + 1:t + 1], action, i)[0])
     if not xs:

@@ -11,6 +11,7 @@ loop action, so complexities agree with BraidLab's ``complexity``):
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -322,13 +323,23 @@ def _coincidence(message: str, retryable: bool) -> CoincidentProjection:
     return exc
 
 
+@functools.lru_cache(maxsize=64)
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu_indices(n, 1)``, read-only and cached (data generation asks for it once per
+    window: 11 % of its time)."""
+    iu, ju = np.triu_indices(n, 1)
+    iu.flags.writeable = False
+    ju.flags.writeable = False
+    return iu, ju
+
+
 def _braid_at_angle(pos: np.ndarray, t: np.ndarray, angle: float) -> Braid:
     """Braid of checked trajectories ``pos`` (T, n, 2) at ``t`` (T,) for one projection angle."""
     T, n, _ = pos.shape
     c, s = math.cos(angle), math.sin(angle)
     u = c * pos[:, :, 0] + s * pos[:, :, 1]  # (T, n) along the projection line
     v = -s * pos[:, :, 0] + c * pos[:, :, 1]  # (T, n) orthogonal coordinate
-    iu, ju = np.triu_indices(n, 1)  # pairs (i < j), P = n(n-1)/2
+    iu, ju = _pairs(n)  # pairs (i < j), P = n(n-1)/2
     du = u[:, ju] - u[:, iu]  # (T, P)
     dv = v[:, ju] - v[:, iu]
     zero = du == 0.0
