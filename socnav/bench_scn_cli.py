@@ -81,6 +81,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     crowd.add_argument("--out", type=Path, default=DEFAULT_CROWD_OUT, metavar="DIR",
                        help=f"output folder (default {DEFAULT_CROWD_OUT})")
     crowd.add_argument("--quick", action="store_true", help="4 scenes: a smoke run")
+    crowd.add_argument("--diameter", type=float_in(2.0, 20.0), default=5.0, metavar="M",
+                       help="workspace diameter in metres, 2-20 (default 5; the thesis gives "
+                            "none)")
     crowd.add_argument("--model", choices=("analytic", "learned"), default="learned",
                        help="the SCN agent's topology model (default learned, as chapter 4's "
                             "SCN: the shipped seq2seq LSTM, needs PyTorch; analytic: a NAMED "
@@ -175,7 +178,7 @@ def handle_crowd(args: argparse.Namespace) -> int:
     results = run_crowd_study(scenarios=args.scenarios, seed=args.seed, out=args.out,
                               quick=args.quick, workers=args.workers, ray=args.ray,
                               progress=not args.no_progress, scn_params={"model": args.model},
-                              entropy_model=args.entropy_model)
+                              entropy_model=args.entropy_model, diameter=args.diameter)
     print(format_crowd_report(results))
     print_written(results.files)
     return 0

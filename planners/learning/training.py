@@ -54,6 +54,20 @@ def _loss(torch, model, x, n, y):
     return torch.nn.functional.nll_loss(logp.reshape(-1, logp.shape[-1]), y.reshape(-1))
 
 
+#: Examples per forward pass of the test loss: its memory stays bounded (a pass over all
+#: 2.3 million test examples of 30,000 experiments per data set would need about 10 GB).
+EVAL_BATCH = 100_000
+
+
+def _mean_loss(torch, model, x, n, y) -> float:
+    """:func:`_loss` over all of ``y``, in passes of :data:`EVAL_BATCH` (no gradients)."""
+    total = 0.0
+    for b in range(0, len(y), EVAL_BATCH):
+        total += float(_loss(torch, model, x[b:b + EVAL_BATCH], n[b:b + EVAL_BATCH],
+                             y[b:b + EVAL_BATCH])) * len(y[b:b + EVAL_BATCH])
+    return total / len(y) if len(y) else float("nan")
+
+
 def train(examples: Examples, folder: Path, *, model_config: ModelConfig = ModelConfig(),
           train_config: TrainConfig = TrainConfig(), resume: bool = True,
           progress: bool = True, log: Callable[[str], None] = print,
@@ -116,7 +130,7 @@ def train(examples: Examples, folder: Path, *, model_config: ModelConfig = Model
         sched.step(train_loss)
         model.eval()
         with torch.no_grad():
-            test_loss = float(_loss(torch, model, xt, nt, yt)) if len(te) else float("nan")
+            test_loss = _mean_loss(torch, model, xt, nt, yt)
         row = {"epoch": epoch + 1, "loss": train_loss, "test_loss": test_loss,
                "lr": opt.param_groups[0]["lr"], "seconds": time.perf_counter() - began}
         history["epochs"].append(row)

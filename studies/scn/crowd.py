@@ -43,7 +43,7 @@ from planners.world import (DEFAULT_AGENT_DIAMETER, CircleWorkspace, PolicyAssig
                             first_overlap)
 from studies.scn.crowd_entropy import evaluation_entropy, learned_entropy_profile
 from studies.scn.records import Claim, PairedTest, RoundTest, Spread
-from studies.scn.statistics import paired_test, round_tests, spread
+from studies.scn.statistics import independent_p, paired_test, round_tests, spread
 from studies.sweep import run_tasks, task_seed
 
 __all__ = ["CrowdResults", "EXPERIMENTS", "format_crowd_report", "run_crowd_study"]
@@ -213,6 +213,11 @@ class CrowdResults:
     community: Mapping[str, Mapping[str, float | None]] = field(default_factory=dict)
     #: Fig. 4.6's entropy: ``"learned"`` (the evaluation model, as the thesis) or ``"analytic"``.
     entropy_model: str = "analytic"
+    #: ``{comparison: p}`` of Student's unpaired test on the same per-scene means (the thesis
+    #: does not say paired); beside :attr:`time_tests`.
+    time_tests_unpaired: Mapping[str, float | None] = field(default_factory=dict)
+    #: The workspace diameter, m (the thesis gives none; default 5).
+    diameter: float = 5.0
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -226,7 +231,8 @@ class CrowdResults:
             "claims": [c.to_dict() for c in self.claims], "wall_seconds": self.wall_seconds,
             "files": list(self.files),
             "community": {k: dict(v) for k, v in self.community.items()},
-            "entropy_model": self.entropy_model}
+            "entropy_model": self.entropy_model,
+            "time_tests_unpaired": dict(self.time_tests_unpaired), "diameter": self.diameter}
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> "CrowdResults":
@@ -243,7 +249,9 @@ class CrowdResults:
             claims=tuple(Claim.from_dict(c) for c in d["claims"]),
             wall_seconds=d["wall_seconds"], files=tuple(d["files"]),
             community={k: dict(v) for k, v in d.get("community", {}).items()},
-            entropy_model=d.get("entropy_model", "analytic"))
+            entropy_model=d.get("entropy_model", "analytic"),
+            time_tests_unpaired=dict(d.get("time_tests_unpaired", {})),
+            diameter=float(d.get("diameter", 5.0)))
 
 
 def _r(x: float | None) -> float | None:
@@ -264,6 +272,8 @@ def run_crowd_study(*, scenarios: int = 50, seed: int = 0, out: Path | None = No
     started = time.perf_counter()
     if isinstance(scenarios, bool) or not isinstance(scenarios, int) or scenarios < 2:
         raise CrowdStudyError(f"scenarios must be an integer >= 2, got {scenarios!r}")
+    if not (isinstance(diameter, (int, float)) and math.isfinite(diameter) and diameter > 0):
+        raise CrowdStudyError(f"diameter must be a positive number of metres, got {diameter!r}")
     scenarios = min(scenarios, QUICK_SCENARIOS) if quick else scenarios
     params = {"warmup_steps": 5, "model": "learned", **dict(scn_params or {})}
     from planners.policies import get_planner
@@ -285,6 +295,8 @@ def run_crowd_study(*, scenarios: int = 50, seed: int = 0, out: Path | None = No
              for e in EXPERIMENTS[:3]}
     time_tests = {"1SCNv3SF-4SF": paired_test(per_scene["1SCNv3SF"], per_scene["4SF"]),
                   "1SCNv3SF-3SF": paired_test(per_scene["1SCNv3SF"], per_scene["3SF"])}
+    unpaired = {f"1SCNv3SF-{e}": independent_p(per_scene["1SCNv3SF"], per_scene[e])
+                for e in ("4SF", "3SF")}
     T = max(len(r["entropy"][e]) for r in rows for e in EXPERIMENTS)
     ent = {e: np.array([r["entropy"][e] + [0.0] * (T - len(r["entropy"][e])) for r in rows])
            for e in EXPERIMENTS}
@@ -315,7 +327,8 @@ def run_crowd_study(*, scenarios: int = 50, seed: int = 0, out: Path | None = No
         collisions={e: sum(r["collisions"][e] for r in rows) for e in EXPERIMENTS[:3]},
         arrivals={e: sum(r["arrived"][e] for r in rows) for e in EXPERIMENTS[:3]},
         claims=tuple(claims), wall_seconds=time.perf_counter() - started,
-        community=community_means(rows), entropy_model=entropy_model)
+        community=community_means(rows), entropy_model=entropy_model,
+        time_tests_unpaired=unpaired, diameter=float(diameter))
     if out is None:
         return results
     out = Path(out)
@@ -342,7 +355,8 @@ def format_crowd_report(results: CrowdResults) -> str:
     planning = ("the learned seq2seq model, as chapter 4" if model == "learned" else
                 "NAMED VARIANT: chapter 3's analytic model (chapter 4's SCN: the learned one)")
     lines = [f"One SCN agent among Social Force agents (thesis section 4.5): {results.scenarios} "
-             f"scenes of 4 agents, seed {results.seed}, SCN {dict(results.scn_params)}"
+             f"scenes of 4 agents on a {results.diameter:g} m circle, seed {results.seed}, SCN "
+             f"{dict(results.scn_params)}"
              + (" [quick]" if results.quick else ""), f"SCN plans with {planning}",
              "entropy from agents 1-3's perspectives: " + (
                  "the learned, action-free evaluation model P(tau | M_T), as the thesis"
@@ -357,8 +371,11 @@ def format_crowd_report(results: CrowdResults) -> str:
                      f"{s.p75 if s.p75 is None else round(s.p75, 2):>6} "
                      f"{results.arrivals[e]:>8} {results.collisions[e]:>10}")
     for key, t in results.time_tests.items():
+        unpaired = results.time_tests_unpaired.get(key)
         lines.append(f"  paired t-test {key}: t = {t.t if t.t is None else round(t.t, 2)}, "
-                     f"p = {t.p if t.p is None else f'{t.p:.2g}'} {t.stars} ({t.pairs} scenes)")
+                     f"p = {t.p if t.p is None else f'{t.p:.2g}'} {t.stars} ({t.pairs} scenes)"
+                     + ("" if unpaired is None else
+                        f"; Student's unpaired test on the same means: p = {unpaired:.2g}"))
     lines.append("")
     lines.append("mean entropy over agents 1-3 (bits) at steps 0, 5, 10, 15, 20, 25, 30:")
     for e in EXPERIMENTS:

@@ -9,7 +9,7 @@ import numpy as np
 
 from studies.scn.records import PairedTest, RoundTest, Spread
 
-__all__ = ["paired_test", "round_tests", "spread"]
+__all__ = ["independent_p", "paired_test", "round_tests", "spread"]
 
 
 def _f(x: float) -> float | None:
@@ -33,6 +33,20 @@ def paired_test(a: np.ndarray, b: np.ndarray) -> PairedTest:
         t, p = _f(res.statistic), _f(res.pvalue)
     return PairedTest(mean_a=_f(a.mean()) if a.size else None,
                       mean_b=_f(b.mean()) if b.size else None, t=t, p=p, pairs=int(a.size))
+
+
+def independent_p(a: np.ndarray, b: np.ndarray) -> float | None:
+    """p of Student's two-sample t-test (equal variances, ``scipy.stats.ttest_ind``) of the
+    finite values of ``a`` against those of ``b``; ``None`` if undefined. The thesis writes
+    "Student's t-test" for Fig. 4.5 without saying paired; our default is paired."""
+    from scipy import stats
+
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    a, b = a[np.isfinite(a)], b[np.isfinite(b)]
+    if a.size < 2 or b.size < 2 or (np.ptp(a) == 0 and np.ptp(b) == 0):
+        return None
+    return _f(stats.ttest_ind(a, b).pvalue)
 
 
 def round_tests(a: np.ndarray, b: np.ndarray, first_round: int = 0) -> tuple[RoundTest, ...]:
