@@ -14,19 +14,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from socnav.argtypes import int_in, int_at_least
+from socnav.argtypes import int_in
+from socnav.bench_options import add_run_options, planner_spec
 from socnav.written import print_written
 
 #: Where the benchmark writes by default (relative to the working directory).
 DEFAULT_OUT = Path("var/bench-crowdnav")
 
-
-def _planner(text: str):
-    """``"LABEL=NAME[:key=value,...]"`` -> a planner spec (as ``socnav bench social-momentum``
-    parses it; the registry name and parameters are checked when the benchmark starts)."""
-    from socnav.bench_study_cli import parse_planner
-
-    return parse_planner(text)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -36,7 +30,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description="Run CrowdNav's circle-crossing test cases (Chen et al. 2019) with each "
                     "planner as the robot; print the table beside the published ORCA lines "
                     "and write results.json.")
-    parser.add_argument("--planner", type=_planner, action="append", default=None,
+    parser.add_argument("--planner", type=planner_spec, action="append", default=None,
                         metavar="LABEL=NAME[:key=value,...]", dest="planners",
                         help="a robot planner, repeatable (default: STRAIGHT=straight, ORCA "
                              "with CrowdNav's robot settings, SF=sf, SM=sm); e.g. "
@@ -50,11 +44,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                       help="the humans see the robot (an agent in their ORCA simulators)")
     seen.add_argument("--both", action="store_true",
                       help="run every planner with the robot invisible and visible")
-    parser.add_argument("--workers", type=int_at_least(1), default=None, metavar="W",
-                        help="worker processes (default: the CPU count)")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="DIR",
-                        help=f"output folder (default {DEFAULT_OUT})")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_run_options(parser, DEFAULT_OUT)
     parser.set_defaults(func=handle)
 
 

@@ -15,18 +15,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from socnav.argtypes import int_at_least, positive_float
+from socnav.argtypes import positive_float
+from socnav.bench_options import add_run_options, planner_spec
 from socnav.written import print_written
 
 #: Where the benchmarks write by default (relative to the working directory).
 DEFAULT_OUT = {"francis2023": Path("var/bench-francis2023"), "suite": Path("var/bench-suite")}
 
-
-def _planner(text: str):
-    """``"LABEL=NAME[:key=value,...]"`` -> a planner spec (as ``socnav bench crowdnav``)."""
-    from socnav.bench_study_cli import parse_planner
-
-    return parse_planner(text)
 
 
 def _seeds(text: str) -> list[int]:
@@ -41,7 +36,7 @@ def _seeds(text: str) -> list[int]:
 def _options(parser: argparse.ArgumentParser, name: str) -> None:
     parser.add_argument("--seeds", type=_seeds, default=None, metavar="S[,S...]",
                         help="seeds for every scenario (default: each file's own three)")
-    parser.add_argument("--planner", type=_planner, action="append", default=None,
+    parser.add_argument("--planner", type=planner_spec, action="append", default=None,
                         metavar="LABEL=NAME[:key=value,...]", dest="planners",
                         help="a robot planner, repeatable, replacing the default set (SM, SCN, "
                              "TANP, SF, ORCA, STRAIGHT and the wall variants SM/SCN "
@@ -58,11 +53,7 @@ def _options(parser: argparse.ArgumentParser, name: str) -> None:
     parser.add_argument("--budget", type=positive_float, default=None, metavar="SECONDS",
                         help="planner CPU time per episode before it is aborted and left "
                              "out of the scores (default 20)")
-    parser.add_argument("--workers", type=int_at_least(1), default=None, metavar="W",
-                        help="worker processes (default: the CPU count)")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT[name], metavar="DIR",
-                        help=f"output folder (default {DEFAULT_OUT[name]})")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_run_options(parser, DEFAULT_OUT[name])
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:

@@ -14,17 +14,12 @@ import sys
 from pathlib import Path
 
 from socnav.argtypes import int_at_least, positive_float
+from socnav.bench_options import add_run_options, planner_spec
 from socnav.written import print_written
 
 #: Where the benchmark writes by default (relative to the working directory).
 DEFAULT_OUT = Path("var/bench-socnavbench")
 
-
-def _planner(text: str):
-    """``"LABEL=NAME[:key=value,...]"`` -> a planner spec (as ``socnav bench crowdnav``)."""
-    from socnav.bench_study_cli import parse_planner
-
-    return parse_planner(text)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -35,7 +30,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     "documented zara01 set) with each planner as a free robot among the "
                     "replayed, non-reactive people; print the table under SocNavBench's "
                     "metrics and write results.json and a figure per episode.")
-    parser.add_argument("--planner", type=_planner, action="append", default=None,
+    parser.add_argument("--planner", type=planner_spec, action="append", default=None,
                         metavar="LABEL=NAME[:key=value,...]", dest="planners",
                         help="a robot planner, repeatable (default: SM, SCN, TANP, SF, ORCA, "
                              "STRAIGHT); e.g. --planner ORCA=orca:time_horizon=3")
@@ -44,11 +39,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--budget", type=positive_float, default=None, metavar="SECONDS",
                         help="wall time per episode before it is aborted and left out of "
                              "the scores (default 60)")
-    parser.add_argument("--workers", type=int_at_least(1), default=None, metavar="W",
-                        help="worker processes (default: the CPU count)")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="DIR",
-                        help=f"output folder (default {DEFAULT_OUT})")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_run_options(parser, DEFAULT_OUT)
     parser.set_defaults(func=handle)
 
 
