@@ -60,15 +60,18 @@ async def refuse_full(websocket: WebSocket, message: str) -> None:
 
 
 async def _authenticate(websocket: WebSocket, code: str, hello: Hello) -> tuple[str, Any]:
-    """``("participant", seat row)`` or ``("researcher", None)``; raises ``PermissionError``."""
+    """``("participant", seat row)``, ``("researcher", None)`` or, for a viewer account (read
+    only: it watches, it does not drive the robot), ``("viewer", None)``; raises
+    ``PermissionError``."""
     db = websocket.app.state.database
 
     def check() -> tuple[str, Any]:
         with db.read_session() as session:
             if hello.role == "researcher":
-                if auth.resolve_session(session, websocket.cookies.get(auth.SESSION_COOKIE)) is None:
+                row = auth.resolve_session(session, websocket.cookies.get(auth.SESSION_COOKIE))
+                if row is None:
                     raise PermissionError("log in as a researcher first")
-                return "researcher", None
+                return ("viewer" if row.user.role == "viewer" else "researcher"), None
             seat = store.seat_by_secret(session, code, hello.secret)
             if seat is None:
                 raise PermissionError("this seat secret does not open a seat of this session")

@@ -23,7 +23,8 @@ class Connection:
 
     Args:
         websocket: the accepted socket.
-        role: ``"participant"`` or ``"researcher"``.
+        role: ``"participant"``, ``"researcher"`` or ``"viewer"`` (a read-only researcher
+            account: watches, never drives).
         seat: the participant's seat (its agent), ``None`` for a researcher.
         limits: the queue and rate limits.
     """

@@ -33,7 +33,7 @@ def welcome_message(live: LiveSession, role: str, seat: Optional[dict[str, Any]]
     those ended), or for a researcher the conditions in order."""
     welcome = {"type": "welcome", "role": role, "title": live.title, "seats": live.seats,
                "trials": len(live.trials),
-               "trial": live.trial_message(researcher=role == "researcher"),
+               "trial": live.trial_message(researcher=role != "participant"),
                "ended": [n for n, _ in live.ended.items()]}
     if seat:
         welcome.update(seat=seat["seat"], helmet=seat["helmet"], agent=seat["seat"],

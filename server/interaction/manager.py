@@ -136,14 +136,17 @@ class InteractionManager:
         self._forget_if_idle(live)
 
     def _teleop_driver(self, live: LiveSession) -> None:
+        """In a TE trial the robot is driven while a researcher page (not a viewer's) is open,
+        and held otherwise."""
         run = live.running
         if run is not None and run.teleoperated:
-            run.live.set_connected(0, bool(live.researchers))
+            run.live.set_connected(0, any(c.role == "researcher" for c in live.researchers))
 
     def command(self, live: LiveSession, conn: Connection, vx: float, vy: float, seq: int) -> None:
-        """A page's keys: its seat's disc (a researcher: the robot in TE)."""
+        """A page's keys: its seat's disc (a researcher: the robot in TE; a viewer's are
+        ignored, as the server refuses a viewer every state-changing request)."""
         run = live.running
-        if run is None:
+        if run is None or conn.role == "viewer":
             return
         agent = conn.seat if conn.role == "participant" else 0
         if agent == 0 and not run.teleoperated:

@@ -6,10 +6,15 @@
 import { $ } from "./dom.js";
 import { currentResearcher, errorText, logIn } from "./http.js";
 
-/** Show the researcher `me` (`{username, ...}`) in the header, or hide it for null. */
+/**
+ * Show the researcher `me` (`{username, role, ...}`) in the header, or hide it for null; the
+ * body's `data-role` says the role, so a page's CSS can hide from a viewer the controls the
+ * server would refuse.
+ */
 export function showResearcher(me) {
   $("who").hidden = !me;
   if (me) $("who-name").textContent = me.username;
+  document.body.dataset.role = me ? me.role || "owner" : "";
 }
 
 /** The logged-in researcher (null: nobody), shown in the header. */
@@ -38,6 +43,7 @@ export function wireLoginForm(onLoggedIn, { errorMessage = errorText } = {}) {
       return;
     }
     $("login-password").value = "";
+    showResearcher(me);
     onLoggedIn(me);
   });
 }

@@ -102,11 +102,11 @@ function drawDetail(d) {
       `${r.stored} / ${r.expected} ${r.complete ? "✓ complete" : "incomplete"}`) : "–";
     const actions = node("td");
     if (d.running === t.number) {
-      actions.append(node("button", { onclick: () => act(`/api/admin/interaction/sessions/${d.code}/stop`) }, "Stop"));
+      actions.append(node("button", { class: "owner-only", onclick: () => act(`/api/admin/interaction/sessions/${d.code}/stop`) }, "Stop"));
     } else if (t.status !== "done" && d.running === null) {
       const free = d.seats - d.filled.length;
       const path = `/api/admin/interaction/sessions/${d.code}/trials/${t.number}/start${free ? "?free_seats=true" : ""}`;
-      actions.append(node("button", { class: "primary", dataset: { start: t.number }, onclick: () => act(path) },
+      actions.append(node("button", { class: "primary owner-only", dataset: { start: t.number }, onclick: () => act(path) },
         `${t.status === "stopped" || t.status === "interrupted" ? "Run again" : "Start"}${free ? ` (${free} free seat${free > 1 ? "s" : ""} held)` : ""}`));
     }
     if (r.steps) actions.append(" ", node("a", { href: `/api/admin/interaction/sessions/${d.code}/trials/${t.number}/tracks.csv` }, "tracks.csv"));

@@ -310,3 +310,53 @@ def test_a_trial_left_running_by_a_crash_is_interrupted_at_the_next_start(
             again.post(f"/api/admin/interaction/sessions/{code}/stop")
     finally:
         restarted.state.database.dispose()
+
+
+def _as(client: Any, token: str) -> None:
+    """Make ``client`` send the researcher session cookie ``token`` (one cookie jar)."""
+    client.cookies.clear()
+    client.cookies.set(auth.SESSION_COOKIE, token)
+
+
+def test_a_viewer_watches_a_teleoperated_trial_but_cannot_drive_the_robot(
+        client: Any, admin: Any, app: Any) -> None:
+    """A viewer account opens the researcher's socket read-only: it gets the frames, its keys
+    are ignored and the TE robot stays held (no driver); the owner's keys drive it. (One
+    TestClient for every socket: each TestClient runs the app on its own event loop.)"""
+    from fastapi.testclient import TestClient
+
+    made = admin.post("/api/admin/accounts",
+                      json={"username": "vera", "password": "viewer password 34", "role": "viewer"})
+    assert made.status_code == 201, made.text
+    with TestClient(app) as other:
+        assert other.post("/api/auth/login", json={"username": "vera", "password":
+                                                   "viewer password 34"}).status_code == 200
+        viewer_token = other.cookies.get(auth.SESSION_COOKIE)
+    owner_token = admin.cookies.get(auth.SESSION_COOKIE)
+    code = _create(admin, seats=1, trial_seconds=3.0, conditions=["teleop"])["code"]
+    grant = _join(client, code)
+    url = f"/api/interaction/{code}/ws"
+    with client.websocket_connect(url) as seat:
+        seat.send_text(json.dumps({"type": "hello", "secret": grant["secret"]}))
+        _until(seat, "welcome")
+        _as(client, viewer_token)
+        with client.websocket_connect(url) as watch:
+            watch.send_text(json.dumps({"type": "hello", "role": "researcher"}))
+            assert _until(watch, "welcome")["role"] == "viewer"
+            _as(client, owner_token)
+            start = admin.post(f"/api/admin/interaction/sessions/{code}/trials/1/start")
+            assert start.status_code == 200, start.text
+            _until(watch, "trial_start")
+            watch.send_text(json.dumps({"type": "move", "vx": 0.5, "vy": 0.0, "seq": 9}))
+            frames = [_until(watch, "frame") for _ in range(8)]
+            assert all(f["held"][0] for f in frames), "a viewer's page counted as the robot's driver"
+            assert all(f["acks"][0] != 9 for f in frames), "a viewer's keys drove the robot"
+            with client.websocket_connect(url) as drive:
+                drive.send_text(json.dumps({"type": "hello", "role": "researcher"}))
+                assert _until(drive, "welcome")["role"] == "researcher"
+                for _ in range(20):
+                    drive.send_text(json.dumps({"type": "move", "vx": 0.5, "vy": 0.0, "seq": 11}))
+                    frame = _until(drive, "frame")
+                    if frame["acks"][0] == 11:
+                        break
+                assert frame["acks"][0] == 11 and not frame["held"][0]

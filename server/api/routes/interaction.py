@@ -144,7 +144,7 @@ async def interaction_socket(websocket: WebSocket, code: str) -> None:
     if admitted is None:
         return
     live, role, seat = admitted
-    if role == "researcher" and len(live.researchers) >= LIMITS.max_researcher_sockets:
+    if role != "participant" and len(live.researchers) >= LIMITS.max_researcher_sockets:
         await refuse_full(websocket, "too many researcher pages watch this session")
         return
     await converse(websocket, manager, live, role, seat)
