@@ -258,6 +258,24 @@ def _r(x: float | None) -> float | None:
     return None if x is None else round(x, 2)
 
 
+def _checked_arguments(scenarios: Any, diameter: Any, scn_params: Mapping[str, Any] | None,
+                       entropy_model: str) -> dict[str, Any]:
+    """SCN's parameters (the defaults, then ``scn_params``), checked with the other arguments;
+    :class:`CrowdStudyError` (or the planner's parameter error) names a bad one."""
+    if isinstance(scenarios, bool) or not isinstance(scenarios, int) or scenarios < 2:
+        raise CrowdStudyError(f"scenarios must be an integer >= 2, got {scenarios!r}")
+    if not (isinstance(diameter, (int, float)) and math.isfinite(diameter) and diameter > 0):
+        raise CrowdStudyError(f"diameter must be a positive number of metres, got {diameter!r}")
+    if entropy_model not in ("learned", "analytic"):
+        raise CrowdStudyError(f"entropy_model must be 'learned' or 'analytic', got "
+                              f"{entropy_model!r}")
+    params = {"warmup_steps": 5, "model": "learned", **dict(scn_params or {})}
+    from planners.policies import get_planner
+
+    get_planner("scn").validate_params(params, field_prefix="scn_params")
+    return params
+
+
 def run_crowd_study(*, scenarios: int = 50, seed: int = 0, out: Path | None = None,
                     quick: bool = False, workers: int | None = None, ray: str | None = None,
                     progress: bool = True, diameter: float = 5.0, time_limit: float = 30.0,
@@ -270,18 +288,8 @@ def run_crowd_study(*, scenarios: int = 50, seed: int = 0, out: Path | None = No
     model's (``entropy_model="learned"``, :mod:`.crowd_entropy`, as the thesis) or chapter 3's
     analytic belief (``"analytic"``, a named variant)."""
     started = time.perf_counter()
-    if isinstance(scenarios, bool) or not isinstance(scenarios, int) or scenarios < 2:
-        raise CrowdStudyError(f"scenarios must be an integer >= 2, got {scenarios!r}")
-    if not (isinstance(diameter, (int, float)) and math.isfinite(diameter) and diameter > 0):
-        raise CrowdStudyError(f"diameter must be a positive number of metres, got {diameter!r}")
+    params = _checked_arguments(scenarios, diameter, scn_params, entropy_model)
     scenarios = min(scenarios, QUICK_SCENARIOS) if quick else scenarios
-    params = {"warmup_steps": 5, "model": "learned", **dict(scn_params or {})}
-    from planners.policies import get_planner
-
-    get_planner("scn").validate_params(params, field_prefix="scn_params")
-    if entropy_model not in ("learned", "analytic"):
-        raise CrowdStudyError(f"entropy_model must be 'learned' or 'analytic', got "
-                              f"{entropy_model!r}")
     tasks = [CrowdTask(tuple(range(s, min(scenarios, s + 5))), int(seed), float(diameter),
                        float(time_limit), params, entropy_model)
              for s in range(0, scenarios, 5)]
