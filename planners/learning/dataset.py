@@ -178,14 +178,14 @@ def experiment_examples(positions: np.ndarray, starts: np.ndarray, goals: np.nda
     for i in range(n):
         origin, angle = frame_of(starts[i], goals[i])
         local = to_frame(positions, origin, angle)
-        label_of_still = None  # every window inside the still tail has the same label
+        still_label = None  # every window inside the still tail has the same label
         for t in range(T_P - 1, T - T_H, stride):
-            if t >= still and label_of_still is not None:
-                label = label_of_still
-            else:
+            if t < still:
                 label = _window_label(positions[t:t + T_H + 1], times, angle)
-                if t >= still:
-                    label_of_still = label
+            else:
+                if still_label is None:
+                    still_label = _window_label(positions[t:t + T_H + 1], times, angle)
+                label = still_label
             if label is _NO_LABEL:
                 continue
             ys.append(label)
