@@ -71,7 +71,8 @@ async def _authenticate(websocket: WebSocket, code: str, hello: Hello) -> tuple[
                 row = auth.resolve_session(session, websocket.cookies.get(auth.SESSION_COOKIE))
                 if row is None:
                     raise PermissionError("log in as a researcher first")
-                return ("viewer" if row.user.role == "viewer" else "researcher"), None
+                # as auth.researcher_from_request: only an owner changes anything
+                return ("researcher" if row.user.role == "owner" else "viewer"), None
             seat = store.seat_by_secret(session, code, hello.secret)
             if seat is None:
                 raise PermissionError("this seat secret does not open a seat of this session")

@@ -7,14 +7,16 @@ import { $ } from "./dom.js";
 import { currentResearcher, errorText, logIn } from "./http.js";
 
 /**
- * Show the researcher `me` (`{username, role, ...}`) in the header, or hide it for null; the
- * body's `data-role` says the role, so a page's CSS can hide from a viewer the controls the
- * server would refuse.
+ * Show the researcher `me` (`{username, role, ...}`) in the header, or hide it for null. The
+ * body's `data-role` says the role, so `dashboard/roles.css` hides from a viewer the controls the
+ * server would refuse, and `#who-role` names a viewer's account as read-only.
  */
 export function showResearcher(me) {
+  const role = me ? me.role || "owner" : "";
   $("who").hidden = !me;
   if (me) $("who-name").textContent = me.username;
-  document.body.dataset.role = me ? me.role || "owner" : "";
+  document.body.dataset.role = role;
+  $("who-role").textContent = role === "viewer" ? "viewer (read-only)" : "";
 }
 
 /** The logged-in researcher (null: nobody), shown in the header. */

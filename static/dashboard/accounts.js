@@ -8,13 +8,14 @@ import { ask, clearFlash, flash, showError, when } from "./ui.js";
 
 let me = null;
 
-/** Mark the page with the role of `researcher` ({username, role}; null: logged out). */
+/**
+ * Remember `researcher` ({username, role}; null: logged out) for the owner checks here, and make
+ * the texts editor read-only for a viewer (the header's role and the body's data-role are set by
+ * common/login.js's showResearcher).
+ */
 export function applyRole(researcher) {
   me = researcher;
-  const role = researcher ? researcher.role || "owner" : "";
-  document.body.dataset.role = role;
-  $("who-role").textContent = role === "viewer" ? "viewer (read-only)" : "";
-  $("text-editor").readOnly = role === "viewer";
+  $("text-editor").readOnly = Boolean(researcher) && researcher.role === "viewer";
 }
 
 const isOwner = () => Boolean(me) && (me.role || "owner") === "owner";

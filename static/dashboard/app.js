@@ -35,8 +35,8 @@ function showView(name) {
 function loggedOut() {
   me = null;
   applyRole(null);
+  showResearcher(null);
   setCsrf(null);
-  $("who").hidden = true;
   showView("login");
 }
 setLoggedOutHandler(loggedOut);
@@ -52,7 +52,6 @@ async function loadMe() {
 wireLoginForm((researcher) => {
   me = researcher;
   applyRole(me);
-  showResearcher(me);
   clearFlash();
   if (!location.hash || location.hash === "#/login") location.hash = "#/studies";
   else route();

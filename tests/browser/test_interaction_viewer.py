@@ -60,8 +60,8 @@ def test_a_viewer_sees_no_interaction_controls(browser: Any, live_server: Any,
     assert all(owner.values()), owner
     assert not any(viewer.values()), {k: v for k, v in viewer.items() if v}
     page = pages["viewer"][1]
-    assert "(viewer, read-only)" in page.inner_text("#who")
-    assert "(viewer" not in pages["owner"][1].inner_text("#who")
+    assert page.inner_text("#who-role") == "viewer (read-only)"
+    assert pages["owner"][1].inner_text("#who-role") == ""
     page.screenshot(path=str(screenshots_dir / "interaction-viewer-session.png"), full_page=True)
     for context, _, errors, _ in pages.values():
         assert not errors, errors
